@@ -1,0 +1,3 @@
+//! Bullet simulation bridge: plant, sensors, lockstep, pushes.
+//!
+//! Filled by its own issue; see DESIGN.md "Layout".
