@@ -37,7 +37,18 @@ fn main() {
             std::process::exit(1);
         }
     };
-    let code = lcmgen::emit::emit_rust(&schema);
+    let mut code = lcmgen::emit::emit_rust(&schema);
+    code.push_str("/// The `.lcm` sources (path under `lcmtypes/lcm/`, text), for tools such as `draco spy`\n");
+    code.push_str("/// that run lcm-gen for other languages.\n");
+    code.push_str("pub const LCM_SOURCES: &[(&str, &str)] = &[\n");
+    for f in &files {
+        let rel = f.strip_prefix(&root).unwrap().display().to_string();
+        code.push_str(&format!(
+            "    ({rel:?}, include_str!({:?})),\n",
+            f.display().to_string()
+        ));
+    }
+    code.push_str("];\n");
     let out = PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("types.rs");
     std::fs::write(out, code).expect("write types.rs");
 }

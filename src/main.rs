@@ -1,1 +1,42 @@
-fn main() {}
+//! `draco`: the DRACO 3 control stack's command line — nodes, scenarios, bring-up scripts
+//! and LCM tools.
+
+mod cli;
+
+use clap::{Parser, Subcommand};
+
+/// DRACO 3 control stack.
+#[derive(Parser)]
+#[command(name = "draco", version, about)]
+struct Args {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// List the LCM message types, or print a sample / decode bytes.
+    Types(cli::types::TypesArgs),
+    /// Record, play back and inspect .lcmlog files.
+    #[command(subcommand)]
+    Log(cli::log::LogCmd),
+    /// Start lcm-spy with the project's types (or check the types jar with --check).
+    Spy(cli::spy::SpyArgs),
+    /// Bus self-tests used by the end-to-end tests (publisher and checking subscriber).
+    #[command(subcommand, hide = true)]
+    Selftest(cli::selftest::SelftestCmd),
+}
+
+fn main() {
+    let args = Args::parse();
+    let r = match args.cmd {
+        Cmd::Types(a) => cli::types::run(a),
+        Cmd::Log(c) => cli::log::run(c),
+        Cmd::Spy(a) => cli::spy::run(a),
+        Cmd::Selftest(c) => cli::selftest::run(c),
+    };
+    if let Err(e) = r {
+        eprintln!("draco: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,212 @@
+//! `draco log record|play|info`: wrappers of lcm-logger / lcm-logplayer and a log summary.
+
+use anyhow::Context;
+use lcm::log::{LogReader, LogWriter};
+use lcmtypes::{channels::type_of_channel, type_by_fingerprint, type_by_name};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::Command;
+
+#[derive(clap::Subcommand)]
+pub enum LogCmd {
+    /// Record the bus with lcm-logger.
+    Record {
+        file: PathBuf,
+        /// Channel regex.
+        #[arg(short = 'c', long, default_value = ".*")]
+        channel: String,
+        #[arg(long)]
+        lcm_url: Option<String>,
+        /// Overwrite FILE.
+        #[arg(short, long)]
+        force: bool,
+    },
+    /// Play a log back with lcm-logplayer.
+    Play {
+        file: PathBuf,
+        #[arg(short, long, default_value_t = 1.0)]
+        speed: f64,
+        /// Channel regex to play.
+        #[arg(short = 'e', long)]
+        regexp: Option<String>,
+        #[arg(long)]
+        lcm_url: Option<String>,
+    },
+    /// Write a synthetic log: every project channel at its nominal rate, filled with the
+    /// deterministic samples of its type (a stand-in until the simulator records real runs).
+    Demo {
+        file: PathBuf,
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+    },
+    /// Per-channel message counts, rates, types and decode failures.
+    Info {
+        file: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn url(u: &Option<String>) -> String {
+    u.clone()
+        .or_else(|| std::env::var("LCM_DEFAULT_URL").ok())
+        .unwrap_or_else(|| lcm::DEFAULT_URL.to_string())
+}
+
+fn exec(c: &mut Command) -> anyhow::Result<()> {
+    let prog = c.get_program().to_string_lossy().into_owned();
+    let st = c
+        .status()
+        .with_context(|| format!("{prog} not found: install liblcm-bin"))?;
+    anyhow::ensure!(st.success(), "{prog} exited with {st}");
+    Ok(())
+}
+
+pub fn run(c: LogCmd) -> anyhow::Result<()> {
+    match c {
+        LogCmd::Record {
+            file,
+            channel,
+            lcm_url,
+            force,
+        } => {
+            let mut cmd = Command::new("lcm-logger");
+            cmd.arg(format!("--lcm-url={}", url(&lcm_url)))
+                .arg(format!("--channel={channel}"));
+            if force {
+                cmd.arg("--force");
+            }
+            exec(cmd.arg(file))
+        }
+        LogCmd::Play {
+            file,
+            speed,
+            regexp,
+            lcm_url,
+        } => {
+            let mut cmd = Command::new("lcm-logplayer");
+            cmd.arg(format!("--lcm-url={}", url(&lcm_url)))
+                .arg(format!("--speed={speed}"));
+            if let Some(r) = regexp {
+                cmd.arg(format!("--regexp={r}"));
+            }
+            exec(cmd.arg(file))
+        }
+        LogCmd::Info { file, json } => info(file, json),
+        LogCmd::Demo { file, seconds } => demo(file, seconds),
+    }
+}
+
+#[derive(Default)]
+struct ChannelStats {
+    count: u64,
+    bytes: u64,
+    first: i64,
+    last: i64,
+    decode_failures: u64,
+    types: BTreeMap<String, u64>,
+}
+
+/// Summarise a log: each message is decoded as the type its channel carries (or, on other
+/// channels, the type its fingerprint names); failures are counted, not fatal.
+pub fn info(file: PathBuf, json: bool) -> anyhow::Result<()> {
+    let reader = LogReader::open(&file).with_context(|| format!("open {}", file.display()))?;
+    let mut stats: BTreeMap<String, ChannelStats> = BTreeMap::new();
+    for ev in reader {
+        let s = stats.entry(ev.channel.clone()).or_default();
+        if s.count == 0 {
+            s.first = ev.timestamp;
+        }
+        s.count += 1;
+        s.bytes += ev.data.len() as u64;
+        s.last = ev.timestamp;
+        let fp = ev
+            .data
+            .get(..8)
+            .map(|b| u64::from_be_bytes(b.try_into().unwrap()));
+        let t = type_of_channel(&ev.channel)
+            .and_then(type_by_name)
+            .or_else(|| fp.and_then(type_by_fingerprint));
+        match t {
+            Some(t) => match (t.decode_json)(&ev.data) {
+                Ok(_) => *s.types.entry(t.name.to_string()).or_default() += 1,
+                Err(_) => s.decode_failures += 1,
+            },
+            None => {
+                *s.types
+                    .entry(format!("?? {:016x}", fp.unwrap_or(0)))
+                    .or_default() += 1
+            }
+        }
+    }
+    let rate = |s: &ChannelStats| {
+        if s.count > 1 && s.last > s.first {
+            (s.count - 1) as f64 / ((s.last - s.first) as f64 * 1e-6)
+        } else {
+            0.0
+        }
+    };
+    if json {
+        let mut m = serde_json::Map::new();
+        for (c, s) in &stats {
+            m.insert(
+                c.clone(),
+                serde_json::json!({
+                    "count": s.count, "bytes": s.bytes, "rate_hz": rate(s),
+                    "duration_s": (s.last - s.first) as f64 * 1e-6,
+                    "decode_failures": s.decode_failures, "types": s.types,
+                }),
+            );
+        }
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({"file": file, "channels": m}))?
+        );
+    } else {
+        println!("{}", file.display());
+        println!(
+            "{:<24} {:>9} {:>10} {:>8} {:>8}  types",
+            "channel", "count", "rate [Hz]", "bytes", "failed"
+        );
+        for (c, s) in &stats {
+            let types: Vec<_> = s.types.keys().cloned().collect();
+            println!(
+                "{c:<24} {:>9} {:>10.1} {:>8} {:>8}  {}",
+                s.count,
+                rate(s),
+                s.bytes,
+                s.decode_failures,
+                types.join(", ")
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Nominal period of a channel [µs] from its rate text ("1 kHz", "10 Hz"); on-demand
+/// channels get one message a second.
+fn period_us(rate: &str) -> i64 {
+    match rate {
+        "1 kHz" => 1_000,
+        "10 Hz" => 100_000,
+        _ => 1_000_000,
+    }
+}
+
+fn demo(file: PathBuf, seconds: f64) -> anyhow::Result<()> {
+    let mut w = LogWriter::create(&file)?;
+    let t0: i64 = 1_765_000_000_000_000;
+    let end = (seconds * 1e6) as i64;
+    let mut n = 0u64;
+    for t in (0..end).step_by(1000) {
+        for c in lcmtypes::channels::CHANNELS {
+            if t % period_us(c.rate) == 0 {
+                let ty = type_by_name(c.type_name).expect("channel types exist");
+                w.write(t0 + t, c.name, &(ty.sample_bytes)(n))?;
+                n += 1;
+            }
+        }
+    }
+    println!("wrote {n} messages over {seconds} s to {}", file.display());
+    Ok(())
+}

@@ -1,0 +1,119 @@
+//! Bus self-tests for the end-to-end tests: a publisher of every project type's samples, and
+//! a subscriber that checks each arrives unaltered and in order.
+
+use lcm::Lcm;
+use lcmtypes::ALL_TYPES;
+use std::cell::RefCell;
+use std::rc::Rc;
+use std::time::{Duration, Instant};
+
+#[derive(clap::Subcommand)]
+pub enum SelftestCmd {
+    /// Publish COUNT samples (seeds 0..COUNT) of every draco type on TEST_<type>.
+    BusPub {
+        #[arg(long, default_value_t = 10_000)]
+        count: u64,
+        /// Messages per second over all channels.
+        #[arg(long, default_value_t = 20_000.0)]
+        rate: f64,
+        #[arg(long)]
+        lcm_url: Option<String>,
+    },
+    /// Receive COUNT samples of every type and compare each with the expected bytes.
+    BusSub {
+        #[arg(long, default_value_t = 10_000)]
+        count: u64,
+        #[arg(long, default_value_t = 120.0)]
+        timeout_s: f64,
+        #[arg(long)]
+        lcm_url: Option<String>,
+    },
+}
+
+fn project_types() -> Vec<&'static lcmtypes::TypeInfo> {
+    ALL_TYPES
+        .iter()
+        .filter(|t| t.name.starts_with("draco."))
+        .collect()
+}
+
+fn channel(t: &lcmtypes::TypeInfo) -> String {
+    format!(
+        "TEST_{}",
+        t.name.trim_start_matches("draco.").to_uppercase()
+    )
+}
+
+pub fn run(c: SelftestCmd) -> anyhow::Result<()> {
+    match c {
+        SelftestCmd::BusPub {
+            count,
+            rate,
+            lcm_url,
+        } => {
+            let mut lcm = Lcm::new(lcm_url.as_deref())?;
+            let types = project_types();
+            let chans: Vec<String> = types.iter().map(|t| channel(t)).collect();
+            let start = Instant::now();
+            let mut sent = 0u64;
+            for seed in 0..count {
+                for (t, ch) in types.iter().zip(&chans) {
+                    lcm.publish_raw(ch, &(t.sample_bytes)(seed))?;
+                    sent += 1;
+                    let due = start + Duration::from_secs_f64(sent as f64 / rate);
+                    if let Some(d) = due.checked_duration_since(Instant::now()) {
+                        std::thread::sleep(d);
+                    }
+                }
+            }
+            println!(
+                "published {sent} messages in {:.2} s",
+                start.elapsed().as_secs_f64()
+            );
+            Ok(())
+        }
+        SelftestCmd::BusSub {
+            count,
+            timeout_s,
+            lcm_url,
+        } => {
+            let mut lcm = Lcm::new(lcm_url.as_deref())?;
+            let types = project_types();
+            let next: Rc<RefCell<Vec<u64>>> = Rc::new(RefCell::new(vec![0; types.len()]));
+            let bad: Rc<RefCell<Vec<String>>> = Rc::default();
+            for (i, t) in types.iter().enumerate() {
+                let (next, bad, t) = (next.clone(), bad.clone(), *t);
+                lcm.subscribe_raw(&channel(t), 100_000, move |info, data| {
+                    let mut n = next.borrow_mut();
+                    if data != (t.sample_bytes)(n[i]).as_slice() {
+                        bad.borrow_mut().push(format!(
+                            "{} message {} altered or out of order",
+                            info.channel, n[i]
+                        ));
+                    }
+                    n[i] += 1;
+                    true
+                })?;
+            }
+            println!("READY");
+            let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
+            while next.borrow().iter().any(|&n| n < count) && Instant::now() < deadline {
+                lcm.handle_timeout(100)?;
+            }
+            let n = next.borrow();
+            for (t, k) in types.iter().zip(n.iter()) {
+                println!("{} {k}", channel(t));
+            }
+            let bad = bad.borrow();
+            anyhow::ensure!(
+                bad.is_empty(),
+                "{} bad messages, first: {}",
+                bad.len(),
+                bad[0]
+            );
+            anyhow::ensure!(n.iter().all(|&k| k == count), "messages lost");
+            println!("OK {} messages", n.iter().sum::<u64>());
+            Ok(())
+        }
+    }
+}

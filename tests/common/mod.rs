@@ -1,0 +1,68 @@
+//! Helpers for the end-to-end tests.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Root of the workspace.
+pub fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The `draco` binary under test.
+pub fn draco() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_draco"))
+}
+
+/// A fresh scratch directory.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The Python of the test venv (`DRACO_PYTHON`, else `<workspace>/.venv/bin/python`).
+pub fn python() -> PathBuf {
+    if let Ok(p) = std::env::var("DRACO_PYTHON") {
+        return PathBuf::from(p);
+    }
+    let p = root().join(".venv/bin/python");
+    assert!(
+        p.exists(),
+        "test venv missing at {}: run scripts/setup.sh",
+        p.display()
+    );
+    p
+}
+
+/// Run the named test of this binary again inside a private network namespace
+/// (`unshare -n`, loopback up, multicast routed to it), so UDP multicast never leaves the
+/// machine. Returns true in the parent (which has asserted the child passed); false inside
+/// the namespace, where the caller does the real work.
+pub fn in_private_netns(test_name: &str) -> bool {
+    if std::env::var_os("DRACO_IN_NETNS").is_some() {
+        return false;
+    }
+    let exe = std::env::current_exe().unwrap();
+    let script = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$0\" \"$@\"";
+    let out = Command::new("unshare")
+        .args(["-n", "sh", "-c", script])
+        .arg(&exe)
+        .args(["--exact", test_name, "--nocapture", "--test-threads=1"])
+        .env("DRACO_IN_NETNS", "1")
+        .output()
+        .expect("unshare (util-linux) and ip (iproute2) are needed; run as root");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    println!("{text}");
+    assert!(out.status.success(), "test in private netns failed");
+    assert!(
+        text.contains("1 passed"),
+        "the test did not run inside the namespace"
+    );
+    true
+}

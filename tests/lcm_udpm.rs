@@ -1,0 +1,186 @@
+//! Multi-process LCM over UDP multicast, inside a private network namespace: our publisher
+//! and our subscriber (separate processes) exchange 10,000 messages of every project type with
+//! none lost or altered; Debian's real `lcm-logger` records the bus and our reader reads the
+//! log back identically; a Python subscriber (PyPI `lcm` 1.5.3 + `lcm-gen -p` classes)
+//! decodes the messages live.
+
+mod common;
+use common::*;
+use lcm::log::LogReader;
+use lcmtypes::ALL_TYPES;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+
+const URL: &str = "udpm://239.255.76.67:7667?ttl=0";
+const COUNT: u64 = 10_000;
+
+fn wait_ready(child: &mut Child) -> BufReader<std::process::ChildStdout> {
+    let mut r = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    loop {
+        line.clear();
+        assert!(
+            r.read_line(&mut line).unwrap() > 0,
+            "subscriber exited before READY"
+        );
+        if line.trim() == "READY" {
+            return r;
+        }
+    }
+}
+
+#[test]
+fn udpm_between_processes_logger_and_python() {
+    if in_private_netns("udpm_between_processes_logger_and_python") {
+        return;
+    }
+    let dir = scratch("udpm");
+    let gen = dir.join("py");
+    std::fs::create_dir_all(&gen).unwrap();
+    let lcm_files: Vec<_> = std::fs::read_dir(root().join("lcmtypes/lcm/draco"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert!(Command::new("lcm-gen")
+        .arg("-p")
+        .arg("--ppath")
+        .arg(&gen)
+        .args(&lcm_files)
+        .status()
+        .unwrap()
+        .success());
+
+    let log = dir.join("bus.lcmlog");
+    // The recorder asks for a larger socket buffer (SO_RCVBUF, capped by net.core.rmem_max),
+    // as one does for recording 10 kHz of traffic; same group, port and ttl=0 as everyone.
+    let mut logger = Command::new("lcm-logger")
+        .args([
+            &format!("--lcm-url={URL}&recv_buf_size=4194304"),
+            "--channel=TEST_.*",
+            "-f",
+            "-q",
+        ])
+        .arg(&log)
+        .spawn()
+        .expect("lcm-logger (liblcm-bin)");
+    let mut sub = draco()
+        .args([
+            "selftest",
+            "bus-sub",
+            "--count",
+            &COUNT.to_string(),
+            "--lcm-url",
+            URL,
+        ])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let sub_out = wait_ready(&mut sub);
+    std::thread::sleep(std::time::Duration::from_millis(500)); // lcm-logger's subscription
+
+    let publ = draco()
+        .args([
+            "selftest",
+            "bus-pub",
+            "--count",
+            &COUNT.to_string(),
+            "--rate",
+            "5000",
+            "--lcm-url",
+            URL,
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        publ.status.success(),
+        "{}",
+        String::from_utf8_lossy(&publ.stderr)
+    );
+
+    let sub_text: String = sub_out.lines().map(|l| l.unwrap() + "\n").collect();
+    let sub_ok = sub.wait().unwrap().success();
+    println!("subscriber:\n{sub_text}");
+    assert!(sub_ok, "our subscriber saw loss or alteration");
+
+    let draco_types = ALL_TYPES
+        .iter()
+        .filter(|t| t.name.starts_with("draco."))
+        .count();
+
+    std::thread::sleep(std::time::Duration::from_millis(300)); // logger flush interval
+                                                               // SAFETY: plain kill(2) of our own child.
+    unsafe { libc_kill(logger.id() as i32, 2) };
+    logger.wait().unwrap();
+
+    // Our reader reads the real logger's file back: every message, in order, byte-exact.
+    let mut next = std::collections::HashMap::<String, u64>::new();
+    let mut total = 0;
+    for ev in LogReader::open(&log).unwrap() {
+        let t = ALL_TYPES
+            .iter()
+            .find(|t| {
+                format!(
+                    "TEST_{}",
+                    t.name.trim_start_matches("draco.").to_uppercase()
+                ) == ev.channel
+            })
+            .unwrap_or_else(|| panic!("unexpected channel {}", ev.channel));
+        let k = next.entry(ev.channel.clone()).or_default();
+        if ev.data != (t.sample_bytes)(*k) {
+            let found = (*k..COUNT).find(|&j| (t.sample_bytes)(j) == ev.data);
+            panic!(
+                "{}: expected sample {k}, found sample {found:?} (log event {total})",
+                ev.channel
+            );
+        }
+        assert_eq!(ev.event_number, total);
+        *k += 1;
+        total += 1;
+    }
+    assert_eq!(next.len(), draco_types);
+    assert!(
+        next.values().all(|&n| n == COUNT),
+        "logger missed messages: {next:?}"
+    );
+
+    // Phase 2, on its own so the interpreter does not starve the others of CPU: a Python
+    // subscriber decodes our messages live, each re-encoding to the bytes we sent.
+    let mut py = Command::new(python())
+        .arg(root().join("tests/python/lcm_live_sub.py"))
+        .args([gen.to_str().unwrap(), URL, "2"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let py_out = wait_ready(&mut py);
+    let publ = draco()
+        .args([
+            "selftest",
+            "bus-pub",
+            "--count",
+            "1000",
+            "--rate",
+            "5000",
+            "--lcm-url",
+            URL,
+        ])
+        .output()
+        .unwrap();
+    assert!(publ.status.success());
+    let py_text: String = py_out.lines().map(|l| l.unwrap() + "\n").collect();
+    let py_ok = py.wait().unwrap().success();
+    println!("python: {py_text}");
+    assert!(py_ok, "python subscriber failed");
+    let summary: serde_json::Value = serde_json::from_str(py_text.trim()).unwrap();
+    let counts = summary["counts"].as_object().unwrap();
+    assert_eq!(counts.len(), draco_types, "python saw every type");
+    let received: u64 = counts.values().map(|v| v.as_u64().unwrap()).sum();
+    assert!(
+        received >= 1000 * draco_types as u64 * 9 / 10,
+        "python received only {received}"
+    );
+}
+
+unsafe extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
