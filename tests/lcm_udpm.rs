@@ -114,8 +114,7 @@ fn udpm_between_processes_logger_and_python() {
 
     // Our reader reads the real logger's file back: every message, in order, byte-exact.
     let mut next = std::collections::HashMap::<String, u64>::new();
-    let mut total = 0;
-    for ev in LogReader::open(&log).unwrap() {
+    for (total, ev) in LogReader::open(&log).unwrap().enumerate() {
         let t = ALL_TYPES
             .iter()
             .find(|t| {
@@ -133,9 +132,8 @@ fn udpm_between_processes_logger_and_python() {
                 ev.channel
             );
         }
-        assert_eq!(ev.event_number, total);
+        assert_eq!(ev.event_number, total as i64);
         *k += 1;
-        total += 1;
     }
     assert_eq!(next.len(), draco_types);
     assert!(

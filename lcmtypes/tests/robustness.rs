@@ -25,7 +25,7 @@ fn million_mutations_never_panic() {
             mutate(&mut buf, &mut rng);
         }
         // Decode as its own type (most informative), sometimes as a random other type.
-        let t = if rng.next_u64() % 8 == 0 {
+        let t = if rng.next_u64().is_multiple_of(8) {
             // Another type's decoder sees a foreign fingerprint first; splice its own in.
             let o = &ALL_TYPES[(rng.next_u64() % ALL_TYPES.len() as u64) as usize];
             if buf.len() >= 8 {

@@ -13,7 +13,7 @@ pub fn hex(b: &[u8]) -> String {
 /// Bytes of a hex string.
 pub fn unhex(s: &str) -> anyhow::Result<Vec<u8>> {
     let s = s.trim();
-    anyhow::ensure!(s.len() % 2 == 0, "odd-length hex");
+    anyhow::ensure!(s.len().is_multiple_of(2), "odd-length hex");
     (0..s.len())
         .step_by(2)
         .map(|i| Ok(u8::from_str_radix(&s[i..i + 2], 16)?))

@@ -503,6 +503,7 @@ pub fn emit_rust(schema: &Schema) -> String {
                 "/// LCM package `{}`.",
                 path[..=open.len()].join(".")
             ));
+            ctx.line("#[allow(clippy::all)]");
             ctx.line(&format!("pub mod {} {{", ident(p)));
             ctx.depth += 1;
             open.push(p.clone());
