@@ -71,17 +71,11 @@ fn default_from(m: &Member, k: usize) -> String {
     e
 }
 
+/// Suffix of the codec's `put_*`/`get_*` methods: the Rust type name, `string` for strings.
 fn prim_fn(p: Prim) -> &'static str {
     match p {
-        Prim::Int8 => "i8",
-        Prim::Int16 => "i16",
-        Prim::Int32 => "i32",
-        Prim::Int64 => "i64",
-        Prim::Byte => "u8",
-        Prim::Float => "f32",
-        Prim::Double => "f64",
         Prim::String => "string",
-        Prim::Boolean => "bool",
+        p => p.rust_name(),
     }
 }
 
