@@ -29,6 +29,28 @@ fn wait_ready(child: &mut Child) -> BufReader<std::process::ChildStdout> {
     }
 }
 
+/// Publish `count` samples of every type at 5,000 messages/s with our publisher process.
+fn publish(count: u64) {
+    let out = draco()
+        .args([
+            "selftest",
+            "bus-pub",
+            "--count",
+            &count.to_string(),
+            "--rate",
+            "5000",
+            "--lcm-url",
+            URL,
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Read the rest of a child's output, wait for it and assert it succeeded.
 fn finish(mut child: Child, out: BufReader<std::process::ChildStdout>, what: &str) -> String {
     let text: String = out.lines().map(|l| l.unwrap() + "\n").collect();
@@ -87,24 +109,7 @@ fn udpm_between_processes_logger_and_python() {
     let sub_out = wait_ready(&mut sub);
     std::thread::sleep(std::time::Duration::from_millis(500)); // lcm-logger's subscription
 
-    let publ = draco()
-        .args([
-            "selftest",
-            "bus-pub",
-            "--count",
-            &COUNT.to_string(),
-            "--rate",
-            "5000",
-            "--lcm-url",
-            URL,
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        publ.status.success(),
-        "{}",
-        String::from_utf8_lossy(&publ.stderr)
-    );
+    publish(COUNT);
 
     finish(sub, sub_out, "our subscriber saw loss or alteration");
 
@@ -168,20 +173,7 @@ fn udpm_between_processes_logger_and_python() {
         .spawn()
         .unwrap();
     let py_out = wait_ready(&mut py);
-    let publ = draco()
-        .args([
-            "selftest",
-            "bus-pub",
-            "--count",
-            "1000",
-            "--rate",
-            "5000",
-            "--lcm-url",
-            URL,
-        ])
-        .output()
-        .unwrap();
-    assert!(publ.status.success());
+    publish(1000);
     let py_text = finish(py, py_out, "python subscriber failed");
     let summary: serde_json::Value = serde_json::from_str(py_text.trim()).unwrap();
     let counts = summary["counts"].as_object().unwrap();
