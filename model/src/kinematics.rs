@@ -3,7 +3,7 @@
 //! `getFrameJacobian`, `getFrameClassicalAcceleration`).
 
 use crate::data::Data;
-use crate::model::{BaseKind, Model};
+use crate::model::{AxisKind, BaseKind, Model};
 use crate::spatial::{Motion, Se3};
 use nalgebra::{Matrix3, Matrix6xX, Quaternion, UnitQuaternion, Vector3};
 
@@ -55,8 +55,22 @@ pub(crate) fn joint_placement(model: &Model, k: usize, q: &[f64]) -> Se3 {
         };
     }
     let b = &model.bodies[k];
-    let r = axis_rotation(&b.axis, q[model.idx_q(k)]);
-    Se3::new(b.placement.rotation * r, b.placement.translation)
+    let p = &b.placement.rotation;
+    let theta = q[model.idx_q(k)];
+    // P R(axis, θ), with the product written out for axes along a basis vector
+    let rotation = match b.axis_kind {
+        AxisKind::Basis(i, sign) => {
+            let (s, c) = (sign * theta).sin_cos();
+            let (a, bb) = ((i + 1) % 3, (i + 2) % 3);
+            let (pa, pb) = (p.column(a), p.column(bb));
+            let mut r = *p;
+            r.set_column(a, &(pa * c + pb * s));
+            r.set_column(bb, &(pb * c - pa * s));
+            r
+        }
+        AxisKind::General => p * axis_rotation(&b.axis, theta),
+    };
+    Se3::new(rotation, b.placement.translation)
 }
 
 /// Body placements `li_m_i` and `o_m_i` at configuration `q` (Featherstone 2008 §4.1).
@@ -139,18 +153,14 @@ pub(crate) fn fill_world_jacobian(model: &Model, data: &mut Data) {
 
 #[inline]
 pub(crate) fn set_col(j: &mut Matrix6xX<f64>, c: usize, m: &Motion) {
-    let mut col = j.column_mut(c);
-    col[0] = m.linear.x;
-    col[1] = m.linear.y;
-    col[2] = m.linear.z;
-    col[3] = m.angular.x;
-    col[4] = m.angular.y;
-    col[5] = m.angular.z;
+    let col: &mut [f64; 6] = (&mut j.as_mut_slice()[6 * c..6 * c + 6]).try_into().expect("6 rows");
+    col[..3].copy_from_slice(m.linear.as_slice());
+    col[3..].copy_from_slice(m.angular.as_slice());
 }
 
 #[inline]
 pub(crate) fn get_col(j: &Matrix6xX<f64>, c: usize) -> Motion {
-    let col = j.column(c);
+    let col: &[f64; 6] = (&j.as_slice()[6 * c..6 * c + 6]).try_into().expect("6 rows");
     Motion::new(Vector3::new(col[0], col[1], col[2]), Vector3::new(col[3], col[4], col[5]))
 }
 
@@ -169,7 +179,7 @@ pub fn for_each_support_dof(model: &Model, body: usize, mut f: impl FnMut(usize)
 /// [`compute_joint_jacobians`] first). Columns of dofs that do not move the frame are zero.
 pub fn frame_jacobian(model: &Model, data: &Data, frame: usize, rf: ReferenceFrame, out: &mut Matrix6xX<f64>) {
     assert_eq!(out.ncols(), model.nv);
-    out.fill(0.0);
+    out.as_mut_slice().fill(0.0);
     let o_m_f = frame_placement(model, data, frame);
     let p = o_m_f.translation;
     let rt = o_m_f.rotation.transpose();

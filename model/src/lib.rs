@@ -28,7 +28,7 @@ pub use kinematics::{
     frame_jacobian, frame_placement, frame_velocity, update_frame_placements, ReferenceFrame,
 };
 pub use liegroup::{difference, integrate};
-pub use model::{BaseKind, Body, Frame, JointLimits, Model, ModelError};
+pub use model::{AxisKind, BaseKind, Body, Frame, JointLimits, Model, ModelError};
 pub use spatial::{Force, Inertia, Motion, Se3};
 
 /// Path of the project's DRACO 3 URDF (`robots/draco3/draco3.urdf`).

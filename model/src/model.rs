@@ -40,8 +40,32 @@ pub struct Body {
     pub placement: Se3,
     /// Unit joint axis in the body frame (zero for the root).
     pub axis: Vector3<f64>,
+    /// The axis as a signed basis vector when it is one (for a cheaper joint transform).
+    pub axis_kind: AxisKind,
     /// Inertia of the body and every link fixed to it, in the body frame.
     pub inertia: Inertia,
+}
+
+/// Shape of a joint axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AxisKind {
+    /// `sign * e_i` for basis index `i`.
+    Basis(usize, f64),
+    /// Any other unit axis.
+    General,
+}
+
+impl AxisKind {
+    /// Classifies a unit axis.
+    pub fn of(axis: &Vector3<f64>) -> AxisKind {
+        for i in 0..3 {
+            let others = (0..3).filter(|&j| j != i).all(|j| axis[j] == 0.0);
+            if others && axis[i].abs() == 1.0 {
+                return AxisKind::Basis(i, axis[i]);
+            }
+        }
+        AxisKind::General
+    }
 }
 
 /// A named frame rigidly attached to a body: every URDF link has one.
@@ -124,6 +148,7 @@ impl Model {
             parent: None,
             placement: Se3::identity(),
             axis: Vector3::zeros(),
+            axis_kind: AxisKind::General,
             inertia: Inertia::zero(),
         }];
         let mut frames = vec![Frame { name: root.name.clone(), body: 0, placement: Se3::identity() }];
@@ -158,6 +183,7 @@ impl Model {
                             parent: Some(pbody),
                             placement: at_parent,
                             axis: a / n,
+                            axis_kind: AxisKind::of(&(a / n)),
                             inertia: Inertia::zero(),
                         });
                         link_at.insert(j.child.link.clone(), (k, Se3::identity()));
