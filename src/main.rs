@@ -22,6 +22,9 @@ enum Cmd {
     Log(cli::log::LogCmd),
     /// Start lcm-spy with the project's types (or check the types jar with --check).
     Spy(cli::spy::SpyArgs),
+    /// Rigid-body quantities of the robot model (eval, info).
+    #[command(subcommand)]
+    Model(cli::model::ModelCmd),
     /// Bus self-tests used by the end-to-end tests (publisher and checking subscriber).
     #[command(subcommand, hide = true)]
     Selftest(cli::selftest::SelftestCmd),
@@ -33,6 +36,7 @@ fn main() {
         Cmd::Types(a) => cli::types::run(a),
         Cmd::Log(c) => cli::log::run(c),
         Cmd::Spy(a) => cli::spy::run(a),
+        Cmd::Model(c) => cli::model::run(c),
         Cmd::Selftest(c) => cli::selftest::run(c),
     };
     if let Err(e) = r {

@@ -1,6 +1,7 @@
 //! Subcommands of the `draco` CLI.
 
 pub mod log;
+pub mod model;
 pub mod selftest;
 pub mod spy;
 pub mod types;
