@@ -25,6 +25,8 @@ enum Cmd {
     /// Rigid-body quantities of the robot model (eval, info).
     #[command(subcommand)]
     Model(cli::model::ModelCmd),
+    /// Centroidal Inertia Isotropy study: DRACO 3 as built vs a collocated knee.
+    Cii(cli::cii::CiiArgs),
     /// Bus self-tests used by the end-to-end tests (publisher and checking subscriber).
     #[command(subcommand, hide = true)]
     Selftest(cli::selftest::SelftestCmd),
@@ -37,6 +39,7 @@ fn main() {
         Cmd::Log(c) => cli::log::run(c),
         Cmd::Spy(a) => cli::spy::run(a),
         Cmd::Model(c) => cli::model::run(c),
+        Cmd::Cii(a) => cli::cii::run(a),
         Cmd::Selftest(c) => cli::selftest::run(c),
     };
     if let Err(e) = r {

@@ -11,10 +11,16 @@ fn check(fixed: bool, seed: u64) {
     // a deterministic state inside the joint limits
     let mut s = seed;
     let mut next = move || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (s >> 11) as f64 / (1u64 << 53) as f64
     };
-    let mut q: Vec<f64> = if fixed { vec![] } else { vec![0.3, -0.2, 0.9, 0.1, -0.2, 0.3] };
+    let mut q: Vec<f64> = if fixed {
+        vec![]
+    } else {
+        vec![0.3, -0.2, 0.9, 0.1, -0.2, 0.3]
+    };
     if !fixed {
         let n = (q[3] * q[3] + q[4] * q[4] + q[5] * q[5] + 0.81f64).sqrt();
         q[3] /= n;
@@ -28,7 +34,12 @@ fn check(fixed: bool, seed: u64) {
     }
     let nv = if fixed { 27 } else { 33 };
     let v: Vec<f64> = (0..nv).map(|_| 2.0 * next() - 1.0).collect();
-    let join = |x: &[f64]| x.iter().map(|x| format!("{x:.17}")).collect::<Vec<_>>().join(",");
+    let join = |x: &[f64]| {
+        x.iter()
+            .map(|x| format!("{x:.17}"))
+            .collect::<Vec<_>>()
+            .join(",")
+    };
     let (qs, vs) = (join(&q), join(&v));
     let (qa, va) = (format!("--q={qs}"), format!("--v={vs}"));
     let mut args = vec!["model", "eval", "--json", &qa, &va];
@@ -36,7 +47,11 @@ fn check(fixed: bool, seed: u64) {
         args.push("--fixed-base");
     }
     let out = draco().args(&args).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let urdf = root().join("robots/draco3/draco3.urdf");
     let mut py = std::process::Command::new(python())
         .arg(root().join("tests/python/model_eval_check.py"))
@@ -52,7 +67,10 @@ fn check(fixed: bool, seed: u64) {
     py.stdin.take().unwrap().write_all(&out.stdout).unwrap();
     let res = py.wait_with_output().unwrap();
     println!("{}", String::from_utf8_lossy(&res.stdout));
-    assert!(res.status.success(), "draco model eval differs from Pinocchio");
+    assert!(
+        res.status.success(),
+        "draco model eval differs from Pinocchio"
+    );
 }
 
 #[test]
@@ -67,7 +85,10 @@ fn eval_json_matches_pinocchio_fixed() {
 
 #[test]
 fn eval_rejects_bad_input() {
-    let out = draco().args(["model", "eval", "--q", "1,2,3"]).output().unwrap();
+    let out = draco()
+        .args(["model", "eval", "--q", "1,2,3"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("nq = 34"));
     let mut q = vec!["0"; 34];

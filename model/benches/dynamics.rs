@@ -23,7 +23,10 @@ fn best_ns(iters: usize, mut f: impl FnMut(usize)) -> f64 {
 struct Lcg(u64);
 impl Lcg {
     fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
 }
@@ -31,11 +34,17 @@ impl Lcg {
 fn peer(urdf: &Path, iters: usize) -> Result<serde_json::Value, String> {
     let here = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench");
     let exe = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pin_timing");
-    let src_time = std::fs::metadata(here.join("pin_timing.cpp")).and_then(|m| m.modified()).ok();
+    let src_time = std::fs::metadata(here.join("pin_timing.cpp"))
+        .and_then(|m| m.modified())
+        .ok();
     let exe_time = std::fs::metadata(&exe).and_then(|m| m.modified()).ok();
     if exe_time.is_none() || src_time > exe_time || !exe.with_extension("model.bin").exists() {
         eprintln!("building the Pinocchio C++ peer (about a minute)...");
-        let st = Command::new(here.join("build_pin_timing.sh")).arg(&exe).arg(urdf).status().map_err(|e| e.to_string())?;
+        let st = Command::new(here.join("build_pin_timing.sh"))
+            .arg(&exe)
+            .arg(urdf)
+            .status()
+            .map_err(|e| e.to_string())?;
         if !st.success() {
             return Err("build_pin_timing.sh failed".into());
         }
@@ -79,7 +88,9 @@ fn main() {
     }
     let mut j = nalgebra::Matrix6xX::zeros(m.nv);
     let mut sink = 0.0;
-    let crba_ns = best_ns(iters, |i| sink += crba(&m, &mut d, &states[i & 15].0)[(0, 0)]);
+    let crba_ns = best_ns(iters, |i| {
+        sink += crba(&m, &mut d, &states[i & 15].0)[(0, 0)]
+    });
     let rnea_ns = best_ns(iters, |i| {
         let (q, v, a) = &states[i & 15];
         sink += rnea(&m, &mut d, q, v, a)[0];
@@ -102,11 +113,23 @@ fn main() {
         sink += d.m[(0, 0)];
     });
     std::hint::black_box(sink);
-    let ours = [("crba", crba_ns), ("rnea", rnea_ns), ("frame_jacobians", jac_ns), ("ccrba", ccrba_ns)];
-    println!("DRACO 3, nv = {}, {} frames; ns per call, best of 7 x {iters}", m.nv, m.frames.len());
+    let ours = [
+        ("crba", crba_ns),
+        ("rnea", rnea_ns),
+        ("frame_jacobians", jac_ns),
+        ("ccrba", ccrba_ns),
+    ];
+    println!(
+        "DRACO 3, nv = {}, {} frames; ns per call, best of 7 x {iters}",
+        m.nv,
+        m.frames.len()
+    );
     match peer(&draco3_urdf_path(), iters) {
         Ok(p) => {
-            println!("{:<18} {:>10} {:>14} {:>8}", "algorithm", "ours", "Pinocchio C++", "ratio");
+            println!(
+                "{:<18} {:>10} {:>14} {:>8}",
+                "algorithm", "ours", "Pinocchio C++", "ratio"
+            );
             for (name, t) in ours {
                 let pt = p[format!("{name}_ns")].as_f64().unwrap();
                 println!("{name:<18} {t:>10.1} {pt:>14.1} {:>8.2}", t / pt);
@@ -119,5 +142,8 @@ fn main() {
             }
         }
     }
-    println!("{:<18} {all_ns:>10.1}   (compute_all_terms: everything one WBC tick needs)", "all_terms");
+    println!(
+        "{:<18} {all_ns:>10.1}   (compute_all_terms: everything one WBC tick needs)",
+        "all_terms"
+    );
 }

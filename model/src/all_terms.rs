@@ -1,6 +1,8 @@
 //! Everything a whole-body controller needs per tick, in one call (Pinocchio `computeAllTerms`).
 
-use crate::centroidal::{ccrba_from_jacobian, com_from_state, dhg_from_state, jcom_from_placements};
+use crate::centroidal::{
+    ccrba_from_jacobian, com_from_state, dhg_from_state, jcom_from_placements,
+};
 use crate::data::Data;
 use crate::dynamics::{crba_from_placements, generalized_gravity, nonlinear_effects};
 use crate::kinematics::{fill_world_jacobian, forward_kinematics_vel, update_frame_placements};

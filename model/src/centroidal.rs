@@ -34,7 +34,11 @@ pub(crate) fn com_from_state(model: &Model, data: &mut Data) {
 
 /// CoM Jacobian `data.j_com` (3 x nv, `ċ = J_com v`) and `data.com` (Pinocchio
 /// `jacobianCenterOfMass`): column of joint k is `a_k x (Σ_subtree m c - m_subtree p_k) / m`.
-pub fn jacobian_center_of_mass<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> &'a nalgebra::Matrix3xX<f64> {
+pub fn jacobian_center_of_mass<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+) -> &'a nalgebra::Matrix3xX<f64> {
     forward_kinematics(model, data, q);
     jcom_from_placements(model, data);
     &data.j_com
@@ -64,7 +68,9 @@ pub(crate) fn jcom_from_placements(model: &Model, data: &mut Data) {
     if model.base == BaseKind::Floating {
         let o = &data.o_m_i[0];
         let ang = -skew(&(data.com - o.translation)) * o.rotation;
-        data.j_com.fixed_view_mut::<3, 3>(0, 0).copy_from(&o.rotation);
+        data.j_com
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&o.rotation);
         data.j_com.fixed_view_mut::<3, 3>(0, 3).copy_from(&ang);
     }
 }
@@ -72,7 +78,12 @@ pub(crate) fn jcom_from_placements(model: &Model, data: &mut Data) {
 /// Centroidal composite rigid-body algorithm: `data.ag = A_G(q)`, `data.hg = A_G v`,
 /// `data.ig` (composite inertia about the CoM, world-aligned) and `data.com`; also fills
 /// `data.j` (Orin et al. 2013 eq. 20; Pinocchio `ccrba`).
-pub fn ccrba<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f64]) -> &'a nalgebra::Matrix6xX<f64> {
+pub fn ccrba<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> &'a nalgebra::Matrix6xX<f64> {
     forward_kinematics(model, data, q);
     fill_world_jacobian(model, data);
     ccrba_from_jacobian(model, data, v);
@@ -92,16 +103,21 @@ pub(crate) fn ccrba_from_jacobian(model: &Model, data: &mut Data, v: &[f64]) {
     let total = data.oycrb[0];
     let com = total.lever;
     data.com = com;
-    data.ig = Inertia { mass: total.mass, lever: Vector3::zeros(), rotational: total.rotational };
-    let column = |c: usize, y: &Inertia, ag: &mut nalgebra::Matrix6xX<f64>, j: &nalgebra::Matrix6xX<f64>| {
-        let f = y.mul_motion(&get_col(j, c));
-        let n = f.angular - com.cross(&f.linear);
-        let mut col = ag.column_mut(c);
-        for r in 0..3 {
-            col[r] = f.linear[r];
-            col[3 + r] = n[r];
-        }
+    data.ig = Inertia {
+        mass: total.mass,
+        lever: Vector3::zeros(),
+        rotational: total.rotational,
     };
+    let column =
+        |c: usize, y: &Inertia, ag: &mut nalgebra::Matrix6xX<f64>, j: &nalgebra::Matrix6xX<f64>| {
+            let f = y.mul_motion(&get_col(j, c));
+            let n = f.angular - com.cross(&f.linear);
+            let mut col = ag.column_mut(c);
+            for r in 0..3 {
+                col[r] = f.linear[r];
+                col[3 + r] = n[r];
+            }
+        };
     if model.base == BaseKind::Floating {
         for c in 0..6 {
             column(c, &total, &mut data.ag, &data.j);
@@ -115,7 +131,10 @@ pub(crate) fn ccrba_from_jacobian(model: &Model, data: &mut Data, v: &[f64]) {
     for (c, vc) in v.iter().enumerate() {
         h += data.ag.column(c) * *vc;
     }
-    data.hg = Force { linear: Vector3::new(h[0], h[1], h[2]), angular: Vector3::new(h[3], h[4], h[5]) };
+    data.hg = Force {
+        linear: Vector3::new(h[0], h[1], h[2]),
+        angular: Vector3::new(h[3], h[4], h[5]),
+    };
 }
 
 /// `data.dhg = Ȧ_G(q, v) v`: the rate of centroidal momentum at `q̈ = 0`, linear then angular
@@ -140,5 +159,8 @@ pub(crate) fn dhg_from_state(model: &Model, data: &mut Data) {
         mass += y.mass;
     }
     let com = mc / mass;
-    data.dhg = Force { linear: sum.linear, angular: sum.angular - com.cross(&sum.linear) };
+    data.dhg = Force {
+        linear: sum.linear,
+        angular: sum.angular - com.cross(&sum.linear),
+    };
 }

@@ -8,21 +8,36 @@ use crate::spatial::{Force, Motion};
 use nalgebra::Vector3;
 
 /// RNEA: `data.tau = M(q) a + b(q, v) + g(q)` (Featherstone 2008 Table 5.1).
-pub fn rnea<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f64], a: &[f64]) -> &'a nalgebra::DVector<f64> {
+pub fn rnea<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+) -> &'a nalgebra::DVector<f64> {
     assert_eq!(a.len(), model.nv);
     newton_euler(model, data, q, Some(v), Some(a));
     &data.tau
 }
 
 /// Nonlinear effects `data.nle = b(q, v) + g(q)` (RNEA with `q̈ = 0`).
-pub fn nonlinear_effects<'a>(model: &Model, data: &'a mut Data, q: &[f64], v: &[f64]) -> &'a nalgebra::DVector<f64> {
+pub fn nonlinear_effects<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> &'a nalgebra::DVector<f64> {
     newton_euler(model, data, q, Some(v), None);
     data.nle.copy_from(&data.tau);
     &data.nle
 }
 
 /// Generalized gravity `data.g = g(q)` (RNEA with `v = 0`, `q̈ = 0`).
-pub fn generalized_gravity<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> &'a nalgebra::DVector<f64> {
+pub fn generalized_gravity<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+) -> &'a nalgebra::DVector<f64> {
     newton_euler(model, data, q, None, None);
     data.g.copy_from(&data.tau);
     &data.g
@@ -42,7 +57,10 @@ fn newton_euler(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a:
         let (vk, ak) = match body.parent {
             None => {
                 let six = |x: Option<&[f64]>| match (x, floating) {
-                    (Some(x), true) => Motion::new(Vector3::new(x[0], x[1], x[2]), Vector3::new(x[3], x[4], x[5])),
+                    (Some(x), true) => Motion::new(
+                        Vector3::new(x[0], x[1], x[2]),
+                        Vector3::new(x[3], x[4], x[5]),
+                    ),
                     _ => Motion::zero(),
                 };
                 // gravity as a fictitious upward acceleration of the world

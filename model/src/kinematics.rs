@@ -42,7 +42,10 @@ pub fn axis_rotation(axis: &Vector3<f64>, theta: f64) -> Matrix3<f64> {
 #[inline]
 pub fn base_placement(q: &[f64]) -> Se3 {
     let quat = UnitQuaternion::new_unchecked(Quaternion::new(q[6], q[3], q[4], q[5]));
-    Se3::new(*quat.to_rotation_matrix().matrix(), Vector3::new(q[0], q[1], q[2]))
+    Se3::new(
+        *quat.to_rotation_matrix().matrix(),
+        Vector3::new(q[0], q[1], q[2]),
+    )
 }
 
 /// `parent_M_k(q)` for body `k`.
@@ -75,7 +78,13 @@ pub(crate) fn joint_placement(model: &Model, k: usize, q: &[f64]) -> Se3 {
 
 /// Body placements `li_m_i` and `o_m_i` at configuration `q` (Featherstone 2008 §4.1).
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
-    assert_eq!(q.len(), model.nq, "q has {} entries, the model nq = {}", q.len(), model.nq);
+    assert_eq!(
+        q.len(),
+        model.nq,
+        "q has {} entries, the model nq = {}",
+        q.len(),
+        model.nq
+    );
     for k in 0..model.bodies.len() {
         let li = joint_placement(model, k, q);
         data.li_m_i[k] = li;
@@ -89,13 +98,22 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
 /// Forward kinematics with body twists `data.v` and bias accelerations `data.a` (the spatial
 /// accelerations at `q̈ = 0`, i.e. the `J̇ q̇` terms; Featherstone 2008 eq. 5.7 without `S q̈`).
 pub fn forward_kinematics_vel(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
-    assert_eq!(v.len(), model.nv, "v has {} entries, the model nv = {}", v.len(), model.nv);
+    assert_eq!(
+        v.len(),
+        model.nv,
+        "v has {} entries, the model nv = {}",
+        v.len(),
+        model.nv
+    );
     forward_kinematics(model, data, q);
     for k in 0..model.bodies.len() {
         match model.bodies[k].parent {
             None => {
                 data.v[k] = match model.base {
-                    BaseKind::Floating => Motion::new(Vector3::new(v[0], v[1], v[2]), Vector3::new(v[3], v[4], v[5])),
+                    BaseKind::Floating => Motion::new(
+                        Vector3::new(v[0], v[1], v[2]),
+                        Vector3::new(v[3], v[4], v[5]),
+                    ),
                     BaseKind::Fixed => Motion::zero(),
                 };
                 data.a[k] = Motion::zero();
@@ -153,15 +171,22 @@ pub(crate) fn fill_world_jacobian(model: &Model, data: &mut Data) {
 
 #[inline]
 pub(crate) fn set_col(j: &mut Matrix6xX<f64>, c: usize, m: &Motion) {
-    let col: &mut [f64; 6] = (&mut j.as_mut_slice()[6 * c..6 * c + 6]).try_into().expect("6 rows");
+    let col: &mut [f64; 6] = (&mut j.as_mut_slice()[6 * c..6 * c + 6])
+        .try_into()
+        .expect("6 rows");
     col[..3].copy_from_slice(m.linear.as_slice());
     col[3..].copy_from_slice(m.angular.as_slice());
 }
 
 #[inline]
 pub(crate) fn get_col(j: &Matrix6xX<f64>, c: usize) -> Motion {
-    let col: &[f64; 6] = (&j.as_slice()[6 * c..6 * c + 6]).try_into().expect("6 rows");
-    Motion::new(Vector3::new(col[0], col[1], col[2]), Vector3::new(col[3], col[4], col[5]))
+    let col: &[f64; 6] = (&j.as_slice()[6 * c..6 * c + 6])
+        .try_into()
+        .expect("6 rows");
+    Motion::new(
+        Vector3::new(col[0], col[1], col[2]),
+        Vector3::new(col[3], col[4], col[5]),
+    )
 }
 
 /// Calls `f(column)` for every velocity index that moves body `body` (its support).
@@ -177,7 +202,13 @@ pub fn for_each_support_dof(model: &Model, body: usize, mut f: impl FnMut(usize)
 
 /// Jacobian of frame `frame` (6 x nv, linear rows first) in `rf`, from `data.j` (call
 /// [`compute_joint_jacobians`] first). Columns of dofs that do not move the frame are zero.
-pub fn frame_jacobian(model: &Model, data: &Data, frame: usize, rf: ReferenceFrame, out: &mut Matrix6xX<f64>) {
+pub fn frame_jacobian(
+    model: &Model,
+    data: &Data,
+    frame: usize,
+    rf: ReferenceFrame,
+    out: &mut Matrix6xX<f64>,
+) {
     assert_eq!(out.ncols(), model.nv);
     out.as_mut_slice().fill(0.0);
     let o_m_f = frame_placement(model, data, frame);
@@ -187,8 +218,12 @@ pub fn frame_jacobian(model: &Model, data: &Data, frame: usize, rf: ReferenceFra
         let s = get_col(&data.j, c);
         let m = match rf {
             ReferenceFrame::World => s,
-            ReferenceFrame::LocalWorldAligned => Motion::new(s.linear + s.angular.cross(&p), s.angular),
-            ReferenceFrame::Local => Motion::new(rt * (s.linear + s.angular.cross(&p)), rt * s.angular),
+            ReferenceFrame::LocalWorldAligned => {
+                Motion::new(s.linear + s.angular.cross(&p), s.angular)
+            }
+            ReferenceFrame::Local => {
+                Motion::new(rt * (s.linear + s.angular.cross(&p)), rt * s.angular)
+            }
         };
         set_col(out, c, &m);
     });
@@ -197,16 +232,27 @@ pub fn frame_jacobian(model: &Model, data: &Data, frame: usize, rf: ReferenceFra
 /// Twist of frame `frame` in `rf`, from `data.v` (call [`forward_kinematics_vel`] first).
 pub fn frame_velocity(model: &Model, data: &Data, frame: usize, rf: ReferenceFrame) -> Motion {
     let f = &model.frames[frame];
-    express(model, data, frame, &f.placement.act_inv_motion(&data.v[f.body]), rf)
+    express(
+        model,
+        data,
+        frame,
+        &f.placement.act_inv_motion(&data.v[f.body]),
+        rf,
+    )
 }
 
 /// Classical acceleration of frame `frame` at `q̈ = 0`, i.e. `J̇ q̇` of the frame's point
 /// (linear part `a + ω x v`), in `rf` (Pinocchio `getFrameClassicalAcceleration` after
 /// `forwardKinematics(q, v, 0)`); call [`forward_kinematics_vel`] first.
-pub fn frame_classical_acceleration(model: &Model, data: &Data, frame: usize, rf: ReferenceFrame) -> Motion {
+pub fn frame_classical_acceleration(
+    model: &Model,
+    data: &Data,
+    frame: usize,
+    rf: ReferenceFrame,
+) -> Motion {
     let f = &model.frames[frame];
-    let v = express(model, data, frame, &f.placement.act_inv_motion(&data.v[f.body]), rf);
-    let a = express(model, data, frame, &f.placement.act_inv_motion(&data.a[f.body]), rf);
+    let local = |m: &Motion| express(model, data, frame, &f.placement.act_inv_motion(m), rf);
+    let (v, a) = (local(&data.v[f.body]), local(&data.a[f.body]));
     Motion::new(a.linear + v.angular.cross(&v.linear), a.angular)
 }
 

@@ -12,8 +12,10 @@
 
 pub mod all_terms;
 pub mod centroidal;
+pub mod cii;
 pub mod data;
 pub mod dynamics;
+pub mod ik;
 pub mod kinematics;
 pub mod liegroup;
 pub mod model;
@@ -24,10 +26,11 @@ pub use centroidal::{ccrba, center_of_mass, centroidal_momentum_bias, jacobian_c
 pub use data::Data;
 pub use dynamics::{crba, generalized_gravity, nonlinear_effects, rnea};
 pub use kinematics::{
-    compute_joint_jacobians, forward_kinematics, forward_kinematics_vel, frame_classical_acceleration,
-    frame_jacobian, frame_placement, frame_velocity, update_frame_placements, ReferenceFrame,
+    compute_joint_jacobians, forward_kinematics, forward_kinematics_vel,
+    frame_classical_acceleration, frame_jacobian, frame_placement, frame_velocity,
+    update_frame_placements, ReferenceFrame,
 };
-pub use liegroup::{difference, integrate};
+pub use liegroup::{difference, integrate, log6};
 pub use model::{AxisKind, BaseKind, Body, Frame, JointLimits, Model, ModelError};
 pub use spatial::{Force, Inertia, Motion, Se3};
 

@@ -41,7 +41,10 @@ fn quat(q: &[f64]) -> UnitQuaternion<f64> {
 
 /// `out = q ⊕ v dt`: base by the SE(3) exponential of the body twist, joints by addition.
 pub fn integrate(model: &Model, q: &[f64], v: &[f64], dt: f64, out: &mut [f64]) {
-    assert_eq!((q.len(), v.len(), out.len()), (model.nq, model.nv, model.nq));
+    assert_eq!(
+        (q.len(), v.len(), out.len()),
+        (model.nq, model.nv, model.nq)
+    );
     let (oq, ov) = (model.q_offset(), model.v_offset());
     if model.base == BaseKind::Floating {
         let r0 = quat(q);
@@ -61,7 +64,10 @@ pub fn integrate(model: &Model, q: &[f64], v: &[f64], dt: f64, out: &mut [f64]) 
 /// `out = q1 ⊖ q0`: the velocity that integrates `q0` to `q1` in unit time
 /// (base: `log6(M0^-1 M1)`; joints: `q1 - q0`).
 pub fn difference(model: &Model, q0: &[f64], q1: &[f64], out: &mut [f64]) {
-    assert_eq!((q0.len(), q1.len(), out.len()), (model.nq, model.nq, model.nv));
+    assert_eq!(
+        (q0.len(), q1.len(), out.len()),
+        (model.nq, model.nq, model.nv)
+    );
     let (oq, ov) = (model.q_offset(), model.v_offset());
     if model.base == BaseKind::Floating {
         let (r0, r1) = (quat(q0), quat(q1));
@@ -75,4 +81,12 @@ pub fn difference(model: &Model, q0: &[f64], q1: &[f64], out: &mut [f64]) {
     for i in 0..model.njoints() {
         out[ov + i] = q1[oq + i] - q0[oq + i];
     }
+}
+
+/// `log6(M)`: the twist (linear, angular) whose SE(3) exponential is `M`
+/// (Solà et al. 2018 eq. 173).
+pub fn log6(m: &crate::spatial::Se3) -> crate::spatial::Motion {
+    let rot = nalgebra::Rotation3::from_matrix_unchecked(m.rotation);
+    let w = UnitQuaternion::from_rotation_matrix(&rot).scaled_axis();
+    crate::spatial::Motion::new(left_jacobian_inv(&w) * m.translation, w)
 }

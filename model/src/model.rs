@@ -134,10 +134,16 @@ impl Model {
     pub fn from_urdf(robot: &urdf_rs::Robot, base: BaseKind) -> Result<Model, ModelError> {
         let children: std::collections::HashSet<&str> =
             robot.joints.iter().map(|j| j.child.link.as_str()).collect();
-        let roots: Vec<&urdf_rs::Link> =
-            robot.links.iter().filter(|l| !children.contains(l.name.as_str())).collect();
+        let roots: Vec<&urdf_rs::Link> = robot
+            .links
+            .iter()
+            .filter(|l| !children.contains(l.name.as_str()))
+            .collect();
         if roots.len() != 1 {
-            return Err(ModelError::Unsupported(format!("expected one root link, found {}", roots.len())));
+            return Err(ModelError::Unsupported(format!(
+                "expected one root link, found {}",
+                roots.len()
+            )));
         }
         let root = roots[0];
         // link name -> (body, placement of the link frame in the body frame)
@@ -151,7 +157,11 @@ impl Model {
             axis_kind: AxisKind::General,
             inertia: Inertia::zero(),
         }];
-        let mut frames = vec![Frame { name: root.name.clone(), body: 0, placement: Se3::identity() }];
+        let mut frames = vec![Frame {
+            name: root.name.clone(),
+            body: 0,
+            placement: Se3::identity(),
+        }];
         let mut joint_names = Vec::new();
         let mut limits = Vec::new();
         // Place joints in document order, each once its parent link is placed.
@@ -169,13 +179,20 @@ impl Model {
                 match j.joint_type {
                     urdf_rs::JointType::Fixed => {
                         link_at.insert(j.child.link.clone(), (pbody, at_parent));
-                        frames.push(Frame { name: j.child.link.clone(), body: pbody, placement: at_parent });
+                        frames.push(Frame {
+                            name: j.child.link.clone(),
+                            body: pbody,
+                            placement: at_parent,
+                        });
                     }
                     urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
                         let a = Vector3::from(j.axis.xyz.0);
                         let n = a.norm();
                         if n < 1e-12 {
-                            return Err(ModelError::Unsupported(format!("joint {}: zero axis", j.name)));
+                            return Err(ModelError::Unsupported(format!(
+                                "joint {}: zero axis",
+                                j.name
+                            )));
                         }
                         let k = bodies.len();
                         bodies.push(Body {
@@ -187,18 +204,33 @@ impl Model {
                             inertia: Inertia::zero(),
                         });
                         link_at.insert(j.child.link.clone(), (k, Se3::identity()));
-                        frames.push(Frame { name: j.child.link.clone(), body: k, placement: Se3::identity() });
+                        frames.push(Frame {
+                            name: j.child.link.clone(),
+                            body: k,
+                            placement: Se3::identity(),
+                        });
                         joint_names.push(j.name.clone());
                         let continuous = j.joint_type == urdf_rs::JointType::Continuous;
                         limits.push(JointLimits {
-                            lower: if continuous { f64::NEG_INFINITY } else { j.limit.lower },
-                            upper: if continuous { f64::INFINITY } else { j.limit.upper },
+                            lower: if continuous {
+                                f64::NEG_INFINITY
+                            } else {
+                                j.limit.lower
+                            },
+                            upper: if continuous {
+                                f64::INFINITY
+                            } else {
+                                j.limit.upper
+                            },
                             effort: j.limit.effort,
                             velocity: j.limit.velocity,
                         });
                     }
                     ref other => {
-                        return Err(ModelError::Unsupported(format!("joint {}: type {other:?}", j.name)));
+                        return Err(ModelError::Unsupported(format!(
+                            "joint {}: type {other:?}",
+                            j.name
+                        )));
                     }
                 }
             }
@@ -299,12 +331,21 @@ impl Model {
 }
 
 fn pose_to_se3(p: &urdf_rs::Pose) -> Se3 {
-    Se3::new(rpy_to_matrix(p.rpy.0[0], p.rpy.0[1], p.rpy.0[2]), Vector3::from(p.xyz.0))
+    Se3::new(
+        rpy_to_matrix(p.rpy.0[0], p.rpy.0[1], p.rpy.0[2]),
+        Vector3::from(p.xyz.0),
+    )
 }
 
 fn link_inertia(i: &urdf_rs::Inertial) -> Inertia {
     let t = &i.inertia;
-    let local = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
-    let about_com = Inertia { mass: i.mass.value, lever: Vector3::zeros(), rotational: local };
+    let local = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
+    let about_com = Inertia {
+        mass: i.mass.value,
+        lever: Vector3::zeros(),
+        rotational: local,
+    };
     pose_to_se3(&i.origin).act_inertia(&about_com)
 }

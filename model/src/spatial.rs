@@ -29,12 +29,18 @@ impl Default for Se3 {
 impl Se3 {
     /// The identity placement.
     pub fn identity() -> Self {
-        Self { rotation: Matrix3::identity(), translation: Vector3::zeros() }
+        Self {
+            rotation: Matrix3::identity(),
+            translation: Vector3::zeros(),
+        }
     }
 
     /// Placement from a rotation and translation.
     pub fn new(rotation: Matrix3<f64>, translation: Vector3<f64>) -> Self {
-        Self { rotation, translation }
+        Self {
+            rotation,
+            translation,
+        }
     }
 
     /// Composition `aMc = aMb * bMc`.
@@ -50,7 +56,10 @@ impl Se3 {
     #[inline]
     pub fn inverse(&self) -> Se3 {
         let rt = self.rotation.transpose();
-        Se3 { rotation: rt, translation: -(rt * self.translation) }
+        Se3 {
+            rotation: rt,
+            translation: -(rt * self.translation),
+        }
     }
 
     /// Maps a point given in b to a.
@@ -63,7 +72,10 @@ impl Se3 {
     #[inline]
     pub fn act_motion(&self, m: &Motion) -> Motion {
         let w = self.rotation * m.angular;
-        Motion { linear: self.rotation * m.linear + self.translation.cross(&w), angular: w }
+        Motion {
+            linear: self.rotation * m.linear + self.translation.cross(&w),
+            angular: w,
+        }
     }
 
     /// Motion in a -> motion in b: `(R^T (v - p x w), R^T w)`.
@@ -80,7 +92,10 @@ impl Se3 {
     #[inline]
     pub fn act_force(&self, f: &Force) -> Force {
         let lin = self.rotation * f.linear;
-        Force { linear: lin, angular: self.rotation * f.angular + self.translation.cross(&lin) }
+        Force {
+            linear: lin,
+            angular: self.rotation * f.angular + self.translation.cross(&lin),
+        }
     }
 
     /// Inertia in b -> inertia in a: `(m, R c + p, R I_c R^T)`.
@@ -135,7 +150,10 @@ impl Motion {
     /// Sum of two motions.
     #[inline]
     pub fn add(&self, o: &Motion) -> Motion {
-        Motion { linear: self.linear + o.linear, angular: self.angular + o.angular }
+        Motion {
+            linear: self.linear + o.linear,
+            angular: self.angular + o.angular,
+        }
     }
 }
 
@@ -157,7 +175,10 @@ impl Force {
     /// Sum of two forces.
     #[inline]
     pub fn add(&self, o: &Force) -> Force {
-        Force { linear: self.linear + o.linear, angular: self.angular + o.angular }
+        Force {
+            linear: self.linear + o.linear,
+            angular: self.angular + o.angular,
+        }
     }
 }
 
@@ -184,7 +205,10 @@ impl Inertia {
     #[inline]
     pub fn mul_motion(&self, v: &Motion) -> Force {
         let f = self.mass * (v.linear - self.lever.cross(&v.angular));
-        Force { linear: f, angular: self.rotational * v.angular + self.lever.cross(&f) }
+        Force {
+            linear: f,
+            angular: self.rotational * v.angular + self.lever.cross(&f),
+        }
     }
 
     /// Sum of two inertias expressed in the same frame (parallel-axis theorem).
@@ -192,12 +216,20 @@ impl Inertia {
     pub fn add(&self, o: &Inertia) -> Inertia {
         let mass = self.mass + o.mass;
         if mass <= 0.0 {
-            return Inertia { mass, lever: Vector3::zeros(), rotational: self.rotational + o.rotational };
+            return Inertia {
+                mass,
+                lever: Vector3::zeros(),
+                rotational: self.rotational + o.rotational,
+            };
         }
         let lever = (self.mass * self.lever + o.mass * o.lever) / mass;
         let d = self.lever - o.lever;
         let sd = skew(&d);
-        Inertia { mass, lever, rotational: self.rotational + o.rotational - (self.mass * o.mass / mass) * sd * sd }
+        Inertia {
+            mass,
+            lever,
+            rotational: self.rotational + o.rotational - (self.mass * o.mass / mass) * sd * sd,
+        }
     }
 
     /// Rotational inertia about the frame origin: `I_c - m [c]x^2`.
@@ -210,10 +242,14 @@ impl Inertia {
     pub fn matrix(&self) -> nalgebra::Matrix6<f64> {
         let mut out = nalgebra::Matrix6::zeros();
         let sc = skew(&self.lever);
-        out.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * self.mass));
-        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-self.mass * sc));
-        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&(self.mass * sc));
-        out.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rotational_at_origin());
+        out.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * self.mass));
+        out.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(-self.mass * sc));
+        out.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&(self.mass * sc));
+        out.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&self.rotational_at_origin());
         out
     }
 }

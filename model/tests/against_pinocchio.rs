@@ -3,8 +3,8 @@
 
 mod common;
 
-use common::{python, random_q, random_vec, Rng};
 use ::model::*;
+use common::{python, random_q, random_vec, Rng};
 use std::io::Write;
 use std::process::{Command, Stdio};
 
@@ -76,19 +76,42 @@ fn block(model: &Model, data: &mut Data, rng: &mut Rng) -> Vec<f64> {
         let p = all.o_m_f[f];
         out.extend(p.translation.iter());
         push_matrix(&mut out, &p.rotation);
-        for rf in [ReferenceFrame::World, ReferenceFrame::Local, ReferenceFrame::LocalWorldAligned] {
+        for rf in [
+            ReferenceFrame::World,
+            ReferenceFrame::Local,
+            ReferenceFrame::LocalWorldAligned,
+        ] {
             frame_jacobian(model, &all, f, rf, &mut j);
             push_matrix(&mut out, &j);
         }
-        push_motion(&mut out, &frame_velocity(model, &all, f, ReferenceFrame::Local));
-        for rf in [ReferenceFrame::Local, ReferenceFrame::LocalWorldAligned, ReferenceFrame::World] {
+        push_motion(
+            &mut out,
+            &frame_velocity(model, &all, f, ReferenceFrame::Local),
+        );
+        for rf in [
+            ReferenceFrame::Local,
+            ReferenceFrame::LocalWorldAligned,
+            ReferenceFrame::World,
+        ] {
             push_motion(&mut out, &frame_classical_acceleration(model, &all, f, rf));
         }
     }
     // compute_all_terms must agree with the standalone algorithms bit for bit in what it shares
-    assert_eq!(all.m, *crba(model, data, &q), "compute_all_terms M differs from crba");
-    assert_eq!(all.nle, *nonlinear_effects(model, data, &q, &v), "compute_all_terms nle differs");
-    assert_eq!(all.ag, *ccrba(model, data, &q, &v), "compute_all_terms A_G differs");
+    assert_eq!(
+        all.m,
+        *crba(model, data, &q),
+        "compute_all_terms M differs from crba"
+    );
+    assert_eq!(
+        all.nle,
+        *nonlinear_effects(model, data, &q, &v),
+        "compute_all_terms nle differs"
+    );
+    assert_eq!(
+        all.ag,
+        *ccrba(model, data, &q, &v),
+        "compute_all_terms A_G differs"
+    );
     out
 }
 
@@ -102,7 +125,8 @@ fn run(base: BaseKind, seed: u64) {
         "joint_names": model.joint_names,
         "frames": model.frames.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
     });
-    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/pin_oracle.py");
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/pin_oracle.py");
     let mut child = Command::new(python())
         .arg(script)
         .stdin(Stdio::piped())
@@ -123,11 +147,18 @@ fn run(base: BaseKind, seed: u64) {
     assert!(out.status.success(), "pin_oracle.py failed");
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["states"], STATES);
-    println!("{base:?} base, {STATES} states, {} frames; largest relative error per quantity:", report["frames"]);
+    println!(
+        "{base:?} base, {STATES} states, {} frames; largest relative error per quantity:",
+        report["frames"]
+    );
     let mut failed = Vec::new();
     for (name, w) in report["worst"].as_object().unwrap() {
         let err = w["rel_err"].as_f64().unwrap();
-        let tol = if name.contains("dJv") || name.starts_with("dA_G") { 1e-8 } else { 1e-9 };
+        let tol = if name.contains("dJv") || name.starts_with("dA_G") {
+            1e-8
+        } else {
+            1e-9
+        };
         println!("  {name:<20} {err:.2e} (tol {tol:.0e})");
         if err > tol || err.is_nan() {
             failed.push(name.clone());

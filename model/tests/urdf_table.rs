@@ -1,7 +1,9 @@
 //! Our DRACO 3 URDF against the numbers of the lab's controller model
 //! (../shared/reference/draco3-facts.md §1.2, §1.3, §1.5): joint order, limits, masses, frames.
+// The limits are the lab's decimal values, not multiples of pi.
+#![allow(clippy::approx_constant)]
 
-use ::model::{draco3, frame_placement, forward_kinematics, BaseKind, Data};
+use ::model::{draco3, forward_kinematics, frame_placement, BaseKind, Data};
 
 /// (joint, lower, upper, effort, velocity) in URDF order (facts §1.2).
 const JOINTS: [(&str, f64, f64, f64, f64); 27] = [
@@ -41,7 +43,11 @@ fn joints_in_order_with_limits() {
     for (i, (name, lo, hi, eff, vel)) in JOINTS.iter().enumerate() {
         assert_eq!(m.joint_names[i], *name, "joint {i}");
         let l = m.limits[i];
-        assert_eq!((l.lower, l.upper, l.effort, l.velocity), (*lo, *hi, *eff, *vel), "{name}");
+        assert_eq!(
+            (l.lower, l.upper, l.effort, l.velocity),
+            (*lo, *hi, *eff, *vel),
+            "{name}"
+        );
     }
 }
 
@@ -49,7 +55,11 @@ fn joints_in_order_with_limits() {
 fn total_mass_is_the_controller_models() {
     let m = draco3(BaseKind::Floating).unwrap();
     // 38.926 kg of links (facts §1.3) plus 11 frame links of 1e-9 kg
-    assert!((m.total_mass() - 38.925957).abs() < 1e-6, "{}", m.total_mass());
+    assert!(
+        (m.total_mass() - 38.925957).abs() < 1e-6,
+        "{}",
+        m.total_mass()
+    );
 }
 
 #[test]
@@ -57,22 +67,47 @@ fn fixed_frames_at_their_offsets() {
     let m = draco3(BaseKind::Fixed).unwrap();
     let mut d = Data::new(&m);
     forward_kinematics(&m, &mut d, &m.neutral());
-    let at = |name: &str| frame_placement(&m, &d, m.frame_id(name).unwrap_or_else(|| panic!("frame {name}")));
+    let at = |name: &str| {
+        frame_placement(
+            &m,
+            &d,
+            m.frame_id(name).unwrap_or_else(|| panic!("frame {name}")),
+        )
+    };
     let tr = |name: &str| at(name).translation;
-    let close = |a: nalgebra::Vector3<f64>, b: [f64; 3]| (a - nalgebra::Vector3::from(b)).norm() < 1e-9;
-    assert!(close(tr("torso_com_link"), [-0.031658, -0.00003865, 0.12519]));
+    let close =
+        |a: nalgebra::Vector3<f64>, b: [f64; 3]| (a - nalgebra::Vector3::from(b)).norm() < 1e-9;
+    assert!(close(
+        tr("torso_com_link"),
+        [-0.031658, -0.00003865, 0.12519]
+    ));
     assert!(close(tr("torso_imu"), [0.0, 0.0, -0.09]));
     // IMU axes: x backward, y left, z down (rpy pi 0 pi)
     let r = at("torso_imu").rotation;
-    assert!((r - nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(-1.0, 1.0, -1.0))).abs().max() < 1e-5);
+    assert!(
+        (r - nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(-1.0, 1.0, -1.0)))
+            .abs()
+            .max()
+            < 1e-5
+    );
     // sole frames: straight legs put them hip 0.0893782 + 0.07 cos 30° (the canted hip-yaw link)
     // + thigh 0.324231 + knee 0.1117386 + shank 0.248231 + ankle-to-sole 0.076 below the torso
     let leg = 0.0893782 + 0.07 * 0.523599f64.cos() + 0.324231 + 0.1117386 + 0.248231 + 0.076;
     let lf = tr("l_foot_contact");
     let rf = tr("r_foot_contact");
-    assert!((lf.z + leg).abs() < 1e-9 && (rf.z + leg).abs() < 1e-9, "{lf} {rf}");
+    assert!(
+        (lf.z + leg).abs() < 1e-9 && (rf.z + leg).abs() < 1e-9,
+        "{lf} {rf}"
+    );
     assert!(lf.y > 0.06 && rf.y < -0.06);
-    for name in ["l_hand_contact", "r_hand_contact", "camera", "l_camera", "r_camera", "l_knee_adj_link"] {
+    for name in [
+        "l_hand_contact",
+        "r_hand_contact",
+        "camera",
+        "l_camera",
+        "r_camera",
+        "l_knee_adj_link",
+    ] {
         assert!(m.frame_id(name).is_some(), "{name}");
     }
     // the hand contact is 0.150052 below the wrist pitch joint
@@ -85,16 +120,33 @@ fn every_massive_link_has_collision_and_visual() {
     let robot = urdf_rs::read_file(::model::draco3_urdf_path()).unwrap();
     for l in &robot.links {
         if l.inertial.mass.value > 1e-6 {
-            assert!(!l.collision.is_empty() && !l.visual.is_empty(), "{} lacks geometry", l.name);
+            assert!(
+                !l.collision.is_empty() && !l.visual.is_empty(),
+                "{} lacks geometry",
+                l.name
+            );
         }
         for v in &l.visual {
-            assert!(!matches!(v.geometry, urdf_rs::Geometry::Mesh { .. }), "{} uses a mesh", l.name);
+            assert!(
+                !matches!(v.geometry, urdf_rs::Geometry::Mesh { .. }),
+                "{} uses a mesh",
+                l.name
+            );
         }
     }
     // the sole box's bottom face is the foot contact frame
-    let foot = robot.links.iter().find(|l| l.name == "l_ankle_ie_link").unwrap();
+    let foot = robot
+        .links
+        .iter()
+        .find(|l| l.name == "l_ankle_ie_link")
+        .unwrap();
     let c = &foot.collision[0];
-    let urdf_rs::Geometry::Box { size } = &c.geometry else { panic!("sole is not a box") };
+    let urdf_rs::Geometry::Box { size } = &c.geometry else {
+        panic!("sole is not a box")
+    };
     assert!((c.origin.xyz.0[2] - size.0[2] / 2.0 + 0.076).abs() < 1e-12);
-    assert!(size.0[0] >= 0.18 && size.0[1] >= 0.08, "sole smaller than the WBC contact patch");
+    assert!(
+        size.0[0] >= 0.18 && size.0[1] >= 0.08,
+        "sole smaller than the WBC contact patch"
+    );
 }

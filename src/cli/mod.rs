@@ -1,5 +1,6 @@
 //! Subcommands of the `draco` CLI.
 
+pub mod cii;
 pub mod log;
 pub mod model;
 pub mod selftest;

@@ -3,7 +3,8 @@
 
 use anyhow::{bail, Context};
 use model::{
-    compute_all_terms, frame_classical_acceleration, frame_jacobian, BaseKind, Data, Model, ReferenceFrame,
+    compute_all_terms, frame_classical_acceleration, frame_jacobian, BaseKind, Data, Model,
+    ReferenceFrame,
 };
 use serde_json::{json, Value};
 use std::path::PathBuf;
@@ -59,8 +60,14 @@ pub fn load(urdf: Option<&PathBuf>, base: BaseKind) -> anyhow::Result<Model> {
     Model::from_urdf_file(&path, base).with_context(|| format!("loading {}", path.display()))
 }
 
-fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(m: &nalgebra::Matrix<f64, R, C, S>) -> Value {
-    Value::Array((0..m.nrows()).map(|r| json!((0..m.ncols()).map(|c| m[(r, c)]).collect::<Vec<_>>())).collect())
+fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> Value {
+    Value::Array(
+        (0..m.nrows())
+            .map(|r| json!((0..m.ncols()).map(|c| m[(r, c)]).collect::<Vec<_>>()))
+            .collect(),
+    )
 }
 
 fn vec3(v: &nalgebra::Vector3<f64>) -> Value {
@@ -68,7 +75,11 @@ fn vec3(v: &nalgebra::Vector3<f64>) -> Value {
 }
 
 fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    let base = if a.fixed_base { BaseKind::Fixed } else { BaseKind::Floating };
+    let base = if a.fixed_base {
+        BaseKind::Fixed
+    } else {
+        BaseKind::Floating
+    };
     let m = load(a.urdf.as_ref(), base)?;
     let q = a.q.unwrap_or_else(|| m.neutral());
     let v = a.v.unwrap_or_else(|| vec![0.0; m.nv]);
@@ -84,7 +95,9 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     if base == BaseKind::Floating {
         let n = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
         if (n - 1.0).abs() > 1e-6 {
-            bail!("the base quaternion q[3..7] has norm {n}; it must be a unit quaternion (x y z w)");
+            bail!(
+                "the base quaternion q[3..7] has norm {n}; it must be a unit quaternion (x y z w)"
+            );
         }
     }
     let mut d = Data::new(&m);
@@ -125,12 +138,37 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         println!("{out}");
         return Ok(());
     }
-    println!("{} ({:?} base): nq = {}, nv = {}, mass {:.4} kg", m.name, base, m.nq, m.nv, m.total_mass());
-    println!("CoM        {:>9.5} {:>9.5} {:>9.5} m", d.com.x, d.com.y, d.com.z);
-    println!("CoM vel    {:>9.5} {:>9.5} {:>9.5} m/s", d.vcom.x, d.vcom.y, d.vcom.z);
+    println!(
+        "{} ({:?} base): nq = {}, nv = {}, mass {:.4} kg",
+        m.name,
+        base,
+        m.nq,
+        m.nv,
+        m.total_mass()
+    );
+    println!(
+        "CoM        {:>9.5} {:>9.5} {:>9.5} m",
+        d.com.x, d.com.y, d.com.z
+    );
+    println!(
+        "CoM vel    {:>9.5} {:>9.5} {:>9.5} m/s",
+        d.vcom.x, d.vcom.y, d.vcom.z
+    );
     let ig = d.ig.rotational;
-    println!("I_G diag   {:>9.5} {:>9.5} {:>9.5} kg m^2", ig[(0, 0)], ig[(1, 1)], ig[(2, 2)]);
-    for name in ["torso_com_link", "torso_imu", "l_foot_contact", "r_foot_contact", "l_hand_contact", "r_hand_contact"] {
+    println!(
+        "I_G diag   {:>9.5} {:>9.5} {:>9.5} kg m^2",
+        ig[(0, 0)],
+        ig[(1, 1)],
+        ig[(2, 2)]
+    );
+    for name in [
+        "torso_com_link",
+        "torso_imu",
+        "l_foot_contact",
+        "r_foot_contact",
+        "l_hand_contact",
+        "r_hand_contact",
+    ] {
         if let Some(i) = m.frame_id(name) {
             let p = d.o_m_f[i].translation;
             println!("{name:<16} {:>9.5} {:>9.5} {:>9.5} m", p.x, p.y, p.z);
@@ -148,16 +186,33 @@ fn info(a: InfoArgs) -> anyhow::Result<()> {
             .iter()
             .zip(&m.limits)
             .enumerate()
-            .map(|(i, (n, l))| json!({"index": i, "name": n, "q_index": m.idx_q(i + 1), "v_index": m.idx_v(i + 1),
-                "lower": l.lower, "upper": l.upper, "effort": l.effort, "velocity": l.velocity}))
+            .map(|(i, (n, l))| {
+                json!({"index": i, "name": n, "q_index": m.idx_q(i + 1), "v_index": m.idx_v(i + 1),
+                "lower": l.lower, "upper": l.upper, "effort": l.effort, "velocity": l.velocity})
+            })
             .collect();
-        let frames: Vec<Value> =
-            m.frames.iter().map(|f| json!({"name": f.name, "body": m.bodies[f.body].link})).collect();
-        println!("{}", json!({"name": m.name, "mass": m.total_mass(), "nq": m.nq, "nv": m.nv, "joints": joints, "frames": frames}));
+        let frames: Vec<Value> = m
+            .frames
+            .iter()
+            .map(|f| json!({"name": f.name, "body": m.bodies[f.body].link}))
+            .collect();
+        println!(
+            "{}",
+            json!({"name": m.name, "mass": m.total_mass(), "nq": m.nq, "nv": m.nv, "joints": joints, "frames": frames})
+        );
         return Ok(());
     }
-    println!("{}: {:.4} kg, nq = {}, nv = {} (floating base)", m.name, m.total_mass(), m.nq, m.nv);
-    println!("{:>3} {:<16} {:>4} {:>4} {:>10} {:>10} {:>8} {:>8}", "#", "joint", "q", "v", "lower", "upper", "effort", "vel");
+    println!(
+        "{}: {:.4} kg, nq = {}, nv = {} (floating base)",
+        m.name,
+        m.total_mass(),
+        m.nq,
+        m.nv
+    );
+    println!(
+        "{:>3} {:<16} {:>4} {:>4} {:>10} {:>10} {:>8} {:>8}",
+        "#", "joint", "q", "v", "lower", "upper", "effort", "vel"
+    );
     for (i, (n, l)) in m.joint_names.iter().zip(&m.limits).enumerate() {
         println!(
             "{i:>3} {n:<16} {:>4} {:>4} {:>10.5} {:>10.5} {:>8.2} {:>8.2}",
@@ -169,6 +224,13 @@ fn info(a: InfoArgs) -> anyhow::Result<()> {
             l.velocity
         );
     }
-    println!("frames: {}", m.frames.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", "));
+    println!(
+        "frames: {}",
+        m.frames
+            .iter()
+            .map(|f| f.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     Ok(())
 }

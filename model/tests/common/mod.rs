@@ -60,6 +60,10 @@ pub fn python() -> PathBuf {
         return PathBuf::from(p);
     }
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python");
-    assert!(p.exists(), "test venv missing at {}: run scripts/setup.sh", p.display());
+    assert!(
+        p.exists(),
+        "test venv missing at {}: run scripts/setup.sh",
+        p.display()
+    );
     p
 }
