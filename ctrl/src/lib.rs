@@ -1,3 +1,15 @@
-//! IHWBC whole-body controller with rolling-knee internal constraints, state machine, managers.
-//!
-//! Filled by its own issue; see DESIGN.md "Layout".
+//! Whole-body controller of DRACO 3: the IHWBC of Bang et al. 2023 §3.3 (eq. 1–10) with each
+//! rolling-contact knee as two joints tied by an internal constraint; tasks, contacts, the QP
+//! in full and condensed form, torques through the dynamically consistent inverse (eq. 9), the
+//! joint integrator, managers and the state machine. No LCM here: the `ctrl` node adapts it.
+
+pub mod config;
+pub mod contact;
+pub mod dense;
+pub mod dense_qp;
+pub mod ihwbc;
+pub mod integrator;
+pub mod internal;
+pub mod task;
+pub mod torque;
+pub mod wbc;

@@ -1,0 +1,222 @@
+//! Controller configuration: every gain, weight and timing, loaded from a TOML file
+//! (`robots/draco3/wbc.toml`). Defaults are the lab's simulation gains (PnC `config/draco/pnc.yaml`
+//! `sim_*` values; ../shared/reference/draco3-facts.md §3).
+
+use serde::Deserialize;
+use std::path::Path;
+
+/// Errors while loading the configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("reading {path}: {source}")]
+    Io {
+        /// File.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML for this schema.
+    #[error("parsing {path}: {source}")]
+    Parse {
+        /// File.
+        path: String,
+        /// Cause.
+        source: toml::de::Error,
+    },
+    /// A value is out of range.
+    #[error("invalid configuration: {0}")]
+    Invalid(String),
+}
+
+/// PD gains with a QP weight, per axis.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Gains3 {
+    /// QP weight per row.
+    pub weight: [f64; 3],
+    /// Proportional gains.
+    pub kp: [f64; 3],
+    /// Derivative gains.
+    pub kd: [f64; 3],
+}
+
+/// The ICP/CoM task (paper eq. 10).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct IcpConfig {
+    /// QP weights (x, y, height).
+    pub weight: [f64; 3],
+    /// ICP proportional gains (x, y) and height kp.
+    pub kp: [f64; 3],
+    /// ICP derivative (unused in x, y) and height kd.
+    pub kd: [f64; 3],
+    /// ICP integral gains (x, y).
+    pub ki: [f64; 2],
+    /// Leak rate of the integral (1/s).
+    pub leak_rate: f64,
+    /// Integral clamp (m).
+    pub integral_limit: f64,
+}
+
+/// Foot or hand tasks: weights in contact and in swing, gains.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EndEffectorConfig {
+    /// Weight while in contact (or at its maximum).
+    pub weight_contact: [f64; 3],
+    /// Weight in swing (or at its minimum).
+    pub weight_swing: [f64; 3],
+    /// Proportional gains.
+    pub kp: [f64; 3],
+    /// Derivative gains.
+    pub kd: [f64; 3],
+}
+
+/// Upper-body joint posture: one weight, gains per joint in `joints` order.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PostureConfig {
+    /// Joint names.
+    pub joints: Vec<String>,
+    /// QP weight per joint.
+    pub weight: f64,
+    /// Gains per joint.
+    pub kp: Vec<f64>,
+    /// Derivative gains per joint.
+    pub kd: Vec<f64>,
+}
+
+/// Contacts and QP regularisation.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct QpConfig {
+    /// `λ_q̈`.
+    pub lambda_qddot: f64,
+    /// Wrench regularisation per foot, `[fx fy fz τx τy τz]` in the foot frame.
+    pub lambda_rf: [f64; 6],
+    /// Maximum normal force per foot (N).
+    pub rf_z_max: f64,
+    /// Friction coefficient.
+    pub mu: f64,
+    /// Half length of the WBC's support rectangle (m).
+    pub foot_half_length: f64,
+    /// Half width (m).
+    pub foot_half_width: f64,
+}
+
+/// Joint integrator.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorConfig {
+    /// Velocity leak cutoff (Hz).
+    pub vel_cutoff_hz: f64,
+    /// Position leak cutoff (Hz).
+    pub pos_cutoff_hz: f64,
+    /// Max set-point distance from the measured position (rad).
+    pub max_pos_err: f64,
+}
+
+/// State-machine timings and targets.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BehaviorConfig {
+    /// Initialize: duration of the joint-space move to the nominal posture (s).
+    pub ini_joint_dur: f64,
+    /// Nominal posture: (joint, angle) pairs; other joints 0.
+    pub ini_joint_pos: Vec<(String, f64)>,
+    /// Standup duration (s).
+    pub stand_dur: f64,
+    /// Target base (`torso_com_link`) height (m).
+    pub base_height: f64,
+    /// Contact transition: rf_z_max ramp time (s).
+    pub rf_z_max_time: f64,
+    /// First-tick smoothing duration (s).
+    pub smoothing_dur: f64,
+    /// Task-weight / contact ramp time for one-leg transitions (s).
+    pub transition_dur: f64,
+    /// CoM move duration for MoveCoM states (s).
+    pub com_move_dur: f64,
+    /// Foot lift / land duration (s).
+    pub foot_move_dur: f64,
+}
+
+/// Low-level joint impedance gains sent with the commands.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ImpedanceConfig {
+    /// (joint name pattern, kp, kd): first match wins; the pattern matches a name suffix.
+    pub gains: Vec<(String, f64, f64)>,
+}
+
+/// The whole controller configuration.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WbcConfig {
+    /// Control period (s).
+    pub dt: f64,
+    /// Gravity magnitude used by the ICP law (m/s^2).
+    pub gravity: f64,
+    /// QP and contacts.
+    pub qp: QpConfig,
+    /// CoM/ICP task.
+    pub icp: IcpConfig,
+    /// Torso orientation task (`torso_com_link`).
+    pub torso_ori: Gains3,
+    /// Upper-body posture.
+    pub upper_body: PostureConfig,
+    /// Foot position tasks.
+    pub foot_pos: EndEffectorConfig,
+    /// Foot orientation tasks.
+    pub foot_ori: EndEffectorConfig,
+    /// Joint integrator.
+    pub integrator: IntegratorConfig,
+    /// Behaviours.
+    pub behavior: BehaviorConfig,
+    /// Joint impedance.
+    pub impedance: ImpedanceConfig,
+}
+
+impl WbcConfig {
+    /// Loads and validates a TOML file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
+        let p = path.as_ref();
+        let text = std::fs::read_to_string(p).map_err(|source| ConfigError::Io { path: p.display().to_string(), source })?;
+        Self::parse(&text, &p.display().to_string())
+    }
+
+    /// Parses and validates TOML text (`origin` names it in errors).
+    pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let c: WbcConfig = toml::from_str(text).map_err(|source| ConfigError::Parse { path: origin.into(), source })?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// The project's DRACO 3 configuration (`robots/draco3/wbc.toml`).
+    pub fn draco3() -> Result<Self, ConfigError> {
+        Self::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/draco3/wbc.toml"))
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |m: &str| Err(ConfigError::Invalid(m.into()));
+        if !(self.dt > 0.0 && self.dt < 0.1) {
+            return bad("dt must be in (0, 0.1) s");
+        }
+        if self.qp.mu <= 0.0 || self.qp.rf_z_max <= 0.0 {
+            return bad("qp.mu and qp.rf_z_max must be positive");
+        }
+        if self.qp.lambda_qddot <= 0.0 {
+            return bad("qp.lambda_qddot must be positive (it makes the cost Hessian definite)");
+        }
+        let n = self.upper_body.joints.len();
+        if self.upper_body.kp.len() != n || self.upper_body.kd.len() != n {
+            return bad("upper_body.kp and kd need one value per joint");
+        }
+        Ok(())
+    }
+
+    /// Impedance gains (kp, kd) of a joint.
+    pub fn impedance_of(&self, joint: &str) -> (f64, f64) {
+        self.impedance.gains.iter().find(|(p, _, _)| joint.ends_with(p.as_str())).map_or((0.0, 0.0), |g| (g.1, g.2))
+    }
+}

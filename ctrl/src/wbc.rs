@@ -1,0 +1,316 @@
+//! The assembled whole-body controller for one tick: model terms, the DRACO 3 task set and
+//! contacts, the IHWBC QP, eq. 9 torques and the joint integrator. The state machine sets
+//! references, weights and contacts; [`Wbc::update`] turns a state estimate into joint commands.
+
+use crate::config::WbcConfig;
+use crate::contact::SurfaceContact;
+use crate::ihwbc::{ActiveContact, Dynamics, Ihwbc, QpForm, WbcError};
+use crate::integrator::JointIntegrator;
+use crate::internal::{rolling_knee_jacobian, ROLLING_KNEES};
+use crate::task::{FrameOrientationTask, FramePositionTask, IcpTask, JointTask, Task, TaskContext, TaskRows};
+use crate::torque::TorqueSolver;
+use model::{compute_all_terms, frame_jacobian, BaseKind, Data, Model, ReferenceFrame};
+use nalgebra::{DMatrix, DVector, Matrix6xX, UnitQuaternion, Vector2, Vector3};
+
+/// Feet, in the order of the wrench arrays: left, right.
+pub const FEET: [&str; 2] = ["l_foot_contact", "r_foot_contact"];
+
+/// Index of each task's rows in [`Wbc::rows`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(usize)]
+pub enum TaskId {
+    /// ICP / CoM xy + base height.
+    Com = 0,
+    /// Torso orientation.
+    TorsoOri,
+    /// Upper-body posture.
+    UpperBody,
+    /// Left foot position.
+    LFootPos,
+    /// Left foot orientation.
+    LFootOri,
+    /// Right foot position.
+    RFootPos,
+    /// Right foot orientation.
+    RFootOri,
+}
+
+/// Number of tasks.
+pub const N_TASKS: usize = 7;
+
+/// Outputs of a tick.
+#[derive(Clone, Debug)]
+pub struct WbcOutput {
+    /// Joint accelerations from the QP (nv).
+    pub qdd: DVector<f64>,
+    /// Contact wrench per foot (left, right), `[f; τ]` in the foot frame; zero if inactive.
+    pub wrench: [[f64; 6]; 2],
+    /// Feed-forward torque per model joint (27; zero at the passive `*_knee_fe_jp`).
+    pub tau: Vec<f64>,
+    /// Rolling-knee internal forces (left, right).
+    pub f_int: [f64; 2],
+    /// Position set-points per model joint.
+    pub q_des: Vec<f64>,
+    /// Velocity set-points per model joint.
+    pub qd_des: Vec<f64>,
+    /// QP interior-point iterations.
+    pub qp_iterations: u32,
+}
+
+/// The controller's tick machinery.
+pub struct Wbc {
+    /// Robot model (floating base).
+    pub model: Model,
+    /// Model workspace.
+    pub data: Data,
+    /// Configuration.
+    pub config: WbcConfig,
+    /// CoM / ICP task.
+    pub com: IcpTask,
+    /// Torso orientation task.
+    pub torso_ori: FrameOrientationTask,
+    /// Upper-body posture task.
+    pub upper_body: JointTask,
+    /// Foot position tasks (left, right).
+    pub foot_pos: [FramePositionTask; 2],
+    /// Foot orientation tasks (left, right).
+    pub foot_ori: [FrameOrientationTask; 2],
+    /// Rows of each task, indexed by [`TaskId`].
+    pub rows: Vec<TaskRows>,
+    /// Foot contacts (left, right).
+    pub contacts: [SurfaceContact; 2],
+    /// Whether each foot is in the QP's contact set.
+    pub in_contact: [bool; 2],
+    /// QP form used by `update`.
+    pub form: QpForm,
+    jc: [Matrix6xX<f64>; 2],
+    j_int: DMatrix<f64>,
+    qp: Ihwbc,
+    torque: TorqueSolver,
+    /// Joint integrator.
+    pub integrator: JointIntegrator,
+    scratch: Matrix6xX<f64>,
+    joint_qdd: Vec<f64>,
+    joint_q: Vec<f64>,
+    jp_index: [usize; 2],
+    /// Outputs of the last tick.
+    pub out: WbcOutput,
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::from(a)
+}
+
+impl Wbc {
+    /// Builds the controller for `model` (floating base) with `config`.
+    pub fn new(model: Model, config: WbcConfig) -> Result<Self, String> {
+        if model.base != BaseKind::Floating {
+            return Err("the WBC needs the floating-base model".into());
+        }
+        let fid = |n: &str| model.frame_id(n).ok_or_else(|| format!("model lacks frame {n}"));
+        let jid = |n: &str| model.joint_id(n).ok_or_else(|| format!("model lacks joint {n}"));
+        let nv = model.nv;
+        let c = &config;
+        let foot = |f: usize| SurfaceContact {
+            frame: f,
+            half_length: c.qp.foot_half_length,
+            half_width: c.qp.foot_half_width,
+            mu: c.qp.mu,
+            rf_z_max: c.qp.rf_z_max,
+        };
+        let (lf, rf) = (fid(FEET[0])?, fid(FEET[1])?);
+        let fpos = |f| FramePositionTask {
+            frame: f,
+            kp: v3(c.foot_pos.kp),
+            kd: v3(c.foot_pos.kd),
+            pos_des: Vector3::zeros(),
+            vel_des: Vector3::zeros(),
+            acc_des: Vector3::zeros(),
+        };
+        let fori = |f, g: &crate::config::EndEffectorConfig| FrameOrientationTask {
+            frame: f,
+            kp: v3(g.kp),
+            kd: v3(g.kd),
+            rot_des: UnitQuaternion::identity(),
+            ang_vel_des: Vector3::zeros(),
+            ang_acc_des: Vector3::zeros(),
+        };
+        let ub_joints = c.upper_body.joints.iter().map(|n| jid(n)).collect::<Result<Vec<_>, _>>()?;
+        let mut upper_body = JointTask::new(ub_joints);
+        upper_body.kp = DVector::from_vec(c.upper_body.kp.clone());
+        upper_body.kd = DVector::from_vec(c.upper_body.kd.clone());
+        let com = IcpTask {
+            height_frame: fid("torso_com_link")?,
+            kp_icp: Vector2::new(c.icp.kp[0], c.icp.kp[1]),
+            ki_icp: Vector2::new(c.icp.ki[0], c.icp.ki[1]),
+            leak_rate: c.icp.leak_rate,
+            integral_limit: c.icp.integral_limit,
+            kp_z: c.icp.kp[2],
+            kd_z: c.icp.kd[2],
+            com_des: Vector2::zeros(),
+            com_vel_des: Vector2::zeros(),
+            com_acc_des: Vector2::zeros(),
+            z_des: c.behavior.base_height,
+            zd_des: 0.0,
+            zdd_des: 0.0,
+            gravity: c.gravity,
+            integral: Vector2::zeros(),
+            icp: Vector2::zeros(),
+            cmp_des: Vector2::zeros(),
+            icp_des: Vector2::zeros(),
+        };
+        let torso_ori = FrameOrientationTask {
+            frame: fid("torso_com_link")?,
+            kp: v3(c.torso_ori.kp),
+            kd: v3(c.torso_ori.kd),
+            rot_des: UnitQuaternion::identity(),
+            ang_vel_des: Vector3::zeros(),
+            ang_acc_des: Vector3::zeros(),
+        };
+        let dims = [3, 3, upper_body.dim(), 3, 3, 3, 3];
+        let mut rows: Vec<TaskRows> = dims.iter().map(|&d| TaskRows::new(d, nv)).collect();
+        rows[TaskId::Com as usize].w.copy_from_slice(&c.icp.weight);
+        rows[TaskId::TorsoOri as usize].w.copy_from_slice(&c.torso_ori.weight);
+        rows[TaskId::UpperBody as usize].w.fill(c.upper_body.weight);
+        for (p, o) in [(TaskId::LFootPos, TaskId::LFootOri), (TaskId::RFootPos, TaskId::RFootOri)] {
+            rows[p as usize].w.copy_from_slice(&c.foot_pos.weight_contact);
+            rows[o as usize].w.copy_from_slice(&c.foot_ori.weight_contact);
+        }
+        let jp_index = [jid(ROLLING_KNEES[0].0)?, jid(ROLLING_KNEES[1].0)?];
+        let actuated: Vec<usize> =
+            (0..model.njoints()).filter(|j| !jp_index.contains(j)).map(|j| model.v_offset() + j).collect();
+        let n = model.njoints();
+        let integrator = JointIntegrator::new(
+            c.dt,
+            c.integrator.vel_cutoff_hz,
+            c.integrator.pos_cutoff_hz,
+            c.integrator.max_pos_err,
+            model.limits.iter().map(|l| (l.lower, l.upper)).collect(),
+            model.limits.iter().map(|l| l.velocity).collect(),
+        );
+        let j_int = rolling_knee_jacobian(&model);
+        Ok(Wbc {
+            data: Data::new(&model),
+            com,
+            torso_ori,
+            upper_body,
+            foot_pos: [fpos(lf), fpos(rf)],
+            foot_ori: [fori(lf, &c.foot_ori), fori(rf, &c.foot_ori)],
+            rows,
+            contacts: [foot(lf), foot(rf)],
+            in_contact: [true, true],
+            form: QpForm::Condensed,
+            jc: [Matrix6xX::zeros(nv), Matrix6xX::zeros(nv)],
+            qp: Ihwbc::new(nv, j_int.nrows(), c.qp.lambda_qddot),
+            torque: TorqueSolver::new(nv, actuated, j_int.nrows()),
+            j_int,
+            integrator,
+            scratch: Matrix6xX::zeros(nv),
+            joint_qdd: vec![0.0; n],
+            joint_q: vec![0.0; n],
+            jp_index,
+            out: WbcOutput {
+                qdd: DVector::zeros(nv),
+                wrench: [[0.0; 6]; 2],
+                tau: vec![0.0; n],
+                f_int: [0.0; 2],
+                q_des: vec![0.0; n],
+                qd_des: vec![0.0; n],
+                qp_iterations: 0,
+            },
+            model,
+            config,
+        })
+    }
+
+    /// Internal-constraint Jacobian.
+    pub fn j_int(&self) -> &DMatrix<f64> {
+        &self.j_int
+    }
+
+    /// The underlying QP (for inspection and export).
+    pub fn qp(&self) -> &Ihwbc {
+        &self.qp
+    }
+
+    /// LOCAL Jacobian of foot `k` from the last update.
+    pub fn foot_jacobian(&self, k: usize) -> &Matrix6xX<f64> {
+        &self.jc[k]
+    }
+
+    /// Evaluates the model and every task at `(q, v)` (no QP).
+    pub fn update_tasks(&mut self, q: &[f64], v: &[f64]) {
+        compute_all_terms(&self.model, &mut self.data, q, v);
+        let mut ctx = TaskContext { model: &self.model, data: &self.data, q, v, dt: self.config.dt, scratch: &mut self.scratch };
+        let [lp, rp] = &mut self.foot_pos;
+        let [lo, ro] = &mut self.foot_ori;
+        let tasks: [&mut dyn Task; N_TASKS] = [&mut self.com, &mut self.torso_ori, &mut self.upper_body, lp, lo, rp, ro];
+        for (t, rows) in tasks.into_iter().zip(self.rows.iter_mut()) {
+            t.update(&mut ctx, rows);
+        }
+        for k in 0..2 {
+            frame_jacobian(&self.model, &self.data, self.contacts[k].frame, ReferenceFrame::Local, &mut self.jc[k]);
+        }
+    }
+
+    /// One tick: tasks, QP, torques, integrator. `q`, `v` are the estimated full state.
+    pub fn update(&mut self, q: &[f64], v: &[f64]) -> Result<&WbcOutput, WbcError> {
+        self.update_tasks(q, v);
+        self.solve_qp()?;
+        self.finish(q);
+        Ok(&self.out)
+    }
+
+    /// QP and torques for the tasks evaluated by [`Wbc::update_tasks`].
+    pub fn solve_qp(&mut self) -> Result<(), WbcError> {
+        let dynamics = Dynamics { mass: &self.data.m, nle: &self.data.nle, j_int: &self.j_int };
+        let rows: [&TaskRows; N_TASKS] = std::array::from_fn(|i| &self.rows[i]);
+        let (c0, c1) = (&self.contacts[0], &self.contacts[1]);
+        let w = self.config.qp.lambda_rf;
+        let all = [
+            ActiveContact { contact: c0, jacobian: &self.jc[0], w_rf: w },
+            ActiveContact { contact: c1, jacobian: &self.jc[1], w_rf: w },
+        ];
+        let (set, n): ([usize; 2], usize) = match self.in_contact {
+            [true, true] => ([0, 1], 2),
+            [true, false] => ([0, 0], 1),
+            [false, true] => ([1, 1], 1),
+            [false, false] => ([0, 0], 0),
+        };
+        let active: [ActiveContact; 2] = std::array::from_fn(|i| ActiveContact {
+            contact: all[set[i]].contact,
+            jacobian: all[set[i]].jacobian,
+            w_rf: all[set[i]].w_rf,
+        });
+        let sol = self.qp.solve(&dynamics, &rows, &active[..n], self.form)?;
+        self.out.qdd.copy_from(&sol.qdd);
+        self.out.qp_iterations = sol.iterations;
+        self.out.wrench = [[0.0; 6]; 2];
+        for (i, &foot) in set[..n].iter().enumerate() {
+            self.out.wrench[foot].copy_from_slice(&sol.wrench[6 * i..6 * i + 6]);
+        }
+        let wr = self.out.wrench;
+        let cs: [(&Matrix6xX<f64>, &[f64]); 2] = [(&self.jc[set[0]], &wr[set[0]]), (&self.jc[set[1]], &wr[set[1]])];
+        self.torque.compute(&self.data.m, &self.data.nle, &self.j_int, &self.out.qdd, &cs[..n])?;
+        let ov = self.model.v_offset();
+        self.out.tau.fill(0.0);
+        for (k, &a) in self.torque.actuated().iter().enumerate() {
+            self.out.tau[a - ov] = self.torque.tau[k];
+        }
+        self.out.f_int = [self.torque.f_int[0], self.torque.f_int[1]];
+        Ok(())
+    }
+
+    /// Joint integrator step into `q_des`, `qd_des`.
+    fn finish(&mut self, q: &[f64]) {
+        let (oq, ov) = (self.model.q_offset(), self.model.v_offset());
+        for j in 0..self.model.njoints() {
+            self.joint_qdd[j] = self.out.qdd[ov + j];
+            self.joint_q[j] = q[oq + j];
+        }
+        self.integrator.step(&self.joint_qdd, &self.joint_q);
+        self.out.q_des.copy_from_slice(&self.integrator.pos);
+        self.out.qd_des.copy_from_slice(&self.integrator.vel);
+        let _ = self.jp_index;
+    }
+}

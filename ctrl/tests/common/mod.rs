@@ -1,0 +1,78 @@
+//! Fixtures for the controller tests: the DRACO 3 WBC at random standing states.
+#![allow(dead_code)]
+
+use ctrl::config::WbcConfig;
+use ctrl::wbc::{Wbc, FEET};
+use model::{draco3, BaseKind};
+use nalgebra::{UnitQuaternion, Vector2, Vector3};
+use std::path::PathBuf;
+
+/// SplitMix64.
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn sym(&mut self, a: f64) -> f64 {
+        a * (2.0 * self.uniform() - 1.0)
+    }
+}
+
+pub fn wbc() -> Wbc {
+    Wbc::new(draco3(BaseKind::Floating).unwrap(), WbcConfig::draco3().unwrap()).unwrap()
+}
+
+/// A random standing state: the nominal posture perturbed (joints ±0.15 rad within limits,
+/// knee pair kept equal, base tilted a little), random velocities with the knee constraint
+/// held; task references near the current values so the commanded accelerations are generic.
+pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
+    let m = &w.model;
+    let mut q = m.neutral();
+    q[2] = 0.75;
+    let rot = UnitQuaternion::from_euler_angles(rng.sym(0.1), rng.sym(0.1), rng.sym(0.5));
+    let c = rot.quaternion().coords;
+    q[3..7].copy_from_slice(c.as_slice());
+    for (name, val) in &w.config.behavior.ini_joint_pos {
+        q[7 + m.joint_id(name).unwrap()] = *val;
+    }
+    for j in 0..m.njoints() {
+        let l = m.limits[j];
+        q[7 + j] = (q[7 + j] + rng.sym(0.15)).clamp(l.lower, l.upper);
+    }
+    let mut v: Vec<f64> = (0..m.nv).map(|_| rng.sym(0.3)).collect();
+    for (p, d) in ctrl::internal::ROLLING_KNEES {
+        let (jp, jd) = (m.joint_id(p).unwrap(), m.joint_id(d).unwrap());
+        q[7 + jd] = q[7 + jp];
+        v[6 + jd] = v[6 + jp];
+    }
+    w.update_tasks(&q, &v);
+    let d = &w.data;
+    w.com.com_des = Vector2::new(d.com.x + rng.sym(0.02), d.com.y + rng.sym(0.02));
+    w.com.z_des = d.o_m_f[w.com.height_frame].translation.z + rng.sym(0.02);
+    w.torso_ori.rot_des = UnitQuaternion::from_euler_angles(rng.sym(0.05), rng.sym(0.05), rng.sym(0.05));
+    for k in 0..2 {
+        let f = w.model.frame_id(FEET[k]).unwrap();
+        w.foot_pos[k].pos_des = d.o_m_f[f].translation + Vector3::new(rng.sym(0.005), rng.sym(0.005), rng.sym(0.005));
+        let r = nalgebra::Rotation3::from_matrix_unchecked(d.o_m_f[f].rotation);
+        w.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
+    }
+    for (k, &j) in w.upper_body.joints.clone().iter().enumerate() {
+        w.upper_body.q_des[k] = q[7 + j] + rng.sym(0.1);
+    }
+    w.update_tasks(&q, &v);
+    (q, v)
+}
+
+/// The Python of the test venv (`DRACO_PYTHON`, else `<workspace>/.venv/bin/python`).
+pub fn python() -> PathBuf {
+    if let Ok(p) = std::env::var("DRACO_PYTHON") {
+        return PathBuf::from(p);
+    }
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python");
+    assert!(p.exists(), "test venv missing at {}: run scripts/setup.sh", p.display());
+    p
+}

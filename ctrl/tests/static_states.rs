@@ -1,0 +1,180 @@
+//! Static-state tests of the IHWBC at random standing states of our URDF: the QP solution
+//! satisfies the floating-base dynamics, the knee constraint and every cone row; the condensed
+//! and full forms agree; quadprog (PyPI, fed the exported QP) agrees; the torques and wrenches
+//! applied to the model's constrained forward dynamics reproduce the QP's q̈.
+
+mod common;
+
+use common::{python, random_state, wbc, Rng};
+use ctrl::contact::CONE_ROWS;
+use ctrl::ihwbc::QpForm;
+use nalgebra::{DMatrix, DVector};
+
+const STATES: usize = 40;
+
+fn contact_sets() -> [[bool; 2]; 3] {
+    [[true, true], [true, false], [false, true]]
+}
+
+fn max_abs(v: &DVector<f64>) -> f64 {
+    v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
+}
+
+/// Generalized contact force Σ J_cᵀ F of the active feet.
+fn jc_t_f(w: &ctrl::wbc::Wbc) -> DVector<f64> {
+    let mut out = DVector::zeros(w.model.nv);
+    for k in 0..2 {
+        if w.in_contact[k] {
+            let f = DVector::from_row_slice(&w.out.wrench[k]);
+            out += w.foot_jacobian(k).transpose() * f;
+        }
+    }
+    out
+}
+
+#[test]
+fn qp_solution_satisfies_dynamics_constraints_and_cones() {
+    let mut w = wbc();
+    let mut rng = Rng(5);
+    for s in 0..STATES {
+        let (_q, _v) = random_state(&mut w, &mut rng);
+        w.in_contact = contact_sets()[s % 3];
+        for form in [QpForm::Condensed, QpForm::Full] {
+            w.form = form;
+            w.solve_qp().unwrap_or_else(|e| panic!("state {s} {form:?}: {e}"));
+            let res = &w.data.m * &w.out.qdd + &w.data.nle - jc_t_f(&w);
+            let fb = max_abs(&res.rows(0, 6).into_owned());
+            assert!(fb < 1e-8 * (1.0 + max_abs(&w.data.nle)), "state {s} {form:?}: floating-base residual {fb}");
+            let ji = max_abs(&(w.j_int() * &w.out.qdd));
+            assert!(ji < 1e-8, "state {s} {form:?}: J_int q̈ = {ji}");
+            for k in 0..2 {
+                if !w.in_contact[k] {
+                    continue;
+                }
+                let u = w.contacts[k].cone();
+                let ub = w.contacts[k].cone_bound();
+                let f = nalgebra::SVector::<f64, 6>::from_row_slice(&w.out.wrench[k]);
+                let slack = u * f - ub;
+                for r in 0..CONE_ROWS {
+                    assert!(slack[r] >= -1e-8, "state {s} {form:?} foot {k}: cone row {r} = {}", slack[r]);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn condensed_and_full_forms_agree() {
+    let mut w = wbc();
+    let mut rng = Rng(6);
+    let mut worst: f64 = 0.0;
+    for s in 0..STATES {
+        random_state(&mut w, &mut rng);
+        w.in_contact = contact_sets()[s % 3];
+        w.form = QpForm::Full;
+        w.solve_qp().unwrap();
+        let (qdd_full, f_full) = (w.out.qdd.clone(), w.out.wrench);
+        w.form = QpForm::Condensed;
+        w.solve_qp().unwrap();
+        let dq = max_abs(&(&w.out.qdd - &qdd_full)) / (1.0 + max_abs(&qdd_full));
+        let df = (0..2)
+            .flat_map(|k| (0..6).map(move |i| (k, i)))
+            .map(|(k, i)| (w.out.wrench[k][i] - f_full[k][i]).abs())
+            .fold(0.0, f64::max)
+            / (1.0 + f_full.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs())));
+        worst = worst.max(dq).max(df);
+        assert!(dq < 1e-6 && df < 1e-6, "state {s}: condensed vs full q̈ {dq:.2e}, F {df:.2e}");
+    }
+    println!("condensed vs full, worst relative difference over {STATES} states: {worst:.2e}");
+}
+
+#[test]
+fn quadprog_agrees_with_the_full_qp() {
+    let mut w = wbc();
+    let mut rng = Rng(7);
+    let mut exported = Vec::new();
+    let mut ours = Vec::new();
+    for s in 0..STATES {
+        random_state(&mut w, &mut rng);
+        w.in_contact = contact_sets()[s % 3];
+        w.form = QpForm::Full;
+        w.solve_qp().unwrap();
+        let n = w.in_contact.iter().filter(|c| **c).count();
+        let e = w.qp().export_full(n);
+        let rm = |m: &DMatrix<f64>| (0..m.nrows()).flat_map(|r| (0..m.ncols()).map(move |c| m[(r, c)])).collect::<Vec<_>>();
+        exported.push(serde_json::json!({"P": (0..e.p.nrows()).map(|r| (0..e.p.ncols()).map(|c| e.p[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+            "q": e.q.as_slice(), "A": rm(&e.a), "b": e.b.as_slice(), "G": rm(&e.g), "h": e.h.as_slice()}));
+        // compare against the condensed form, the one the controller runs
+        w.form = QpForm::Condensed;
+        w.solve_qp().unwrap();
+        let mut x: Vec<f64> = w.out.qdd.iter().copied().collect();
+        for k in 0..2 {
+            if w.in_contact[k] {
+                x.extend_from_slice(&w.out.wrench[k]);
+            }
+        }
+        ours.push(x);
+    }
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/quadprog_check.py");
+    let mut child = std::process::Command::new(python())
+        .arg(script)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write;
+    child.stdin.take().unwrap().write_all(serde_json::to_string(&exported).unwrap().as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "quadprog_check.py failed");
+    let theirs: Vec<Vec<f64>> = serde_json::from_slice(&out.stdout).unwrap();
+    let mut worst: f64 = 0.0;
+    for (s, (a, b)) in ours.iter().zip(&theirs).enumerate() {
+        let scale = 1.0 + b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let d = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / scale;
+        worst = worst.max(d);
+        assert!(d < 1e-5, "state {s}: condensed QP (clarabel) vs quadprog differ by {d:.2e}");
+    }
+    println!("condensed QP (clarabel) vs quadprog on the full QP, worst relative difference over {STATES} QPs: {worst:.2e}");
+}
+
+#[test]
+fn torques_reproduce_the_qp_accelerations_in_forward_dynamics() {
+    let mut w = wbc();
+    let mut rng = Rng(8);
+    let (nv, nj) = (w.model.nv, w.model.njoints());
+    let mut worst: f64 = 0.0;
+    for s in 0..STATES {
+        random_state(&mut w, &mut rng);
+        w.in_contact = contact_sets()[s % 3];
+        w.form = QpForm::Condensed;
+        w.solve_qp().unwrap();
+        // passive proximal knees get no torque
+        for (p, _) in ctrl::internal::ROLLING_KNEES {
+            assert_eq!(w.out.tau[w.model.joint_id(p).unwrap()], 0.0);
+        }
+        // [A  -J_intᵀ; J_int  0] [q̈; λ] = [S_aᵀ τ + J_cᵀ F - (b + g); -J̇_int q̇ = 0]
+        let ni = w.j_int().nrows();
+        let mut k = DMatrix::zeros(nv + ni, nv + ni);
+        k.view_mut((0, 0), (nv, nv)).copy_from(&w.data.m);
+        k.view_mut((0, nv), (nv, ni)).copy_from(&(-w.j_int().transpose()));
+        k.view_mut((nv, 0), (ni, nv)).copy_from(w.j_int());
+        let mut rhs = DVector::zeros(nv + ni);
+        let gen = jc_t_f(&w) - &w.data.nle;
+        rhs.rows_mut(0, nv).copy_from(&gen);
+        for j in 0..nj {
+            rhs[6 + j] += w.out.tau[j];
+        }
+        let sol = k.lu().solve(&rhs).expect("constrained dynamics solvable");
+        let qdd_fd = sol.rows(0, nv).into_owned();
+        let d = max_abs(&(&qdd_fd - &w.out.qdd)) / (1.0 + max_abs(&w.out.qdd));
+        worst = worst.max(d);
+        assert!(d < 1e-6, "state {s}: forward dynamics q̈ differs by {d:.2e}");
+        assert!(max_abs(&(w.j_int() * &qdd_fd)) < 1e-9, "knee constraint broken in forward dynamics");
+        // the internal forces are the constraint's Lagrange multipliers
+        let lam = sol.rows(nv, ni);
+        for i in 0..ni {
+            assert!((lam[i] - w.out.f_int[i]).abs() < 1e-6 * (1.0 + lam[i].abs()), "f_int {} vs λ {}", w.out.f_int[i], lam[i]);
+        }
+    }
+    println!("forward dynamics vs QP q̈, worst relative difference over {STATES} states: {worst:.2e}");
+}
