@@ -181,13 +181,19 @@ impl WbcConfig {
     /// Loads and validates a TOML file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let p = path.as_ref();
-        let text = std::fs::read_to_string(p).map_err(|source| ConfigError::Io { path: p.display().to_string(), source })?;
+        let text = std::fs::read_to_string(p).map_err(|source| ConfigError::Io {
+            path: p.display().to_string(),
+            source,
+        })?;
         Self::parse(&text, &p.display().to_string())
     }
 
     /// Parses and validates TOML text (`origin` names it in errors).
     pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let c: WbcConfig = toml::from_str(text).map_err(|source| ConfigError::Parse { path: origin.into(), source })?;
+        let c: WbcConfig = toml::from_str(text).map_err(|source| ConfigError::Parse {
+            path: origin.into(),
+            source,
+        })?;
         c.validate()?;
         Ok(c)
     }
@@ -217,6 +223,10 @@ impl WbcConfig {
 
     /// Impedance gains (kp, kd) of a joint.
     pub fn impedance_of(&self, joint: &str) -> (f64, f64) {
-        self.impedance.gains.iter().find(|(p, _, _)| joint.ends_with(p.as_str())).map_or((0.0, 0.0), |g| (g.1, g.2))
+        self.impedance
+            .gains
+            .iter()
+            .find(|(p, _, _)| joint.ends_with(p.as_str()))
+            .map_or((0.0, 0.0), |g| (g.1, g.2))
     }
 }

@@ -4,7 +4,9 @@
 //! (Bang et al. 2023 eq. 9; PnC `util::pseudoInverse`).
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch, LltRegularization};
+use faer::linalg::cholesky::llt::factor::{
+    cholesky_in_place, cholesky_in_place_scratch, LltRegularization,
+};
 use faer::linalg::svd::{svd, svd_scratch, ComputeSvdVectors};
 use faer::{Conj, MatMut, MatRef, Par};
 use nalgebra::DMatrix;
@@ -37,21 +39,39 @@ pub struct Cholesky {
 impl Cholesky {
     /// Workspace for matrices up to `n x n`.
     pub fn new(n: usize) -> Self {
-        Cholesky { buf: MemBuffer::new(cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default())) }
+        Cholesky {
+            buf: MemBuffer::new(cholesky_in_place_scratch::<f64>(
+                n,
+                Par::Seq,
+                Default::default(),
+            )),
+        }
     }
 
     /// Overwrites the lower triangle of `a` with `L` (the upper triangle is left as is).
     pub fn factor(&mut self, a: &mut DMatrix<f64>) -> Result<(), FactorError> {
         let stack = MemStack::new(&mut self.buf);
-        cholesky_in_place(view_mut(a), LltRegularization::default(), Par::Seq, stack, Default::default())
-            .map(|_| ())
-            .map_err(|_| FactorError::NotPositiveDefinite)
+        cholesky_in_place(
+            view_mut(a),
+            LltRegularization::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        )
+        .map(|_| ())
+        .map_err(|_| FactorError::NotPositiveDefinite)
     }
 
     /// Solves `L L^T X = B` in place (`b` holds B, n x k), with `l` from [`Cholesky::factor`].
     pub fn solve(&mut self, l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
         let stack = MemStack::new(&mut self.buf);
-        faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(view(l), Conj::No, view_mut(b), Par::Seq, stack);
+        faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(
+            view(l),
+            Conj::No,
+            view_mut(b),
+            Par::Seq,
+            stack,
+        );
     }
 
     /// Solves for one right-hand side given as a slice.
@@ -59,7 +79,13 @@ impl Cholesky {
         let stack = MemStack::new(&mut self.buf);
         let n = b.len();
         let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
-        faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(view(l), Conj::No, rhs, Par::Seq, stack);
+        faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(
+            view(l),
+            Conj::No,
+            rhs,
+            Par::Seq,
+            stack,
+        );
     }
 }
 
@@ -91,7 +117,12 @@ impl PseudoInverse {
     }
 
     /// `out = A^+` (A is n x n).
-    pub fn compute(&mut self, a: &DMatrix<f64>, threshold: f64, out: &mut DMatrix<f64>) -> Result<(), FactorError> {
+    pub fn compute(
+        &mut self,
+        a: &DMatrix<f64>,
+        threshold: f64,
+        out: &mut DMatrix<f64>,
+    ) -> Result<(), FactorError> {
         let n = a.nrows();
         let stack = MemStack::new(&mut self.buf);
         let (s, u, v) = (&mut self.s, &mut self.u, &mut self.v);
@@ -126,4 +157,26 @@ impl PseudoInverse {
         }
         Ok(())
     }
+}
+
+/// faer view of a nalgebra matrix (column-major, zero copy).
+pub fn mat(m: &DMatrix<f64>) -> MatRef<'_, f64> {
+    view(m)
+}
+
+/// `dst = alpha a b` (or `dst += alpha a b` if `accumulate`), through faer's matmul, which
+/// needs no heap (nalgebra's dynamic `gemm` allocates packing buffers).
+pub fn matmul(
+    dst: &mut DMatrix<f64>,
+    accumulate: bool,
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    alpha: f64,
+) {
+    let accum = if accumulate {
+        faer::Accum::Add
+    } else {
+        faer::Accum::Replace
+    };
+    faer::linalg::matmul::matmul(view_mut(dst), accum, a, b, alpha, Par::Seq);
 }

@@ -4,7 +4,9 @@
 //! (clarabel's data-updating API, presolve off), so a solve reuses every buffer.
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use nalgebra::DMatrix;
 
 /// Outcome of a QP solve.
@@ -97,7 +99,17 @@ impl DenseQp {
         h: &[f64],
     ) -> QpStatus {
         let (n, me, mi) = (self.n, self.m_eq, self.m_in);
-        assert_eq!((p.nrows(), q.len(), a_eq.shape(), b_eq.len(), g.shape(), h.len()), (n, n, (me, n), me, (mi, n), mi));
+        assert_eq!(
+            (
+                p.nrows(),
+                q.len(),
+                a_eq.shape(),
+                b_eq.len(),
+                g.shape(),
+                h.len()
+            ),
+            (n, n, (me, n), me, (mi, n), mi)
+        );
         // Our own scaling each solve (clarabel's equilibration is frozen at set-up when data are
         // updated): x = D y with D = diag(P)^-1/2, every constraint row of [A_eq D; G D] to unit
         // norm. Solving in y and mapping back gives the same minimiser.
@@ -113,11 +125,17 @@ impl DenseQp {
             }
         }
         for r in 0..me {
-            let nrm = (0..n).map(|c| (a_eq[(r, c)] * self.dscale[c]).powi(2)).sum::<f64>().sqrt();
+            let nrm = (0..n)
+                .map(|c| (a_eq[(r, c)] * self.dscale[c]).powi(2))
+                .sum::<f64>()
+                .sqrt();
             self.rscale[r] = if nrm > 0.0 { 1.0 / nrm } else { 1.0 };
         }
         for r in 0..mi {
-            let nrm = (0..n).map(|c| (g[(r, c)] * self.dscale[c]).powi(2)).sum::<f64>().sqrt();
+            let nrm = (0..n)
+                .map(|c| (g[(r, c)] * self.dscale[c]).powi(2))
+                .sum::<f64>()
+                .sqrt();
             self.rscale[me + r] = if nrm > 0.0 { 1.0 / nrm } else { 1.0 };
         }
         // clarabel: A x + s = b, s in {0}^me x R+^mi  <=>  A_eq x = b_eq, -G x + s = -h
@@ -152,8 +170,9 @@ impl DenseQp {
                 if mi > 0 {
                     cones.push(SupportedConeT::NonnegativeConeT(mi));
                 }
-                let solver = DefaultSolver::new(&pm, &self.q, &am, &self.b, &cones, self.settings.clone())
-                    .expect("well-formed QP");
+                let solver =
+                    DefaultSolver::new(&pm, &self.q, &am, &self.b, &cones, self.settings.clone())
+                        .expect("well-formed QP");
                 self.solver = Some(solver);
             }
             Some(s) => {

@@ -12,8 +12,9 @@
 //! budget"), which is what runs at 1 kHz.
 
 use crate::contact::{SurfaceContact, CONE_ROWS};
-use crate::dense::{Cholesky, FactorError};
+use crate::dense::{mat, matmul, Cholesky, FactorError};
 use crate::dense_qp::{DenseQp, QpStatus};
+use crate::goldfarb_idnani::GoldfarbIdnani;
 use crate::task::TaskRows;
 use nalgebra::{DMatrix, DVector, Matrix6xX};
 
@@ -26,6 +27,15 @@ pub const fn n_eq(n_int: usize) -> usize {
 
 /// Weight of the augmented-Lagrangian term `ρ |J_int q̈|²` added to the full form's Hessian.
 pub const KNEE_PENALTY: f64 = 100.0;
+
+/// Solver of the condensed QP.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CondensedSolver {
+    /// Our Goldfarb–Idnani dual active set (exact active set, allocation-free; the default).
+    GoldfarbIdnani,
+    /// clarabel's interior point (allocates one timer table per solve).
+    Clarabel,
+}
 
 /// Which QP form to solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -103,6 +113,7 @@ pub struct ExportedQp {
 }
 
 struct Workspace {
+    gi: GoldfarbIdnani,
     qp_condensed: Option<DenseQp>,
     qp_full: DenseQp,
     d_mat: DMatrix<f64>,
@@ -123,6 +134,8 @@ pub struct Ihwbc {
     n_int: usize,
     /// `λ_q̈`, the weight of `q̈ᵀ A q̈`.
     pub lambda_qdd: f64,
+    /// Solver of the condensed form.
+    pub condensed_solver: CondensedSolver,
     h_mat: DMatrix<f64>,
     h_vec: DVector<f64>,
     e_mat: DMatrix<f64>,
@@ -155,6 +168,7 @@ impl Ihwbc {
                 let nf = 6 * nc;
                 let mi = CONE_ROWS * nc;
                 Workspace {
+                    gi: GoldfarbIdnani::new(nf, mi),
                     qp_condensed: (nc > 0).then(|| DenseQp::new(nf, 0, mi)),
                     qp_full: DenseQp::new(nv + nf, ne, mi),
                     d_mat: DMatrix::zeros(ne, nf),
@@ -174,6 +188,7 @@ impl Ihwbc {
             nv,
             n_int,
             lambda_qdd,
+            condensed_solver: CondensedSolver::GoldfarbIdnani,
             h_mat: DMatrix::zeros(nv, nv),
             h_vec: DVector::zeros(nv),
             e_mat: DMatrix::zeros(ne, nv),
@@ -307,7 +322,11 @@ impl Ihwbc {
         Ok(&self.sol)
     }
 
-    fn solve_full(&mut self, contacts: &[ActiveContact], j_int: &DMatrix<f64>) -> Result<(), WbcError> {
+    fn solve_full(
+        &mut self,
+        contacts: &[ActiveContact],
+        j_int: &DMatrix<f64>,
+    ) -> Result<(), WbcError> {
         let (nv, nc) = (self.nv, contacts.len());
         let nf = 6 * nc;
         let ne = n_eq(self.n_int);
@@ -341,7 +360,9 @@ impl Ihwbc {
             }
         }
         ws.g_full.fill(0.0);
-        ws.g_full.view_mut((0, nv), (CONE_ROWS * nc, nf)).copy_from(&ws.cone);
+        ws.g_full
+            .view_mut((0, nv), (CONE_ROWS * nc, nf))
+            .copy_from(&ws.cone);
         let status = ws.qp_full.solve(
             &ws.p_full,
             ws.q_full.as_slice(),
@@ -355,9 +376,14 @@ impl Ihwbc {
         if status == QpStatus::Failed {
             return Err(WbcError::QpFailed);
         }
-        self.sol.qdd.as_mut_slice().copy_from_slice(&ws.qp_full.x[..nv]);
+        self.sol
+            .qdd
+            .as_mut_slice()
+            .copy_from_slice(&ws.qp_full.x[..nv]);
         self.sol.wrench.clear();
-        self.sol.wrench.extend_from_slice(&ws.qp_full.x[nv..nv + nf]);
+        self.sol
+            .wrench
+            .extend_from_slice(&ws.qp_full.x[nv..nv + nf]);
         self.sol.n_contacts = nc;
         Ok(())
     }
@@ -387,21 +413,37 @@ impl Ihwbc {
     /// The condensed QP (DESIGN.md "QP budget"), with the knee constraint eliminated first by
     /// `q̈ = T ξ` so the cost Hessian `Tᵀ H T` stays well conditioned (the knees' internal
     /// direction is otherwise weighted only by `λ_q̈ A`); requires `J̇_int q̇ = 0`.
-    fn solve_condensed(&mut self, contacts: &[ActiveContact], j_int: &DMatrix<f64>) -> Result<(), WbcError> {
+    fn solve_condensed(
+        &mut self,
+        contacts: &[ActiveContact],
+        j_int: &DMatrix<f64>,
+    ) -> Result<(), WbcError> {
         let nc = contacts.len();
         let nf = 6 * nc;
         self.update_null_space(j_int);
         // H_r = Tᵀ H T, h_r = Tᵀ h, E_r = S_f A T
-        self.ht.gemm(1.0, &self.h_mat, &self.t_mat, 0.0);
-        self.hr.gemm_tr(1.0, &self.t_mat, &self.ht, 0.0);
+        matmul(&mut self.ht, false, mat(&self.h_mat), mat(&self.t_mat), 1.0);
+        matmul(
+            &mut self.hr,
+            false,
+            mat(&self.t_mat).transpose(),
+            mat(&self.ht),
+            1.0,
+        );
         self.hr_vec.gemv_tr(1.0, &self.t_mat, &self.h_vec, 0.0);
-        self.er.gemm(1.0, &self.e_mat.rows(0, 6), &self.t_mat, 0.0);
+        matmul(
+            &mut self.er,
+            false,
+            mat(&self.e_mat).subrows(0, 6),
+            mat(&self.t_mat),
+            1.0,
+        );
         // H_r = L Lᵀ; Y = H_r⁻¹ E_rᵀ; S = E_r Y; z = H_r⁻¹ h_r; g0 = d + E_r z
         self.lr.copy_from(&self.hr);
         self.chol.factor(&mut self.lr)?;
         self.yr.tr_copy_from(&self.er);
         self.chol.solve(&self.lr, &mut self.yr);
-        self.sr.gemm(1.0, &self.er, &self.yr, 0.0);
+        matmul(&mut self.sr, false, mat(&self.er), mat(&self.yr), 1.0);
         self.zr.copy_from(&self.hr_vec);
         self.chol.solve_vec(&self.lr, self.zr.as_mut_slice());
         self.g0r.copy_from(&self.d_vec.rows(0, 6));
@@ -411,7 +453,13 @@ impl Ihwbc {
         // P_red = W_F + Dᵀ S⁻¹ D; q_red = Dᵀ S⁻¹ g0
         ws.sinv_d6.copy_from(&ws.d_mat.rows(0, 6));
         self.chol.solve(&self.sr, &mut ws.sinv_d6);
-        ws.p_red.gemm_tr(1.0, &ws.d_mat.rows(0, 6), &ws.sinv_d6, 0.0);
+        matmul(
+            &mut ws.p_red,
+            false,
+            mat(&ws.d_mat).subrows(0, 6).transpose(),
+            mat(&ws.sinv_d6),
+            1.0,
+        );
         for (k, ac) in contacts.iter().enumerate() {
             for i in 0..6 {
                 ws.p_red[(6 * k + i, 6 * k + i)] += ac.w_rf[i];
@@ -419,9 +467,33 @@ impl Ihwbc {
         }
         ws.q_red.gemv_tr(1.0, &ws.sinv_d6, &self.g0r, 0.0);
         self.sol.wrench.clear();
-        if let Some(qp) = ws.qp_condensed.as_mut() {
+        if nc > 0 && self.condensed_solver == CondensedSolver::GoldfarbIdnani {
             let no_eq = DMatrix::zeros(0, nf);
-            let status = qp.solve(&ws.p_red, ws.q_red.as_slice(), &no_eq, &[], &ws.cone, ws.cone_b.as_slice());
+            let r = ws.gi.solve(
+                &ws.p_red,
+                ws.q_red.as_slice(),
+                &no_eq,
+                &[],
+                &ws.cone,
+                ws.cone_b.as_slice(),
+            );
+            self.sol.iterations = ws.gi.iterations as u32;
+            if r.is_err() {
+                self.sol.status = QpStatus::Failed;
+                return Err(WbcError::QpFailed);
+            }
+            self.sol.status = QpStatus::Solved;
+            self.sol.wrench.extend_from_slice(ws.gi.x.as_slice());
+        } else if let Some(qp) = ws.qp_condensed.as_mut() {
+            let no_eq = DMatrix::zeros(0, nf);
+            let status = qp.solve(
+                &ws.p_red,
+                ws.q_red.as_slice(),
+                &no_eq,
+                &[],
+                &ws.cone,
+                ws.cone_b.as_slice(),
+            );
             self.sol.status = status;
             self.sol.iterations = qp.iterations;
             if status == QpStatus::Failed {

@@ -62,10 +62,14 @@ impl JointIntegrator {
     pub fn step(&mut self, qdd: &[f64], q: &[f64]) {
         for i in 0..self.pos.len() {
             let vmax = self.vel_limits[i];
-            self.vel[i] = ((1.0 - self.alpha_v) * self.vel[i] + qdd[i] * self.dt).clamp(-vmax, vmax);
-            let p = (1.0 - self.alpha_p) * self.pos[i] + self.alpha_p * q[i] + self.vel[i] * self.dt;
+            self.vel[i] =
+                ((1.0 - self.alpha_v) * self.vel[i] + qdd[i] * self.dt).clamp(-vmax, vmax);
+            let p =
+                (1.0 - self.alpha_p) * self.pos[i] + self.alpha_p * q[i] + self.vel[i] * self.dt;
             let (lo, hi) = self.pos_limits[i];
-            self.pos[i] = p.clamp(q[i] - self.max_pos_err, q[i] + self.max_pos_err).clamp(lo, hi);
+            self.pos[i] = p
+                .clamp(q[i] - self.max_pos_err, q[i] + self.max_pos_err)
+                .clamp(lo, hi);
         }
     }
 }

@@ -7,6 +7,7 @@ pub mod config;
 pub mod contact;
 pub mod dense;
 pub mod dense_qp;
+pub mod goldfarb_idnani;
 pub mod ihwbc;
 pub mod integrator;
 pub mod internal;

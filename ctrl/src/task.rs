@@ -1,7 +1,9 @@
 //! Operational-space tasks of the IHWBC (Bang et al. 2023 §3.3; PnC `draco_task/*`): each
 //! fills its rows of the weighted cost `Σ_t |J_t q̈ + J̇_t q̇ - ẍ_t,des|^2_{W_t}`.
 
-use model::{frame_classical_acceleration, frame_jacobian, frame_velocity, Data, Model, ReferenceFrame};
+use model::{
+    frame_classical_acceleration, frame_jacobian, frame_velocity, Data, Model, ReferenceFrame,
+};
 use nalgebra::{DMatrix, DVector, Matrix6xX, UnitQuaternion, Vector2, Vector3};
 
 /// The rows a task contributes: Jacobian, `J̇ q̇`, commanded acceleration and weights.
@@ -87,12 +89,20 @@ impl Task for FramePositionTask {
     }
     fn update(&mut self, ctx: &mut TaskContext, rows: &mut TaskRows) {
         let (m, d) = (ctx.model, ctx.data);
-        frame_jacobian(m, d, self.frame, ReferenceFrame::LocalWorldAligned, ctx.scratch);
+        frame_jacobian(
+            m,
+            d,
+            self.frame,
+            ReferenceFrame::LocalWorldAligned,
+            ctx.scratch,
+        );
         copy_rows(ctx.scratch, 0, 3, &mut rows.j, 0);
         let a = frame_classical_acceleration(m, d, self.frame, ReferenceFrame::LocalWorldAligned);
         let v = frame_velocity(m, d, self.frame, ReferenceFrame::LocalWorldAligned);
         let e = self.pos_des - d.o_m_f[self.frame].translation;
-        let cmd = self.acc_des + self.kp.component_mul(&e) + self.kd.component_mul(&(self.vel_des - v.linear));
+        let cmd = self.acc_des
+            + self.kp.component_mul(&e)
+            + self.kd.component_mul(&(self.vel_des - v.linear));
         for k in 0..3 {
             rows.jdqd[k] = a.linear[k];
             rows.acc[k] = cmd[k];
@@ -124,14 +134,22 @@ impl Task for FrameOrientationTask {
     }
     fn update(&mut self, ctx: &mut TaskContext, rows: &mut TaskRows) {
         let (m, d) = (ctx.model, ctx.data);
-        frame_jacobian(m, d, self.frame, ReferenceFrame::LocalWorldAligned, ctx.scratch);
+        frame_jacobian(
+            m,
+            d,
+            self.frame,
+            ReferenceFrame::LocalWorldAligned,
+            ctx.scratch,
+        );
         copy_rows(ctx.scratch, 3, 3, &mut rows.j, 0);
         let a = frame_classical_acceleration(m, d, self.frame, ReferenceFrame::LocalWorldAligned);
         let v = frame_velocity(m, d, self.frame, ReferenceFrame::LocalWorldAligned);
         let r = nalgebra::Rotation3::from_matrix_unchecked(d.o_m_f[self.frame].rotation);
         let cur = UnitQuaternion::from_rotation_matrix(&r);
         let e = (self.rot_des * cur.inverse()).scaled_axis();
-        let cmd = self.ang_acc_des + self.kp.component_mul(&e) + self.kd.component_mul(&(self.ang_vel_des - v.angular));
+        let cmd = self.ang_acc_des
+            + self.kp.component_mul(&e)
+            + self.kd.component_mul(&(self.ang_vel_des - v.angular));
         for k in 0..3 {
             rows.jdqd[k] = a.angular[k];
             rows.acc[k] = cmd[k];
@@ -184,7 +202,8 @@ impl Task for JointTask {
             rows.j[(k, iv)] = 1.0;
             rows.jdqd[k] = 0.0;
             let e = self.q_des[k] - ctx.q[iq];
-            rows.acc[k] = self.qdd_des[k] + self.kp[k] * e + self.kd[k] * (self.qd_des[k] - ctx.v[iv]);
+            rows.acc[k] =
+                self.qdd_des[k] + self.kp[k] * e + self.kd[k] * (self.qd_des[k] - ctx.v[iv]);
             rows.err[k] = e;
         }
     }
@@ -245,10 +264,23 @@ impl Task for IcpTask {
             rows.j[(0, c)] = d.j_com[(0, c)];
             rows.j[(1, c)] = d.j_com[(1, c)];
         }
-        frame_jacobian(m, d, self.height_frame, ReferenceFrame::LocalWorldAligned, ctx.scratch);
+        frame_jacobian(
+            m,
+            d,
+            self.height_frame,
+            ReferenceFrame::LocalWorldAligned,
+            ctx.scratch,
+        );
         copy_rows(ctx.scratch, 2, 1, &mut rows.j, 2);
-        let a = frame_classical_acceleration(m, d, self.height_frame, ReferenceFrame::LocalWorldAligned);
-        let vz = frame_velocity(m, d, self.height_frame, ReferenceFrame::LocalWorldAligned).linear.z;
+        let a = frame_classical_acceleration(
+            m,
+            d,
+            self.height_frame,
+            ReferenceFrame::LocalWorldAligned,
+        );
+        let vz = frame_velocity(m, d, self.height_frame, ReferenceFrame::LocalWorldAligned)
+            .linear
+            .z;
         rows.jdqd[0] = d.dhg.linear.x / mass;
         rows.jdqd[1] = d.dhg.linear.y / mass;
         rows.jdqd[2] = a.linear.z;
@@ -261,7 +293,10 @@ impl Task for IcpTask {
         let err = self.icp_des - self.icp;
         self.integral = (self.integral * (1.0 - self.leak_rate * ctx.dt) + err * ctx.dt)
             .map(|x| x.clamp(-self.integral_limit, self.integral_limit));
-        self.cmp_des = self.icp - icp_dot_des / omega - self.kp_icp.component_mul(&err) - self.ki_icp.component_mul(&self.integral);
+        self.cmp_des = self.icp
+            - icp_dot_des / omega
+            - self.kp_icp.component_mul(&err)
+            - self.ki_icp.component_mul(&self.integral);
         let acc_xy = omega * omega * (c - self.cmp_des);
         let z = d.o_m_f[self.height_frame].translation.z;
         rows.acc[0] = acc_xy.x;

@@ -9,7 +9,7 @@
 //! with `N_int = I - J̄_int J_int`, `J̄_int = A⁻¹ J_intᵀ (J_int A⁻¹ J_intᵀ)⁺`, the floating
 //! columns truncated, and the knees' internal forces `f_int = J̄_intᵀ (b + g - S_aᵀ τ - J_cᵀ F)`.
 
-use crate::dense::{Cholesky, FactorError, PseudoInverse};
+use crate::dense::{mat, matmul, Cholesky, FactorError, PseudoInverse};
 use nalgebra::{DMatrix, DVector, Matrix6xX};
 
 /// Threshold of the pseudo-inverse of `J_int A⁻¹ J_intᵀ` (PnC: 1e-4).
@@ -106,26 +106,47 @@ impl TorqueSolver {
         self.chol.solve(&self.l, &mut self.minv);
         // Λ_int = (J_int A⁻¹ J_intᵀ)⁺, J̄_int = A⁻¹ J_intᵀ Λ_int, N_int = I - J̄_int J_int
         // A⁻¹ is symmetric: A⁻¹ J_intᵀ = (J_int A⁻¹)ᵀ
-        self.j_minv.gemm(1.0, j_int, &self.minv, 0.0);
+        matmul(&mut self.j_minv, false, mat(j_int), mat(&self.minv), 1.0);
         self.minv_jt.tr_copy_from(&self.j_minv);
-        self.lam_inv.gemm(1.0, j_int, &self.minv_jt, 0.0);
-        self.pinv_int.compute(&self.lam_inv, PINV_THRESHOLD_INT, &mut self.lam)?;
-        self.jbar.gemm(1.0, &self.minv_jt, &self.lam, 0.0);
+        matmul(
+            &mut self.lam_inv,
+            false,
+            mat(j_int),
+            mat(&self.minv_jt),
+            1.0,
+        );
+        self.pinv_int
+            .compute(&self.lam_inv, PINV_THRESHOLD_INT, &mut self.lam)?;
+        matmul(
+            &mut self.jbar,
+            false,
+            mat(&self.minv_jt),
+            mat(&self.lam),
+            1.0,
+        );
         self.n_int.fill_with_identity();
-        self.n_int.gemm(-1.0, &self.jbar, j_int, 1.0);
+        matmul(&mut self.n_int, true, mat(&self.jbar), mat(j_int), -1.0);
         // X = (S_a N_int) without the floating columns; A⁻¹_trc
         for (r, &a) in self.actuated.iter().enumerate() {
             for c in 6..nv {
                 self.x[(r, c - 6)] = self.n_int[(a, c)];
             }
         }
-        self.ainv_trc.copy_from(&self.minv.view((6, 6), (nv - 6, nv - 6)));
+        self.ainv_trc
+            .copy_from(&self.minv.view((6, 6), (nv - 6, nv - 6)));
         // X̄ = A⁻¹_trc Xᵀ (X A⁻¹_trc Xᵀ)⁺
-        self.xa.gemm(1.0, &self.x, &self.ainv_trc, 0.0);
+        matmul(&mut self.xa, false, mat(&self.x), mat(&self.ainv_trc), 1.0);
         self.ainv_xt.tr_copy_from(&self.xa);
-        self.xaxt.gemm(1.0, &self.x, &self.ainv_xt, 0.0);
-        self.pinv_act.compute(&self.xaxt, PINV_THRESHOLD_ACT, &mut self.xaxt_pinv)?;
-        self.xbar.gemm(1.0, &self.ainv_xt, &self.xaxt_pinv, 0.0);
+        matmul(&mut self.xaxt, false, mat(&self.x), mat(&self.ainv_xt), 1.0);
+        self.pinv_act
+            .compute(&self.xaxt, PINV_THRESHOLD_ACT, &mut self.xaxt_pinv)?;
+        matmul(
+            &mut self.xbar,
+            false,
+            mat(&self.ainv_xt),
+            mat(&self.xaxt_pinv),
+            1.0,
+        );
         // gen = b + g - J_cᵀ F; proj = A q̈ + N_intᵀ gen
         self.gen.copy_from(nle);
         for (j, f) in contacts {

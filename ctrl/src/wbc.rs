@@ -7,7 +7,9 @@ use crate::contact::SurfaceContact;
 use crate::ihwbc::{ActiveContact, Dynamics, Ihwbc, QpForm, WbcError};
 use crate::integrator::JointIntegrator;
 use crate::internal::{rolling_knee_jacobian, ROLLING_KNEES};
-use crate::task::{FrameOrientationTask, FramePositionTask, IcpTask, JointTask, Task, TaskContext, TaskRows};
+use crate::task::{
+    FrameOrientationTask, FramePositionTask, IcpTask, JointTask, Task, TaskContext, TaskRows,
+};
 use crate::torque::TorqueSolver;
 use model::{compute_all_terms, frame_jacobian, BaseKind, Data, Model, ReferenceFrame};
 use nalgebra::{DMatrix, DVector, Matrix6xX, UnitQuaternion, Vector2, Vector3};
@@ -107,8 +109,16 @@ impl Wbc {
         if model.base != BaseKind::Floating {
             return Err("the WBC needs the floating-base model".into());
         }
-        let fid = |n: &str| model.frame_id(n).ok_or_else(|| format!("model lacks frame {n}"));
-        let jid = |n: &str| model.joint_id(n).ok_or_else(|| format!("model lacks joint {n}"));
+        let fid = |n: &str| {
+            model
+                .frame_id(n)
+                .ok_or_else(|| format!("model lacks frame {n}"))
+        };
+        let jid = |n: &str| {
+            model
+                .joint_id(n)
+                .ok_or_else(|| format!("model lacks joint {n}"))
+        };
         let nv = model.nv;
         let c = &config;
         let foot = |f: usize| SurfaceContact {
@@ -135,7 +145,12 @@ impl Wbc {
             ang_vel_des: Vector3::zeros(),
             ang_acc_des: Vector3::zeros(),
         };
-        let ub_joints = c.upper_body.joints.iter().map(|n| jid(n)).collect::<Result<Vec<_>, _>>()?;
+        let ub_joints = c
+            .upper_body
+            .joints
+            .iter()
+            .map(|n| jid(n))
+            .collect::<Result<Vec<_>, _>>()?;
         let mut upper_body = JointTask::new(ub_joints);
         upper_body.kp = DVector::from_vec(c.upper_body.kp.clone());
         upper_body.kd = DVector::from_vec(c.upper_body.kd.clone());
@@ -170,15 +185,26 @@ impl Wbc {
         let dims = [3, 3, upper_body.dim(), 3, 3, 3, 3];
         let mut rows: Vec<TaskRows> = dims.iter().map(|&d| TaskRows::new(d, nv)).collect();
         rows[TaskId::Com as usize].w.copy_from_slice(&c.icp.weight);
-        rows[TaskId::TorsoOri as usize].w.copy_from_slice(&c.torso_ori.weight);
+        rows[TaskId::TorsoOri as usize]
+            .w
+            .copy_from_slice(&c.torso_ori.weight);
         rows[TaskId::UpperBody as usize].w.fill(c.upper_body.weight);
-        for (p, o) in [(TaskId::LFootPos, TaskId::LFootOri), (TaskId::RFootPos, TaskId::RFootOri)] {
-            rows[p as usize].w.copy_from_slice(&c.foot_pos.weight_contact);
-            rows[o as usize].w.copy_from_slice(&c.foot_ori.weight_contact);
+        for (p, o) in [
+            (TaskId::LFootPos, TaskId::LFootOri),
+            (TaskId::RFootPos, TaskId::RFootOri),
+        ] {
+            rows[p as usize]
+                .w
+                .copy_from_slice(&c.foot_pos.weight_contact);
+            rows[o as usize]
+                .w
+                .copy_from_slice(&c.foot_ori.weight_contact);
         }
         let jp_index = [jid(ROLLING_KNEES[0].0)?, jid(ROLLING_KNEES[1].0)?];
-        let actuated: Vec<usize> =
-            (0..model.njoints()).filter(|j| !jp_index.contains(j)).map(|j| model.v_offset() + j).collect();
+        let actuated: Vec<usize> = (0..model.njoints())
+            .filter(|j| !jp_index.contains(j))
+            .map(|j| model.v_offset() + j)
+            .collect();
         let n = model.njoints();
         let integrator = JointIntegrator::new(
             c.dt,
@@ -233,6 +259,11 @@ impl Wbc {
         &self.qp
     }
 
+    /// The underlying QP, mutable (solver choice, λ_q̈).
+    pub fn qp_mut(&mut self) -> &mut Ihwbc {
+        &mut self.qp
+    }
+
     /// LOCAL Jacobian of foot `k` from the last update.
     pub fn foot_jacobian(&self, k: usize) -> &Matrix6xX<f64> {
         &self.jc[k]
@@ -241,15 +272,36 @@ impl Wbc {
     /// Evaluates the model and every task at `(q, v)` (no QP).
     pub fn update_tasks(&mut self, q: &[f64], v: &[f64]) {
         compute_all_terms(&self.model, &mut self.data, q, v);
-        let mut ctx = TaskContext { model: &self.model, data: &self.data, q, v, dt: self.config.dt, scratch: &mut self.scratch };
+        let mut ctx = TaskContext {
+            model: &self.model,
+            data: &self.data,
+            q,
+            v,
+            dt: self.config.dt,
+            scratch: &mut self.scratch,
+        };
         let [lp, rp] = &mut self.foot_pos;
         let [lo, ro] = &mut self.foot_ori;
-        let tasks: [&mut dyn Task; N_TASKS] = [&mut self.com, &mut self.torso_ori, &mut self.upper_body, lp, lo, rp, ro];
+        let tasks: [&mut dyn Task; N_TASKS] = [
+            &mut self.com,
+            &mut self.torso_ori,
+            &mut self.upper_body,
+            lp,
+            lo,
+            rp,
+            ro,
+        ];
         for (t, rows) in tasks.into_iter().zip(self.rows.iter_mut()) {
             t.update(&mut ctx, rows);
         }
         for k in 0..2 {
-            frame_jacobian(&self.model, &self.data, self.contacts[k].frame, ReferenceFrame::Local, &mut self.jc[k]);
+            frame_jacobian(
+                &self.model,
+                &self.data,
+                self.contacts[k].frame,
+                ReferenceFrame::Local,
+                &mut self.jc[k],
+            );
         }
     }
 
@@ -263,13 +315,25 @@ impl Wbc {
 
     /// QP and torques for the tasks evaluated by [`Wbc::update_tasks`].
     pub fn solve_qp(&mut self) -> Result<(), WbcError> {
-        let dynamics = Dynamics { mass: &self.data.m, nle: &self.data.nle, j_int: &self.j_int };
+        let dynamics = Dynamics {
+            mass: &self.data.m,
+            nle: &self.data.nle,
+            j_int: &self.j_int,
+        };
         let rows: [&TaskRows; N_TASKS] = std::array::from_fn(|i| &self.rows[i]);
         let (c0, c1) = (&self.contacts[0], &self.contacts[1]);
         let w = self.config.qp.lambda_rf;
         let all = [
-            ActiveContact { contact: c0, jacobian: &self.jc[0], w_rf: w },
-            ActiveContact { contact: c1, jacobian: &self.jc[1], w_rf: w },
+            ActiveContact {
+                contact: c0,
+                jacobian: &self.jc[0],
+                w_rf: w,
+            },
+            ActiveContact {
+                contact: c1,
+                jacobian: &self.jc[1],
+                w_rf: w,
+            },
         ];
         let (set, n): ([usize; 2], usize) = match self.in_contact {
             [true, true] => ([0, 1], 2),
@@ -290,8 +354,17 @@ impl Wbc {
             self.out.wrench[foot].copy_from_slice(&sol.wrench[6 * i..6 * i + 6]);
         }
         let wr = self.out.wrench;
-        let cs: [(&Matrix6xX<f64>, &[f64]); 2] = [(&self.jc[set[0]], &wr[set[0]]), (&self.jc[set[1]], &wr[set[1]])];
-        self.torque.compute(&self.data.m, &self.data.nle, &self.j_int, &self.out.qdd, &cs[..n])?;
+        let cs: [(&Matrix6xX<f64>, &[f64]); 2] = [
+            (&self.jc[set[0]], &wr[set[0]]),
+            (&self.jc[set[1]], &wr[set[1]]),
+        ];
+        self.torque.compute(
+            &self.data.m,
+            &self.data.nle,
+            &self.j_int,
+            &self.out.qdd,
+            &cs[..n],
+        )?;
         let ov = self.model.v_offset();
         self.out.tau.fill(0.0);
         for (k, &a) in self.torque.actuated().iter().enumerate() {

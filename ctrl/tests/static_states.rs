@@ -41,10 +41,14 @@ fn qp_solution_satisfies_dynamics_constraints_and_cones() {
         w.in_contact = contact_sets()[s % 3];
         for form in [QpForm::Condensed, QpForm::Full] {
             w.form = form;
-            w.solve_qp().unwrap_or_else(|e| panic!("state {s} {form:?}: {e}"));
+            w.solve_qp()
+                .unwrap_or_else(|e| panic!("state {s} {form:?}: {e}"));
             let res = &w.data.m * &w.out.qdd + &w.data.nle - jc_t_f(&w);
             let fb = max_abs(&res.rows(0, 6).into_owned());
-            assert!(fb < 1e-8 * (1.0 + max_abs(&w.data.nle)), "state {s} {form:?}: floating-base residual {fb}");
+            assert!(
+                fb < 1e-8 * (1.0 + max_abs(&w.data.nle)),
+                "state {s} {form:?}: floating-base residual {fb}"
+            );
             let ji = max_abs(&(w.j_int() * &w.out.qdd));
             assert!(ji < 1e-8, "state {s} {form:?}: J_int q̈ = {ji}");
             for k in 0..2 {
@@ -56,7 +60,11 @@ fn qp_solution_satisfies_dynamics_constraints_and_cones() {
                 let f = nalgebra::SVector::<f64, 6>::from_row_slice(&w.out.wrench[k]);
                 let slack = u * f - ub;
                 for r in 0..CONE_ROWS {
-                    assert!(slack[r] >= -1e-8, "state {s} {form:?} foot {k}: cone row {r} = {}", slack[r]);
+                    assert!(
+                        slack[r] >= -1e-8,
+                        "state {s} {form:?} foot {k}: cone row {r} = {}",
+                        slack[r]
+                    );
                 }
             }
         }
@@ -83,7 +91,10 @@ fn condensed_and_full_forms_agree() {
             .fold(0.0, f64::max)
             / (1.0 + f_full.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs())));
         worst = worst.max(dq).max(df);
-        assert!(dq < 1e-6 && df < 1e-6, "state {s}: condensed vs full q̈ {dq:.2e}, F {df:.2e}");
+        assert!(
+            dq < 1e-6 && df < 1e-6,
+            "state {s}: condensed vs full q̈ {dq:.2e}, F {df:.2e}"
+        );
     }
     println!("condensed vs full, worst relative difference over {STATES} states: {worst:.2e}");
 }
@@ -101,7 +112,11 @@ fn quadprog_agrees_with_the_full_qp() {
         w.solve_qp().unwrap();
         let n = w.in_contact.iter().filter(|c| **c).count();
         let e = w.qp().export_full(n);
-        let rm = |m: &DMatrix<f64>| (0..m.nrows()).flat_map(|r| (0..m.ncols()).map(move |c| m[(r, c)])).collect::<Vec<_>>();
+        let rm = |m: &DMatrix<f64>| {
+            (0..m.nrows())
+                .flat_map(|r| (0..m.ncols()).map(move |c| m[(r, c)]))
+                .collect::<Vec<_>>()
+        };
         exported.push(serde_json::json!({"P": (0..e.p.nrows()).map(|r| (0..e.p.ncols()).map(|c| e.p[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
             "q": e.q.as_slice(), "A": rm(&e.a), "b": e.b.as_slice(), "G": rm(&e.g), "h": e.h.as_slice()}));
         // compare against the condensed form, the one the controller runs
@@ -115,7 +130,8 @@ fn quadprog_agrees_with_the_full_qp() {
         }
         ours.push(x);
     }
-    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/quadprog_check.py");
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/quadprog_check.py");
     let mut child = std::process::Command::new(python())
         .arg(script)
         .stdin(std::process::Stdio::piped())
@@ -123,16 +139,29 @@ fn quadprog_agrees_with_the_full_qp() {
         .spawn()
         .unwrap();
     use std::io::Write;
-    child.stdin.take().unwrap().write_all(serde_json::to_string(&exported).unwrap().as_bytes()).unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(serde_json::to_string(&exported).unwrap().as_bytes())
+        .unwrap();
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success(), "quadprog_check.py failed");
     let theirs: Vec<Vec<f64>> = serde_json::from_slice(&out.stdout).unwrap();
     let mut worst: f64 = 0.0;
     for (s, (a, b)) in ours.iter().zip(&theirs).enumerate() {
         let scale = 1.0 + b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let d = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / scale;
+        let d = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+            / scale;
         worst = worst.max(d);
-        assert!(d < 1e-5, "state {s}: condensed QP (clarabel) vs quadprog differ by {d:.2e}");
+        assert!(
+            d < 1e-5,
+            "state {s}: condensed QP (clarabel) vs quadprog differ by {d:.2e}"
+        );
     }
     println!("condensed QP (clarabel) vs quadprog on the full QP, worst relative difference over {STATES} QPs: {worst:.2e}");
 }
@@ -156,7 +185,8 @@ fn torques_reproduce_the_qp_accelerations_in_forward_dynamics() {
         let ni = w.j_int().nrows();
         let mut k = DMatrix::zeros(nv + ni, nv + ni);
         k.view_mut((0, 0), (nv, nv)).copy_from(&w.data.m);
-        k.view_mut((0, nv), (nv, ni)).copy_from(&(-w.j_int().transpose()));
+        k.view_mut((0, nv), (nv, ni))
+            .copy_from(&(-w.j_int().transpose()));
         k.view_mut((nv, 0), (ni, nv)).copy_from(w.j_int());
         let mut rhs = DVector::zeros(nv + ni);
         let gen = jc_t_f(&w) - &w.data.nle;
@@ -169,12 +199,22 @@ fn torques_reproduce_the_qp_accelerations_in_forward_dynamics() {
         let d = max_abs(&(&qdd_fd - &w.out.qdd)) / (1.0 + max_abs(&w.out.qdd));
         worst = worst.max(d);
         assert!(d < 1e-6, "state {s}: forward dynamics q̈ differs by {d:.2e}");
-        assert!(max_abs(&(w.j_int() * &qdd_fd)) < 1e-9, "knee constraint broken in forward dynamics");
+        assert!(
+            max_abs(&(w.j_int() * &qdd_fd)) < 1e-9,
+            "knee constraint broken in forward dynamics"
+        );
         // the internal forces are the constraint's Lagrange multipliers
         let lam = sol.rows(nv, ni);
         for i in 0..ni {
-            assert!((lam[i] - w.out.f_int[i]).abs() < 1e-6 * (1.0 + lam[i].abs()), "f_int {} vs λ {}", w.out.f_int[i], lam[i]);
+            assert!(
+                (lam[i] - w.out.f_int[i]).abs() < 1e-6 * (1.0 + lam[i].abs()),
+                "f_int {} vs λ {}",
+                w.out.f_int[i],
+                lam[i]
+            );
         }
     }
-    println!("forward dynamics vs QP q̈, worst relative difference over {STATES} states: {worst:.2e}");
+    println!(
+        "forward dynamics vs QP q̈, worst relative difference over {STATES} states: {worst:.2e}"
+    );
 }

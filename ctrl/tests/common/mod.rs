@@ -23,7 +23,11 @@ impl Rng {
 }
 
 pub fn wbc() -> Wbc {
-    Wbc::new(draco3(BaseKind::Floating).unwrap(), WbcConfig::draco3().unwrap()).unwrap()
+    Wbc::new(
+        draco3(BaseKind::Floating).unwrap(),
+        WbcConfig::draco3().unwrap(),
+    )
+    .unwrap()
 }
 
 /// A random standing state: the nominal posture perturbed (joints ±0.15 rad within limits,
@@ -53,10 +57,12 @@ pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
     let d = &w.data;
     w.com.com_des = Vector2::new(d.com.x + rng.sym(0.02), d.com.y + rng.sym(0.02));
     w.com.z_des = d.o_m_f[w.com.height_frame].translation.z + rng.sym(0.02);
-    w.torso_ori.rot_des = UnitQuaternion::from_euler_angles(rng.sym(0.05), rng.sym(0.05), rng.sym(0.05));
+    w.torso_ori.rot_des =
+        UnitQuaternion::from_euler_angles(rng.sym(0.05), rng.sym(0.05), rng.sym(0.05));
     for k in 0..2 {
         let f = w.model.frame_id(FEET[k]).unwrap();
-        w.foot_pos[k].pos_des = d.o_m_f[f].translation + Vector3::new(rng.sym(0.005), rng.sym(0.005), rng.sym(0.005));
+        w.foot_pos[k].pos_des =
+            d.o_m_f[f].translation + Vector3::new(rng.sym(0.005), rng.sym(0.005), rng.sym(0.005));
         let r = nalgebra::Rotation3::from_matrix_unchecked(d.o_m_f[f].rotation);
         w.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
     }
@@ -73,6 +79,10 @@ pub fn python() -> PathBuf {
         return PathBuf::from(p);
     }
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python");
-    assert!(p.exists(), "test venv missing at {}: run scripts/setup.sh", p.display());
+    assert!(
+        p.exists(),
+        "test venv missing at {}: run scripts/setup.sh",
+        p.display()
+    );
     p
 }
