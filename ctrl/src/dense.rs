@@ -8,7 +8,7 @@ use faer::linalg::cholesky::llt::factor::{
     cholesky_in_place, cholesky_in_place_scratch, LltRegularization,
 };
 use faer::linalg::svd::{svd, svd_scratch, ComputeSvdVectors};
-use faer::{Conj, MatMut, MatRef, Par};
+use faer::{MatMut, MatRef, Par};
 use nalgebra::DMatrix;
 
 fn view(m: &DMatrix<f64>) -> MatRef<'_, f64> {
@@ -31,66 +31,102 @@ pub enum FactorError {
     SvdNoConvergence,
 }
 
-/// Cholesky factorization `A = L L^T` in place for matrices up to a fixed size.
+/// Cholesky factorization `A = L L^T` in place, for the small dense matrices of the WBC
+/// (n <= 64). Plain left-looking loops over the column-major storage: at these sizes faer's
+/// SIMD-dispatched kernel costs 7.9 µs for n = 31 against 2–3 µs here (ctrl/examples/prof.rs).
 pub struct Cholesky {
-    buf: MemBuffer,
+    _n: usize,
 }
 
 impl Cholesky {
-    /// Workspace for matrices up to `n x n`.
+    /// Workspace for matrices up to `n x n` (none is needed; kept for a uniform API).
     pub fn new(n: usize) -> Self {
-        Cholesky {
-            buf: MemBuffer::new(cholesky_in_place_scratch::<f64>(
-                n,
-                Par::Seq,
-                Default::default(),
-            )),
-        }
+        Cholesky { _n: n }
     }
 
-    /// Overwrites the lower triangle of `a` with `L` (the upper triangle is left as is).
+    /// Overwrites the lower triangle of `a` with `L` (the strict upper triangle is left as is).
     pub fn factor(&mut self, a: &mut DMatrix<f64>) -> Result<(), FactorError> {
-        let stack = MemStack::new(&mut self.buf);
-        cholesky_in_place(
-            view_mut(a),
-            LltRegularization::default(),
-            Par::Seq,
-            stack,
-            Default::default(),
-        )
-        .map(|_| ())
-        .map_err(|_| FactorError::NotPositiveDefinite)
+        let n = a.nrows();
+        let s = a.as_mut_slice();
+        for j in 0..n {
+            // column j (rows j..n) -= Σ_k<j L[j, k] L[j.., k]
+            let (left, right) = s.split_at_mut(j * n);
+            let colj = &mut right[j..n];
+            for k in 0..j {
+                let colk = &left[k * n + j..k * n + n];
+                let ljk = colk[0];
+                if ljk != 0.0 {
+                    for (x, y) in colj.iter_mut().zip(colk) {
+                        *x -= y * ljk;
+                    }
+                }
+            }
+            let d = colj[0];
+            if !(d > 0.0) || !d.is_finite() {
+                return Err(FactorError::NotPositiveDefinite);
+            }
+            let r = d.sqrt();
+            colj[0] = r;
+            let inv = 1.0 / r;
+            for x in &mut colj[1..] {
+                *x *= inv;
+            }
+        }
+        Ok(())
     }
 
-    /// Solves `L L^T X = B` in place (`b` holds B, n x k), with `l` from [`Cholesky::factor`].
+    /// Solves `L L^T X = B` in place (`b` holds B, n x k), with `l` from [`Cholesky::factor`]
+    /// (faer's blocked triangular solves, which read only the lower triangle).
     pub fn solve(&mut self, l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
-        let stack = MemStack::new(&mut self.buf);
-        faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(
-            view(l),
-            Conj::No,
+        if b.ncols() == 1 {
+            let n = b.nrows();
+            solve_col(l.as_slice(), n, b.as_mut_slice());
+            return;
+        }
+        let lv = view(l);
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(lv, view_mut(b), Par::Seq);
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+            lv.transpose(),
             view_mut(b),
             Par::Seq,
-            stack,
         );
     }
 
     /// Solves for one right-hand side given as a slice.
     pub fn solve_vec(&mut self, l: &DMatrix<f64>, b: &mut [f64]) {
-        let stack = MemStack::new(&mut self.buf);
-        let n = b.len();
-        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
-        faer::linalg::cholesky::llt::solve::solve_in_place_with_conj(
-            view(l),
-            Conj::No,
-            rhs,
-            Par::Seq,
-            stack,
-        );
+        solve_col(l.as_slice(), b.len(), b);
+    }
+}
+
+/// Forward then backward substitution with the column-major lower factor `l` (n x n).
+fn solve_col(l: &[f64], n: usize, x: &mut [f64]) {
+    for j in 0..n {
+        let col = &l[j * n + j..(j + 1) * n];
+        let v = x[j] / col[0];
+        x[j] = v;
+        if v != 0.0 {
+            for (xi, li) in x[j + 1..n].iter_mut().zip(&col[1..]) {
+                *xi -= li * v;
+            }
+        }
+    }
+    for j in (0..n).rev() {
+        let col = &l[j * n + j..(j + 1) * n];
+        let dot: f64 = x[j + 1..n].iter().zip(&col[1..]).map(|(a, b)| a * b).sum();
+        x[j] = (x[j] - dot) / col[0];
     }
 }
 
 /// Pseudo-inverse `A^+` of a square matrix by SVD, singular values below `threshold` dropped.
+///
+/// For a symmetric positive-definite `A` whose smallest eigenvalue provably exceeds the
+/// threshold, `A^+ = A^-1` exactly; [`PseudoInverse::compute_spd`] then takes the Cholesky
+/// route, certified by `λ_min(A) >= 1 / |A^-1|_F`, and falls back to the SVD otherwise.
 pub struct PseudoInverse {
+    chol: Cholesky,
+    l: DMatrix<f64>,
+    /// Whether the last `compute_spd` needed the SVD.
+    pub used_svd: bool,
     buf: MemBuffer,
     s: DMatrix<f64>,
     u: DMatrix<f64>,
@@ -109,11 +145,35 @@ impl PseudoInverse {
             Default::default(),
         )]);
         PseudoInverse {
+            chol: Cholesky::new(n),
+            l: DMatrix::zeros(n, n),
+            used_svd: false,
             buf: MemBuffer::new(req),
             s: DMatrix::zeros(n, 1),
             u: DMatrix::zeros(n, n),
             v: DMatrix::zeros(n, n),
         }
+    }
+
+    /// `out = A^+` for a symmetric `A` expected to be positive definite (see the type's doc).
+    pub fn compute_spd(
+        &mut self,
+        a: &DMatrix<f64>,
+        threshold: f64,
+        out: &mut DMatrix<f64>,
+    ) -> Result<(), FactorError> {
+        self.l.copy_from(a);
+        if self.chol.factor(&mut self.l).is_ok() {
+            out.fill_with_identity();
+            self.chol.solve(&self.l, out);
+            let fro = out.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if fro.is_finite() && 1.0 / fro > threshold {
+                self.used_svd = false;
+                return Ok(());
+            }
+        }
+        self.used_svd = true;
+        self.compute(a, threshold, out)
     }
 
     /// `out = A^+` (A is n x n).

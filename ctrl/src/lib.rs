@@ -3,14 +3,18 @@
 //! in full and condensed form, torques through the dynamically consistent inverse (eq. 9), the
 //! joint integrator, managers and the state machine. No LCM here: the `ctrl` node adapts it.
 
+pub mod bench;
 pub mod config;
 pub mod contact;
+pub mod controller;
+pub mod curves;
 pub mod dense;
 pub mod dense_qp;
 pub mod goldfarb_idnani;
 pub mod ihwbc;
 pub mod integrator;
 pub mod internal;
+pub mod managers;
 pub mod task;
 pub mod torque;
 pub mod wbc;

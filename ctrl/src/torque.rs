@@ -116,7 +116,7 @@ impl TorqueSolver {
             1.0,
         );
         self.pinv_int
-            .compute(&self.lam_inv, PINV_THRESHOLD_INT, &mut self.lam)?;
+            .compute_spd(&self.lam_inv, PINV_THRESHOLD_INT, &mut self.lam)?;
         matmul(
             &mut self.jbar,
             false,
@@ -139,7 +139,7 @@ impl TorqueSolver {
         self.ainv_xt.tr_copy_from(&self.xa);
         matmul(&mut self.xaxt, false, mat(&self.x), mat(&self.ainv_xt), 1.0);
         self.pinv_act
-            .compute(&self.xaxt, PINV_THRESHOLD_ACT, &mut self.xaxt_pinv)?;
+            .compute_spd(&self.xaxt, PINV_THRESHOLD_ACT, &mut self.xaxt_pinv)?;
         matmul(
             &mut self.xbar,
             false,
@@ -170,5 +170,16 @@ impl TorqueSolver {
         }
         self.f_int.gemv_tr(1.0, &self.jbar, &self.gen, 0.0);
         Ok(())
+    }
+}
+
+impl TorqueSolver {
+    /// Whether the last compute fell back to the SVD for (Λ_int, X A⁻¹ Xᵀ).
+    pub fn used_svd(&self) -> (bool, bool) {
+        (self.pinv_int.used_svd, self.pinv_act.used_svd)
+    }
+    /// `J_int A⁻¹ J_intᵀ` of the last compute.
+    pub fn lambda_inv(&self) -> &DMatrix<f64> {
+        &self.lam_inv
     }
 }

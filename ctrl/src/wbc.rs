@@ -254,6 +254,11 @@ impl Wbc {
         &self.j_int
     }
 
+    /// The torque solver (for inspection).
+    pub fn torque_solver(&self) -> &TorqueSolver {
+        &self.torque
+    }
+
     /// The underlying QP (for inspection and export).
     pub fn qp(&self) -> &Ihwbc {
         &self.qp

@@ -16,7 +16,7 @@ pub fn rnea<'a>(
     a: &[f64],
 ) -> &'a nalgebra::DVector<f64> {
     assert_eq!(a.len(), model.nv);
-    newton_euler(model, data, q, Some(v), Some(a));
+    newton_euler(model, data, q, Some(v), Some(a), false);
     &data.tau
 }
 
@@ -27,7 +27,7 @@ pub fn nonlinear_effects<'a>(
     q: &[f64],
     v: &[f64],
 ) -> &'a nalgebra::DVector<f64> {
-    newton_euler(model, data, q, Some(v), None);
+    newton_euler(model, data, q, Some(v), None, false);
     data.nle.copy_from(&data.tau);
     &data.nle
 }
@@ -38,20 +38,32 @@ pub fn generalized_gravity<'a>(
     data: &'a mut Data,
     q: &[f64],
 ) -> &'a nalgebra::DVector<f64> {
-    newton_euler(model, data, q, None, None);
+    newton_euler(model, data, q, None, None, false);
     data.g.copy_from(&data.tau);
     &data.g
 }
 
-/// One Newton–Euler pass into `data.tau`; `None` means zero.
-fn newton_euler(model: &Model, data: &mut Data, q: &[f64], v: Option<&[f64]>, a: Option<&[f64]>) {
+/// One Newton–Euler pass into `data.tau`; `None` means zero. With `reuse_placements` the
+/// joint placements already in `data.li_m_i` (for this `q`) are used.
+pub(crate) fn newton_euler(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: Option<&[f64]>,
+    a: Option<&[f64]>,
+    reuse_placements: bool,
+) {
     assert_eq!(q.len(), model.nq);
     if let Some(v) = v {
         assert_eq!(v.len(), model.nv);
     }
     let floating = model.base == BaseKind::Floating;
     for k in 0..model.bodies.len() {
-        let li = joint_placement(model, k, q);
+        let li = if reuse_placements {
+            data.li_m_i[k]
+        } else {
+            joint_placement(model, k, q)
+        };
         data.li_m_i[k] = li;
         let body = &model.bodies[k];
         let (vk, ak) = match body.parent {

@@ -98,6 +98,12 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
 /// Forward kinematics with body twists `data.v` and bias accelerations `data.a` (the spatial
 /// accelerations at `q̈ = 0`, i.e. the `J̇ q̇` terms; Featherstone 2008 eq. 5.7 without `S q̈`).
 pub fn forward_kinematics_vel(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) {
+    forward_kinematics(model, data, q);
+    velocities_from_placements(model, data, v);
+}
+
+/// Body twists and bias accelerations from the placements already in `data.li_m_i`.
+pub(crate) fn velocities_from_placements(model: &Model, data: &mut Data, v: &[f64]) {
     assert_eq!(
         v.len(),
         model.nv,
@@ -105,7 +111,6 @@ pub fn forward_kinematics_vel(model: &Model, data: &mut Data, q: &[f64], v: &[f6
         v.len(),
         model.nv
     );
-    forward_kinematics(model, data, q);
     for k in 0..model.bodies.len() {
         match model.bodies[k].parent {
             None => {
