@@ -25,6 +25,9 @@ enum Cmd {
     /// Rigid-body quantities of the robot model (eval, info).
     #[command(subcommand)]
     Model(cli::model::ModelCmd),
+    /// Performance figures (WBC tick latency against TSID).
+    #[command(subcommand)]
+    Bench(cli::bench::BenchCmd),
     /// Centroidal Inertia Isotropy study: DRACO 3 as built vs a collocated knee.
     Cii(cli::cii::CiiArgs),
     /// Bus self-tests used by the end-to-end tests (publisher and checking subscriber).
@@ -40,6 +43,7 @@ fn main() {
         Cmd::Spy(a) => cli::spy::run(a),
         Cmd::Model(c) => cli::model::run(c),
         Cmd::Cii(a) => cli::cii::run(a),
+        Cmd::Bench(c) => cli::bench::run(c),
         Cmd::Selftest(c) => cli::selftest::run(c),
     };
     if let Err(e) = r {

@@ -508,12 +508,10 @@ impl Controller {
                     self.enter(StateId::ContactTransitionEnd);
                 }
             }
-            StateId::ContactTransitionEnd => {
-                if e >= b.transition_dur {
-                    self.wbc.in_contact[sw] = false;
-                    self.foot_start = self.wbc.foot_pos[sw].pos_des;
-                    self.enter(StateId::LiftFoot);
-                }
+            StateId::ContactTransitionEnd if e >= b.transition_dur => {
+                self.wbc.in_contact[sw] = false;
+                self.foot_start = self.wbc.foot_pos[sw].pos_des;
+                self.enter(StateId::LiftFoot);
             }
             StateId::LiftFoot | StateId::LandFoot => {
                 let (a, z) = if self.state == StateId::LiftFoot {
@@ -538,17 +536,11 @@ impl Controller {
                     }
                 }
             }
-            StateId::HoldFoot => {
-                if e >= self.hold {
-                    self.enter(StateId::LandFoot);
-                }
-            }
-            StateId::ContactTransitionStart => {
-                if e >= b.transition_dur {
-                    self.com_from = self.wbc.com.com_des;
-                    self.com_to = self.feet_mid();
-                    self.enter(StateId::MoveComToCenter);
-                }
+            StateId::HoldFoot if e >= self.hold => self.enter(StateId::LandFoot),
+            StateId::ContactTransitionStart if e >= b.transition_dur => {
+                self.com_from = self.wbc.com.com_des;
+                self.com_to = self.feet_mid();
+                self.enter(StateId::MoveComToCenter);
             }
             StateId::MoveComToCenter => {
                 self.set_com(self.com_from, self.com_to, b.com_move_dur, e);

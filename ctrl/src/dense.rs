@@ -1,12 +1,10 @@
-//! Allocation-free dense factorizations for the WBC, on nalgebra storage viewed as faer
-//! matrices (column-major, zero copy): Cholesky (faer `llt`) and the SVD pseudo-inverse with a
-//! singular-value threshold (faer `svd`), as the IHWBC's dynamically consistent inverses need
-//! (Bang et al. 2023 eq. 9; PnC `util::pseudoInverse`).
+//! Allocation-free dense linear algebra for the WBC, on nalgebra storage viewed as faer
+//! matrices (column-major, zero copy): Cholesky (our loops for the factor, faer's blocked
+//! triangular solves), the SVD pseudo-inverse with a singular-value threshold (faer `svd`) that
+//! the IHWBC's dynamically consistent inverses need (Bang et al. 2023 eq. 9; PnC
+//! `util::pseudoInverse`), and faer matmul.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::linalg::cholesky::llt::factor::{
-    cholesky_in_place, cholesky_in_place_scratch, LltRegularization,
-};
 use faer::linalg::svd::{svd, svd_scratch, ComputeSvdVectors};
 use faer::{MatMut, MatRef, Par};
 use nalgebra::DMatrix;
@@ -33,7 +31,7 @@ pub enum FactorError {
 
 /// Cholesky factorization `A = L L^T` in place, for the small dense matrices of the WBC
 /// (n <= 64). Plain left-looking loops over the column-major storage: at these sizes faer's
-/// SIMD-dispatched kernel costs 7.9 µs for n = 31 against 2–3 µs here (ctrl/examples/prof.rs).
+/// SIMD-dispatched kernel costs 7.9 µs for n = 31 against 2–3 µs here (a warm loop of 20,000 factorizations).
 pub struct Cholesky {
     _n: usize,
 }
@@ -62,7 +60,7 @@ impl Cholesky {
                 }
             }
             let d = colj[0];
-            if !(d > 0.0) || !d.is_finite() {
+            if d.is_nan() || d <= 0.0 || d.is_infinite() {
                 return Err(FactorError::NotPositiveDefinite);
             }
             let r = d.sqrt();

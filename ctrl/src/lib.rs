@@ -3,6 +3,9 @@
 //! in full and condensed form, torques through the dynamically consistent inverse (eq. 9), the
 //! joint integrator, managers and the state machine. No LCM here: the `ctrl` node adapts it.
 
+// Index loops mirror the equations' subscripts in the numerical kernels.
+#![allow(clippy::needless_range_loop)]
+
 pub mod bench;
 pub mod config;
 pub mod contact;

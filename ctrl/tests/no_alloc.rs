@@ -57,3 +57,44 @@ fn control_tick_does_not_allocate() {
         );
     }
 }
+
+#[test]
+fn controller_tick_does_not_allocate() {
+    use ctrl::controller::{Controller, Request};
+    let m = model::draco3(model::BaseKind::Floating).unwrap();
+    let cfg = ctrl::config::WbcConfig::draco3().unwrap();
+    let mut q = m.neutral();
+    for (name, v) in &cfg.behavior.ini_joint_pos {
+        q[7 + m.joint_id(name).unwrap()] = *v;
+    }
+    q[2] = 0.7;
+    let v = vec![0.0; m.nv];
+    let mut c = Controller::new(m, cfg).unwrap();
+    c.request(Request::Stand);
+    let mut t = 0.0;
+    // stand up, then start the one-leg sequence (its transitions run inside ticks)
+    for _ in 0..1500 {
+        c.tick(t, &q, &v);
+        t += 0.001;
+    }
+    c.request(Request::OneLeg {
+        swing: 1,
+        height: 0.05,
+        duration: 0.5,
+    });
+    for _ in 0..500 {
+        c.tick(t, &q, &v);
+        t += 0.001;
+    }
+    let before = ALLOCS.with(|x| x.get());
+    for _ in 0..6000 {
+        c.tick(t, &q, &v);
+        t += 0.001;
+    }
+    let n = ALLOCS.with(|x| x.get()) - before;
+    assert_eq!(
+        n, 0,
+        "6000 controller ticks (through {:?}) allocated {n} times",
+        c.state
+    );
+}

@@ -1,5 +1,6 @@
 //! Subcommands of the `draco` CLI.
 
+pub mod bench;
 pub mod cii;
 pub mod log;
 pub mod model;

@@ -1,5 +1,5 @@
 //! Fixtures for the controller tests: the DRACO 3 WBC at random standing states.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use ctrl::config::WbcConfig;
 use ctrl::wbc::{Wbc, FEET};

@@ -1,0 +1,125 @@
+//! The state machine on a frozen standing state: modes, transitions, safety.
+
+mod common;
+
+use ctrl::config::WbcConfig;
+use ctrl::controller::{Controller, Fault, Mode, Request, StateId};
+use model::{draco3, BaseKind};
+
+fn standing() -> (Controller, Vec<f64>, Vec<f64>) {
+    let m = draco3(BaseKind::Floating).unwrap();
+    let c = WbcConfig::draco3().unwrap();
+    let mut q = m.neutral();
+    for (name, v) in &c.behavior.ini_joint_pos {
+        q[7 + m.joint_id(name).unwrap()] = *v;
+    }
+    // put the soles on the ground (z = 0)
+    let mut d = model::Data::new(&m);
+    model::forward_kinematics(&m, &mut d, &q);
+    let foot = model::frame_placement(&m, &d, m.frame_id("l_foot_contact").unwrap());
+    q[2] = -foot.translation.z;
+    let v = vec![0.0; m.nv];
+    (Controller::new(m, c).unwrap(), q, v)
+}
+
+#[test]
+fn idle_sends_no_torque_and_initialize_moves_to_the_nominal_posture() {
+    let (mut c, mut q, v) = standing();
+    assert_eq!(c.tick(0.0, &q, &v).mode, Mode::Off);
+    // start from zero joints
+    for x in q[7..].iter_mut() {
+        *x = 0.0;
+    }
+    c.request(Request::Initialize);
+    let dur = c.wbc.config.behavior.ini_joint_dur;
+    let hip = c.wbc.model.joint_id("l_hip_fe").unwrap();
+    let mid = c.tick(dur / 2.0, &q, &v).q_des[hip];
+    assert!(
+        (mid - (-0.785 / 2.0)).abs() < 1e-9,
+        "min-jerk midpoint {mid}"
+    );
+    let end = c.tick(dur + 0.1, &q, &v);
+    assert_eq!(end.mode, Mode::JointImpedance);
+    assert!((end.q_des[hip] + 0.785).abs() < 1e-12 && end.tau_ff.iter().all(|t| *t == 0.0));
+}
+
+#[test]
+fn bad_state_sends_the_robot_to_damping() {
+    let (mut c, q, v) = standing();
+    c.request(Request::Stand);
+    c.tick(0.0, &q, &v);
+    let mut bad = q.clone();
+    bad[10] = f64::NAN;
+    let cmd = c.tick(0.001, &bad, &v);
+    assert_eq!(cmd.mode, Mode::Damping);
+    assert!(cmd.tau_ff.iter().all(|t| *t == 0.0));
+    assert_eq!(
+        (c.state, c.fault),
+        (StateId::Damping, Some(Fault::NonFinite))
+    );
+    let mut far = q.clone();
+    far[7] = 10.0;
+    let (mut c2, _, _) = standing();
+    c2.tick(0.0, &far, &v);
+    assert_eq!(c2.fault, Some(Fault::OutOfRange));
+}
+
+#[test]
+fn standup_balance_and_one_leg_sequence() {
+    let (mut c, q, v) = standing();
+    c.request(Request::Stand);
+    let dt = c.wbc.config.dt;
+    let mut t = 0.0;
+    let first = c.tick(t, &q, &v).clone();
+    assert_eq!(first.mode, Mode::JointImpedance);
+    assert!(
+        first.tau_ff.iter().all(|x| x.abs() < 1e-9),
+        "first tick is smoothed to zero torque"
+    );
+    for (p, _) in ctrl::internal::ROLLING_KNEES {
+        assert_eq!(first.tau_ff[c.wbc.model.joint_id(p).unwrap()], 0.0);
+    }
+    let mut seen = vec![c.state];
+    let mut step = |c: &mut Controller, t: &mut f64, until: f64| {
+        while *t < until {
+            *t += dt;
+            let cmd = c.tick(*t, &q, &v).clone();
+            assert_eq!(cmd.mode, Mode::JointImpedance, "state {:?} at {t}", c.state);
+            assert!(cmd.tau_ff.iter().chain(&cmd.q_des).all(|x| x.is_finite()));
+            if seen.last() != Some(&c.state) {
+                seen.push(c.state);
+            }
+        }
+    };
+    step(&mut c, &mut t, 1.5);
+    assert_eq!(c.state, StateId::Balance);
+    // the knee actuator carries a real load when standing
+    let jd = c.wbc.model.joint_id("l_knee_fe_jd").unwrap();
+    assert!(
+        c.cmd.tau_ff[jd].abs() > 1.0,
+        "knee torque {}",
+        c.cmd.tau_ff[jd]
+    );
+    c.request(Request::OneLeg {
+        swing: 1,
+        height: 0.05,
+        duration: 0.5,
+    });
+    step(&mut c, &mut t, 12.0);
+    use StateId::*;
+    assert_eq!(
+        seen,
+        vec![
+            Standup,
+            Balance,
+            MoveComToFoot,
+            ContactTransitionEnd,
+            LiftFoot,
+            HoldFoot,
+            LandFoot,
+            ContactTransitionStart,
+            MoveComToCenter,
+            Balance
+        ]
+    );
+}

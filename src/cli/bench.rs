@@ -1,0 +1,127 @@
+//! `draco bench`: performance figures users can reproduce — the WBC tick latency against TSID.
+
+use anyhow::Context;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+#[derive(clap::Subcommand)]
+pub enum BenchCmd {
+    /// WBC tick latency (p50/p99, double and single support) and the TSID peer, same run.
+    Wbc(WbcArgs),
+}
+
+#[derive(clap::Args)]
+pub struct WbcArgs {
+    /// Ticks measured per case.
+    #[arg(long, default_value_t = 10_000)]
+    ticks: usize,
+    /// Skip the TSID peer.
+    #[arg(long)]
+    no_tsid: bool,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(c: BenchCmd) -> anyhow::Result<()> {
+    match c {
+        BenchCmd::Wbc(a) => wbc(a),
+    }
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+/// Builds (once, cached next to the binary's cache dir) and runs the TSID C++ peer.
+fn tsid_peer(ticks: usize) -> anyhow::Result<Value> {
+    let cache = dirs_cache().join("tsid");
+    std::fs::create_dir_all(&cache)?;
+    let exe = cache.join("tsid_tick");
+    let src = root().join("ctrl/bench/tsid_tick.cpp");
+    let stale = match (
+        std::fs::metadata(&src).and_then(|m| m.modified()),
+        std::fs::metadata(&exe).and_then(|m| m.modified()),
+    ) {
+        (Ok(s), Ok(e)) => s > e,
+        _ => true,
+    };
+    if stale || !cache.join("tsid_tick.model.bin").exists() {
+        eprintln!("draco bench: building the TSID peer (creates .venv-tsid on first use)...");
+        let st = Command::new(root().join("ctrl/bench/build_tsid_tick.sh"))
+            .arg(&exe)
+            .arg(root().join("robots/draco3/draco3.urdf"))
+            .status()
+            .context("running ctrl/bench/build_tsid_tick.sh")?;
+        anyhow::ensure!(st.success(), "building the TSID peer failed");
+    }
+    let out = Command::new(&exe)
+        .arg(cache.join("tsid_tick.model.bin"))
+        .arg(ticks.to_string())
+        .output()?;
+    anyhow::ensure!(
+        out.status.success(),
+        "TSID peer failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Ok(serde_json::from_slice(&out.stdout)?)
+}
+
+fn dirs_cache() -> PathBuf {
+    std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
+        .unwrap_or_else(std::env::temp_dir)
+        .join("draco")
+}
+
+fn wbc(a: WbcArgs) -> anyhow::Result<()> {
+    let model = model::draco3(model::BaseKind::Floating)?;
+    let config = ctrl::config::WbcConfig::draco3()?;
+    let mut out = serde_json::Map::new();
+    for (name, single) in [("double_support", false), ("single_support", true)] {
+        let l = ctrl::bench::tick_latency(&model, &config, single, a.ticks)
+            .map_err(anyhow::Error::msg)?;
+        out.insert(
+            name.into(),
+            json!({"p50_us": l.p50_us, "p99_us": l.p99_us, "max_us": l.max_us, "ticks": l.ticks}),
+        );
+    }
+    if !a.no_tsid {
+        let t = tsid_peer(a.ticks).unwrap_or_else(|e| json!({"error": format!("{e:#}")}));
+        out.insert("tsid".into(), t);
+    }
+    let out = Value::Object(out);
+    if a.json {
+        println!("{out}");
+        return Ok(());
+    }
+    println!(
+        "WBC tick (model terms, tasks, condensed QP, eq. 9 torques, integrator), {} ticks:",
+        a.ticks
+    );
+    for case in ["double_support", "single_support"] {
+        let o = &out[case];
+        let t = &out["tsid"][case];
+        let ratio = |k: &str| {
+            o[k].as_f64()
+                .zip(t[k].as_f64())
+                .map(|(x, y)| format!("{:.2}", x / y))
+                .unwrap_or("-".into())
+        };
+        println!(
+            "{case:<15} ours p50 {:>7.1} p99 {:>7.1} us | TSID p50 {:>7} p99 {:>7} us | ratio p50 {} p99 {}",
+            o["p50_us"].as_f64().unwrap_or(0.0),
+            o["p99_us"].as_f64().unwrap_or(0.0),
+            t["p50_us"].as_f64().map_or("-".into(), |x| format!("{x:.1}")),
+            t["p99_us"].as_f64().map_or("-".into(), |x| format!("{x:.1}")),
+            ratio("p50_us"),
+            ratio("p99_us"),
+        );
+    }
+    if let Some(e) = out["tsid"]["error"].as_str() {
+        println!("TSID peer unavailable: {e}");
+    }
+    Ok(())
+}
