@@ -2,6 +2,8 @@
 //! and LCM tools.
 
 mod cli;
+mod nodes;
+mod scenario;
 
 use clap::{Parser, Subcommand};
 
@@ -25,6 +27,11 @@ enum Cmd {
     /// Rigid-body quantities of the robot model (eval, info).
     #[command(subcommand)]
     Model(cli::model::ModelCmd),
+    /// Run one node of the stack (sim, estimator, ctrl).
+    #[command(subcommand)]
+    Node(cli::node::NodeCmd),
+    /// Simulate a scenario with the whole stack and print its summary.
+    Sim(cli::sim::SimArgs),
     /// Performance figures (WBC tick latency against TSID).
     #[command(subcommand)]
     Bench(cli::bench::BenchCmd),
@@ -44,6 +51,8 @@ fn main() {
         Cmd::Model(c) => cli::model::run(c),
         Cmd::Cii(a) => cli::cii::run(a),
         Cmd::Bench(c) => cli::bench::run(c),
+        Cmd::Node(c) => cli::node::run(c),
+        Cmd::Sim(a) => cli::sim::run(a),
         Cmd::Selftest(c) => cli::selftest::run(c),
     };
     if let Err(e) = r {

@@ -57,7 +57,7 @@ pub enum Request {
         /// Frequency (Hz).
         frequency: f64,
     },
-    /// Base-height sinusoid.
+    /// Base-height cycles `z = h - A (1 - cos 2πft)` (down from the base height and back).
     Squat {
         /// Amplitude (m).
         amplitude: f64,
@@ -440,7 +440,12 @@ impl Controller {
             self.foot_ori_w[k].ramp = crate::managers::Ramp::hold(1.0);
         }
         self.wbc.com.integral = Vector2::zeros();
-        self.q_start.copy_from_slice(&self.cmd.q_des);
+        // blend from the previous set-points if joint impedance was on, else from the measured posture
+        if self.cmd.mode == Mode::JointImpedance {
+            self.q_start.copy_from_slice(&self.cmd.q_des);
+        } else {
+            self.q_start.copy_from_slice(&self.qj);
+        }
         self.wbc_start = now;
     }
 
@@ -490,14 +495,12 @@ impl Controller {
                 self.wbc.com.com_acc_des = a * s.acc;
             }
             StateId::Squat => {
+                // z = h - A (1 - cos 2πft): down from the base height and back, range 2A
                 let (amp, f) = self.squat;
-                let s = sinusoid(amp, f, e);
-                self.set_z(crate::curves::Sample {
-                    pos: b.base_height + s.pos,
-                    vel: s.vel,
-                    acc: s.acc,
-                });
-                self.z_from = b.base_height + s.pos;
+                let c = sinusoid(amp, f, e + 0.25 / f.max(1e-9));
+                let s = crate::curves::Sample { pos: b.base_height - amp + c.pos, vel: c.vel, acc: c.acc };
+                self.set_z(s);
+                self.z_from = s.pos;
             }
             StateId::MoveComToFoot => {
                 self.set_com(self.com_from, self.com_to, b.com_move_dur, e);

@@ -1,3 +1,10 @@
-//! Bullet simulation bridge: plant, sensors, lockstep, pushes.
-//!
-//! Filled by its own issue; see DESIGN.md "Layout".
+//! The simulated DRACO 3: our URDF in Bullet (through rubullet) with each rolling knee's gear
+//! constraint, torque control of the actuated joints only, the robot's joint-impedance
+//! firmware emulated, and the sensors the hardware has (encoders, IMU at `torso_imu`, sole
+//! forces) plus ground truth. No LCM here: the sim node adapts it.
+
+pub mod firmware;
+pub mod plant;
+
+pub use firmware::{Firmware, JointMode};
+pub use plant::{Plant, PlantConfig, PlantState, Push};

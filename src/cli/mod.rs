@@ -4,6 +4,8 @@ pub mod bench;
 pub mod cii;
 pub mod log;
 pub mod model;
+pub mod node;
+pub mod sim;
 pub mod selftest;
 pub mod spy;
 pub mod types;

@@ -1,0 +1,59 @@
+//! The actuators' joint-impedance firmware, emulated: `τ = τ_ff + kp (q_des - q) + kd (q̇_des - q̇)`
+//! clamped to the effort limit (Apptronik axon firmware, facts §3 hardware gains), a damping
+//! mode `τ = -d q̇` and an off mode.
+
+/// Per-joint mode (the values of `draco.command_t.MODE_*`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointMode {
+    /// No torque.
+    Off,
+    /// Viscous damping with the firmware's own gain.
+    Damping,
+    /// Joint impedance around the set-points.
+    JointImpedance,
+}
+
+/// The emulated firmware for every joint.
+#[derive(Clone, Debug)]
+pub struct Firmware {
+    /// Effort limits (N m).
+    pub effort: Vec<f64>,
+    /// Damping gain used in damping mode (N m s/rad).
+    pub damping: Vec<f64>,
+    /// Joints that carry no actuator (the proximal knee joints).
+    pub passive: Vec<bool>,
+}
+
+/// One joint's set-points.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SetPoint {
+    /// Position (rad).
+    pub q: f64,
+    /// Velocity (rad/s).
+    pub qd: f64,
+    /// Feed-forward torque (N m).
+    pub tau: f64,
+    /// Stiffness (N m/rad).
+    pub kp: f64,
+    /// Damping (N m s/rad).
+    pub kd: f64,
+}
+
+impl Firmware {
+    /// Torque of joint `j` at measured `(q, qd)`.
+    pub fn torque(&self, j: usize, mode: JointMode, sp: &SetPoint, q: f64, qd: f64) -> f64 {
+        if self.passive[j] {
+            return 0.0;
+        }
+        let t = match mode {
+            JointMode::Off => 0.0,
+            JointMode::Damping => -self.damping[j] * qd,
+            JointMode::JointImpedance => sp.tau + sp.kp * (sp.q - q) + sp.kd * (sp.qd - qd),
+        };
+        if t.is_finite() {
+            t.clamp(-self.effort[j], self.effort[j])
+        } else {
+            0.0
+        }
+    }
+}

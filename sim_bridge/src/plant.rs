@@ -1,0 +1,424 @@
+//! DRACO 3 in Bullet through rubullet: loading, the knee gear constraints, torque control,
+//! state and sensor read-out, external pushes and the gantry.
+
+use na23::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rubullet::{
+    BodyId, ChangeConstraintOptions, ChangeDynamicsOptions, ConstraintId, ControlCommandArray, ExternalForceFrame,
+    JointType, LoadModelFlags, Mode, PhysicsClient, SetPhysicsEngineParameterOptions, UrdfOptions,
+};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Errors of the plant.
+#[derive(Debug, thiserror::Error)]
+pub enum PlantError {
+    /// Bullet reported an error.
+    #[error("bullet: {0}")]
+    Bullet(String),
+    /// The URDF does not match the model.
+    #[error("model: {0}")]
+    Model(String),
+}
+
+fn b<T>(r: Result<T, rubullet::Error>) -> Result<T, PlantError> {
+    r.map_err(|e| PlantError::Bullet(format!("{e:?}")))
+}
+
+/// Simulation settings.
+#[derive(Clone, Debug)]
+pub struct PlantConfig {
+    /// Robot URDF.
+    pub urdf: PathBuf,
+    /// Ground URDF.
+    pub ground_urdf: PathBuf,
+    /// Physics step (s).
+    pub dt: f64,
+    /// Gravity magnitude (m/s²).
+    pub gravity: f64,
+    /// Ground and sole friction coefficient.
+    pub friction: f64,
+    /// Maximum impulse force of each knee gear constraint (N m).
+    pub gear_max_force: f64,
+    /// Error-reduction parameter of the gear constraint.
+    pub gear_erp: f64,
+    /// Solver iterations per step.
+    pub solver_iterations: usize,
+    /// Initial base (torso_link) position (m).
+    pub base_position: [f64; 3],
+}
+
+impl PlantConfig {
+    /// DRACO 3 with the project's URDF, 1 ms steps.
+    pub fn draco3() -> Self {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        PlantConfig {
+            urdf: root.join("robots/draco3/draco3.urdf"),
+            ground_urdf: root.join("robots/ground/ground.urdf"),
+            dt: 0.001,
+            gravity: 9.81,
+            friction: 1.0,
+            gear_max_force: 500.0,
+            gear_erp: 0.8,
+            solver_iterations: 50,
+            base_position: [0.0, 0.0, 1.0],
+        }
+    }
+}
+
+/// An external push: world-frame force at a point of the torso, for a duration.
+#[derive(Clone, Copy, Debug)]
+pub struct Push {
+    /// Force (N), world frame.
+    pub force: [f64; 3],
+    /// Application point in the torso_link frame (m).
+    pub point: [f64; 3],
+    /// Remaining time (s).
+    pub remaining: f64,
+}
+
+/// Everything the plant measures and knows, after a step.
+#[derive(Clone, Debug, Default)]
+pub struct PlantState {
+    /// Simulated time (s).
+    pub t: f64,
+    /// Joint positions in model order (27).
+    pub q: Vec<f64>,
+    /// Joint velocities (27).
+    pub qd: Vec<f64>,
+    /// Applied joint torques (27).
+    pub tau: Vec<f64>,
+    /// torso_link origin, world (m).
+    pub base_pos: [f64; 3],
+    /// torso_link orientation (w, x, y, z).
+    pub base_quat: [f64; 4],
+    /// Velocity of the torso_link origin, world (m/s).
+    pub base_lin_vel: [f64; 3],
+    /// Base angular velocity, world (rad/s).
+    pub base_ang_vel: [f64; 3],
+    /// IMU orientation (w, x, y, z) of torso_imu in the world.
+    pub imu_quat: [f64; 4],
+    /// Gyro, torso_imu frame (rad/s).
+    pub imu_gyro: [f64; 3],
+    /// Specific force, torso_imu frame (m/s²).
+    pub imu_accel: [f64; 3],
+    /// Sole normal force (left, right) (N).
+    pub foot_force_z: [f64; 2],
+    /// Contact wrench on each sole (left, right), world frame, `[τ; f]` about the sole frame origin.
+    pub foot_wrench: [[f64; 6]; 2],
+    /// Push force applied in this step, world (N).
+    pub push_force: [f64; 3],
+    /// Largest |q_jp - q_jd| over both knees (rad).
+    pub knee_gap: f64,
+}
+
+/// The simulated robot.
+pub struct Plant {
+    client: PhysicsClient,
+    robot: BodyId,
+    ground: BodyId,
+    cfg: PlantConfig,
+    /// Bullet joint index of each model joint.
+    bullet_joint: Vec<usize>,
+    /// Effort limits per model joint.
+    effort: Vec<f64>,
+    passive: Vec<bool>,
+    knees: [(usize, usize); 2],
+    imu_link: usize,
+    foot_link: [usize; 2],
+    sole_link: [usize; 2],
+    base_inertial: Isometry3<f64>,
+    gantry: Option<ConstraintId>,
+    pushes: Vec<Push>,
+    torques: Vec<f64>,
+    prev_imu_vel: Option<Vector3<f64>>,
+    /// Latest state.
+    pub state: PlantState,
+}
+
+/// Torque limit of the knee actuator (Apptronik `Knee_FE.params`: 81.7 N m on the total knee
+/// angle, facts §1.4/§6).
+pub const KNEE_ACTUATOR_EFFORT: f64 = 81.7;
+
+/// Effort limit per model joint as the plant enforces it. The distal knee joint carries the
+/// whole knee actuator: with `q_knee = q_jp + q_jd` and the proximal joint passive, power
+/// balance `τ_knee q̇_knee = τ_jd q̇_jd` (rolling constraint `q̇_jp = q̇_jd`) gives
+/// `τ_jd = 2 τ_knee`, so `|τ_jd| <= 2 x 81.7 N m` (the URDF's per-joint 40.85 N m is half the
+/// actuator's limit and is not what the actuator can give the pair).
+pub fn effort_limits(model: &model::Model) -> Vec<f64> {
+    model
+        .joint_names
+        .iter()
+        .zip(&model.limits)
+        .map(|(n, l)| if n.ends_with("knee_fe_jd") { 2.0 * KNEE_ACTUATOR_EFFORT } else { l.effort })
+        .collect()
+}
+
+fn iso_to_arrays(p: &Isometry3<f64>) -> ([f64; 3], [f64; 4]) {
+    let t = p.translation.vector;
+    let q = p.rotation.quaternion();
+    ([t.x, t.y, t.z], [q.w, q.i, q.j, q.k])
+}
+
+impl Plant {
+    /// Loads the robot (joint names from `model`) and the ground.
+    pub fn new(model: &model::Model, cfg: PlantConfig) -> Result<Self, PlantError> {
+        let mut client = b(PhysicsClient::connect(Mode::Direct))?;
+        client.set_physics_engine_parameter(SetPhysicsEngineParameterOptions {
+            fixed_time_step: Some(Duration::from_secs_f64(cfg.dt)),
+            num_solver_iterations: Some(cfg.solver_iterations),
+            num_sub_steps: Some(0),
+            ..Default::default()
+        });
+        client.set_gravity([0.0, 0.0, -cfg.gravity]);
+        let ground = b(client.load_urdf(&cfg.ground_urdf, UrdfOptions { use_fixed_base: true, ..Default::default() }))?;
+        let [x, y, z] = cfg.base_position;
+        let robot = b(client.load_urdf(
+            &cfg.urdf,
+            UrdfOptions {
+                base_transform: Isometry3::translation(x, y, z),
+                flags: LoadModelFlags::URDF_USE_INERTIA_FROM_FILE,
+                ..Default::default()
+            },
+        ))?;
+        let n = client.get_num_joints(robot);
+        let mut by_name = std::collections::HashMap::new();
+        let mut link_by_name = std::collections::HashMap::new();
+        for i in 0..n {
+            let info = client.get_joint_info(robot, i);
+            by_name.insert(info.joint_name.clone(), i);
+            link_by_name.insert(info.link_name.clone(), i);
+        }
+        let find = |m: &std::collections::HashMap<String, usize>, k: &str| {
+            m.get(k).copied().ok_or_else(|| PlantError::Model(format!("bullet body lacks {k}")))
+        };
+        let bullet_joint = model.joint_names.iter().map(|j| find(&by_name, j)).collect::<Result<Vec<_>, _>>()?;
+        let passive = model.joint_names.iter().map(|j| j.ends_with("knee_fe_jp")).collect();
+        let effort = effort_limits(model);
+        // disable the default velocity motors on every joint
+        let all: Vec<usize> = (0..n).collect();
+        b(client.set_joint_motor_control_array(
+            robot,
+            &all,
+            ControlCommandArray::Velocities(&vec![0.0; n]),
+            Some(&vec![0.0; n]),
+        ))?;
+        for link in std::iter::once(None).chain((0..n).map(Some)) {
+            client.change_dynamics(
+                robot,
+                link,
+                ChangeDynamicsOptions {
+                    linear_damping: Some(0.0),
+                    angular_damping: Some(0.0),
+                    lateral_friction: Some(cfg.friction),
+                    ..Default::default()
+                },
+            );
+        }
+        client.change_dynamics(ground, None, ChangeDynamicsOptions { lateral_friction: Some(cfg.friction), ..Default::default() });
+        // rolling knees: gear constraint between *_knee_fe_lp and *_knee_fe_ld, ratio -1
+        let mut knees = [(0, 0); 2];
+        for (k, side) in ["l", "r"].iter().enumerate() {
+            let lp = find(&link_by_name, &format!("{side}_knee_fe_lp"))?;
+            let ld = find(&link_by_name, &format!("{side}_knee_fe_ld"))?;
+            let c = b(client.create_constraint(
+                robot,
+                lp,
+                robot,
+                ld,
+                JointType::Gear,
+                [0.0, 1.0, 0.0],
+                Isometry3::identity(),
+                Isometry3::identity(),
+            ))?;
+            client.change_constraint(
+                c,
+                ChangeConstraintOptions {
+                    gear_ratio: Some(-1.0),
+                    max_force: Some(cfg.gear_max_force),
+                    erp: Some(cfg.gear_erp),
+                    ..Default::default()
+                },
+            );
+            let jp = model.joint_id(&format!("{side}_knee_fe_jp")).ok_or(PlantError::Model("knee".into()))?;
+            let jd = model.joint_id(&format!("{side}_knee_fe_jd")).ok_or(PlantError::Model("knee".into()))?;
+            knees[k] = (jp, jd);
+        }
+        let base_inertial = b(client.get_dynamics_info(robot, None))?.local_inertial_pose;
+        let imu_link = find(&link_by_name, "torso_imu")?;
+        let foot_link = [find(&link_by_name, "l_ankle_ie_link")?, find(&link_by_name, "r_ankle_ie_link")?];
+        let sole_link = [find(&link_by_name, "l_foot_contact")?, find(&link_by_name, "r_foot_contact")?];
+        let nj = model.njoints();
+        let mut p = Plant {
+            client,
+            robot,
+            ground,
+            cfg,
+            bullet_joint,
+            effort,
+            passive,
+            knees,
+            imu_link,
+            foot_link,
+            sole_link,
+            base_inertial,
+            gantry: None,
+            pushes: Vec::new(),
+            torques: vec![0.0; nj],
+            prev_imu_vel: None,
+            state: PlantState { q: vec![0.0; nj], qd: vec![0.0; nj], tau: vec![0.0; nj], ..Default::default() },
+        };
+        p.read()?;
+        Ok(p)
+    }
+
+    /// Physics step (s).
+    pub fn dt(&self) -> f64 {
+        self.cfg.dt
+    }
+
+    /// Places the robot: base (torso_link) pose and joint positions (model order), at rest.
+    pub fn reset(&mut self, base_pos: [f64; 3], base_quat_wxyz: [f64; 4], q: &[f64]) -> Result<(), PlantError> {
+        let [w, x, y, z] = base_quat_wxyz;
+        let rot = UnitQuaternion::from_quaternion(na23::Quaternion::new(w, x, y, z));
+        let link = Isometry3::from_parts(Translation3::new(base_pos[0], base_pos[1], base_pos[2]), rot);
+        // Bullet places the base's inertial frame
+        self.client.reset_base_transform(self.robot, link * self.base_inertial);
+        self.client.reset_base_velocity(self.robot, [0.0; 3], [0.0; 3]);
+        for (j, &bj) in self.bullet_joint.iter().enumerate() {
+            b(self.client.reset_joint_state(self.robot, bj, q[j], 0.0))?;
+        }
+        self.prev_imu_vel = None;
+        self.pushes.clear();
+        self.read()?;
+        Ok(())
+    }
+
+    /// Holds the torso fixed in the world where it is (a gantry), or releases it.
+    pub fn set_gantry(&mut self, hold: bool) -> Result<(), PlantError> {
+        match (hold, self.gantry) {
+            (true, None) => {
+                let base = b(self.client.get_base_transform(self.robot))?;
+                let c = b(self.client.create_constraint(
+                    self.robot,
+                    None,
+                    None,
+                    None,
+                    JointType::Fixed,
+                    [0.0; 3],
+                    Isometry3::identity(),
+                    base,
+                ))?;
+                self.client.change_constraint(c, ChangeConstraintOptions { max_force: Some(1e5), ..Default::default() });
+                self.gantry = Some(c);
+            }
+            (false, Some(c)) => {
+                self.client.remove_constraint(c);
+                self.gantry = None;
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Whether the gantry holds the robot.
+    pub fn on_gantry(&self) -> bool {
+        self.gantry.is_some()
+    }
+
+    /// Adds a push.
+    pub fn push(&mut self, p: Push) {
+        self.pushes.push(p);
+    }
+
+    /// Joint torques to apply at the next steps (model order; passive joints get none).
+    pub fn set_torques(&mut self, tau: &[f64]) {
+        for j in 0..self.torques.len() {
+            let t = if self.passive[j] || !tau[j].is_finite() { 0.0 } else { tau[j].clamp(-self.effort[j], self.effort[j]) };
+            self.torques[j] = t;
+        }
+    }
+
+    /// One physics step with the current torques and pushes, then a state read.
+    pub fn step(&mut self) -> Result<&PlantState, PlantError> {
+        let act: Vec<usize> = (0..self.torques.len()).filter(|&j| !self.passive[j]).collect();
+        let idx: Vec<usize> = act.iter().map(|&j| self.bullet_joint[j]).collect();
+        let tq: Vec<f64> = act.iter().map(|&j| self.torques[j]).collect();
+        b(self.client.set_joint_motor_control_array(self.robot, &idx, ControlCommandArray::Torques(&tq), None))?;
+        let mut push_total = [0.0; 3];
+        let base = b(self.client.get_base_transform(self.robot))? * self.base_inertial.inverse();
+        for p in &mut self.pushes {
+            if p.remaining > 0.0 {
+                let at = base * na23::Point3::new(p.point[0], p.point[1], p.point[2]);
+                self.client.apply_external_force(
+                    self.robot,
+                    None,
+                    Vector3::new(p.force[0], p.force[1], p.force[2]),
+                    at.coords,
+                    ExternalForceFrame::WorldFrame,
+                );
+                for k in 0..3 {
+                    push_total[k] += p.force[k];
+                }
+                p.remaining -= self.cfg.dt;
+            }
+        }
+        self.pushes.retain(|p| p.remaining > 0.0);
+        b(self.client.step_simulation())?;
+        self.state.t += self.cfg.dt;
+        self.state.push_force = push_total;
+        self.state.tau.copy_from_slice(&self.torques);
+        self.read()?;
+        Ok(&self.state)
+    }
+
+    fn read(&mut self) -> Result<(), PlantError> {
+        let js = b(self.client.get_joint_states(self.robot, &self.bullet_joint))?;
+        for (j, s) in js.iter().enumerate() {
+            self.state.q[j] = s.joint_position;
+            self.state.qd[j] = s.joint_velocity;
+        }
+        self.state.knee_gap =
+            self.knees.iter().map(|&(p, d)| (self.state.q[p] - self.state.q[d]).abs()).fold(0.0, f64::max);
+        let inertial = b(self.client.get_base_transform(self.robot))?;
+        let link = inertial * self.base_inertial.inverse();
+        (self.state.base_pos, self.state.base_quat) = iso_to_arrays(&link);
+        let vel = b(self.client.get_base_velocity(self.robot))?;
+        let (vc, w) = (vel.get_linear_velocity(), vel.get_angular_velocity());
+        let r = link.translation.vector - inertial.translation.vector;
+        let vo = vc + w.cross(&r);
+        self.state.base_lin_vel = [vo.x, vo.y, vo.z];
+        self.state.base_ang_vel = [w.x, w.y, w.z];
+        let imu = b(self.client.get_link_state(self.robot, self.imu_link, true, true))?;
+        let (_, iq) = iso_to_arrays(&imu.world_link_frame_pose);
+        self.state.imu_quat = iq;
+        let rot = imu.world_link_frame_pose.rotation;
+        let iv = imu.get_linear_world_velocity().map_err(|e| PlantError::Bullet(format!("{e:?}")))?;
+        let iw = imu.get_angular_world_velocity().map_err(|e| PlantError::Bullet(format!("{e:?}")))?;
+        let gyro = rot.inverse() * iw;
+        self.state.imu_gyro = [gyro.x, gyro.y, gyro.z];
+        let acc = match self.prev_imu_vel {
+            Some(p) => (iv - p) / self.cfg.dt,
+            None => Vector3::zeros(),
+        };
+        self.prev_imu_vel = Some(iv);
+        let f = rot.inverse() * (acc + Vector3::new(0.0, 0.0, self.cfg.gravity));
+        self.state.imu_accel = [f.x, f.y, f.z];
+        // sole contact forces
+        let cps = b(self.client.get_contact_points(self.robot, self.ground, None, None))?;
+        for k in 0..2 {
+            let sole = b(self.client.get_link_state(self.robot, self.sole_link[k], false, true))?.world_link_frame_pose;
+            let o = sole.translation.vector;
+            let (mut f, mut m, mut fz) = (Vector3::zeros(), Vector3::zeros(), 0.0);
+            for c in cps.iter().filter(|c| c.link_index_a == Some(self.foot_link[k])) {
+                let n = c.normal_force.unwrap_or(0.0);
+                let fc = c.contact_normal_on_b * n + c.lateral_friction_1 + c.lateral_friction_2;
+                f += fc;
+                m += (c.position_on_a - o).cross(&fc);
+                fz += n * c.contact_normal_on_b.z;
+            }
+            self.state.foot_force_z[k] = fz;
+            self.state.foot_wrench[k] = [m.x, m.y, m.z, f.x, f.y, f.z];
+        }
+        Ok(())
+    }
+}

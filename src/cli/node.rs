@@ -1,0 +1,91 @@
+//! `draco node NAME`: run one node of the stack in this process.
+
+use crate::nodes::{self, Node};
+use std::sync::atomic::AtomicBool;
+
+#[derive(clap::Subcommand)]
+pub enum NodeCmd {
+    /// The Bullet simulation bridge.
+    Sim(SimNodeArgs),
+    /// The kinematic state estimator.
+    Estimator(UrlArg),
+    /// The whole-body controller.
+    Ctrl(CtrlNodeArgs),
+}
+
+#[derive(clap::Args)]
+pub struct UrlArg {
+    /// LCM URL (default: LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0).
+    #[arg(long)]
+    pub lcm_url: Option<String>,
+}
+
+#[derive(clap::Args)]
+pub struct SimNodeArgs {
+    #[command(flatten)]
+    pub url: UrlArg,
+    /// Step on the wall clock (no lockstep).
+    #[arg(long)]
+    pub realtime: bool,
+    /// Start without the gantry.
+    #[arg(long)]
+    pub no_gantry: bool,
+    /// Stop after this much simulated time (s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Lockstep timeout (ms of wall time) before a step is taken in damping.
+    #[arg(long, default_value_t = 200)]
+    pub lockstep_timeout_ms: u64,
+}
+
+#[derive(clap::Args)]
+pub struct CtrlNodeArgs {
+    #[command(flatten)]
+    pub url: UrlArg,
+    /// Controller configuration (default robots/draco3/wbc.toml).
+    #[arg(long)]
+    pub config: Option<std::path::PathBuf>,
+}
+
+/// Stops the node on SIGINT/SIGTERM.
+fn stop_flag() -> &'static AtomicBool {
+    static STOP: AtomicBool = AtomicBool::new(false);
+    extern "C" fn on_signal(_: i32) {
+        STOP.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+    unsafe {
+        libc_signal(2, on_signal);
+        libc_signal(15, on_signal);
+    }
+    &STOP
+}
+
+unsafe extern "C" {
+    #[link_name = "signal"]
+    fn libc_signal(sig: i32, handler: extern "C" fn(i32)) -> usize;
+}
+
+pub fn run(c: NodeCmd) -> anyhow::Result<()> {
+    let stop = stop_flag();
+    match c {
+        NodeCmd::Sim(a) => {
+            let opts = nodes::sim::SimOptions {
+                realtime: a.realtime,
+                gantry: !a.no_gantry,
+                duration: a.duration,
+                lockstep_timeout: std::time::Duration::from_millis(a.lockstep_timeout_ms),
+                ..Default::default()
+            };
+            let mut n = nodes::sim::SimNode::new(opts)?;
+            nodes::run_alone(&mut n as &mut dyn Node, a.url.lcm_url.as_deref(), stop)
+        }
+        NodeCmd::Estimator(a) => {
+            let mut n = nodes::estimator::EstimatorNode::new()?;
+            nodes::run_alone(&mut n, a.lcm_url.as_deref(), stop)
+        }
+        NodeCmd::Ctrl(a) => {
+            let mut n = nodes::ctrl::CtrlNode::new(a.config.as_deref())?;
+            nodes::run_alone(&mut n, a.url.lcm_url.as_deref(), stop)
+        }
+    }
+}

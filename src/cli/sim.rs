@@ -1,0 +1,194 @@
+//! `draco sim --scenario NAME`: DRACO 3 in Bullet with the estimator and the WBC, as separate
+//! processes on LCM (default) or on one `memq://` bus in this process (`--in-process`); drives
+//! the scenario through DRACO_USER_CMD and DRACO_SIM_CTRL, records an `.lcmlog` (`--log`) and
+//! prints a summary computed from DRACO_SIM_TRUTH (`--json`).
+
+use crate::nodes::{self, Node};
+use crate::scenario::{self, Action, Monitor, PushSpec};
+use anyhow::{bail, Context};
+use lcmtypes::channels;
+use lcmtypes::draco::{sim_truth_t, wbc_t};
+use std::cell::RefCell;
+use std::path::PathBuf;
+use std::process::{Child, Command};
+use std::rc::Rc;
+use std::time::{Duration, Instant};
+
+#[derive(clap::Args)]
+pub struct SimArgs {
+    /// Scenario: balance, sway, squat, one_leg, demo.
+    #[arg(long, default_value = "balance")]
+    pub scenario: String,
+    /// Run every node in this process on memq:// instead of separate processes.
+    #[arg(long)]
+    pub in_process: bool,
+    /// Record every channel to this .lcmlog.
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Write a rerun .rrd (needs the viz node).
+    #[arg(long)]
+    pub rrd: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Simulated duration (s); default: the scenario's.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Push: T,FX,FY,FZ,DURATION (world force at the torso CoM from time T). Repeatable.
+    #[arg(long, value_name = "T,FX,FY,FZ,DURATION", allow_hyphen_values = true)]
+    pub push: Vec<String>,
+    /// LCM URL for the separate-process mode.
+    #[arg(long)]
+    pub lcm_url: Option<String>,
+}
+
+fn parse_push(s: &str) -> anyhow::Result<PushSpec> {
+    let v: Vec<f64> = s.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().with_context(|| format!("--push {s}"))?;
+    if v.len() != 5 || v.iter().any(|x| !x.is_finite()) || v[4] < 0.0 {
+        bail!("--push takes T,FX,FY,FZ,DURATION (5 finite numbers, DURATION >= 0), got {s}");
+    }
+    Ok(PushSpec { t: v[0], force: [v[1], v[2], v[3]], duration: v[4] })
+}
+
+/// The scenario driver and recorder, on its own subscriptions.
+struct Driver {
+    scenario: scenario::Scenario,
+    next: usize,
+    cmd_id: i64,
+    monitor: Rc<RefCell<Monitor>>,
+    wall_start: Option<Instant>,
+}
+
+impl Driver {
+    fn attach(&mut self, lcm: &mut lcm::Lcm, log: Option<&PathBuf>) -> anyhow::Result<()> {
+        let m = self.monitor.clone();
+        lcm.subscribe::<sim_truth_t, _>(channels::SIM_TRUTH, 256, move |_, s| m.borrow_mut().on_truth(&s))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let m = self.monitor.clone();
+        lcm.subscribe::<wbc_t, _>(channels::WBC, 256, move |_, w| m.borrow_mut().on_wbc(w)).map_err(|e| anyhow::anyhow!("{e}"))?;
+        if let Some(path) = log {
+            let w = Rc::new(RefCell::new(lcm::log::LogWriter::create(path).with_context(|| format!("creating {}", path.display()))?));
+            lcm.subscribe_raw(".*", 1024, move |info, data| {
+                let _ = w.borrow_mut().write(info.recv_utime, info.channel, data);
+                true
+            })
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        Ok(())
+    }
+
+    fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let t = self.monitor.borrow().t;
+        if self.wall_start.is_none() && t > 0.0 {
+            self.wall_start = Some(Instant::now());
+        }
+        while self.next < self.scenario.events.len() && self.scenario.events[self.next].0 <= t {
+            match &self.scenario.events[self.next].1 {
+                Action::User(c) => {
+                    let mut c = c.clone();
+                    self.cmd_id += 1;
+                    c.cmd_id = self.cmd_id;
+                    c.utime = nodes::utime(t);
+                    lcm.publish(channels::USER_CMD, &c).map_err(|e| anyhow::anyhow!("{e}"))?;
+                }
+                Action::Sim(c) => {
+                    let mut c = c.clone();
+                    c.utime = nodes::utime(t);
+                    lcm.publish(channels::SIM_CTRL, &c).map_err(|e| anyhow::anyhow!("{e}"))?;
+                }
+            }
+            self.next += 1;
+        }
+        Ok(())
+    }
+
+    fn rtf(&self) -> f64 {
+        let t = self.monitor.borrow().t;
+        self.wall_start.map_or(0.0, |w| t / w.elapsed().as_secs_f64().max(1e-9))
+    }
+}
+
+struct Children(Vec<Child>);
+impl Drop for Children {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+pub fn run(a: SimArgs) -> anyhow::Result<()> {
+    if a.rrd.is_some() {
+        bail!("--rrd needs the viz node, which is not built yet (issue 8); use --log and convert later");
+    }
+    let pushes = a.push.iter().map(|s| parse_push(s)).collect::<anyhow::Result<Vec<_>>>()?;
+    let sc = scenario::build(&a.scenario, a.duration, &pushes)?;
+    let duration = sc.duration;
+    let monitor = Rc::new(RefCell::new(Monitor::new(&sc.name)?));
+    let mut driver = Driver { scenario: sc, next: 0, cmd_id: 0, monitor: monitor.clone(), wall_start: None };
+    let mut extra = serde_json::Map::new();
+    if a.in_process {
+        let mut lcm = lcm::Lcm::new(Some("memq://")).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut sim = nodes::sim::SimNode::new(nodes::sim::SimOptions { duration: Some(duration), ..Default::default() })?;
+        let mut est = nodes::estimator::EstimatorNode::new()?;
+        let mut ctl = nodes::ctrl::CtrlNode::new(None)?;
+        driver.attach(&mut lcm, a.log.as_ref())?;
+        est.attach(&mut lcm)?;
+        ctl.attach(&mut lcm)?;
+        sim.attach(&mut lcm)?;
+        loop {
+            lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+            est.poll(&mut lcm)?;
+            lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+            driver.poll(&mut lcm)?;
+            ctl.poll(&mut lcm)?;
+            lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+            if !sim.poll(&mut lcm)? {
+                break;
+            }
+        }
+        extra.insert("lockstep_timeouts".into(), serde_json::json!(sim.lockstep_timeouts()));
+        extra.insert("mode".into(), serde_json::json!("in-process"));
+    } else {
+        let exe = std::env::current_exe()?;
+        let url = a.lcm_url.clone().or_else(|| std::env::var("LCM_DEFAULT_URL").ok()).unwrap_or_else(|| channels::DEFAULT_URL.into());
+        let mut lcm = lcm::Lcm::new(Some(&url)).map_err(|e| anyhow::anyhow!("{e}"))?;
+        driver.attach(&mut lcm, a.log.as_ref())?;
+        let spawn = |args: &[&str]| -> anyhow::Result<Child> {
+            Command::new(&exe).args(args).args(["--lcm-url", &url]).spawn().with_context(|| format!("starting draco {}", args.join(" ")))
+        };
+        let mut kids = Children(vec![spawn(&["node", "estimator"])?, spawn(&["node", "ctrl"])?]);
+        std::thread::sleep(Duration::from_millis(300));
+        let d = format!("{duration}");
+        kids.0.push(spawn(&["node", "sim", "--duration", &d])?);
+        loop {
+            lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
+            lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+            driver.poll(&mut lcm)?;
+            if let Some(st) = kids.0[2].try_wait()? {
+                anyhow::ensure!(st.success(), "the sim node failed: {st}");
+                break;
+            }
+            for (i, name) in ["estimator", "ctrl"].iter().enumerate() {
+                if let Some(st) = kids.0[i].try_wait()? {
+                    bail!("the {name} node exited early: {st}");
+                }
+            }
+        }
+        extra.insert("mode".into(), serde_json::json!("processes"));
+    }
+    let summary = monitor.borrow().summary(driver.rtf(), extra);
+    if a.json {
+        println!("{summary}");
+    } else {
+        println!("scenario {} ({} s simulated)", a.scenario, duration);
+        for (k, v) in summary.as_object().unwrap() {
+            println!("  {k:<20} {v}");
+        }
+        if let Some(l) = &a.log {
+            println!("  log                  {}", l.display());
+        }
+    }
+    Ok(())
+}

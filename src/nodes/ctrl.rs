@@ -1,0 +1,187 @@
+//! `draco node ctrl`: DRACO_SENSORS + DRACO_STATE + DRACO_USER_CMD -> the controller ->
+//! DRACO_COMMAND (answering the sensor sample's seq) and DRACO_WBC telemetry.
+
+use super::{inbox, Inbox, Node};
+use ctrl::config::WbcConfig;
+use ctrl::controller::{Controller, Mode, Request};
+use lcmtypes::channels;
+use lcmtypes::draco::{command_t, sensors_t, state_t, user_cmd_t, wbc_t};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use std::collections::VecDeque;
+use std::time::Instant;
+
+/// The controller node.
+pub struct CtrlNode {
+    ctrl: Controller,
+    sensors: Option<Inbox<sensors_t>>,
+    states: Option<Inbox<state_t>>,
+    cmds: Option<Inbox<user_cmd_t>>,
+    pending: VecDeque<sensors_t>,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    out: command_t,
+    wbc: wbc_t,
+    last_cmd_id: i64,
+}
+
+/// The behaviour request a `DRACO_USER_CMD` carries.
+pub fn request_of(c: &user_cmd_t) -> Option<Request> {
+    Some(match c.behavior {
+        user_cmd_t::INITIALIZE => Request::Initialize,
+        user_cmd_t::STAND => Request::Stand,
+        user_cmd_t::BALANCE => Request::Balance,
+        user_cmd_t::SWAY => Request::Sway { axis: [c.axis[0], c.axis[1]], amplitude: c.amplitude, frequency: c.frequency },
+        user_cmd_t::SQUAT => Request::Squat { amplitude: c.amplitude, frequency: c.frequency },
+        user_cmd_t::ONE_LEG => Request::OneLeg { swing: c.side.clamp(0, 1) as usize, height: c.height, duration: c.duration },
+        user_cmd_t::STOP => Request::Stop,
+        user_cmd_t::DAMP => Request::Damp,
+        user_cmd_t::ESTOP => Request::EStop,
+        _ => return None,
+    })
+}
+
+impl CtrlNode {
+    /// With the DRACO 3 model and `robots/draco3/wbc.toml` (or `config`).
+    pub fn new(config: Option<&std::path::Path>) -> anyhow::Result<Self> {
+        let m = model::draco3(model::BaseKind::Floating)?;
+        let cfg = match config {
+            Some(p) => WbcConfig::load(p)?,
+            None => WbcConfig::draco3()?,
+        };
+        let (nq, nv) = (m.nq, m.nv);
+        Ok(CtrlNode {
+            ctrl: Controller::new(m, cfg).map_err(anyhow::Error::msg)?,
+            sensors: None,
+            states: None,
+            cmds: None,
+            pending: VecDeque::new(),
+            q: vec![0.0; nq],
+            v: vec![0.0; nv],
+            out: command_t::default(),
+            wbc: wbc_t::default(),
+            last_cmd_id: -1,
+        })
+    }
+
+    fn answer(&mut self, s: &sensors_t, st: &state_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let t0 = Instant::now();
+        let r = UnitQuaternion::from_quaternion(Quaternion::new(st.base_quat[0], st.base_quat[1], st.base_quat[2], st.base_quat[3]));
+        self.q[..3].copy_from_slice(&st.base_pos);
+        let c = r.quaternion().coords;
+        self.q[3..7].copy_from_slice(c.as_slice());
+        self.q[7..].copy_from_slice(&s.q);
+        let vl = r.inverse() * Vector3::from(st.base_lin_vel);
+        let wl = r.inverse() * Vector3::from(st.base_ang_vel);
+        self.v[..3].copy_from_slice(vl.as_slice());
+        self.v[3..6].copy_from_slice(wl.as_slice());
+        self.v[6..].copy_from_slice(&s.qd);
+        let t = s.utime as f64 * 1e-6;
+        let cmd = self.ctrl.tick(t, &self.q, &self.v);
+        let o = &mut self.out;
+        o.utime = s.utime;
+        o.seq = s.seq;
+        o.mode = cmd.mode as i8;
+        for j in 0..27 {
+            o.joint_mode[j] = cmd.mode as i8;
+            o.q_des[j] = cmd.q_des[j];
+            o.qd_des[j] = cmd.qd_des[j];
+            o.tau_ff[j] = cmd.tau_ff[j];
+            let wbc_on = cmd.mode == Mode::JointImpedance;
+            o.kp[j] = if wbc_on { cmd.kp[j] } else { 0.0 };
+            o.kd[j] = if wbc_on { cmd.kd[j] } else { 0.0 };
+        }
+        o.knee_int_force = cmd.knee_int_force;
+        lcm.publish(channels::COMMAND, &self.out).map_err(|e| anyhow::anyhow!("{e}"))?;
+        self.telemetry(s, t0.elapsed().as_secs_f64() * 1e6, lcm)
+    }
+
+    fn telemetry(&mut self, s: &sensors_t, tick_us: f64, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let w = &self.ctrl.wbc;
+        let m = &mut self.wbc;
+        m.utime = s.utime;
+        m.seq = s.seq;
+        m.state = self.ctrl.state.id() as i32;
+        m.state_name = format!("{:?}", self.ctrl.state);
+        m.com_des = [w.com.com_des.x, w.com.com_des.y, w.data.com.z];
+        m.com_act = w.data.com.into();
+        m.icp_des = [w.com.icp_des.x, w.com.icp_des.y, 0.0];
+        m.icp_act = [w.com.icp.x, w.com.icp.y, 0.0];
+        m.cmp_des = [w.com.cmp_des.x, w.com.cmp_des.y, 0.0];
+        m.base_height_des = w.com.z_des;
+        m.base_height_act = w.data.o_m_f[w.com.height_frame].translation.z;
+        let qd = w.torso_ori.rot_des.quaternion();
+        m.torso_quat_des = [qd.w, qd.i, qd.j, qd.k];
+        let ra = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+            w.data.o_m_f[w.torso_ori.frame].rotation,
+        ));
+        let qa = ra.quaternion();
+        m.torso_quat_act = [qa.w, qa.i, qa.j, qa.k];
+        for k in 0..2 {
+            // foot-frame [f; τ] -> world [τ; f] about the sole
+            let r = w.data.o_m_f[w.contacts[k].frame].rotation;
+            let f = r * Vector3::new(w.out.wrench[k][0], w.out.wrench[k][1], w.out.wrench[k][2]);
+            let tq = r * Vector3::new(w.out.wrench[k][3], w.out.wrench[k][4], w.out.wrench[k][5]);
+            let dst = if k == 0 { &mut m.lfoot_wrench } else { &mut m.rfoot_wrench };
+            *dst = [tq.x, tq.y, tq.z, f.x, f.y, f.z];
+            m.rf_z_max[k] = if w.in_contact[k] { w.contacts[k].rf_z_max } else { 0.0 };
+        }
+        m.qdd.copy_from_slice(w.out.qdd.as_slice());
+        m.tau_cmd.copy_from_slice(&self.ctrl.cmd.tau_ff);
+        if m.task_names.is_empty() {
+            m.task_names = ["com", "torso_ori", "upper_body", "lfoot_pos", "lfoot_ori", "rfoot_pos", "rfoot_ori"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+            m.n_tasks = m.task_names.len() as i32;
+            m.task_weights = vec![0.0; m.task_names.len()];
+            m.task_errors = vec![0.0; m.task_names.len()];
+        }
+        for (i, rows) in w.rows.iter().enumerate() {
+            m.task_weights[i] = rows.w.iter().fold(0.0, |a: f64, b| a.max(*b));
+            m.task_errors[i] = rows.err.norm();
+        }
+        m.qp_status = if self.ctrl.fault.is_some() { 1 } else { 0 };
+        m.qp_iterations = w.out.qp_iterations as i32;
+        m.tick_time_us = tick_us;
+        lcm.publish(channels::WBC, &self.wbc).map_err(|e| anyhow::anyhow!("{e}"))
+    }
+}
+
+impl Node for CtrlNode {
+    fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        self.sensors = Some(inbox(lcm, channels::SENSORS, 64)?);
+        self.states = Some(inbox(lcm, channels::STATE, 64)?);
+        self.cmds = Some(inbox(lcm, channels::USER_CMD, 16)?);
+        Ok(())
+    }
+
+    fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
+        let cmds = self.cmds.as_ref().expect("attached").clone();
+        while let Some(c) = cmds.borrow_mut().pop_front() {
+            if c.cmd_id != self.last_cmd_id {
+                self.last_cmd_id = c.cmd_id;
+                if let Some(r) = request_of(&c) {
+                    self.ctrl.request(r);
+                }
+            }
+        }
+        let sens = self.sensors.as_ref().expect("attached").clone();
+        while let Some(s) = sens.borrow_mut().pop_front() {
+            self.pending.push_back(s);
+            if self.pending.len() > 64 {
+                self.pending.pop_front();
+            }
+        }
+        let states = self.states.as_ref().expect("attached").clone();
+        while let Some(st) = states.borrow_mut().pop_front() {
+            while self.pending.front().is_some_and(|s| s.seq < st.seq) {
+                self.pending.pop_front();
+            }
+            if let Some(s) = self.pending.front().filter(|s| s.seq == st.seq).cloned() {
+                self.pending.pop_front();
+                self.answer(&s, &st, lcm)?;
+            }
+        }
+        Ok(true)
+    }
+}

@@ -1,0 +1,65 @@
+//! `draco node estimator`: DRACO_SENSORS -> kinematic estimator -> DRACO_STATE.
+
+use super::{inbox, Inbox, Node};
+use estimator::kinematic::{KinematicConfig, KinematicEstimator};
+use estimator::SensorSample;
+use lcmtypes::channels;
+use lcmtypes::draco::{sensors_t, state_t};
+
+/// The estimator node.
+pub struct EstimatorNode {
+    est: KinematicEstimator,
+    sensors: Option<Inbox<sensors_t>>,
+    out: state_t,
+}
+
+impl EstimatorNode {
+    /// With the DRACO 3 model.
+    pub fn new() -> anyhow::Result<Self> {
+        let m = model::draco3(model::BaseKind::Floating)?;
+        Ok(EstimatorNode {
+            est: KinematicEstimator::new(m, KinematicConfig::default()).map_err(anyhow::Error::msg)?,
+            sensors: None,
+            out: state_t::default(),
+        })
+    }
+}
+
+impl Node for EstimatorNode {
+    fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        self.sensors = Some(inbox(lcm, channels::SENSORS, 64)?);
+        Ok(())
+    }
+
+    fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
+        let inbox = self.sensors.as_ref().expect("attached").clone();
+        while let Some(s) = inbox.borrow_mut().pop_front() {
+            let sample = SensorSample {
+                t: s.utime as f64 * 1e-6,
+                q: &s.q,
+                qd: &s.qd,
+                imu_quat: s.imu_quat,
+                imu_gyro: s.imu_gyro,
+                imu_accel: s.imu_accel,
+                foot_force_z: s.foot_force_z,
+            };
+            let e = self.est.update(&sample);
+            let o = &mut self.out;
+            o.utime = s.utime;
+            o.seq = s.seq;
+            o.base_pos.copy_from_slice(&e.q[..3]);
+            o.base_quat = [e.q[6], e.q[3], e.q[4], e.q[5]];
+            o.base_lin_vel = e.base_lin_vel_world;
+            o.base_ang_vel = e.base_ang_vel_world;
+            o.com_pos = e.com;
+            o.com_vel = e.com_vel;
+            o.dcm = e.dcm;
+            o.dcm_vel = e.dcm_vel;
+            o.stance_foot = if e.stance == estimator::Stance::Left { state_t::STANCE_LEFT } else { state_t::STANCE_RIGHT };
+            o.contact = e.contact;
+            o.contact_prob = [e.contact[0] as i32 as f64, e.contact[1] as i32 as f64];
+            lcm.publish(channels::STATE, &self.out).map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        Ok(true)
+    }
+}

@@ -1,0 +1,352 @@
+//! `draco node sim`: the Bullet plant on LCM. Lockstep (default): publish DRACO_SENSORS with
+//! seq k, wait for the DRACO_COMMAND answering k (a timeout applies damping for that step and is
+//! counted), apply it through the emulated joint-impedance firmware, step. Real time
+//! (`--realtime`): step on the wall clock with the latest command; a command older than the
+//! watchdog puts the joints in damping. DRACO_SIM_CTRL pushes, holds/releases the gantry,
+//! resets and pauses. Publishes DRACO_SIM_TRUTH every step, DRACO_BRIDGE_STATUS at 10 Hz and
+//! DRACO_ROBOT_INFO at 1 Hz.
+
+use super::{inbox, utime, Inbox, Node};
+use lcmtypes::channels;
+use lcmtypes::draco::{bridge_status_t, command_t, robot_info_t, sensors_t, sim_ctrl_t, sim_truth_t};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use sim_bridge::firmware::SetPoint;
+use sim_bridge::{Firmware, JointMode, Plant, PlantConfig, Push};
+use std::time::{Duration, Instant};
+
+/// Options of the sim node.
+#[derive(Clone, Debug)]
+pub struct SimOptions {
+    /// Step on the wall clock instead of lockstep.
+    pub realtime: bool,
+    /// Lockstep wait before a step is taken in damping (wall time).
+    pub lockstep_timeout: Duration,
+    /// Real-time watchdog: a command older than this (sim time) means damping.
+    pub watchdog: f64,
+    /// Start held by the gantry.
+    pub gantry: bool,
+    /// Stop after this much simulated time (s).
+    pub duration: Option<f64>,
+    /// Initial height of the sole frames above the ground (m).
+    pub drop_height: f64,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            realtime: false,
+            lockstep_timeout: Duration::from_millis(200),
+            watchdog: 0.005,
+            gantry: true,
+            duration: None,
+            drop_height: 0.005,
+        }
+    }
+}
+
+/// The sim node.
+pub struct SimNode {
+    plant: Plant,
+    model: model::Model,
+    data: model::Data,
+    firmware: Firmware,
+    opts: SimOptions,
+    commands: Option<Inbox<command_t>>,
+    ctrl: Option<Inbox<sim_ctrl_t>>,
+    cmd: Option<command_t>,
+    cmd_time: f64,
+    seq: i64,
+    waiting_since: Option<Instant>,
+    started: Instant,
+    t0_sim: f64,
+    paused: bool,
+    initial: (Vec<f64>, [f64; 3]),
+    status: bridge_status_t,
+    loop_times: Vec<f64>,
+    last_step: Instant,
+    q: Vec<f64>,
+    v: Vec<f64>,
+}
+
+impl SimNode {
+    /// Loads DRACO 3 standing in its nominal posture, soles `drop_height` above the ground.
+    pub fn new(opts: SimOptions) -> anyhow::Result<Self> {
+        let model = model::draco3(model::BaseKind::Floating)?;
+        let wbc = ctrl::config::WbcConfig::draco3()?;
+        let mut q0 = vec![0.0; model.njoints()];
+        for (name, v) in &wbc.behavior.ini_joint_pos {
+            q0[model.joint_id(name).ok_or_else(|| anyhow::anyhow!("joint {name}"))?] = *v;
+        }
+        // base height that puts the soles drop_height above z = 0
+        let mut data = model::Data::new(&model);
+        let mut qf = model.neutral();
+        qf[7..].copy_from_slice(&q0);
+        model::forward_kinematics(&model, &mut data, &qf);
+        let sole = model::frame_placement(&model, &data, model.frame_id("l_foot_contact").unwrap()).translation;
+        let base = [0.0, 0.0, -sole.z + opts.drop_height];
+        let mut plant = Plant::new(&model, PlantConfig::draco3()).map_err(|e| anyhow::anyhow!("{e}"))?;
+        plant.reset(base, [1.0, 0.0, 0.0, 0.0], &q0).map_err(|e| anyhow::anyhow!("{e}"))?;
+        if opts.gantry {
+            plant.set_gantry(true).map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        let firmware = Firmware {
+            effort: sim_bridge::plant::effort_limits(&model),
+            damping: model.limits.iter().map(|l| 0.5 * l.effort / l.velocity).collect(),
+            passive: model.joint_names.iter().map(|n| n.ends_with("knee_fe_jp")).collect(),
+        };
+        let status = bridge_status_t { bridge: "sim".into(), ..Default::default() };
+        let (nq, nv) = (model.nq, model.nv);
+        Ok(SimNode {
+            plant,
+            data,
+            firmware,
+            opts,
+            commands: None,
+            ctrl: None,
+            cmd: None,
+            cmd_time: f64::NEG_INFINITY,
+            seq: 0,
+            waiting_since: None,
+            started: Instant::now(),
+            t0_sim: 0.0,
+            paused: false,
+            initial: (q0, base),
+            status,
+            loop_times: Vec::with_capacity(128),
+            last_step: Instant::now(),
+            q: vec![0.0; nq],
+            v: vec![0.0; nv],
+            model,
+        })
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.plant.state.t
+    }
+
+    fn publish_sample(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let s = &self.plant.state;
+        let th = 30.0;
+        let msg = sensors_t {
+            utime: utime(s.t),
+            seq: self.seq,
+            q: s.q.clone().try_into().expect("27 joints"),
+            qd: s.qd.clone().try_into().expect("27 joints"),
+            tau: s.tau.clone().try_into().expect("27 joints"),
+            imu_quat: s.imu_quat,
+            imu_gyro: s.imu_gyro,
+            imu_accel: s.imu_accel,
+            foot_force_z: s.foot_force_z,
+            foot_contact: [s.foot_force_z[0] > th, s.foot_force_z[1] > th],
+        };
+        lcm.publish(channels::SENSORS, &msg).map_err(|e| anyhow::anyhow!("{e}"))?;
+        // truth, with the CoM from our model at the true state
+        let r = UnitQuaternion::from_quaternion(Quaternion::new(s.base_quat[0], s.base_quat[1], s.base_quat[2], s.base_quat[3]));
+        self.q[..3].copy_from_slice(&s.base_pos);
+        self.q[3..7].copy_from_slice(r.quaternion().coords.as_slice());
+        self.q[7..].copy_from_slice(&s.q);
+        let vl = r.inverse() * Vector3::from(s.base_lin_vel);
+        let wl = r.inverse() * Vector3::from(s.base_ang_vel);
+        self.v[..3].copy_from_slice(vl.as_slice());
+        self.v[3..6].copy_from_slice(wl.as_slice());
+        self.v[6..].copy_from_slice(&s.qd);
+        let com = model::center_of_mass(&self.model, &mut self.data, &self.q, &self.v);
+        let truth = sim_truth_t {
+            utime: utime(s.t),
+            seq: self.seq,
+            base_pos: s.base_pos,
+            base_quat: s.base_quat,
+            base_lin_vel: s.base_lin_vel,
+            base_ang_vel: s.base_ang_vel,
+            com_pos: com.into(),
+            com_vel: self.data.vcom.into(),
+            q: msg.q,
+            qd: msg.qd,
+            lfoot_wrench: s.foot_wrench[0],
+            rfoot_wrench: s.foot_wrench[1],
+            push_force: s.push_force,
+        };
+        lcm.publish(channels::SIM_TRUTH, &truth).map_err(|e| anyhow::anyhow!("{e}"))
+    }
+
+    fn periodic(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let k = self.seq;
+        if k % 100 == 0 {
+            let st = &mut self.status;
+            st.utime = utime(self.plant.state.t);
+            st.cycles = k;
+            st.mode = if self.cmd.as_ref().is_some_and(|c| c.mode == command_t::MODE_JOINT_IMPEDANCE) {
+                bridge_status_t::MODE_RUNNING
+            } else if self.cmd.as_ref().is_some_and(|c| c.mode == command_t::MODE_DAMPING) {
+                bridge_status_t::MODE_DAMPING
+            } else {
+                bridge_status_t::MODE_OFF
+            };
+            st.decode_failures = lcm.decode_failures() as i64;
+            let mut t = std::mem::take(&mut self.loop_times);
+            if !t.is_empty() {
+                t.sort_by(f64::total_cmp);
+                st.loop_p50_us = t[t.len() / 2];
+                st.loop_p99_us = t[(t.len() * 99) / 100];
+                st.loop_max_us = *t.last().unwrap();
+            }
+            t.clear();
+            self.loop_times = t;
+            lcm.publish(channels::BRIDGE_STATUS, &self.status).map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        if k % 1000 == 0 {
+            let info = robot_info_t {
+                utime: utime(self.plant.state.t),
+                robot: "draco3".into(),
+                model_hash: String::new(),
+                n_joints: self.model.njoints() as i32,
+                joint_names: self.model.joint_names.clone(),
+                n_frames: self.model.frames.len() as i32,
+                frame_names: self.model.frames.iter().map(|f| f.name.clone()).collect(),
+            };
+            lcm.publish(channels::ROBOT_INFO, &info).map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        Ok(())
+    }
+
+    fn handle_sim_ctrl(&mut self) -> anyhow::Result<()> {
+        let inbox = self.ctrl.as_ref().expect("attached").clone();
+        while let Some(c) = inbox.borrow_mut().pop_front() {
+            match c.action {
+                sim_ctrl_t::PUSH => {
+                    let point = if c.link.is_empty() || c.link == "torso_com_link" {
+                        [-0.031658, -0.00003865, 0.12519]
+                    } else {
+                        c.point
+                    };
+                    self.plant.push(Push { force: c.force, point, remaining: c.duration });
+                }
+                sim_ctrl_t::GANTRY_HOLD => self.plant.set_gantry(true).map_err(|e| anyhow::anyhow!("{e}"))?,
+                sim_ctrl_t::GANTRY_RELEASE => self.plant.set_gantry(false).map_err(|e| anyhow::anyhow!("{e}"))?,
+                sim_ctrl_t::RESET => {
+                    self.plant.set_gantry(false).map_err(|e| anyhow::anyhow!("{e}"))?;
+                    let (q0, base) = self.initial.clone();
+                    self.plant.reset(base, [1.0, 0.0, 0.0, 0.0], &q0).map_err(|e| anyhow::anyhow!("{e}"))?;
+                    self.plant.set_gantry(true).map_err(|e| anyhow::anyhow!("{e}"))?;
+                }
+                sim_ctrl_t::PAUSE => self.paused = true,
+                sim_ctrl_t::RESUME => self.paused = false,
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    fn torques(&mut self, damping: bool) -> Vec<f64> {
+        let s = &self.plant.state;
+        (0..self.model.njoints())
+            .map(|j| {
+                let (mode, sp) = match (&self.cmd, damping) {
+                    (Some(c), false) => {
+                        let mode = match c.joint_mode[j] {
+                            command_t::MODE_JOINT_IMPEDANCE => JointMode::JointImpedance,
+                            command_t::MODE_DAMPING => JointMode::Damping,
+                            _ => JointMode::Off,
+                        };
+                        (mode, SetPoint { q: c.q_des[j], qd: c.qd_des[j], tau: c.tau_ff[j], kp: c.kp[j], kd: c.kd[j] })
+                    }
+                    (Some(_), true) => (JointMode::Damping, SetPoint::default()),
+                    (None, _) => (JointMode::Off, SetPoint::default()),
+                };
+                self.firmware.torque(j, mode, &sp, s.q[j], s.qd[j])
+            })
+            .collect()
+    }
+
+    fn valid(c: &command_t) -> bool {
+        c.q_des.iter().chain(&c.qd_des).chain(&c.tau_ff).chain(&c.kp).chain(&c.kd).all(|x| x.is_finite())
+            && c.kp.iter().chain(&c.kd).all(|x| *x >= 0.0)
+    }
+
+    fn step(&mut self, damping: bool, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let tau = self.torques(damping);
+        self.plant.set_torques(&tau);
+        let t0 = Instant::now();
+        self.plant.step().map_err(|e| anyhow::anyhow!("{e}"))?;
+        self.loop_times.push(t0.elapsed().as_secs_f64() * 1e6);
+        self.seq += 1;
+        self.publish_sample(lcm)?;
+        self.periodic(lcm)?;
+        self.last_step = Instant::now();
+        Ok(())
+    }
+}
+
+impl Node for SimNode {
+    fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        self.commands = Some(inbox(lcm, channels::COMMAND, 64)?);
+        self.ctrl = Some(inbox(lcm, channels::SIM_CTRL, 64)?);
+        self.started = Instant::now();
+        self.t0_sim = self.plant.state.t;
+        self.publish_sample(lcm)?;
+        self.periodic(lcm)?;
+        self.waiting_since = Some(Instant::now());
+        Ok(())
+    }
+
+    fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
+        self.handle_sim_ctrl()?;
+        if let Some(d) = self.opts.duration {
+            if self.plant.state.t - self.t0_sim >= d - 1e-9 {
+                return Ok(false);
+            }
+        }
+        // take the commands that arrived
+        let inbox = self.commands.as_ref().expect("attached").clone();
+        let mut answered = false;
+        while let Some(c) = inbox.borrow_mut().pop_front() {
+            if !Self::valid(&c) {
+                self.status.commands_rejected += 1;
+                continue;
+            }
+            if c.seq == self.seq {
+                answered = true;
+            }
+            if c.seq <= self.seq {
+                self.cmd_time = c.utime as f64 * 1e-6;
+                self.cmd = Some(c);
+            }
+        }
+        if self.paused {
+            return Ok(true);
+        }
+        if self.opts.realtime {
+            let due = self.started + Duration::from_secs_f64(self.plant.state.t - self.t0_sim);
+            if Instant::now() < due {
+                return Ok(true);
+            }
+            let stale = self.plant.state.t - self.cmd_time > self.opts.watchdog;
+            if stale && self.cmd.is_some() {
+                self.status.watchdog_trips += 1;
+            }
+            self.step(stale, lcm)?;
+            return Ok(true);
+        }
+        if answered {
+            self.step(false, lcm)?;
+            self.waiting_since = Some(Instant::now());
+        } else if self.waiting_since.is_some_and(|w| w.elapsed() > self.opts.lockstep_timeout) {
+            self.status.lockstep_timeouts += 1;
+            self.step(true, lcm)?;
+            self.waiting_since = Some(Instant::now());
+        }
+        Ok(true)
+    }
+}
+
+impl SimNode {
+    /// Real-time factor so far (simulated / wall time).
+    pub fn rtf(&self) -> f64 {
+        (self.plant.state.t - self.t0_sim) / self.started.elapsed().as_secs_f64().max(1e-9)
+    }
+    /// Lockstep timeouts so far.
+    pub fn lockstep_timeouts(&self) -> i64 {
+        self.status.lockstep_timeouts
+    }
+}

@@ -1,0 +1,275 @@
+//! Simulation scenarios: what `draco sim` asks of the robot (through DRACO_USER_CMD and
+//! DRACO_SIM_CTRL) and the metrics it computes from DRACO_SIM_TRUTH (simulator truth only).
+
+use lcmtypes::draco::{sim_ctrl_t, sim_truth_t, user_cmd_t, wbc_t};
+use serde_json::{json, Map, Value};
+
+/// One request to send.
+#[derive(Clone, Debug)]
+pub enum Action {
+    /// A behaviour request.
+    User(user_cmd_t),
+    /// A simulator request.
+    Sim(sim_ctrl_t),
+}
+
+fn user(behavior: i8) -> user_cmd_t {
+    user_cmd_t { behavior, ..Default::default() }
+}
+
+fn sim(action: i8) -> sim_ctrl_t {
+    sim_ctrl_t { action, ..Default::default() }
+}
+
+/// A push from `--push T,FX,FY,FZ,DURATION`.
+#[derive(Clone, Copy, Debug)]
+pub struct PushSpec {
+    /// Start time (s).
+    pub t: f64,
+    /// World force (N).
+    pub force: [f64; 3],
+    /// Duration (s).
+    pub duration: f64,
+}
+
+/// Time the common prefix ends: Initialize on the gantry (0–2.5 s), Standup with the WBC on
+/// (2.5–3.5 s; the gantry releases at 2.8 s, once the WBC's first-tick smoothing is over),
+/// settle in Balance (3.5–5 s).
+pub const T_BALANCE: f64 = 5.0;
+
+/// A scenario: timed actions, a duration, and its metric windows.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Name.
+    pub name: String,
+    /// (time, action), sorted.
+    pub events: Vec<(f64, Action)>,
+    /// Simulated duration (s).
+    pub duration: f64,
+}
+
+/// Builds scenario `name` (`balance`, `sway`, `squat`, `one_leg`, `push`, `demo`).
+pub fn build(name: &str, duration: Option<f64>, pushes: &[PushSpec]) -> anyhow::Result<Scenario> {
+    let mut ev: Vec<(f64, Action)> = vec![
+        (0.0, Action::User(user(user_cmd_t::INITIALIZE))),
+        (2.5, Action::User(user(user_cmd_t::STAND))),
+        (2.8, Action::Sim(sim(sim_ctrl_t::GANTRY_RELEASE))),
+    ];
+    let tb = T_BALANCE;
+    let sway = |t: f64, ev: &mut Vec<(f64, Action)>| {
+        let mut c = user(user_cmd_t::SWAY);
+        c.axis = [0.0, 1.0, 0.0];
+        c.amplitude = 0.05;
+        c.frequency = 0.2;
+        ev.push((t, Action::User(c)));
+        ev.push((t + 15.0, Action::User(user(user_cmd_t::STOP))));
+        t + 17.0
+    };
+    let squat = |t: f64, ev: &mut Vec<(f64, Action)>| {
+        let mut t = t;
+        for amp in [0.04, 0.08, 0.13] {
+            let mut c = user(user_cmd_t::SQUAT);
+            c.amplitude = amp;
+            c.frequency = 0.25;
+            ev.push((t, Action::User(c)));
+            t += 4.0;
+            ev.push((t, Action::User(user(user_cmd_t::STOP))));
+            t += 1.5;
+        }
+        t
+    };
+    let one_leg = |t: f64, ev: &mut Vec<(f64, Action)>| {
+        let mut c = user(user_cmd_t::ONE_LEG);
+        c.side = 1;
+        c.height = 0.10;
+        c.duration = 10.0;
+        ev.push((t, Action::User(c)));
+        t + 19.0
+    };
+    let end = match name {
+        "balance" => tb + 20.0,
+        "sway" => sway(tb, &mut ev),
+        "squat" => squat(tb, &mut ev),
+        "one_leg" => one_leg(tb, &mut ev),
+        "demo" => {
+            let t = tb + 3.0;
+            let t = sway(t, &mut ev);
+            let t = squat(t, &mut ev);
+            let t = one_leg(t, &mut ev);
+            let mut p = sim(sim_ctrl_t::PUSH);
+            p.force = [0.0, 40.0, 0.0];
+            p.duration = 0.5;
+            ev.push((t, Action::Sim(p)));
+            t + 4.0
+        }
+        other => anyhow::bail!("unknown scenario {other} (balance, sway, squat, one_leg, demo)"),
+    };
+    for p in pushes {
+        let mut s = sim(sim_ctrl_t::PUSH);
+        s.force = p.force;
+        s.duration = p.duration;
+        ev.push((p.t, Action::Sim(s)));
+    }
+    ev.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(Scenario { name: name.into(), events: ev, duration: duration.unwrap_or(end) })
+}
+
+/// Metrics accumulated from DRACO_SIM_TRUTH (and the WBC's references for tracking errors).
+pub struct Monitor {
+    model: model::Model,
+    data: model::Data,
+    q: Vec<f64>,
+    name: String,
+    /// Whether the robot fell (torso below 0.45 m or tilted more than 0.6 rad after release).
+    pub fell: bool,
+    /// Largest rolling-knee gap |q_jp - q_jd| (rad).
+    pub knee_gap_max: f64,
+    /// Last simulated time (s).
+    pub t: f64,
+    com_at_balance: Option<[f64; 3]>,
+    last_com: [f64; 3],
+    sway_y: (f64, f64),
+    torso_rp_max: f64,
+    base_z: (f64, f64),
+    z_err_sq: (f64, usize),
+    lift_max: f64,
+    rfoot_rest_z: Option<f64>,
+    com_err_max: f64,
+    last_wbc: Option<wbc_t>,
+    steps: u64,
+    trace: bool,
+}
+
+fn roll_pitch(q: &[f64; 4]) -> (f64, f64) {
+    let r = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
+    let (roll, pitch, _) = r.euler_angles();
+    (roll, pitch)
+}
+
+impl Monitor {
+    /// For scenario `name`.
+    pub fn new(name: &str) -> anyhow::Result<Self> {
+        let model = model::draco3(model::BaseKind::Floating)?;
+        Ok(Monitor {
+            data: model::Data::new(&model),
+            q: model.neutral(),
+            model,
+            name: name.into(),
+            fell: false,
+            knee_gap_max: 0.0,
+            t: 0.0,
+            com_at_balance: None,
+            last_com: [0.0; 3],
+            sway_y: (f64::INFINITY, f64::NEG_INFINITY),
+            torso_rp_max: 0.0,
+            base_z: (f64::INFINITY, f64::NEG_INFINITY),
+            z_err_sq: (0.0, 0),
+            lift_max: 0.0,
+            rfoot_rest_z: None,
+            com_err_max: 0.0,
+            last_wbc: None,
+            steps: 0,
+            trace: std::env::var_os("DRACO_SIM_TRACE").is_some(),
+        })
+    }
+
+    /// Latest WBC telemetry (references for tracking errors).
+    pub fn on_wbc(&mut self, w: wbc_t) {
+        self.last_wbc = Some(w);
+    }
+
+    /// One truth sample.
+    pub fn on_truth(&mut self, s: &sim_truth_t) {
+        let t = s.utime as f64 * 1e-6;
+        self.t = t;
+        self.steps += 1;
+        for k in 0..2 {
+            let (p, d) = (self.model.joint_id(["l_knee_fe_jp", "r_knee_fe_jp"][k]).unwrap(), self.model.joint_id(["l_knee_fe_jd", "r_knee_fe_jd"][k]).unwrap());
+            self.knee_gap_max = self.knee_gap_max.max((s.q[p] - s.q[d]).abs());
+        }
+        let (roll, pitch) = roll_pitch(&s.base_quat);
+        if self.trace && self.steps % 100 == 0 {
+            let st = self.last_wbc.as_ref().map(|w| w.state_name.clone()).unwrap_or_default();
+            eprintln!(
+                "t {t:6.2} {st:<22} base z {:.3} rp {:+.3} {:+.3} com {:+.3} {:+.3} {:.3} Fz {:6.1} {:6.1}",
+                s.base_pos[2], roll, pitch, s.com_pos[0], s.com_pos[1], s.com_pos[2], s.lfoot_wrench[5], s.rfoot_wrench[5]
+            );
+        }
+        if t > 2.6 && (s.base_pos[2] < 0.45 || roll.abs() > 0.6 || pitch.abs() > 0.6) {
+            self.fell = true;
+        }
+        self.last_com = s.com_pos;
+        if t >= T_BALANCE && self.com_at_balance.is_none() {
+            self.com_at_balance = Some(s.com_pos);
+        }
+        let state = self.last_wbc.as_ref().map(|w| w.state_name.as_str()).unwrap_or("");
+        if t >= T_BALANCE {
+            self.torso_rp_max = self.torso_rp_max.max(roll.abs()).max(pitch.abs());
+        }
+        if state == "Sway" {
+            self.sway_y = (self.sway_y.0.min(s.com_pos[1]), self.sway_y.1.max(s.com_pos[1]));
+        }
+        // torso_com_link height and the right sole, from the true configuration
+        self.q[..3].copy_from_slice(&s.base_pos);
+        self.q[3..7].copy_from_slice(&[s.base_quat[1], s.base_quat[2], s.base_quat[3], s.base_quat[0]]);
+        self.q[7..].copy_from_slice(&s.q);
+        model::forward_kinematics(&self.model, &mut self.data, &self.q);
+        let fz = |m: &Monitor, n: &str| model::frame_placement(&m.model, &m.data, m.model.frame_id(n).unwrap()).translation.z;
+        let base_z = fz(self, "torso_com_link");
+        let rz = fz(self, "r_foot_contact");
+        if let Some(w) = &self.last_wbc {
+            if state == "Squat" {
+                self.base_z = (self.base_z.0.min(base_z), self.base_z.1.max(base_z));
+                let e = base_z - w.base_height_des;
+                self.z_err_sq = (self.z_err_sq.0 + e * e, self.z_err_sq.1 + 1);
+            }
+            if state == "HoldFoot" || state == "LiftFoot" || state == "LandFoot" {
+                let ex = s.com_pos[0] - w.com_des[0];
+                let ey = s.com_pos[1] - w.com_des[1];
+                if state == "HoldFoot" {
+                    self.com_err_max = self.com_err_max.max(ex.hypot(ey));
+                }
+            }
+        }
+        if t >= T_BALANCE && self.rfoot_rest_z.is_none() {
+            self.rfoot_rest_z = Some(rz);
+        }
+        if let Some(z0) = self.rfoot_rest_z {
+            self.lift_max = self.lift_max.max(rz - z0);
+        }
+    }
+
+    /// The JSON summary.
+    pub fn summary(&self, rtf: f64, extra: Map<String, Value>) -> Value {
+        let mut m = Map::new();
+        m.insert("scenario".into(), json!(self.name));
+        m.insert("fell".into(), json!(self.fell));
+        m.insert("rtf".into(), json!(rtf));
+        m.insert("sim_time_s".into(), json!(self.t));
+        m.insert("knee_gap_max_rad".into(), json!(self.knee_gap_max));
+        if let Some(c0) = self.com_at_balance {
+            let d = ((self.last_com[0] - c0[0]).powi(2) + (self.last_com[1] - c0[1]).powi(2)).sqrt();
+            if self.name == "balance" {
+                m.insert("com_drift_m".into(), json!(d));
+            }
+        }
+        if self.sway_y.1 > self.sway_y.0 {
+            m.insert("sway_amp_err_m".into(), json!(((self.sway_y.1 - self.sway_y.0) / 2.0 - 0.05).abs()));
+        }
+        if matches!(self.name.as_str(), "sway" | "demo") {
+            m.insert("torso_rp_max_rad".into(), json!(self.torso_rp_max));
+        }
+        if self.z_err_sq.1 > 0 {
+            m.insert("squat_range_m".into(), json!(self.base_z.1 - self.base_z.0));
+            m.insert("base_z_rms_err_m".into(), json!((self.z_err_sq.0 / self.z_err_sq.1 as f64).sqrt()));
+        }
+        if matches!(self.name.as_str(), "one_leg" | "demo") {
+            m.insert("lift_height_m".into(), json!(self.lift_max));
+            m.insert("com_err_max_m".into(), json!(self.com_err_max));
+        }
+        for (k, v) in extra {
+            m.insert(k, v);
+        }
+        Value::Object(m)
+    }
+}
