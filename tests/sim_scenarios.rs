@@ -8,33 +8,56 @@ use common::{draco, in_private_netns, scratch};
 use serde_json::Value;
 
 fn run(args: &[&str]) -> Value {
-    let out = draco().args(["sim", "--json"]).args(args).output().expect("draco sim");
+    let out = draco()
+        .args(["sim", "--json"])
+        .args(args)
+        .output()
+        .expect("draco sim");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "draco sim {args:?} failed:\n{stderr}");
     let text = String::from_utf8_lossy(&out.stdout);
     let line = text.lines().last().unwrap_or_default();
-    let v: Value = serde_json::from_str(line).unwrap_or_else(|e| panic!("summary {line:?}: {e}\n{stderr}"));
+    let v: Value =
+        serde_json::from_str(line).unwrap_or_else(|e| panic!("summary {line:?}: {e}\n{stderr}"));
     println!("{v}");
     v
 }
 
 fn f(v: &Value, k: &str) -> f64 {
-    v[k].as_f64().unwrap_or_else(|| panic!("summary lacks {k}: {v}"))
+    v[k].as_f64()
+        .unwrap_or_else(|| panic!("summary lacks {k}: {v}"))
 }
 
 fn assert_standing(v: &Value) {
     assert_eq!(v["fell"], false, "the robot fell: {v}");
-    assert!(f(v, "knee_gap_max_rad") <= 0.01, "knee gap {}", v["knee_gap_max_rad"]);
+    assert!(
+        f(v, "knee_gap_max_rad") <= 0.01,
+        "knee gap {}",
+        v["knee_gap_max_rad"]
+    );
 }
 
 #[test]
 fn balance_in_process() {
     let dir = scratch("balance-inproc");
     let log = dir.join("run.lcmlog");
-    let v = run(&["--scenario", "balance", "--in-process", "--log", log.to_str().unwrap()]);
+    let v = run(&[
+        "--scenario",
+        "balance",
+        "--in-process",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
     assert_standing(&v);
-    assert!(f(&v, "com_drift_m") <= 0.005, "CoM drift {}", v["com_drift_m"]);
-    assert!(std::fs::metadata(&log).unwrap().len() > 1_000_000, "log too small");
+    assert!(
+        f(&v, "com_drift_m") <= 0.005,
+        "CoM drift {}",
+        v["com_drift_m"]
+    );
+    assert!(
+        std::fs::metadata(&log).unwrap().len() > 1_000_000,
+        "log too small"
+    );
 }
 
 #[test]
@@ -44,5 +67,95 @@ fn balance_as_processes() {
     }
     let v = run(&["--scenario", "balance"]);
     assert_standing(&v);
-    assert!(f(&v, "com_drift_m") <= 0.005, "CoM drift {}", v["com_drift_m"]);
+    assert!(
+        f(&v, "com_drift_m") <= 0.005,
+        "CoM drift {}",
+        v["com_drift_m"]
+    );
+}
+
+#[test]
+fn sway_in_process() {
+    let v = run(&["--scenario", "sway", "--in-process"]);
+    assert_standing(&v);
+    assert!(
+        f(&v, "sway_amp_err_m") <= 0.005,
+        "sway amplitude error {}",
+        v["sway_amp_err_m"]
+    );
+    assert!(
+        f(&v, "torso_rp_max_rad") <= 0.02,
+        "torso roll/pitch {}",
+        v["torso_rp_max_rad"]
+    );
+}
+
+#[test]
+fn squat_in_process() {
+    let v = run(&["--scenario", "squat", "--in-process"]);
+    assert_standing(&v);
+    assert!(
+        f(&v, "squat_range_m") >= 0.25,
+        "squat range {}",
+        v["squat_range_m"]
+    );
+    assert!(
+        f(&v, "base_z_rms_err_m") <= 0.01,
+        "base height RMS error {}",
+        v["base_z_rms_err_m"]
+    );
+}
+
+#[test]
+fn one_leg_in_process() {
+    let v = run(&["--scenario", "one_leg", "--in-process"]);
+    assert_standing(&v);
+    assert!(
+        f(&v, "lift_height_m") >= 0.10,
+        "lift {}",
+        v["lift_height_m"]
+    );
+    assert!(
+        f(&v, "com_err_max_m") <= 0.01,
+        "CoM error {}",
+        v["com_err_max_m"]
+    );
+}
+
+/// The DRACO_COMMAND payloads of a log, in order.
+fn commands(path: &std::path::Path) -> Vec<Vec<u8>> {
+    lcm::log::LogReader::open(path)
+        .unwrap()
+        .filter(|e| e.channel == "DRACO_COMMAND")
+        .map(|e| e.data)
+        .collect()
+}
+
+#[test]
+fn lockstep_runs_are_deterministic() {
+    let dir = scratch("determinism");
+    let (a, b) = (dir.join("a.lcmlog"), dir.join("b.lcmlog"));
+    for p in [&a, &b] {
+        run(&[
+            "--scenario",
+            "balance",
+            "--in-process",
+            "--duration",
+            "6",
+            "--log",
+            p.to_str().unwrap(),
+        ]);
+    }
+    let (ca, cb) = (commands(&a), commands(&b));
+    assert!(ca.len() > 5000, "{} commands", ca.len());
+    assert_eq!(ca.len(), cb.len());
+    let first_diff = ca.iter().zip(&cb).position(|(x, y)| x != y);
+    assert_eq!(first_diff, None, "command streams differ");
+}
+
+#[test]
+fn bad_push_argument_is_rejected() {
+    let out = draco().args(["sim", "--push", "1,2,3"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("T,FX,FY,FZ,DURATION"));
 }

@@ -498,7 +498,11 @@ impl Controller {
                 // z = h - A (1 - cos 2πft): down from the base height and back, range 2A
                 let (amp, f) = self.squat;
                 let c = sinusoid(amp, f, e + 0.25 / f.max(1e-9));
-                let s = crate::curves::Sample { pos: b.base_height - amp + c.pos, vel: c.vel, acc: c.acc };
+                let s = crate::curves::Sample {
+                    pos: b.base_height - amp + c.pos,
+                    vel: c.vel,
+                    acc: c.acc,
+                };
                 self.set_z(s);
                 self.z_from = s.pos;
             }

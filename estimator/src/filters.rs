@@ -14,7 +14,12 @@ pub struct ExpFilter {
 impl ExpFilter {
     /// Filter with time constant `t_const` (s) at period `dt`, output clamped to ±`limit`.
     pub fn new(dt: f64, t_const: f64, limit: f64) -> Self {
-        ExpFilter { alpha: 1.0 - (-dt / t_const.max(2.0 * dt)).exp(), limit, y: 0.0, initialized: false }
+        ExpFilter {
+            alpha: 1.0 - (-dt / t_const.max(2.0 * dt)).exp(),
+            limit,
+            y: 0.0,
+            initialized: false,
+        }
     }
 
     /// Feeds one sample.

@@ -10,7 +10,9 @@
 
 use crate::filters::ExpFilter;
 use crate::{Estimate, SensorSample, Stance};
-use model::{center_of_mass, frame_jacobian, frame_placement, BaseKind, Data, Model, ReferenceFrame, Se3};
+use model::{
+    center_of_mass, frame_jacobian, frame_placement, BaseKind, Data, Model, ReferenceFrame, Se3,
+};
 use nalgebra::{Matrix6xX, Quaternion, UnitQuaternion, Vector3};
 
 /// Settings of the kinematic estimator.
@@ -30,7 +32,13 @@ pub struct KinematicConfig {
 
 impl Default for KinematicConfig {
     fn default() -> Self {
-        KinematicConfig { dt: 0.001, com_vel_time_constant: 0.2, dcm_vel_alpha: 0.1, contact_threshold: 30.0, gravity: 9.81 }
+        KinematicConfig {
+            dt: 0.001,
+            com_vel_time_constant: 0.2,
+            dcm_vel_alpha: 0.1,
+            contact_threshold: 30.0,
+            gravity: 9.81,
+        }
     }
 }
 
@@ -107,7 +115,9 @@ impl KinematicEstimator {
         // 1. orientation
         let [w, x, y, z] = s.imu_quat;
         let r_w_imu = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
-        let r_b_imu = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(self.b_m_imu.rotation));
+        let r_b_imu = UnitQuaternion::from_rotation_matrix(
+            &nalgebra::Rotation3::from_matrix_unchecked(self.b_m_imu.rotation),
+        );
         let r_wb = r_w_imu * r_b_imu.inverse();
         let omega_w = r_w_imu * Vector3::from(s.imu_gyro);
         let q = &mut self.est.q;
@@ -140,12 +150,22 @@ impl KinematicEstimator {
             let p_new = frame_placement(&self.model, &self.data, self.feet[want]).translation;
             self.offset += p_new - p_old;
         }
-        self.est.stance = if want == 0 { Stance::Left } else { Stance::Right };
+        self.est.stance = if want == 0 {
+            Stance::Left
+        } else {
+            Stance::Right
+        };
         let st = self.feet[want];
         let r_f = frame_placement(&self.model, &self.data, st).translation;
         let p_b = self.offset - r_f;
         // 3. base velocity: the stance sole is still
-        frame_jacobian(&self.model, &self.data, st, ReferenceFrame::LocalWorldAligned, &mut self.jac);
+        frame_jacobian(
+            &self.model,
+            &self.data,
+            st,
+            ReferenceFrame::LocalWorldAligned,
+            &mut self.jac,
+        );
         let mut vf = Vector3::zeros();
         for c in 3..self.model.nv {
             let x = self.vq[c];
@@ -165,7 +185,11 @@ impl KinematicEstimator {
         // 4. CoM, DCM
         let com = center_of_mass(&self.model, &mut self.data, q, v);
         let vcom = self.data.vcom;
-        let cv = [self.com_vel[0].update(vcom.x), self.com_vel[1].update(vcom.y), self.com_vel[2].update(vcom.z)];
+        let cv = [
+            self.com_vel[0].update(vcom.x),
+            self.com_vel[1].update(vcom.y),
+            self.com_vel[2].update(vcom.z),
+        ];
         self.est.com = com.into();
         self.est.com_vel = cv;
         let w0 = (self.cfg.gravity / com.z.max(0.05)).sqrt();

@@ -3,15 +3,26 @@
 //! (checked through the model's own twist recursion), and stance switches keep the base
 //! position continuous.
 
+#![allow(clippy::needless_range_loop)]
+
 use estimator::kinematic::{KinematicConfig, KinematicEstimator};
 use estimator::{SensorSample, Stance};
-use model::{draco3, forward_kinematics_vel, frame_placement, frame_velocity, BaseKind, Data, ReferenceFrame};
+use model::{
+    draco3, forward_kinematics_vel, frame_placement, frame_velocity, BaseKind, Data, ReferenceFrame,
+};
 use nalgebra::{UnitQuaternion, Vector3};
 
-fn sample_for<'a>(m: &model::Model, q: &'a [f64], v: &'a [f64], forces: [f64; 2]) -> SensorSample<'a> {
+fn sample_for<'a>(
+    m: &model::Model,
+    q: &'a [f64],
+    v: &'a [f64],
+    forces: [f64; 2],
+) -> SensorSample<'a> {
     let r_wb = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[6], q[3], q[4], q[5]));
     let imu = &m.frames[m.frame_id("torso_imu").unwrap()];
-    let r_bi = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(imu.placement.rotation));
+    let r_bi = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+        imu.placement.rotation,
+    ));
     let r_wi = r_wb * r_bi;
     let omega_b = Vector3::new(v[3], v[4], v[5]);
     let gyro = r_bi.inverse() * omega_b;
@@ -39,21 +50,37 @@ fn recovers_base_pose_and_a_still_stance_foot() {
     for (j, l) in m.limits.iter().enumerate() {
         q[7 + j] = 0.3 * l.lower + 0.7 * l.upper;
     }
-    let mut v: Vec<f64> = (0..m.nv).map(|i| 0.1 * ((i * 7 % 11) as f64 - 5.0) / 5.0).collect();
+    let mut v: Vec<f64> = (0..m.nv)
+        .map(|i| 0.1 * ((i * 7 % 11) as f64 - 5.0) / 5.0)
+        .collect();
     let e = est.update(&sample_for(&m, &q, &v, [200.0, 200.0])).clone();
     // pose: base - left sole, rotation exact
     forward_kinematics_vel(&m, &mut d, &q, &v);
     let lf = frame_placement(&m, &d, m.frame_id("l_foot_contact").unwrap()).translation;
     for k in 0..3 {
-        assert!((e.q[k] - (q[k] - lf[k])).abs() < 1e-12, "base position axis {k}");
+        assert!(
+            (e.q[k] - (q[k] - lf[k])).abs() < 1e-12,
+            "base position axis {k}"
+        );
     }
-    let dq: f64 = (0..4).map(|k| (e.q[3 + k] - q[3 + k]).abs()).fold(0.0, f64::max);
+    let dq: f64 = (0..4)
+        .map(|k| (e.q[3 + k] - q[3 + k]).abs())
+        .fold(0.0, f64::max);
     assert!(dq < 1e-12, "orientation differs by {dq}");
     // velocity: with the estimated base twist the stance sole does not move
     v[..6].copy_from_slice(&e.v[..6]);
     forward_kinematics_vel(&m, &mut d, &e.q, &v);
-    let vf = frame_velocity(&m, &d, m.frame_id("l_foot_contact").unwrap(), ReferenceFrame::LocalWorldAligned);
-    assert!(vf.linear.norm() < 1e-12, "stance sole moves at {}", vf.linear.norm());
+    let vf = frame_velocity(
+        &m,
+        &d,
+        m.frame_id("l_foot_contact").unwrap(),
+        ReferenceFrame::LocalWorldAligned,
+    );
+    assert!(
+        vf.linear.norm() < 1e-12,
+        "stance sole moves at {}",
+        vf.linear.norm()
+    );
     assert_eq!(e.stance, Stance::Left);
 }
 
@@ -67,7 +94,10 @@ fn stance_switch_keeps_the_base_position_continuous() {
         q[7 + j] = 0.5 * (l.lower + l.upper);
     }
     let v = vec![0.0; m.nv];
-    let before = est.update(&sample_for(&m, &q, &v, [300.0, 100.0])).q.clone();
+    let before = est
+        .update(&sample_for(&m, &q, &v, [300.0, 100.0]))
+        .q
+        .clone();
     // the left foot unloads: the estimator anchors on the right sole
     let after = est.update(&sample_for(&m, &q, &v, [5.0, 380.0])).clone();
     assert_eq!(after.stance, Stance::Right);

@@ -3,6 +3,9 @@
 //! firmware emulated, and the sensors the hardware has (encoders, IMU at `torso_imu`, sole
 //! forces) plus ground truth. No LCM here: the sim node adapts it.
 
+// Index loops mirror the joint and axis subscripts.
+#![allow(clippy::needless_range_loop)]
+
 pub mod firmware;
 pub mod plant;
 

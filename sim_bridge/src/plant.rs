@@ -3,8 +3,9 @@
 
 use na23::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rubullet::{
-    BodyId, ChangeConstraintOptions, ChangeDynamicsOptions, ConstraintId, ControlCommandArray, ExternalForceFrame,
-    JointType, LoadModelFlags, Mode, PhysicsClient, SetPhysicsEngineParameterOptions, UrdfOptions,
+    BodyId, ChangeConstraintOptions, ChangeDynamicsOptions, ConstraintId, ControlCommandArray,
+    ExternalForceFrame, JointType, LoadModelFlags, Mode, PhysicsClient,
+    SetPhysicsEngineParameterOptions, UrdfOptions,
 };
 use std::path::PathBuf;
 use std::time::Duration;
@@ -149,7 +150,13 @@ pub fn effort_limits(model: &model::Model) -> Vec<f64> {
         .joint_names
         .iter()
         .zip(&model.limits)
-        .map(|(n, l)| if n.ends_with("knee_fe_jd") { 2.0 * KNEE_ACTUATOR_EFFORT } else { l.effort })
+        .map(|(n, l)| {
+            if n.ends_with("knee_fe_jd") {
+                2.0 * KNEE_ACTUATOR_EFFORT
+            } else {
+                l.effort
+            }
+        })
         .collect()
 }
 
@@ -170,7 +177,13 @@ impl Plant {
             ..Default::default()
         });
         client.set_gravity([0.0, 0.0, -cfg.gravity]);
-        let ground = b(client.load_urdf(&cfg.ground_urdf, UrdfOptions { use_fixed_base: true, ..Default::default() }))?;
+        let ground = b(client.load_urdf(
+            &cfg.ground_urdf,
+            UrdfOptions {
+                use_fixed_base: true,
+                ..Default::default()
+            },
+        ))?;
         let [x, y, z] = cfg.base_position;
         let robot = b(client.load_urdf(
             &cfg.urdf,
@@ -189,10 +202,20 @@ impl Plant {
             link_by_name.insert(info.link_name.clone(), i);
         }
         let find = |m: &std::collections::HashMap<String, usize>, k: &str| {
-            m.get(k).copied().ok_or_else(|| PlantError::Model(format!("bullet body lacks {k}")))
+            m.get(k)
+                .copied()
+                .ok_or_else(|| PlantError::Model(format!("bullet body lacks {k}")))
         };
-        let bullet_joint = model.joint_names.iter().map(|j| find(&by_name, j)).collect::<Result<Vec<_>, _>>()?;
-        let passive = model.joint_names.iter().map(|j| j.ends_with("knee_fe_jp")).collect();
+        let bullet_joint = model
+            .joint_names
+            .iter()
+            .map(|j| find(&by_name, j))
+            .collect::<Result<Vec<_>, _>>()?;
+        let passive = model
+            .joint_names
+            .iter()
+            .map(|j| j.ends_with("knee_fe_jp"))
+            .collect();
         let effort = effort_limits(model);
         // disable the default velocity motors on every joint
         let all: Vec<usize> = (0..n).collect();
@@ -214,7 +237,14 @@ impl Plant {
                 },
             );
         }
-        client.change_dynamics(ground, None, ChangeDynamicsOptions { lateral_friction: Some(cfg.friction), ..Default::default() });
+        client.change_dynamics(
+            ground,
+            None,
+            ChangeDynamicsOptions {
+                lateral_friction: Some(cfg.friction),
+                ..Default::default()
+            },
+        );
         // rolling knees: gear constraint between *_knee_fe_lp and *_knee_fe_ld, ratio -1
         let mut knees = [(0, 0); 2];
         for (k, side) in ["l", "r"].iter().enumerate() {
@@ -239,14 +269,24 @@ impl Plant {
                     ..Default::default()
                 },
             );
-            let jp = model.joint_id(&format!("{side}_knee_fe_jp")).ok_or(PlantError::Model("knee".into()))?;
-            let jd = model.joint_id(&format!("{side}_knee_fe_jd")).ok_or(PlantError::Model("knee".into()))?;
+            let jp = model
+                .joint_id(&format!("{side}_knee_fe_jp"))
+                .ok_or(PlantError::Model("knee".into()))?;
+            let jd = model
+                .joint_id(&format!("{side}_knee_fe_jd"))
+                .ok_or(PlantError::Model("knee".into()))?;
             knees[k] = (jp, jd);
         }
         let base_inertial = b(client.get_dynamics_info(robot, None))?.local_inertial_pose;
         let imu_link = find(&link_by_name, "torso_imu")?;
-        let foot_link = [find(&link_by_name, "l_ankle_ie_link")?, find(&link_by_name, "r_ankle_ie_link")?];
-        let sole_link = [find(&link_by_name, "l_foot_contact")?, find(&link_by_name, "r_foot_contact")?];
+        let foot_link = [
+            find(&link_by_name, "l_ankle_ie_link")?,
+            find(&link_by_name, "r_ankle_ie_link")?,
+        ];
+        let sole_link = [
+            find(&link_by_name, "l_foot_contact")?,
+            find(&link_by_name, "r_foot_contact")?,
+        ];
         let nj = model.njoints();
         let mut p = Plant {
             client,
@@ -265,7 +305,12 @@ impl Plant {
             pushes: Vec::new(),
             torques: vec![0.0; nj],
             prev_imu_vel: None,
-            state: PlantState { q: vec![0.0; nj], qd: vec![0.0; nj], tau: vec![0.0; nj], ..Default::default() },
+            state: PlantState {
+                q: vec![0.0; nj],
+                qd: vec![0.0; nj],
+                tau: vec![0.0; nj],
+                ..Default::default()
+            },
         };
         p.read()?;
         Ok(p)
@@ -277,13 +322,23 @@ impl Plant {
     }
 
     /// Places the robot: base (torso_link) pose and joint positions (model order), at rest.
-    pub fn reset(&mut self, base_pos: [f64; 3], base_quat_wxyz: [f64; 4], q: &[f64]) -> Result<(), PlantError> {
+    pub fn reset(
+        &mut self,
+        base_pos: [f64; 3],
+        base_quat_wxyz: [f64; 4],
+        q: &[f64],
+    ) -> Result<(), PlantError> {
         let [w, x, y, z] = base_quat_wxyz;
         let rot = UnitQuaternion::from_quaternion(na23::Quaternion::new(w, x, y, z));
-        let link = Isometry3::from_parts(Translation3::new(base_pos[0], base_pos[1], base_pos[2]), rot);
+        let link = Isometry3::from_parts(
+            Translation3::new(base_pos[0], base_pos[1], base_pos[2]),
+            rot,
+        );
         // Bullet places the base's inertial frame
-        self.client.reset_base_transform(self.robot, link * self.base_inertial);
-        self.client.reset_base_velocity(self.robot, [0.0; 3], [0.0; 3]);
+        self.client
+            .reset_base_transform(self.robot, link * self.base_inertial);
+        self.client
+            .reset_base_velocity(self.robot, [0.0; 3], [0.0; 3]);
         for (j, &bj) in self.bullet_joint.iter().enumerate() {
             b(self.client.reset_joint_state(self.robot, bj, q[j], 0.0))?;
         }
@@ -308,7 +363,13 @@ impl Plant {
                     Isometry3::identity(),
                     base,
                 ))?;
-                self.client.change_constraint(c, ChangeConstraintOptions { max_force: Some(1e5), ..Default::default() });
+                self.client.change_constraint(
+                    c,
+                    ChangeConstraintOptions {
+                        max_force: Some(1e5),
+                        ..Default::default()
+                    },
+                );
                 self.gantry = Some(c);
             }
             (false, Some(c)) => {
@@ -333,17 +394,28 @@ impl Plant {
     /// Joint torques to apply at the next steps (model order; passive joints get none).
     pub fn set_torques(&mut self, tau: &[f64]) {
         for j in 0..self.torques.len() {
-            let t = if self.passive[j] || !tau[j].is_finite() { 0.0 } else { tau[j].clamp(-self.effort[j], self.effort[j]) };
+            let t = if self.passive[j] || !tau[j].is_finite() {
+                0.0
+            } else {
+                tau[j].clamp(-self.effort[j], self.effort[j])
+            };
             self.torques[j] = t;
         }
     }
 
     /// One physics step with the current torques and pushes, then a state read.
     pub fn step(&mut self) -> Result<&PlantState, PlantError> {
-        let act: Vec<usize> = (0..self.torques.len()).filter(|&j| !self.passive[j]).collect();
+        let act: Vec<usize> = (0..self.torques.len())
+            .filter(|&j| !self.passive[j])
+            .collect();
         let idx: Vec<usize> = act.iter().map(|&j| self.bullet_joint[j]).collect();
         let tq: Vec<f64> = act.iter().map(|&j| self.torques[j]).collect();
-        b(self.client.set_joint_motor_control_array(self.robot, &idx, ControlCommandArray::Torques(&tq), None))?;
+        b(self.client.set_joint_motor_control_array(
+            self.robot,
+            &idx,
+            ControlCommandArray::Torques(&tq),
+            None,
+        ))?;
         let mut push_total = [0.0; 3];
         let base = b(self.client.get_base_transform(self.robot))? * self.base_inertial.inverse();
         for p in &mut self.pushes {
@@ -377,8 +449,11 @@ impl Plant {
             self.state.q[j] = s.joint_position;
             self.state.qd[j] = s.joint_velocity;
         }
-        self.state.knee_gap =
-            self.knees.iter().map(|&(p, d)| (self.state.q[p] - self.state.q[d]).abs()).fold(0.0, f64::max);
+        self.state.knee_gap = self
+            .knees
+            .iter()
+            .map(|&(p, d)| (self.state.q[p] - self.state.q[d]).abs())
+            .fold(0.0, f64::max);
         let inertial = b(self.client.get_base_transform(self.robot))?;
         let link = inertial * self.base_inertial.inverse();
         (self.state.base_pos, self.state.base_quat) = iso_to_arrays(&link);
@@ -388,12 +463,18 @@ impl Plant {
         let vo = vc + w.cross(&r);
         self.state.base_lin_vel = [vo.x, vo.y, vo.z];
         self.state.base_ang_vel = [w.x, w.y, w.z];
-        let imu = b(self.client.get_link_state(self.robot, self.imu_link, true, true))?;
+        let imu = b(self
+            .client
+            .get_link_state(self.robot, self.imu_link, true, true))?;
         let (_, iq) = iso_to_arrays(&imu.world_link_frame_pose);
         self.state.imu_quat = iq;
         let rot = imu.world_link_frame_pose.rotation;
-        let iv = imu.get_linear_world_velocity().map_err(|e| PlantError::Bullet(format!("{e:?}")))?;
-        let iw = imu.get_angular_world_velocity().map_err(|e| PlantError::Bullet(format!("{e:?}")))?;
+        let iv = imu
+            .get_linear_world_velocity()
+            .map_err(|e| PlantError::Bullet(format!("{e:?}")))?;
+        let iw = imu
+            .get_angular_world_velocity()
+            .map_err(|e| PlantError::Bullet(format!("{e:?}")))?;
         let gyro = rot.inverse() * iw;
         self.state.imu_gyro = [gyro.x, gyro.y, gyro.z];
         let acc = match self.prev_imu_vel {
@@ -404,12 +485,20 @@ impl Plant {
         let f = rot.inverse() * (acc + Vector3::new(0.0, 0.0, self.cfg.gravity));
         self.state.imu_accel = [f.x, f.y, f.z];
         // sole contact forces
-        let cps = b(self.client.get_contact_points(self.robot, self.ground, None, None))?;
+        let cps = b(self
+            .client
+            .get_contact_points(self.robot, self.ground, None, None))?;
         for k in 0..2 {
-            let sole = b(self.client.get_link_state(self.robot, self.sole_link[k], false, true))?.world_link_frame_pose;
+            let sole = b(self
+                .client
+                .get_link_state(self.robot, self.sole_link[k], false, true))?
+            .world_link_frame_pose;
             let o = sole.translation.vector;
             let (mut f, mut m, mut fz) = (Vector3::zeros(), Vector3::zeros(), 0.0);
-            for c in cps.iter().filter(|c| c.link_index_a == Some(self.foot_link[k])) {
+            for c in cps
+                .iter()
+                .filter(|c| c.link_index_a == Some(self.foot_link[k]))
+            {
                 let n = c.normal_force.unwrap_or(0.0);
                 let fc = c.contact_normal_on_b * n + c.lateral_friction_1 + c.lateral_friction_2;
                 f += fc;

@@ -5,8 +5,8 @@ pub mod cii;
 pub mod log;
 pub mod model;
 pub mod node;
-pub mod sim;
 pub mod selftest;
+pub mod sim;
 pub mod spy;
 pub mod types;
 

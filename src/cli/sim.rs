@@ -43,11 +43,19 @@ pub struct SimArgs {
 }
 
 fn parse_push(s: &str) -> anyhow::Result<PushSpec> {
-    let v: Vec<f64> = s.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().with_context(|| format!("--push {s}"))?;
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--push {s}"))?;
     if v.len() != 5 || v.iter().any(|x| !x.is_finite()) || v[4] < 0.0 {
         bail!("--push takes T,FX,FY,FZ,DURATION (5 finite numbers, DURATION >= 0), got {s}");
     }
-    Ok(PushSpec { t: v[0], force: [v[1], v[2], v[3]], duration: v[4] })
+    Ok(PushSpec {
+        t: v[0],
+        force: [v[1], v[2], v[3]],
+        duration: v[4],
+    })
 }
 
 /// The scenario driver and recorder, on its own subscriptions.
@@ -62,12 +70,23 @@ struct Driver {
 impl Driver {
     fn attach(&mut self, lcm: &mut lcm::Lcm, log: Option<&PathBuf>) -> anyhow::Result<()> {
         let m = self.monitor.clone();
-        lcm.subscribe::<sim_truth_t, _>(channels::SIM_TRUTH, 256, move |_, s| m.borrow_mut().on_truth(&s))
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.subscribe::<sim_truth_t, _>(channels::SIM_TRUTH, 256, move |_, s| {
+            m.borrow_mut().on_truth(&s)
+        })
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
         let m = self.monitor.clone();
-        lcm.subscribe::<wbc_t, _>(channels::WBC, 256, move |_, w| m.borrow_mut().on_wbc(w)).map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.subscribe::<lcmtypes::draco::state_t, _>(channels::STATE, 256, move |_, st| {
+            m.borrow_mut().on_state(&st)
+        })
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let m = self.monitor.clone();
+        lcm.subscribe::<wbc_t, _>(channels::WBC, 256, move |_, w| m.borrow_mut().on_wbc(w))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         if let Some(path) = log {
-            let w = Rc::new(RefCell::new(lcm::log::LogWriter::create(path).with_context(|| format!("creating {}", path.display()))?));
+            let w = Rc::new(RefCell::new(
+                lcm::log::LogWriter::create(path)
+                    .with_context(|| format!("creating {}", path.display()))?,
+            ));
             lcm.subscribe_raw(".*", 1024, move |info, data| {
                 let _ = w.borrow_mut().write(info.recv_utime, info.channel, data);
                 true
@@ -89,12 +108,14 @@ impl Driver {
                     self.cmd_id += 1;
                     c.cmd_id = self.cmd_id;
                     c.utime = nodes::utime(t);
-                    lcm.publish(channels::USER_CMD, &c).map_err(|e| anyhow::anyhow!("{e}"))?;
+                    lcm.publish(channels::USER_CMD, &c)
+                        .map_err(|e| anyhow::anyhow!("{e}"))?;
                 }
                 Action::Sim(c) => {
                     let mut c = c.clone();
                     c.utime = nodes::utime(t);
-                    lcm.publish(channels::SIM_CTRL, &c).map_err(|e| anyhow::anyhow!("{e}"))?;
+                    lcm.publish(channels::SIM_CTRL, &c)
+                        .map_err(|e| anyhow::anyhow!("{e}"))?;
                 }
             }
             self.next += 1;
@@ -104,7 +125,8 @@ impl Driver {
 
     fn rtf(&self) -> f64 {
         let t = self.monitor.borrow().t;
-        self.wall_start.map_or(0.0, |w| t / w.elapsed().as_secs_f64().max(1e-9))
+        self.wall_start
+            .map_or(0.0, |w| t / w.elapsed().as_secs_f64().max(1e-9))
     }
 }
 
@@ -122,15 +144,28 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     if a.rrd.is_some() {
         bail!("--rrd needs the viz node, which is not built yet (issue 8); use --log and convert later");
     }
-    let pushes = a.push.iter().map(|s| parse_push(s)).collect::<anyhow::Result<Vec<_>>>()?;
+    let pushes = a
+        .push
+        .iter()
+        .map(|s| parse_push(s))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let sc = scenario::build(&a.scenario, a.duration, &pushes)?;
     let duration = sc.duration;
     let monitor = Rc::new(RefCell::new(Monitor::new(&sc.name)?));
-    let mut driver = Driver { scenario: sc, next: 0, cmd_id: 0, monitor: monitor.clone(), wall_start: None };
+    let mut driver = Driver {
+        scenario: sc,
+        next: 0,
+        cmd_id: 0,
+        monitor: monitor.clone(),
+        wall_start: None,
+    };
     let mut extra = serde_json::Map::new();
     if a.in_process {
         let mut lcm = lcm::Lcm::new(Some("memq://")).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let mut sim = nodes::sim::SimNode::new(nodes::sim::SimOptions { duration: Some(duration), ..Default::default() })?;
+        let mut sim = nodes::sim::SimNode::new(nodes::sim::SimOptions {
+            duration: Some(duration),
+            ..Default::default()
+        })?;
         let mut est = nodes::estimator::EstimatorNode::new()?;
         let mut ctl = nodes::ctrl::CtrlNode::new(None)?;
         driver.attach(&mut lcm, a.log.as_ref())?;
@@ -148,17 +183,31 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
                 break;
             }
         }
-        extra.insert("lockstep_timeouts".into(), serde_json::json!(sim.lockstep_timeouts()));
+        extra.insert(
+            "lockstep_timeouts".into(),
+            serde_json::json!(sim.lockstep_timeouts()),
+        );
         extra.insert("mode".into(), serde_json::json!("in-process"));
     } else {
         let exe = std::env::current_exe()?;
-        let url = a.lcm_url.clone().or_else(|| std::env::var("LCM_DEFAULT_URL").ok()).unwrap_or_else(|| channels::DEFAULT_URL.into());
+        let url = a
+            .lcm_url
+            .clone()
+            .or_else(|| std::env::var("LCM_DEFAULT_URL").ok())
+            .unwrap_or_else(|| channels::DEFAULT_URL.into());
         let mut lcm = lcm::Lcm::new(Some(&url)).map_err(|e| anyhow::anyhow!("{e}"))?;
         driver.attach(&mut lcm, a.log.as_ref())?;
         let spawn = |args: &[&str]| -> anyhow::Result<Child> {
-            Command::new(&exe).args(args).args(["--lcm-url", &url]).spawn().with_context(|| format!("starting draco {}", args.join(" ")))
+            Command::new(&exe)
+                .args(args)
+                .args(["--lcm-url", &url])
+                .spawn()
+                .with_context(|| format!("starting draco {}", args.join(" ")))
         };
-        let mut kids = Children(vec![spawn(&["node", "estimator"])?, spawn(&["node", "ctrl"])?]);
+        let mut kids = Children(vec![
+            spawn(&["node", "estimator"])?,
+            spawn(&["node", "ctrl"])?,
+        ]);
         std::thread::sleep(Duration::from_millis(300));
         let d = format!("{duration}");
         kids.0.push(spawn(&["node", "sim", "--duration", &d])?);

@@ -30,9 +30,20 @@ pub fn request_of(c: &user_cmd_t) -> Option<Request> {
         user_cmd_t::INITIALIZE => Request::Initialize,
         user_cmd_t::STAND => Request::Stand,
         user_cmd_t::BALANCE => Request::Balance,
-        user_cmd_t::SWAY => Request::Sway { axis: [c.axis[0], c.axis[1]], amplitude: c.amplitude, frequency: c.frequency },
-        user_cmd_t::SQUAT => Request::Squat { amplitude: c.amplitude, frequency: c.frequency },
-        user_cmd_t::ONE_LEG => Request::OneLeg { swing: c.side.clamp(0, 1) as usize, height: c.height, duration: c.duration },
+        user_cmd_t::SWAY => Request::Sway {
+            axis: [c.axis[0], c.axis[1]],
+            amplitude: c.amplitude,
+            frequency: c.frequency,
+        },
+        user_cmd_t::SQUAT => Request::Squat {
+            amplitude: c.amplitude,
+            frequency: c.frequency,
+        },
+        user_cmd_t::ONE_LEG => Request::OneLeg {
+            swing: c.side.clamp(0, 1) as usize,
+            height: c.height,
+            duration: c.duration,
+        },
         user_cmd_t::STOP => Request::Stop,
         user_cmd_t::DAMP => Request::Damp,
         user_cmd_t::ESTOP => Request::EStop,
@@ -65,7 +76,12 @@ impl CtrlNode {
 
     fn answer(&mut self, s: &sensors_t, st: &state_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let t0 = Instant::now();
-        let r = UnitQuaternion::from_quaternion(Quaternion::new(st.base_quat[0], st.base_quat[1], st.base_quat[2], st.base_quat[3]));
+        let r = UnitQuaternion::from_quaternion(Quaternion::new(
+            st.base_quat[0],
+            st.base_quat[1],
+            st.base_quat[2],
+            st.base_quat[3],
+        ));
         self.q[..3].copy_from_slice(&st.base_pos);
         let c = r.quaternion().coords;
         self.q[3..7].copy_from_slice(c.as_slice());
@@ -91,7 +107,8 @@ impl CtrlNode {
             o.kd[j] = if wbc_on { cmd.kd[j] } else { 0.0 };
         }
         o.knee_int_force = cmd.knee_int_force;
-        lcm.publish(channels::COMMAND, &self.out).map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.publish(channels::COMMAND, &self.out)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         self.telemetry(s, t0.elapsed().as_secs_f64() * 1e6, lcm)
     }
 
@@ -121,17 +138,33 @@ impl CtrlNode {
             let r = w.data.o_m_f[w.contacts[k].frame].rotation;
             let f = r * Vector3::new(w.out.wrench[k][0], w.out.wrench[k][1], w.out.wrench[k][2]);
             let tq = r * Vector3::new(w.out.wrench[k][3], w.out.wrench[k][4], w.out.wrench[k][5]);
-            let dst = if k == 0 { &mut m.lfoot_wrench } else { &mut m.rfoot_wrench };
+            let dst = if k == 0 {
+                &mut m.lfoot_wrench
+            } else {
+                &mut m.rfoot_wrench
+            };
             *dst = [tq.x, tq.y, tq.z, f.x, f.y, f.z];
-            m.rf_z_max[k] = if w.in_contact[k] { w.contacts[k].rf_z_max } else { 0.0 };
+            m.rf_z_max[k] = if w.in_contact[k] {
+                w.contacts[k].rf_z_max
+            } else {
+                0.0
+            };
         }
         m.qdd.copy_from_slice(w.out.qdd.as_slice());
         m.tau_cmd.copy_from_slice(&self.ctrl.cmd.tau_ff);
         if m.task_names.is_empty() {
-            m.task_names = ["com", "torso_ori", "upper_body", "lfoot_pos", "lfoot_ori", "rfoot_pos", "rfoot_ori"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect();
+            m.task_names = [
+                "com",
+                "torso_ori",
+                "upper_body",
+                "lfoot_pos",
+                "lfoot_ori",
+                "rfoot_pos",
+                "rfoot_ori",
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
             m.n_tasks = m.task_names.len() as i32;
             m.task_weights = vec![0.0; m.task_names.len()];
             m.task_errors = vec![0.0; m.task_names.len()];
@@ -143,7 +176,8 @@ impl CtrlNode {
         m.qp_status = if self.ctrl.fault.is_some() { 1 } else { 0 };
         m.qp_iterations = w.out.qp_iterations as i32;
         m.tick_time_us = tick_us;
-        lcm.publish(channels::WBC, &self.wbc).map_err(|e| anyhow::anyhow!("{e}"))
+        lcm.publish(channels::WBC, &self.wbc)
+            .map_err(|e| anyhow::anyhow!("{e}"))
     }
 }
 

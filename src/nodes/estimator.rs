@@ -18,7 +18,8 @@ impl EstimatorNode {
     pub fn new() -> anyhow::Result<Self> {
         let m = model::draco3(model::BaseKind::Floating)?;
         Ok(EstimatorNode {
-            est: KinematicEstimator::new(m, KinematicConfig::default()).map_err(anyhow::Error::msg)?,
+            est: KinematicEstimator::new(m, KinematicConfig::default())
+                .map_err(anyhow::Error::msg)?,
             sensors: None,
             out: state_t::default(),
         })
@@ -55,10 +56,15 @@ impl Node for EstimatorNode {
             o.com_vel = e.com_vel;
             o.dcm = e.dcm;
             o.dcm_vel = e.dcm_vel;
-            o.stance_foot = if e.stance == estimator::Stance::Left { state_t::STANCE_LEFT } else { state_t::STANCE_RIGHT };
+            o.stance_foot = if e.stance == estimator::Stance::Left {
+                state_t::STANCE_LEFT
+            } else {
+                state_t::STANCE_RIGHT
+            };
             o.contact = e.contact;
             o.contact_prob = [e.contact[0] as i32 as f64, e.contact[1] as i32 as f64];
-            lcm.publish(channels::STATE, &self.out).map_err(|e| anyhow::anyhow!("{e}"))?;
+            lcm.publish(channels::STATE, &self.out)
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         Ok(true)
     }

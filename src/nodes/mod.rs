@@ -23,7 +23,11 @@ pub trait Node {
 pub type Inbox<T> = Rc<RefCell<VecDeque<T>>>;
 
 /// Subscribes `channel` into a fresh inbox (bounded: the oldest messages are dropped past `cap`).
-pub fn inbox<T: lcmtypes::Message + 'static>(lcm: &mut lcm::Lcm, channel: &str, cap: usize) -> anyhow::Result<Inbox<T>> {
+pub fn inbox<T: lcmtypes::Message + 'static>(
+    lcm: &mut lcm::Lcm,
+    channel: &str,
+    cap: usize,
+) -> anyhow::Result<Inbox<T>> {
     let q: Inbox<T> = Rc::new(RefCell::new(VecDeque::new()));
     let w = q.clone();
     lcm.subscribe::<T, _>(channel, cap, move |_, m| {
@@ -38,7 +42,11 @@ pub fn inbox<T: lcmtypes::Message + 'static>(lcm: &mut lcm::Lcm, channel: &str, 
 }
 
 /// Runs one node in this process until it finishes or `stop` is set.
-pub fn run_alone(node: &mut dyn Node, url: Option<&str>, stop: &std::sync::atomic::AtomicBool) -> anyhow::Result<()> {
+pub fn run_alone(
+    node: &mut dyn Node,
+    url: Option<&str>,
+    stop: &std::sync::atomic::AtomicBool,
+) -> anyhow::Result<()> {
     let mut lcm = lcm::Lcm::new(url).map_err(|e| anyhow::anyhow!("{e}"))?;
     node.attach(&mut lcm)?;
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {

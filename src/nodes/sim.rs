@@ -8,7 +8,9 @@
 
 use super::{inbox, utime, Inbox, Node};
 use lcmtypes::channels;
-use lcmtypes::draco::{bridge_status_t, command_t, robot_info_t, sensors_t, sim_ctrl_t, sim_truth_t};
+use lcmtypes::draco::{
+    bridge_status_t, command_t, robot_info_t, sensors_t, sim_ctrl_t, sim_truth_t,
+};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use sim_bridge::firmware::SetPoint;
 use sim_bridge::{Firmware, JointMode, Plant, PlantConfig, Push};
@@ -75,26 +77,43 @@ impl SimNode {
         let wbc = ctrl::config::WbcConfig::draco3()?;
         let mut q0 = vec![0.0; model.njoints()];
         for (name, v) in &wbc.behavior.ini_joint_pos {
-            q0[model.joint_id(name).ok_or_else(|| anyhow::anyhow!("joint {name}"))?] = *v;
+            q0[model
+                .joint_id(name)
+                .ok_or_else(|| anyhow::anyhow!("joint {name}"))?] = *v;
         }
         // base height that puts the soles drop_height above z = 0
         let mut data = model::Data::new(&model);
         let mut qf = model.neutral();
         qf[7..].copy_from_slice(&q0);
         model::forward_kinematics(&model, &mut data, &qf);
-        let sole = model::frame_placement(&model, &data, model.frame_id("l_foot_contact").unwrap()).translation;
+        let sole = model::frame_placement(&model, &data, model.frame_id("l_foot_contact").unwrap())
+            .translation;
         let base = [0.0, 0.0, -sole.z + opts.drop_height];
-        let mut plant = Plant::new(&model, PlantConfig::draco3()).map_err(|e| anyhow::anyhow!("{e}"))?;
-        plant.reset(base, [1.0, 0.0, 0.0, 0.0], &q0).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut plant =
+            Plant::new(&model, PlantConfig::draco3()).map_err(|e| anyhow::anyhow!("{e}"))?;
+        plant
+            .reset(base, [1.0, 0.0, 0.0, 0.0], &q0)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         if opts.gantry {
             plant.set_gantry(true).map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         let firmware = Firmware {
             effort: sim_bridge::plant::effort_limits(&model),
-            damping: model.limits.iter().map(|l| 0.5 * l.effort / l.velocity).collect(),
-            passive: model.joint_names.iter().map(|n| n.ends_with("knee_fe_jp")).collect(),
+            damping: model
+                .limits
+                .iter()
+                .map(|l| 0.5 * l.effort / l.velocity)
+                .collect(),
+            passive: model
+                .joint_names
+                .iter()
+                .map(|n| n.ends_with("knee_fe_jp"))
+                .collect(),
         };
-        let status = bridge_status_t { bridge: "sim".into(), ..Default::default() };
+        let status = bridge_status_t {
+            bridge: "sim".into(),
+            ..Default::default()
+        };
         let (nq, nv) = (model.nq, model.nv);
         Ok(SimNode {
             plant,
@@ -120,11 +139,6 @@ impl SimNode {
         })
     }
 
-    /// Simulated time (s).
-    pub fn time(&self) -> f64 {
-        self.plant.state.t
-    }
-
     fn publish_sample(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let s = &self.plant.state;
         let th = 30.0;
@@ -140,9 +154,15 @@ impl SimNode {
             foot_force_z: s.foot_force_z,
             foot_contact: [s.foot_force_z[0] > th, s.foot_force_z[1] > th],
         };
-        lcm.publish(channels::SENSORS, &msg).map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.publish(channels::SENSORS, &msg)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         // truth, with the CoM from our model at the true state
-        let r = UnitQuaternion::from_quaternion(Quaternion::new(s.base_quat[0], s.base_quat[1], s.base_quat[2], s.base_quat[3]));
+        let r = UnitQuaternion::from_quaternion(Quaternion::new(
+            s.base_quat[0],
+            s.base_quat[1],
+            s.base_quat[2],
+            s.base_quat[3],
+        ));
         self.q[..3].copy_from_slice(&s.base_pos);
         self.q[3..7].copy_from_slice(r.quaternion().coords.as_slice());
         self.q[7..].copy_from_slice(&s.q);
@@ -167,7 +187,8 @@ impl SimNode {
             rfoot_wrench: s.foot_wrench[1],
             push_force: s.push_force,
         };
-        lcm.publish(channels::SIM_TRUTH, &truth).map_err(|e| anyhow::anyhow!("{e}"))
+        lcm.publish(channels::SIM_TRUTH, &truth)
+            .map_err(|e| anyhow::anyhow!("{e}"))
     }
 
     fn periodic(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
@@ -176,9 +197,17 @@ impl SimNode {
             let st = &mut self.status;
             st.utime = utime(self.plant.state.t);
             st.cycles = k;
-            st.mode = if self.cmd.as_ref().is_some_and(|c| c.mode == command_t::MODE_JOINT_IMPEDANCE) {
+            st.mode = if self
+                .cmd
+                .as_ref()
+                .is_some_and(|c| c.mode == command_t::MODE_JOINT_IMPEDANCE)
+            {
                 bridge_status_t::MODE_RUNNING
-            } else if self.cmd.as_ref().is_some_and(|c| c.mode == command_t::MODE_DAMPING) {
+            } else if self
+                .cmd
+                .as_ref()
+                .is_some_and(|c| c.mode == command_t::MODE_DAMPING)
+            {
                 bridge_status_t::MODE_DAMPING
             } else {
                 bridge_status_t::MODE_OFF
@@ -193,7 +222,8 @@ impl SimNode {
             }
             t.clear();
             self.loop_times = t;
-            lcm.publish(channels::BRIDGE_STATUS, &self.status).map_err(|e| anyhow::anyhow!("{e}"))?;
+            lcm.publish(channels::BRIDGE_STATUS, &self.status)
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         if k % 1000 == 0 {
             let info = robot_info_t {
@@ -205,7 +235,8 @@ impl SimNode {
                 n_frames: self.model.frames.len() as i32,
                 frame_names: self.model.frames.iter().map(|f| f.name.clone()).collect(),
             };
-            lcm.publish(channels::ROBOT_INFO, &info).map_err(|e| anyhow::anyhow!("{e}"))?;
+            lcm.publish(channels::ROBOT_INFO, &info)
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         Ok(())
     }
@@ -220,15 +251,31 @@ impl SimNode {
                     } else {
                         c.point
                     };
-                    self.plant.push(Push { force: c.force, point, remaining: c.duration });
+                    self.plant.push(Push {
+                        force: c.force,
+                        point,
+                        remaining: c.duration,
+                    });
                 }
-                sim_ctrl_t::GANTRY_HOLD => self.plant.set_gantry(true).map_err(|e| anyhow::anyhow!("{e}"))?,
-                sim_ctrl_t::GANTRY_RELEASE => self.plant.set_gantry(false).map_err(|e| anyhow::anyhow!("{e}"))?,
+                sim_ctrl_t::GANTRY_HOLD => self
+                    .plant
+                    .set_gantry(true)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?,
+                sim_ctrl_t::GANTRY_RELEASE => self
+                    .plant
+                    .set_gantry(false)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?,
                 sim_ctrl_t::RESET => {
-                    self.plant.set_gantry(false).map_err(|e| anyhow::anyhow!("{e}"))?;
+                    self.plant
+                        .set_gantry(false)
+                        .map_err(|e| anyhow::anyhow!("{e}"))?;
                     let (q0, base) = self.initial.clone();
-                    self.plant.reset(base, [1.0, 0.0, 0.0, 0.0], &q0).map_err(|e| anyhow::anyhow!("{e}"))?;
-                    self.plant.set_gantry(true).map_err(|e| anyhow::anyhow!("{e}"))?;
+                    self.plant
+                        .reset(base, [1.0, 0.0, 0.0, 0.0], &q0)
+                        .map_err(|e| anyhow::anyhow!("{e}"))?;
+                    self.plant
+                        .set_gantry(true)
+                        .map_err(|e| anyhow::anyhow!("{e}"))?;
                 }
                 sim_ctrl_t::PAUSE => self.paused = true,
                 sim_ctrl_t::RESUME => self.paused = false,
@@ -249,7 +296,16 @@ impl SimNode {
                             command_t::MODE_DAMPING => JointMode::Damping,
                             _ => JointMode::Off,
                         };
-                        (mode, SetPoint { q: c.q_des[j], qd: c.qd_des[j], tau: c.tau_ff[j], kp: c.kp[j], kd: c.kd[j] })
+                        (
+                            mode,
+                            SetPoint {
+                                q: c.q_des[j],
+                                qd: c.qd_des[j],
+                                tau: c.tau_ff[j],
+                                kp: c.kp[j],
+                                kd: c.kd[j],
+                            },
+                        )
                     }
                     (Some(_), true) => (JointMode::Damping, SetPoint::default()),
                     (None, _) => (JointMode::Off, SetPoint::default()),
@@ -260,7 +316,13 @@ impl SimNode {
     }
 
     fn valid(c: &command_t) -> bool {
-        c.q_des.iter().chain(&c.qd_des).chain(&c.tau_ff).chain(&c.kp).chain(&c.kd).all(|x| x.is_finite())
+        c.q_des
+            .iter()
+            .chain(&c.qd_des)
+            .chain(&c.tau_ff)
+            .chain(&c.kp)
+            .chain(&c.kd)
+            .all(|x| x.is_finite())
             && c.kp.iter().chain(&c.kd).all(|x| *x >= 0.0)
     }
 
@@ -331,7 +393,10 @@ impl Node for SimNode {
         if answered {
             self.step(false, lcm)?;
             self.waiting_since = Some(Instant::now());
-        } else if self.waiting_since.is_some_and(|w| w.elapsed() > self.opts.lockstep_timeout) {
+        } else if self
+            .waiting_since
+            .is_some_and(|w| w.elapsed() > self.opts.lockstep_timeout)
+        {
             self.status.lockstep_timeouts += 1;
             self.step(true, lcm)?;
             self.waiting_since = Some(Instant::now());
@@ -341,10 +406,6 @@ impl Node for SimNode {
 }
 
 impl SimNode {
-    /// Real-time factor so far (simulated / wall time).
-    pub fn rtf(&self) -> f64 {
-        (self.plant.state.t - self.t0_sim) / self.started.elapsed().as_secs_f64().max(1e-9)
-    }
     /// Lockstep timeouts so far.
     pub fn lockstep_timeouts(&self) -> i64 {
         self.status.lockstep_timeouts
