@@ -30,6 +30,8 @@ enum Cmd {
     /// Run one node of the stack (sim, estimator, ctrl).
     #[command(subcommand)]
     Node(cli::node::NodeCmd),
+    /// Send a behaviour request (DRACO_USER_CMD) to a running stack.
+    Cmd(cli::cmd::CmdArgs),
     /// Simulate a scenario with the whole stack and print its summary.
     Sim(cli::sim::SimArgs),
     /// Performance figures (WBC tick latency against TSID).
@@ -53,6 +55,7 @@ fn main() {
         Cmd::Bench(c) => cli::bench::run(c),
         Cmd::Node(c) => cli::node::run(c),
         Cmd::Sim(a) => cli::sim::run(a),
+        Cmd::Cmd(a) => cli::cmd::run(a),
         Cmd::Selftest(c) => cli::selftest::run(c),
     };
     if let Err(e) = r {

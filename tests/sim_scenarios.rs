@@ -159,3 +159,101 @@ fn bad_push_argument_is_rejected() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("T,FX,FY,FZ,DURATION"));
 }
+
+/// Waits (up to `secs` of wall time) for a message on `channel` satisfying `pred`.
+fn wait_for<T: lcmtypes::Message + Clone + 'static>(
+    lcm: &mut lcm::Lcm,
+    inbox: &std::rc::Rc<std::cell::RefCell<Vec<T>>>,
+    secs: f64,
+    pred: impl Fn(&T) -> bool,
+) -> Option<T> {
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs_f64() < secs {
+        lcm.handle_timeout(20).unwrap();
+        if let Some(m) = inbox.borrow().iter().find(|m| pred(m)).cloned() {
+            return Some(m);
+        }
+    }
+    None
+}
+
+fn collect<T: lcmtypes::Message + 'static>(
+    lcm: &mut lcm::Lcm,
+    ch: &str,
+) -> std::rc::Rc<std::cell::RefCell<Vec<T>>> {
+    let v = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+    let w = v.clone();
+    lcm.subscribe::<T, _>(ch, 1000, move |_, m| w.borrow_mut().push(m))
+        .unwrap();
+    v
+}
+
+#[test]
+fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
+    use lcmtypes::draco::{bridge_status_t, command_t, sensors_t};
+    if in_private_netns("killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused") {
+        return;
+    }
+    let mut lcm = lcm::Lcm::new(None).unwrap();
+    let status = collect::<bridge_status_t>(&mut lcm, "DRACO_BRIDGE_STATUS");
+    let sensors = collect::<sensors_t>(&mut lcm, "DRACO_SENSORS");
+    let spawn = |args: &[&str]| draco().args(args).spawn().unwrap();
+    let mut est = spawn(&["node", "estimator"]);
+    let mut ctl = spawn(&["node", "ctrl"]);
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let mut sim = spawn(&[
+        "node",
+        "sim",
+        "--duration",
+        "60",
+        "--lockstep-timeout-ms",
+        "20",
+    ]);
+    assert!(draco()
+        .args(["cmd", "initialize"])
+        .status()
+        .unwrap()
+        .success());
+    let running = wait_for(&mut lcm, &status, 30.0, |s| {
+        s.mode == bridge_status_t::MODE_RUNNING
+    })
+    .expect("bridge never ran");
+    assert_eq!(running.lockstep_timeouts, 0);
+    ctl.kill().unwrap();
+    ctl.wait().unwrap();
+    let last_answered = sensors.borrow().last().map(|s| s.utime).unwrap();
+    let damp = wait_for(&mut lcm, &status, 30.0, |s| {
+        s.mode == bridge_status_t::MODE_DAMPING
+    })
+    .expect("no damping after the ctrl died");
+    let dt_ms = (damp.utime - last_answered) as f64 / 1000.0;
+    println!(
+        "damping {dt_ms:.1} ms of sim time after the last sample the ctrl saw; {} timeouts",
+        damp.lockstep_timeouts
+    );
+    assert!(
+        dt_ms <= 10.0,
+        "damping came {dt_ms} ms (sim) after the last command"
+    );
+    assert!(damp.lockstep_timeouts >= 1);
+    // a NaN command answering the current sample is refused
+    let seq = sensors.borrow().last().unwrap().seq;
+    let mut bad = command_t {
+        seq,
+        mode: command_t::MODE_JOINT_IMPEDANCE,
+        ..Default::default()
+    };
+    bad.joint_mode = [command_t::MODE_JOINT_IMPEDANCE; 27];
+    bad.tau_ff[3] = f64::NAN;
+    for _ in 0..5 {
+        lcm.publish("DRACO_COMMAND", &bad).unwrap();
+        lcm.handle_timeout(50).unwrap();
+    }
+    let refused = wait_for(&mut lcm, &status, 30.0, |s| s.commands_rejected >= 1)
+        .expect("NaN command not counted");
+    assert_eq!(refused.mode, bridge_status_t::MODE_DAMPING);
+    for c in [&mut sim, &mut est] {
+        c.kill().unwrap();
+        c.wait().unwrap();
+    }
+}

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod cii;
+pub mod cmd;
 pub mod log;
 pub mod model;
 pub mod node;

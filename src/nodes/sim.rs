@@ -191,26 +191,31 @@ impl SimNode {
             .map_err(|e| anyhow::anyhow!("{e}"))
     }
 
-    fn periodic(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+    fn periodic(&mut self, lcm: &mut lcm::Lcm, damping: bool) -> anyhow::Result<()> {
         let k = self.seq;
-        if k % 100 == 0 {
+        let commanded = |m: i8| self.cmd.as_ref().is_some_and(|c| c.mode == m);
+        let mode = if damping || commanded(command_t::MODE_DAMPING) {
+            bridge_status_t::MODE_DAMPING
+        } else if commanded(command_t::MODE_JOINT_IMPEDANCE) {
+            bridge_status_t::MODE_RUNNING
+        } else {
+            bridge_status_t::MODE_OFF
+        };
+        // at 10 Hz, and at once when the mode changes
+        if k % 100 == 0 || mode != self.status.mode {
             let st = &mut self.status;
             st.utime = utime(self.plant.state.t);
             st.cycles = k;
-            st.mode = if self
-                .cmd
-                .as_ref()
-                .is_some_and(|c| c.mode == command_t::MODE_JOINT_IMPEDANCE)
-            {
-                bridge_status_t::MODE_RUNNING
-            } else if self
-                .cmd
-                .as_ref()
-                .is_some_and(|c| c.mode == command_t::MODE_DAMPING)
-            {
-                bridge_status_t::MODE_DAMPING
+            st.mode = mode;
+            st.faults = if damping {
+                bridge_status_t::FAULT_WATCHDOG
             } else {
-                bridge_status_t::MODE_OFF
+                0
+            };
+            st.fault_text = if damping {
+                "no command for this step: damping".into()
+            } else {
+                String::new()
             };
             st.decode_failures = lcm.decode_failures() as i64;
             let mut t = std::mem::take(&mut self.loop_times);
@@ -334,7 +339,7 @@ impl SimNode {
         self.loop_times.push(t0.elapsed().as_secs_f64() * 1e6);
         self.seq += 1;
         self.publish_sample(lcm)?;
-        self.periodic(lcm)?;
+        self.periodic(lcm, damping)?;
         self.last_step = Instant::now();
         Ok(())
     }
@@ -347,7 +352,7 @@ impl Node for SimNode {
         self.started = Instant::now();
         self.t0_sim = self.plant.state.t;
         self.publish_sample(lcm)?;
-        self.periodic(lcm)?;
+        self.periodic(lcm, false)?;
         self.waiting_since = Some(Instant::now());
         Ok(())
     }
