@@ -31,7 +31,8 @@ enum Cmd {
     #[command(subcommand)]
     Node(cli::node::NodeCmd),
     /// Send a behaviour request (DRACO_USER_CMD) to a running stack.
-    Cmd(cli::cmd::CmdArgs),
+    #[command(name = "cmd")]
+    Request(cli::cmd::CmdArgs),
     /// Simulate a scenario with the whole stack and print its summary.
     Sim(cli::sim::SimArgs),
     /// Performance figures (WBC tick latency against TSID).
@@ -55,7 +56,7 @@ fn main() {
         Cmd::Bench(c) => cli::bench::run(c),
         Cmd::Node(c) => cli::node::run(c),
         Cmd::Sim(a) => cli::sim::run(a),
-        Cmd::Cmd(a) => cli::cmd::run(a),
+        Cmd::Request(a) => cli::cmd::run(a),
         Cmd::Selftest(c) => cli::selftest::run(c),
     };
     if let Err(e) = r {
