@@ -52,10 +52,31 @@ pub struct Scenario {
     pub events: Vec<(f64, Action)>,
     /// Simulated duration (s).
     pub duration: f64,
+    /// Initial height of the soles above the ground (m).
+    pub drop_height: f64,
 }
 
 /// Builds scenario `name` (`balance`, `sway`, `squat`, `one_leg`, `push`, `demo`).
 pub fn build(name: &str, duration: Option<f64>, pushes: &[PushSpec]) -> anyhow::Result<Scenario> {
+    if name == "gravcomp_osc" {
+        // base fixed on the gantry throughout (paper §4.1.4)
+        let mut osc = user(user_cmd_t::FOOT_OSC);
+        osc.side = 1;
+        osc.amplitude = 0.05;
+        osc.frequency = 1.0;
+        let ev = vec![
+            (0.0, Action::User(user(user_cmd_t::INITIALIZE))),
+            (2.5, Action::User(user(user_cmd_t::GRAVCOMP))),
+            (4.0, Action::User(osc)),
+            (9.0, Action::User(user(user_cmd_t::GRAVCOMP))),
+        ];
+        return Ok(Scenario {
+            name: name.into(),
+            events: ev,
+            duration: duration.unwrap_or(10.0),
+            drop_height: 0.15,
+        });
+    }
     let mut ev: Vec<(f64, Action)> = vec![
         (0.0, Action::User(user(user_cmd_t::INITIALIZE))),
         (2.5, Action::User(user(user_cmd_t::STAND))),
@@ -109,7 +130,9 @@ pub fn build(name: &str, duration: Option<f64>, pushes: &[PushSpec]) -> anyhow::
             ev.push((t, Action::Sim(p)));
             t + 4.0
         }
-        other => anyhow::bail!("unknown scenario {other} (balance, sway, squat, one_leg, demo)"),
+        other => anyhow::bail!(
+            "unknown scenario {other} (balance, sway, squat, one_leg, gravcomp_osc, demo)"
+        ),
     };
     for p in pushes {
         let mut s = sim(sim_ctrl_t::PUSH);
@@ -122,6 +145,7 @@ pub fn build(name: &str, duration: Option<f64>, pushes: &[PushSpec]) -> anyhow::
         name: name.into(),
         events: ev,
         duration: duration.unwrap_or(end),
+        drop_height: 0.005,
     })
 }
 
@@ -153,6 +177,8 @@ pub struct Monitor {
     /// minus estimated base): the controller's references in simulator coordinates.
     origin: Option<[f64; 2]>,
     est_base: Option<[f64; 3]>,
+    osc_start: Option<(f64, [f64; 3])>,
+    foot_err_max: f64,
 }
 
 fn roll_pitch(q: &[f64; 4]) -> (f64, f64) {
@@ -189,6 +215,8 @@ impl Monitor {
             trace: std::env::var_os("DRACO_SIM_TRACE").is_some(),
             origin: None,
             est_base: None,
+            osc_start: None,
+            foot_err_max: 0.0,
         })
     }
 
@@ -230,7 +258,10 @@ impl Monitor {
                 s.base_pos[2], roll, pitch, s.com_pos[0], s.com_pos[1], s.com_pos[2], s.lfoot_wrench[5], s.rfoot_wrench[5]
             );
         }
-        if t > 2.6 && (s.base_pos[2] < 0.45 || roll.abs() > 0.6 || pitch.abs() > 0.6) {
+        if self.name != "gravcomp_osc"
+            && t > 2.6
+            && (s.base_pos[2] < 0.45 || roll.abs() > 0.6 || pitch.abs() > 0.6)
+        {
             self.fell = true;
         }
         self.last_com = s.com_pos;
@@ -294,6 +325,32 @@ impl Monitor {
                 }
             }
         }
+        if state == "FootOsc" {
+            let p = model::frame_placement(
+                &self.model,
+                &self.data,
+                self.model.frame_id("r_foot_contact").unwrap(),
+            )
+            .translation;
+            let (t0, p0) = *self.osc_start.get_or_insert((t, [p.x, p.y, p.z]));
+            // the controller's reference: 0.05 sin(2π t), faded in by a minimum-jerk envelope over 1 s
+            let env = ctrl::curves::min_jerk(0.0, 1.0, 1.0, t - t0).pos;
+            let z = p0[2] + env * 0.05 * (std::f64::consts::TAU * 1.0 * (t - t0)).sin();
+            let e = ((p.x - p0[0]).powi(2) + (p.y - p0[1]).powi(2) + (p.z - z).powi(2)).sqrt();
+            if t - t0 > 0.002 {
+                self.foot_err_max = self.foot_err_max.max(e);
+            }
+            if self.trace && self.steps.is_multiple_of(50) {
+                eprintln!(
+                    "  osc t {:.2} foot {:+.4} {:+.4} {:+.4} ref z {:+.4}",
+                    t - t0,
+                    p.x - p0[0],
+                    p.y - p0[1],
+                    p.z - p0[2],
+                    z - p0[2]
+                );
+            }
+        }
         if t >= T_BALANCE && self.rfoot_rest_z.is_none() {
             self.rfoot_rest_z = Some(rz);
         }
@@ -336,6 +393,9 @@ impl Monitor {
         if matches!(self.name.as_str(), "one_leg" | "demo") {
             m.insert("lift_height_m".into(), json!(self.lift_max));
             m.insert("com_err_max_m".into(), json!(self.com_err_max));
+        }
+        if self.name == "gravcomp_osc" {
+            m.insert("foot_err_max_m".into(), json!(self.foot_err_max));
         }
         for (k, v) in extra {
             m.insert(k, v);

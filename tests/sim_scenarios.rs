@@ -257,3 +257,18 @@ fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
         c.wait().unwrap();
     }
 }
+
+#[test]
+fn gravcomp_osc_in_process() {
+    let v = run(&["--scenario", "gravcomp_osc", "--in-process"]);
+    assert!(
+        f(&v, "knee_gap_max_rad") <= 0.01,
+        "knee gap {}",
+        v["knee_gap_max_rad"]
+    );
+    assert!(
+        f(&v, "foot_err_max_m") <= 0.002,
+        "foot tracking error {}",
+        v["foot_err_max_m"]
+    );
+}

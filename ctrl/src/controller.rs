@@ -80,6 +80,18 @@ pub enum Request {
     Damp,
     /// Emergency stop: damping.
     EStop,
+    /// Base fixed (on the gantry): gravity compensation.
+    GravComp,
+    /// Base fixed: foot `foot` (0 left, 1 right) tracks `z0 + amplitude sin(2π frequency t)`,
+    /// the amplitude faded in over the first period (minimum-jerk envelope).
+    FootOsc {
+        /// Foot (0 left, 1 right).
+        foot: usize,
+        /// Amplitude (m).
+        amplitude: f64,
+        /// Frequency (Hz).
+        frequency: f64,
+    },
 }
 
 /// State-machine states.
@@ -113,6 +125,10 @@ pub enum StateId {
     MoveComToCenter,
     /// Joint damping (after a fault or on request).
     Damping,
+    /// Base fixed: gravity compensation.
+    GravComp,
+    /// Base fixed: operational-space foot tracking.
+    FootOsc,
 }
 
 impl StateId {
@@ -167,6 +183,14 @@ pub struct Controller {
     t: f64,
     qj: Vec<f64>,
     timing: Timing,
+    fixed: crate::fixed_base::FixedBase,
+    osc: (usize, f64, f64),
+    osc_pending: bool,
+    osc_start: (Vector3<f64>, UnitQuaternion<f64>),
+    kp_imp: Vec<f64>,
+    kd_imp: Vec<f64>,
+    v_fixed: Vec<f64>,
+    q_fixed: Vec<f64>,
 }
 
 /// The behaviour timings and targets of [`crate::config::BehaviorConfig`], copied out so a
@@ -179,6 +203,8 @@ struct Timing {
     transition_dur: f64,
     com_move_dur: f64,
     foot_move_dur: f64,
+    osc_kp: f64,
+    osc_kd: f64,
 }
 
 fn is_finite(x: &[f64]) -> bool {
@@ -215,8 +241,13 @@ impl Controller {
             transition_dur: b.transition_dur,
             com_move_dur: b.com_move_dur,
             foot_move_dur: b.foot_move_dur,
+            osc_kp: config.foot_pos.kp[2],
+            osc_kd: config.foot_pos.kd[2],
         };
+        let nv_total = model.nv;
         let wbc = Wbc::new(model, config)?;
+        let fixed = crate::fixed_base::FixedBase::new(&wbc);
+        let (kp_imp, kd_imp) = (kp.clone(), kd.clone());
         Ok(Controller {
             wbc,
             state: StateId::Idle,
@@ -252,6 +283,14 @@ impl Controller {
             t: 0.0,
             qj: vec![0.0; n],
             timing,
+            fixed,
+            osc: (1, 0.0, 0.0),
+            osc_pending: false,
+            osc_start: (Vector3::zeros(), UnitQuaternion::identity()),
+            kp_imp,
+            kd_imp,
+            v_fixed: vec![0.0; nv_total],
+            q_fixed: vec![0.0; nv_total + 1],
         })
     }
 
@@ -279,6 +318,16 @@ impl Controller {
         );
         match r {
             Request::Damp | Request::EStop => self.enter(StateId::Damping),
+            Request::GravComp if !self.wbc_active() => self.enter(StateId::GravComp),
+            Request::FootOsc {
+                foot,
+                amplitude,
+                frequency,
+            } if !self.wbc_active() => {
+                self.osc = (foot.min(1), amplitude, frequency);
+                self.osc_pending = true;
+                self.enter(StateId::FootOsc);
+            }
             Request::Initialize => {
                 self.q_start.copy_from_slice(&self.cmd.q_des);
                 self.enter(StateId::Initialize);
@@ -330,6 +379,91 @@ impl Controller {
             }
             _ => {}
         }
+    }
+
+    fn wbc_active(&self) -> bool {
+        !matches!(
+            self.state,
+            StateId::Idle
+                | StateId::Initialize
+                | StateId::Damping
+                | StateId::GravComp
+                | StateId::FootOsc
+        )
+    }
+
+    fn fixed_base_tick(&mut self, q_est: &[f64], v_est: &[f64]) {
+        // the gantry holds the base: it stays at the origin with zero twist whatever the
+        // (stance-less) kinematic estimate says; the orientation is the IMU's
+        self.v_fixed.copy_from_slice(v_est);
+        self.v_fixed[..6].fill(0.0);
+        let v = std::mem::take(&mut self.v_fixed);
+        self.q_fixed.copy_from_slice(q_est);
+        self.q_fixed[..3].fill(0.0);
+        let qf = std::mem::take(&mut self.q_fixed);
+        let q = &qf[..];
+        let r = if self.state == StateId::GravComp {
+            self.fixed.gravity_compensation(&mut self.wbc, q, &v)
+        } else {
+            let (foot, amp, f) = self.osc;
+            let frame = self.wbc.contacts[foot].frame;
+            if self.osc_pending {
+                model::forward_kinematics(&self.wbc.model, &mut self.wbc.data, q);
+                let p = model::frame_placement(&self.wbc.model, &self.wbc.data, frame);
+                self.osc_start = (
+                    p.translation,
+                    UnitQuaternion::from_rotation_matrix(
+                        &nalgebra::Rotation3::from_matrix_unchecked(p.rotation),
+                    ),
+                );
+                self.q_start.copy_from_slice(&self.qj);
+                self.osc_pending = false;
+            }
+            // A sin(2πft), its amplitude faded in by a minimum-jerk envelope over the first period
+            let e = self.elapsed();
+            let (w, env) = (
+                sinusoid(amp, f, e),
+                min_jerk(0.0, 1.0, 1.0 / f.max(1e-9), e),
+            );
+            let s = crate::curves::Sample {
+                pos: env.pos * w.pos,
+                vel: env.vel * w.pos + env.pos * w.vel,
+                acc: env.acc * w.pos + 2.0 * env.vel * w.vel + env.pos * w.acc,
+            };
+            let p0 = self.osc_start.0;
+            let des = [
+                p0 + Vector3::new(0.0, 0.0, s.pos),
+                Vector3::new(0.0, 0.0, s.vel),
+                Vector3::new(0.0, 0.0, s.acc),
+            ];
+            let rot = self.osc_start.1;
+            let (kp, kd) = (self.timing.osc_kp, self.timing.osc_kd);
+            self.fixed.foot_tracking(
+                &mut self.wbc,
+                q,
+                &v,
+                frame,
+                &des,
+                &rot,
+                kp,
+                kd,
+                &self.q_start,
+            )
+        };
+        self.v_fixed = v;
+        self.q_fixed = qf;
+        if r.is_err() {
+            self.go_damping(Some(Fault::Wbc));
+            return;
+        }
+        // torque control: no joint-impedance stiffness in these modes
+        self.cmd.mode = Mode::JointImpedance;
+        self.cmd.q_des.copy_from_slice(&self.qj);
+        self.cmd.qd_des.fill(0.0);
+        self.cmd.tau_ff.copy_from_slice(&self.wbc.out.tau);
+        self.cmd.kp.fill(0.0);
+        self.cmd.kd.fill(0.0);
+        self.cmd.knee_int_force = self.wbc.out.f_int;
     }
 
     fn go_damping(&mut self, f: Option<Fault>) {
@@ -403,7 +537,12 @@ impl Controller {
                 self.cmd.tau_ff.fill(0.0);
                 self.cmd.mode = Mode::JointImpedance;
             }
+            StateId::GravComp | StateId::FootOsc => self.fixed_base_tick(q, v),
             _ => self.wbc_tick(q, v),
+        }
+        if !matches!(self.state, StateId::GravComp | StateId::FootOsc) {
+            self.cmd.kp.copy_from_slice(&self.kp_imp);
+            self.cmd.kd.copy_from_slice(&self.kd_imp);
         }
         &self.cmd
     }

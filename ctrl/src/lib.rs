@@ -13,6 +13,7 @@ pub mod controller;
 pub mod curves;
 pub mod dense;
 pub mod dense_qp;
+pub mod fixed_base;
 pub mod goldfarb_idnani;
 pub mod ihwbc;
 pub mod integrator;

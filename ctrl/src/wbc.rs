@@ -379,6 +379,21 @@ impl Wbc {
         Ok(())
     }
 
+    /// eq. 9 torques for `qdd` with no contacts into `out.tau` and `out.f_int` (model terms
+    /// already evaluated); used by the base-fixed modes.
+    pub fn joint_torques(&mut self, qdd: &DVector<f64>) -> Result<(), crate::dense::FactorError> {
+        self.torque
+            .compute(&self.data.m, &self.data.nle, &self.j_int, qdd, &[])?;
+        let ov = self.model.v_offset();
+        self.out.tau.fill(0.0);
+        for (k, &a) in self.torque.actuated().iter().enumerate() {
+            self.out.tau[a - ov] = self.torque.tau[k];
+        }
+        self.out.f_int = [self.torque.f_int[0], self.torque.f_int[1]];
+        self.out.qdd.copy_from(qdd);
+        Ok(())
+    }
+
     /// Joint integrator step into `q_des`, `qd_des`.
     fn finish(&mut self, q: &[f64]) {
         let (oq, ov) = (self.model.q_offset(), self.model.v_offset());

@@ -7,7 +7,8 @@ use lcmtypes::draco::user_cmd_t;
 
 #[derive(clap::Args)]
 pub struct CmdArgs {
-    /// initialize, stand, balance, sway, squat, one-leg, stop, damp, estop.
+    /// initialize, stand, balance, sway, squat, one-leg, stop, damp, estop; on the gantry:
+    /// gravcomp, foot-osc (--side, --amplitude, --frequency).
     behavior: String,
     /// Sway axis x,y (world).
     #[arg(long, default_value = "0,1", allow_hyphen_values = true)]
@@ -43,7 +44,9 @@ pub fn run(a: CmdArgs) -> anyhow::Result<()> {
         "stop" => user_cmd_t::STOP,
         "damp" => user_cmd_t::DAMP,
         "estop" => user_cmd_t::ESTOP,
-        other => bail!("unknown behavior {other} (initialize, stand, balance, sway, squat, one-leg, stop, damp, estop)"),
+        "gravcomp" => user_cmd_t::GRAVCOMP,
+        "foot-osc" | "foot_osc" => user_cmd_t::FOOT_OSC,
+        other => bail!("unknown behavior {other} (initialize, stand, balance, sway, squat, one-leg, stop, damp, estop, gravcomp, foot-osc)"),
     };
     let axis: Vec<f64> = a
         .axis

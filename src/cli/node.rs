@@ -33,6 +33,9 @@ pub struct SimNodeArgs {
     /// Stop after this much simulated time (s).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Initial height of the soles above the ground (m).
+    #[arg(long, default_value_t = 0.005)]
+    pub drop_height: f64,
     /// Lockstep timeout (ms of wall time) before a step is taken in damping.
     #[arg(long, default_value_t = 200)]
     pub lockstep_timeout_ms: u64,
@@ -74,6 +77,7 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 gantry: !a.no_gantry,
                 duration: a.duration,
                 lockstep_timeout: std::time::Duration::from_millis(a.lockstep_timeout_ms),
+                drop_height: a.drop_height,
                 ..Default::default()
             };
             let mut n = nodes::sim::SimNode::new(opts)?;

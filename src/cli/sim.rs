@@ -151,6 +151,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         .collect::<anyhow::Result<Vec<_>>>()?;
     let sc = scenario::build(&a.scenario, a.duration, &pushes)?;
     let duration = sc.duration;
+    let drop_height = sc.drop_height;
     let monitor = Rc::new(RefCell::new(Monitor::new(&sc.name)?));
     let mut driver = Driver {
         scenario: sc,
@@ -164,6 +165,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let mut lcm = lcm::Lcm::new(Some("memq://")).map_err(|e| anyhow::anyhow!("{e}"))?;
         let mut sim = nodes::sim::SimNode::new(nodes::sim::SimOptions {
             duration: Some(duration),
+            drop_height,
             ..Default::default()
         })?;
         let mut est = nodes::estimator::EstimatorNode::new()?;
@@ -209,8 +211,15 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             spawn(&["node", "ctrl"])?,
         ]);
         std::thread::sleep(Duration::from_millis(300));
-        let d = format!("{duration}");
-        kids.0.push(spawn(&["node", "sim", "--duration", &d])?);
+        let (d, h) = (format!("{duration}"), format!("{drop_height}"));
+        kids.0.push(spawn(&[
+            "node",
+            "sim",
+            "--duration",
+            &d,
+            "--drop-height",
+            &h,
+        ])?);
         loop {
             lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;

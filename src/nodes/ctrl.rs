@@ -47,6 +47,12 @@ pub fn request_of(c: &user_cmd_t) -> Option<Request> {
         user_cmd_t::STOP => Request::Stop,
         user_cmd_t::DAMP => Request::Damp,
         user_cmd_t::ESTOP => Request::EStop,
+        user_cmd_t::GRAVCOMP => Request::GravComp,
+        user_cmd_t::FOOT_OSC => Request::FootOsc {
+            foot: c.side.clamp(0, 1) as usize,
+            amplitude: c.amplitude,
+            frequency: c.frequency,
+        },
         _ => return None,
     })
 }
