@@ -169,6 +169,10 @@ pub struct WbcConfig {
     pub foot_pos: EndEffectorConfig,
     /// Foot orientation tasks.
     pub foot_ori: EndEffectorConfig,
+    /// Hand position tasks (`weight_swing` = off level, `weight_contact` = reaching level).
+    pub hand_pos: EndEffectorConfig,
+    /// Hand orientation tasks.
+    pub hand_ori: EndEffectorConfig,
     /// Joint integrator.
     pub integrator: IntegratorConfig,
     /// Behaviours.

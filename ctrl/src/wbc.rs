@@ -35,10 +35,18 @@ pub enum TaskId {
     RFootPos,
     /// Right foot orientation.
     RFootOri,
+    /// Left hand position (weight 0 unless a behaviour raises it).
+    LHandPos,
+    /// Left hand orientation.
+    LHandOri,
+    /// Right hand position.
+    RHandPos,
+    /// Right hand orientation.
+    RHandOri,
 }
 
 /// Number of tasks.
-pub const N_TASKS: usize = 7;
+pub const N_TASKS: usize = 11;
 
 /// Outputs of a tick.
 #[derive(Clone, Debug)]
@@ -77,6 +85,10 @@ pub struct Wbc {
     pub foot_pos: [FramePositionTask; 2],
     /// Foot orientation tasks (left, right).
     pub foot_ori: [FrameOrientationTask; 2],
+    /// Hand position tasks (left, right), at `*_hand_contact`.
+    pub hand_pos: [FramePositionTask; 2],
+    /// Hand orientation tasks (left, right).
+    pub hand_ori: [FrameOrientationTask; 2],
     /// Rows of each task, indexed by [`TaskId`].
     pub rows: Vec<TaskRows>,
     /// Foot contacts (left, right).
@@ -129,6 +141,15 @@ impl Wbc {
             rf_z_max: c.qp.rf_z_max,
         };
         let (lf, rf) = (fid(FEET[0])?, fid(FEET[1])?);
+        let (lh, rh) = (fid("l_hand_contact")?, fid("r_hand_contact")?);
+        let hpos = |f| FramePositionTask {
+            frame: f,
+            kp: v3(c.hand_pos.kp),
+            kd: v3(c.hand_pos.kd),
+            pos_des: Vector3::zeros(),
+            vel_des: Vector3::zeros(),
+            acc_des: Vector3::zeros(),
+        };
         let fpos = |f| FramePositionTask {
             frame: f,
             kp: v3(c.foot_pos.kp),
@@ -182,7 +203,7 @@ impl Wbc {
             ang_vel_des: Vector3::zeros(),
             ang_acc_des: Vector3::zeros(),
         };
-        let dims = [3, 3, upper_body.dim(), 3, 3, 3, 3];
+        let dims = [3, 3, upper_body.dim(), 3, 3, 3, 3, 3, 3, 3, 3];
         let mut rows: Vec<TaskRows> = dims.iter().map(|&d| TaskRows::new(d, nv)).collect();
         rows[TaskId::Com as usize].w.copy_from_slice(&c.icp.weight);
         rows[TaskId::TorsoOri as usize]
@@ -222,6 +243,8 @@ impl Wbc {
             upper_body,
             foot_pos: [fpos(lf), fpos(rf)],
             foot_ori: [fori(lf, &c.foot_ori), fori(rf, &c.foot_ori)],
+            hand_pos: [hpos(lh), hpos(rh)],
+            hand_ori: [fori(lh, &c.hand_ori), fori(rh, &c.hand_ori)],
             rows,
             contacts: [foot(lf), foot(rf)],
             in_contact: [true, true],
@@ -287,6 +310,8 @@ impl Wbc {
         };
         let [lp, rp] = &mut self.foot_pos;
         let [lo, ro] = &mut self.foot_ori;
+        let [lhp, rhp] = &mut self.hand_pos;
+        let [lho, rho] = &mut self.hand_ori;
         let tasks: [&mut dyn Task; N_TASKS] = [
             &mut self.com,
             &mut self.torso_ori,
@@ -295,6 +320,10 @@ impl Wbc {
             lo,
             rp,
             ro,
+            lhp,
+            lho,
+            rhp,
+            rho,
         ];
         for (t, rows) in tasks.into_iter().zip(self.rows.iter_mut()) {
             t.update(&mut ctx, rows);
