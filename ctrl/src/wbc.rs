@@ -48,6 +48,21 @@ pub enum TaskId {
 /// Number of tasks.
 pub const N_TASKS: usize = 11;
 
+/// Task names, indexed by [`TaskId`] (telemetry).
+pub const TASK_NAMES: [&str; N_TASKS] = [
+    "com",
+    "torso_ori",
+    "upper_body",
+    "lfoot_pos",
+    "lfoot_ori",
+    "rfoot_pos",
+    "rfoot_ori",
+    "lhand_pos",
+    "lhand_ori",
+    "rhand_pos",
+    "rhand_ori",
+];
+
 /// Outputs of a tick.
 #[derive(Clone, Debug)]
 pub struct WbcOutput {

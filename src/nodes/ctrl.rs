@@ -159,18 +159,10 @@ impl CtrlNode {
         m.qdd.copy_from_slice(w.out.qdd.as_slice());
         m.tau_cmd.copy_from_slice(&self.ctrl.cmd.tau_ff);
         if m.task_names.is_empty() {
-            m.task_names = [
-                "com",
-                "torso_ori",
-                "upper_body",
-                "lfoot_pos",
-                "lfoot_ori",
-                "rfoot_pos",
-                "rfoot_ori",
-            ]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+            m.task_names = ctrl::wbc::TASK_NAMES
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
             m.n_tasks = m.task_names.len() as i32;
             m.task_weights = vec![0.0; m.task_names.len()];
             m.task_errors = vec![0.0; m.task_names.len()];
