@@ -45,7 +45,17 @@ enum Cmd {
     Selftest(cli::selftest::SelftestCmd),
 }
 
+unsafe extern "C" {
+    /// C `signal(2)`; `handler` is a function pointer, or 0 for `SIG_DFL`.
+    #[link_name = "signal"]
+    pub(crate) fn c_signal(sig: i32, handler: usize) -> usize;
+}
+
 fn main() {
+    // die quietly on a closed pipe (`draco model eval --json | head`), like other CLI tools
+    unsafe {
+        c_signal(13, 0);
+    }
     let args = Args::parse();
     let r = match args.cmd {
         Cmd::Types(a) => cli::types::run(a),

@@ -56,16 +56,12 @@ fn stop_flag() -> &'static AtomicBool {
     extern "C" fn on_signal(_: i32) {
         STOP.store(true, std::sync::atomic::Ordering::Relaxed);
     }
+    let handler = on_signal as extern "C" fn(i32) as usize;
     unsafe {
-        libc_signal(2, on_signal);
-        libc_signal(15, on_signal);
+        crate::c_signal(2, handler);
+        crate::c_signal(15, handler);
     }
     &STOP
-}
-
-unsafe extern "C" {
-    #[link_name = "signal"]
-    fn libc_signal(sig: i32, handler: extern "C" fn(i32)) -> usize;
 }
 
 pub fn run(c: NodeCmd) -> anyhow::Result<()> {
