@@ -272,3 +272,25 @@ fn gravcomp_osc_in_process() {
         v["foot_err_max_m"]
     );
 }
+
+#[test]
+fn push_const_in_process() {
+    let v = run(&["--scenario", "push_const", "--in-process"]);
+    assert_standing(&v);
+    assert!(
+        f(&v, "push_max_held_n") >= 50.0,
+        "largest constant push held {}",
+        v["push_max_held_n"]
+    );
+}
+
+#[test]
+fn push_impulse_in_process() {
+    let v = run(&["--scenario", "push_impulse", "--in-process"]);
+    assert_standing(&v);
+    assert!(
+        f(&v, "impulse_max_ns") >= 8.0,
+        "largest impulse survived {}",
+        v["impulse_max_ns"]
+    );
+}

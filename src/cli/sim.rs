@@ -65,13 +65,21 @@ struct Driver {
     cmd_id: i64,
     monitor: Rc<RefCell<Monitor>>,
     wall_start: Option<Instant>,
+    ramp: Option<Rc<RefCell<(scenario::PushRamp, Option<f64>)>>>,
 }
 
 impl Driver {
     fn attach(&mut self, lcm: &mut lcm::Lcm, log: Option<&PathBuf>) -> anyhow::Result<()> {
         let m = self.monitor.clone();
+        let ramp = self.ramp.clone();
         lcm.subscribe::<sim_truth_t, _>(channels::SIM_TRUTH, 256, move |_, s| {
-            m.borrow_mut().on_truth(&s)
+            m.borrow_mut().on_truth(&s);
+            if let Some(r) = &ramp {
+                let mut r = r.borrow_mut();
+                if let Some(f) = r.0.on_truth(&s) {
+                    r.1 = Some(f);
+                }
+            }
         })
         .map_err(|e| anyhow::anyhow!("{e}"))?;
         let m = self.monitor.clone();
@@ -98,6 +106,20 @@ impl Driver {
 
     fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let t = self.monitor.borrow().t;
+        if let Some(r) = &self.ramp {
+            let next = r.borrow_mut().1.take();
+            if let Some(f) = next {
+                let c = lcmtypes::draco::sim_ctrl_t {
+                    utime: nodes::utime(t),
+                    action: lcmtypes::draco::sim_ctrl_t::PUSH,
+                    force: [0.0, f, 0.0],
+                    duration: r.borrow().0.push_duration(),
+                    ..Default::default()
+                };
+                lcm.publish(channels::SIM_CTRL, &c)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+            }
+        }
         if self.wall_start.is_none() && t > 0.0 {
             self.wall_start = Some(Instant::now());
         }
@@ -153,12 +175,22 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     let duration = sc.duration;
     let drop_height = sc.drop_height;
     let monitor = Rc::new(RefCell::new(Monitor::new(&sc.name)?));
+    let ramp = matches!(sc.name.as_str(), "push_const" | "push_impulse").then(|| {
+        Rc::new(RefCell::new((
+            scenario::PushRamp {
+                impulse: sc.name == "push_impulse",
+                ..Default::default()
+            },
+            None,
+        )))
+    });
     let mut driver = Driver {
         scenario: sc,
         next: 0,
         cmd_id: 0,
         monitor: monitor.clone(),
         wall_start: None,
+        ramp: ramp.clone(),
     };
     let mut extra = serde_json::Map::new();
     if a.in_process {
@@ -235,6 +267,15 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             }
         }
         extra.insert("mode".into(), serde_json::json!("processes"));
+    }
+    if let Some(r) = &ramp {
+        let r = &r.borrow().0;
+        let key = if r.impulse {
+            "impulse_max_ns"
+        } else {
+            "push_max_held_n"
+        };
+        extra.insert(key.into(), serde_json::json!(r.max_held));
     }
     let summary = monitor.borrow().summary(driver.rtf(), extra);
     if a.json {
