@@ -58,6 +58,9 @@ fn parse_push(s: &str) -> anyhow::Result<PushSpec> {
     })
 }
 
+/// A push driver and the force it wants applied next, shared with the truth subscription.
+type SharedRamp = Rc<RefCell<(scenario::PushRamp, Option<f64>)>>;
+
 /// The scenario driver and recorder, on its own subscriptions.
 struct Driver {
     scenario: scenario::Scenario,
@@ -65,7 +68,7 @@ struct Driver {
     cmd_id: i64,
     monitor: Rc<RefCell<Monitor>>,
     wall_start: Option<Instant>,
-    ramp: Option<Rc<RefCell<(scenario::PushRamp, Option<f64>)>>>,
+    ramp: Option<SharedRamp>,
 }
 
 impl Driver {
