@@ -123,8 +123,12 @@ impl CtrlNode {
         let m = &mut self.wbc;
         m.utime = s.utime;
         m.seq = s.seq;
+        if m.state != self.ctrl.state.id() as i32 || m.state_name.is_empty() {
+            use std::fmt::Write;
+            m.state_name.clear();
+            let _ = write!(m.state_name, "{:?}", self.ctrl.state);
+        }
         m.state = self.ctrl.state.id() as i32;
-        m.state_name = format!("{:?}", self.ctrl.state);
         m.com_des = [w.com.com_des.x, w.com.com_des.y, w.data.com.z];
         m.com_act = w.data.com.into();
         m.icp_des = [w.com.icp_des.x, w.com.icp_des.y, 0.0];
