@@ -124,14 +124,17 @@ pub struct Plant {
     effort: Vec<f64>,
     passive: Vec<bool>,
     knees: [(usize, usize); 2],
-    imu_link: usize,
     foot_link: [usize; 2],
-    sole_link: [usize; 2],
     base_inertial: Isometry3<f64>,
     gantry: Option<ConstraintId>,
     pushes: Vec<Push>,
     torques: Vec<f64>,
     prev_imu_vel: Option<Vector3<f64>>,
+    model: model::Model,
+    data: model::Data,
+    q_model: Vec<f64>,
+    imu_frame: usize,
+    sole_frame: [usize; 2],
     /// Latest state.
     pub state: PlantState,
 }
@@ -278,14 +281,9 @@ impl Plant {
             knees[k] = (jp, jd);
         }
         let base_inertial = b(client.get_dynamics_info(robot, None))?.local_inertial_pose;
-        let imu_link = find(&link_by_name, "torso_imu")?;
         let foot_link = [
             find(&link_by_name, "l_ankle_ie_link")?,
             find(&link_by_name, "r_ankle_ie_link")?,
-        ];
-        let sole_link = [
-            find(&link_by_name, "l_foot_contact")?,
-            find(&link_by_name, "r_foot_contact")?,
         ];
         let nj = model.njoints();
         let mut p = Plant {
@@ -297,14 +295,26 @@ impl Plant {
             effort,
             passive,
             knees,
-            imu_link,
             foot_link,
-            sole_link,
             base_inertial,
             gantry: None,
             pushes: Vec::new(),
             torques: vec![0.0; nj],
             prev_imu_vel: None,
+            data: model::Data::new(model),
+            q_model: model.neutral(),
+            imu_frame: model
+                .frame_id("torso_imu")
+                .ok_or(PlantError::Model("torso_imu".into()))?,
+            sole_frame: [
+                model
+                    .frame_id("l_foot_contact")
+                    .ok_or(PlantError::Model("l_foot_contact".into()))?,
+                model
+                    .frame_id("r_foot_contact")
+                    .ok_or(PlantError::Model("r_foot_contact".into()))?,
+            ],
+            model: model.clone(),
             state: PlantState {
                 q: vec![0.0; nj],
                 qd: vec![0.0; nj],
@@ -463,19 +473,21 @@ impl Plant {
         let vo = vc + w.cross(&r);
         self.state.base_lin_vel = [vo.x, vo.y, vo.z];
         self.state.base_ang_vel = [w.x, w.y, w.z];
-        let imu = b(self
-            .client
-            .get_link_state(self.robot, self.imu_link, true, true))?;
-        let (_, iq) = iso_to_arrays(&imu.world_link_frame_pose);
-        self.state.imu_quat = iq;
-        let rot = imu.world_link_frame_pose.rotation;
-        let iv = imu
-            .get_linear_world_velocity()
-            .map_err(|e| PlantError::Bullet(format!("{e:?}")))?;
-        let iw = imu
-            .get_angular_world_velocity()
-            .map_err(|e| PlantError::Bullet(format!("{e:?}")))?;
-        let gyro = rot.inverse() * iw;
+        // the IMU and the soles from our model's kinematics at the true state (the same URDF),
+        // instead of three link-state queries to Bullet per step
+        self.q_model[..3].copy_from_slice(&self.state.base_pos);
+        let bq = self.state.base_quat;
+        self.q_model[3..7].copy_from_slice(&[bq[1], bq[2], bq[3], bq[0]]);
+        self.q_model[7..].copy_from_slice(&self.state.q);
+        model::forward_kinematics(&self.model, &mut self.data, &self.q_model);
+        let imu = model::frame_placement(&self.model, &self.data, self.imu_frame);
+        let m3 = na23::Matrix3::from_iterator(imu.rotation.iter().copied());
+        let rot = UnitQuaternion::from_rotation_matrix(&na23::Rotation3::from_matrix_unchecked(m3));
+        let iq = rot.quaternion();
+        self.state.imu_quat = [iq.w, iq.i, iq.j, iq.k];
+        let p_imu = Vector3::new(imu.translation.x, imu.translation.y, imu.translation.z);
+        let iv = vo + w.cross(&(p_imu - link.translation.vector));
+        let gyro = rot.inverse() * w;
         self.state.imu_gyro = [gyro.x, gyro.y, gyro.z];
         let acc = match self.prev_imu_vel {
             Some(p) => (iv - p) / self.cfg.dt,
@@ -489,11 +501,9 @@ impl Plant {
             .client
             .get_contact_points(self.robot, self.ground, None, None))?;
         for k in 0..2 {
-            let sole = b(self
-                .client
-                .get_link_state(self.robot, self.sole_link[k], false, true))?
-            .world_link_frame_pose;
-            let o = sole.translation.vector;
+            let so =
+                model::frame_placement(&self.model, &self.data, self.sole_frame[k]).translation;
+            let o = Vector3::new(so.x, so.y, so.z);
             let (mut f, mut m, mut fz) = (Vector3::zeros(), Vector3::zeros(), 0.0);
             for c in cps
                 .iter()
