@@ -68,6 +68,16 @@ pub struct SimNode {
     last_step: Instant,
     q: Vec<f64>,
     v: Vec<f64>,
+    model_hash: String,
+}
+
+/// FNV-1a 64 of the URDF the node loaded, as hex (so tools can tell models apart).
+fn urdf_hash(path: &std::path::Path) -> String {
+    let bytes = std::fs::read(path).unwrap_or_default();
+    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3)
+    });
+    format!("fnv1a64:{h:016x}")
 }
 
 impl SimNode {
@@ -135,6 +145,7 @@ impl SimNode {
             last_step: Instant::now(),
             q: vec![0.0; nq],
             v: vec![0.0; nv],
+            model_hash: urdf_hash(&model::draco3_urdf_path()),
             model,
         })
     }
@@ -234,7 +245,7 @@ impl SimNode {
             let info = robot_info_t {
                 utime: utime(self.plant.state.t),
                 robot: "draco3".into(),
-                model_hash: String::new(),
+                model_hash: self.model_hash.clone(),
                 n_joints: self.model.njoints() as i32,
                 joint_names: self.model.joint_names.clone(),
                 n_frames: self.model.frames.len() as i32,
