@@ -5,7 +5,7 @@
 use crate::config::WbcConfig;
 use crate::curves::{half_cosine, min_jerk, sinusoid};
 use crate::managers::{ForceManager, WeightManager};
-use crate::wbc::{TaskId, Wbc, FEET};
+use crate::wbc::{TaskId, Wbc};
 use model::Model;
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 
@@ -742,6 +742,5 @@ impl Controller {
         }
         self.cmd.knee_int_force = out.f_int;
         self.cmd.mode = Mode::JointImpedance;
-        let _ = FEET;
     }
 }

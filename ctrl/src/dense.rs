@@ -31,7 +31,7 @@ pub enum FactorError {
 
 /// Cholesky factorization `A = L L^T` in place, for the small dense matrices of the WBC
 /// (n <= 64). Plain left-looking loops over the column-major storage: at these sizes faer's
-/// SIMD-dispatched kernel costs 7.9 µs for n = 31 against 2–3 µs here (a warm loop of 20,000 factorizations).
+/// SIMD-dispatched kernel is slower (`cargo bench -p ctrl --bench tick` prints both for n = 31).
 pub struct Cholesky {
     _n: usize,
 }

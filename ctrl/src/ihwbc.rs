@@ -280,7 +280,7 @@ impl Ihwbc {
         if nc > MAX_CONTACTS {
             return Err(WbcError::TooManyContacts);
         }
-        let (nv, ne, nf) = (self.nv, n_eq(self.n_int), 6 * contacts.len());
+        let nv = self.nv;
         self.build_cost(dynamics, tasks);
         // E = [S_f A; J_int], D = [S_f J_cᵀ; 0], d = [-S_f (b + g); -J̇_int q̇ = 0]
         // (S_f N_intᵀ = S_f because J_int has no floating-base columns.)
@@ -318,7 +318,6 @@ impl Ihwbc {
             QpForm::Full => self.solve_full(contacts, dynamics.j_int),
             QpForm::Condensed => self.solve_condensed(contacts, dynamics.j_int),
         }?;
-        let _ = (ne, nf);
         Ok(&self.sol)
     }
 
@@ -335,8 +334,7 @@ impl Ihwbc {
         ws.p_full.view_mut((0, 0), (nv, nv)).copy_from(&self.h_mat);
         // + ρ J_intᵀ J_int: zero on the feasible set (J_int q̈ = 0), so the QP is unchanged, but it
         // removes the near-singular knee direction that only λ_q̈ A weighs otherwise.
-        for (r, a) in j_int.row_iter().enumerate() {
-            let _ = r;
+        for a in j_int.row_iter() {
             for c1 in 0..nv {
                 if a[c1] == 0.0 {
                     continue;
@@ -467,39 +465,33 @@ impl Ihwbc {
         }
         ws.q_red.gemv_tr(1.0, &ws.sinv_d6, &self.g0r, 0.0);
         self.sol.wrench.clear();
-        if nc > 0 && self.condensed_solver == CondensedSolver::GoldfarbIdnani {
+        if nc > 0 {
             let no_eq = DMatrix::zeros(0, nf);
-            let r = ws.gi.solve(
+            let (p, q, g, h) = (
                 &ws.p_red,
                 ws.q_red.as_slice(),
-                &no_eq,
-                &[],
                 &ws.cone,
                 ws.cone_b.as_slice(),
             );
-            self.sol.iterations = ws.gi.iterations as u32;
-            if r.is_err() {
-                self.sol.status = QpStatus::Failed;
-                return Err(WbcError::QpFailed);
-            }
-            self.sol.status = QpStatus::Solved;
-            self.sol.wrench.extend_from_slice(ws.gi.x.as_slice());
-        } else if let Some(qp) = ws.qp_condensed.as_mut() {
-            let no_eq = DMatrix::zeros(0, nf);
-            let status = qp.solve(
-                &ws.p_red,
-                ws.q_red.as_slice(),
-                &no_eq,
-                &[],
-                &ws.cone,
-                ws.cone_b.as_slice(),
-            );
+            let (status, iterations, x) = match (self.condensed_solver, ws.qp_condensed.as_mut()) {
+                (CondensedSolver::Clarabel, Some(qp)) => {
+                    let st = qp.solve(p, q, &no_eq, &[], g, h);
+                    (st, qp.iterations, &qp.x[..])
+                }
+                _ => {
+                    let st = match ws.gi.solve(p, q, &no_eq, &[], g, h) {
+                        Ok(()) => QpStatus::Solved,
+                        Err(_) => QpStatus::Failed,
+                    };
+                    (st, ws.gi.iterations as u32, ws.gi.x.as_slice())
+                }
+            };
             self.sol.status = status;
-            self.sol.iterations = qp.iterations;
+            self.sol.iterations = iterations;
             if status == QpStatus::Failed {
                 return Err(WbcError::QpFailed);
             }
-            self.sol.wrench.extend_from_slice(&qp.x);
+            self.sol.wrench.extend_from_slice(x);
         } else {
             self.sol.status = QpStatus::Solved;
             self.sol.iterations = 0;

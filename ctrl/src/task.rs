@@ -66,6 +66,24 @@ fn copy_rows(src: &Matrix6xX<f64>, from: usize, n: usize, dst: &mut DMatrix<f64>
     }
 }
 
+/// Rows `from..from + n` of the frame's LOCAL_WORLD_ALIGNED Jacobian into `rows.j`, and the
+/// frame's classical acceleration bias and twist (both LOCAL_WORLD_ALIGNED).
+fn frame_rows(
+    ctx: &mut TaskContext,
+    frame: usize,
+    from: usize,
+    n: usize,
+    rows: &mut TaskRows,
+) -> (model::Motion, model::Motion) {
+    let (m, d) = (ctx.model, ctx.data);
+    frame_jacobian(m, d, frame, ReferenceFrame::LocalWorldAligned, ctx.scratch);
+    copy_rows(ctx.scratch, from, n, &mut rows.j, 0);
+    (
+        frame_classical_acceleration(m, d, frame, ReferenceFrame::LocalWorldAligned),
+        frame_velocity(m, d, frame, ReferenceFrame::LocalWorldAligned),
+    )
+}
+
 /// Position of a frame's origin (world), PD with feed-forward (PnC `BasicTask` LINK_XYZ).
 #[derive(Clone, Debug)]
 pub struct FramePositionTask {
@@ -88,17 +106,8 @@ impl Task for FramePositionTask {
         3
     }
     fn update(&mut self, ctx: &mut TaskContext, rows: &mut TaskRows) {
-        let (m, d) = (ctx.model, ctx.data);
-        frame_jacobian(
-            m,
-            d,
-            self.frame,
-            ReferenceFrame::LocalWorldAligned,
-            ctx.scratch,
-        );
-        copy_rows(ctx.scratch, 0, 3, &mut rows.j, 0);
-        let a = frame_classical_acceleration(m, d, self.frame, ReferenceFrame::LocalWorldAligned);
-        let v = frame_velocity(m, d, self.frame, ReferenceFrame::LocalWorldAligned);
+        let d = ctx.data;
+        let (a, v) = frame_rows(ctx, self.frame, 0, 3, rows);
         let e = self.pos_des - d.o_m_f[self.frame].translation;
         let cmd = self.acc_des
             + self.kp.component_mul(&e)
@@ -133,17 +142,8 @@ impl Task for FrameOrientationTask {
         3
     }
     fn update(&mut self, ctx: &mut TaskContext, rows: &mut TaskRows) {
-        let (m, d) = (ctx.model, ctx.data);
-        frame_jacobian(
-            m,
-            d,
-            self.frame,
-            ReferenceFrame::LocalWorldAligned,
-            ctx.scratch,
-        );
-        copy_rows(ctx.scratch, 3, 3, &mut rows.j, 0);
-        let a = frame_classical_acceleration(m, d, self.frame, ReferenceFrame::LocalWorldAligned);
-        let v = frame_velocity(m, d, self.frame, ReferenceFrame::LocalWorldAligned);
+        let d = ctx.data;
+        let (a, v) = frame_rows(ctx, self.frame, 3, 3, rows);
         let r = nalgebra::Rotation3::from_matrix_unchecked(d.o_m_f[self.frame].rotation);
         let cur = UnitQuaternion::from_rotation_matrix(&r);
         let e = (self.rot_des * cur.inverse()).scaled_axis();

@@ -121,7 +121,6 @@ pub struct Wbc {
     scratch: Matrix6xX<f64>,
     joint_qdd: Vec<f64>,
     joint_q: Vec<f64>,
-    jp_index: [usize; 2],
     /// Outputs of the last tick.
     pub out: WbcOutput,
 }
@@ -272,7 +271,6 @@ impl Wbc {
             scratch: Matrix6xX::zeros(nv),
             joint_qdd: vec![0.0; n],
             joint_q: vec![0.0; n],
-            jp_index,
             out: WbcOutput {
                 qdd: DVector::zeros(nv),
                 wrench: [[0.0; 6]; 2],
@@ -448,6 +446,5 @@ impl Wbc {
         self.integrator.step(&self.joint_qdd, &self.joint_q);
         self.out.q_des.copy_from_slice(&self.integrator.pos);
         self.out.qd_des.copy_from_slice(&self.integrator.vel);
-        let _ = self.jp_index;
     }
 }

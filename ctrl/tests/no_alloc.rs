@@ -98,3 +98,20 @@ fn controller_tick_does_not_allocate() {
         c.state
     );
 }
+
+/// Why the condensed QP does not run on clarabel: its solve allocates (the nested timer maps of
+/// clarabel 0.11.1 are rebuilt every solve). If this starts failing, clarabel may serve the
+/// tick again.
+#[test]
+fn clarabel_condensed_solve_allocates() {
+    let mut w = wbc();
+    w.qp_mut().condensed_solver = ctrl::ihwbc::CondensedSolver::Clarabel;
+    let mut rng = Rng(4);
+    let (q, v) = random_state(&mut w, &mut rng);
+    w.update(&q, &v).unwrap();
+    let before = ALLOCS.with(|c| c.get());
+    w.update(&q, &v).unwrap();
+    let n = ALLOCS.with(|c| c.get()) - before;
+    println!("clarabel condensed tick: {n} allocations");
+    assert!(n > 0);
+}

@@ -204,7 +204,6 @@ impl KinematicEstimator {
         self.prev_dcm = Some(dcm);
         self.est.dcm = dcm.into();
         self.est.dcm_vel = rate.into();
-        let _ = s.t;
         &self.est
     }
 }
