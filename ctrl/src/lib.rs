@@ -10,7 +10,7 @@ pub mod bench;
 pub mod config;
 pub mod contact;
 pub mod controller;
-pub mod curves;
+pub use planner::curves;
 pub mod dense;
 pub mod dense_qp;
 pub mod fixed_base;

@@ -1,0 +1,76 @@
+//! Swing-foot trajectory (PnC `FootSE3TrajectoryManager`, draco3-facts.md §3): two quintic
+//! Hermite halves through a mid point `swing_height` above the mid-foot, with mid velocity
+//! `(p_land − p_start)/t_ss` and zero velocity and acceleration at both ends; the orientation
+//! turns about the fixed axis of `q_start⁻¹ q_land` on a minimum-jerk profile (the quaternion
+//! Hermite curve with zero end angular velocities).
+
+use crate::curves::min_jerk;
+use crate::footstep::SolePose;
+use crate::hermite::{QuinticHermite, Sample3};
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// A swing from lift-off to touchdown.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingTrajectory {
+    first: QuinticHermite,
+    second: QuinticHermite,
+    start: SolePose,
+    axis_angle: Vector3<f64>,
+    duration: f64,
+}
+
+/// Pose, twist and acceleration of the swing sole at one time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingSample {
+    /// Position, linear velocity, linear acceleration (world).
+    pub linear: Sample3,
+    /// Orientation.
+    pub orientation: UnitQuaternion<f64>,
+    /// Angular velocity (world).
+    pub angular_vel: Vector3<f64>,
+    /// Angular acceleration (world).
+    pub angular_acc: Vector3<f64>,
+}
+
+impl SwingTrajectory {
+    /// From `start` to `land` over `duration`, with the apex `height` above the mid-foot.
+    pub fn new(start: &SolePose, land: &SolePose, height: f64, duration: f64) -> Self {
+        let (p0, p1) = (start.position, land.position);
+        let mid = (p0 + p1) / 2.0 + Vector3::new(0.0, 0.0, height);
+        let v_mid = (p1 - p0) / duration.max(1e-9);
+        let z = Vector3::zeros();
+        let half = duration / 2.0;
+        SwingTrajectory {
+            first: QuinticHermite::new((p0, z, z), (mid, v_mid, z), half),
+            second: QuinticHermite::new((mid, v_mid, z), (p1, z, z), half),
+            start: *start,
+            axis_angle: (start.orientation.inverse() * land.orientation).scaled_axis(),
+            duration,
+        }
+    }
+
+    /// Duration (s).
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// The sole's reference `t` seconds after lift-off (clamped to the swing).
+    pub fn sample(&self, t: f64) -> SwingSample {
+        let t = t.clamp(0.0, self.duration);
+        let half = self.duration / 2.0;
+        let linear = if t < half {
+            self.first.sample(t)
+        } else {
+            self.second.sample(t - half)
+        };
+        let s = min_jerk(0.0, 1.0, self.duration, t);
+        let r0 = self.start.orientation;
+        let orientation = r0 * UnitQuaternion::from_scaled_axis(self.axis_angle * s.pos);
+        SwingSample {
+            linear,
+            orientation,
+            angular_vel: r0 * (self.axis_angle * s.vel),
+            angular_acc: r0 * (self.axis_angle * s.acc),
+        }
+    }
+}
