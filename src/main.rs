@@ -4,6 +4,7 @@
 mod cli;
 mod nodes;
 mod scenario;
+mod walk_monitor;
 
 use clap::{Parser, Subcommand};
 

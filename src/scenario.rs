@@ -56,8 +56,47 @@ pub struct Scenario {
     pub drop_height: f64,
 }
 
-/// Builds scenario `name` (`balance`, `sway`, `squat`, `one_leg`, `push`, `demo`).
-pub fn build(name: &str, duration: Option<f64>, pushes: &[PushSpec]) -> anyhow::Result<Scenario> {
+/// A walk for `--scenario walk` (and the overrides of the walking scenarios).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WalkSpec {
+    /// Number of footsteps.
+    pub steps: Option<usize>,
+    /// Step length (m).
+    pub step_length: Option<f64>,
+    /// Total turn (rad).
+    pub turn: Option<f64>,
+    /// Total strafe (m).
+    pub strafe: Option<f64>,
+}
+
+/// The walking scenarios' request: (behaviour, steps, length, turn, strafe).
+fn walk_request(name: &str, w: &WalkSpec) -> Option<user_cmd_t> {
+    let (behavior, n, len, turn, strafe) = match name {
+        "step_in_place" => (user_cmd_t::STEP, 20, 0.0, 0.0, 0.0),
+        // 5 m in 0.25 m steps: 20 progressing steps and one squaring the feet
+        "walk_forward" => (user_cmd_t::WALK, 21, 0.25, 0.0, 0.0),
+        "turn" => (user_cmd_t::WALK, 0, 0.0, std::f64::consts::FRAC_PI_2, 0.0),
+        "strafe" => (user_cmd_t::WALK, 0, 0.0, 0.0, 0.5),
+        "walk" => (user_cmd_t::WALK, 10, 0.2, 0.0, 0.0),
+        _ => return None,
+    };
+    let mut c = user(behavior);
+    c.n_steps = w.steps.unwrap_or(n) as i32;
+    c.step_length = w.step_length.unwrap_or(len);
+    c.turn = w.turn.unwrap_or(turn);
+    c.strafe = w.strafe.unwrap_or(strafe);
+    Some(c)
+}
+
+/// Builds scenario `name` (`balance`, `sway`, `squat`, `one_leg`, `push_const`,
+/// `push_impulse`, `gravcomp_osc`, `step_in_place`, `walk_forward`, `turn`, `strafe`, `walk`,
+/// `demo`).
+pub fn build(
+    name: &str,
+    duration: Option<f64>,
+    pushes: &[PushSpec],
+    walk: &WalkSpec,
+) -> anyhow::Result<Scenario> {
     if name == "gravcomp_osc" {
         // base fixed on the gantry throughout (paper §4.1.4)
         let mut osc = user(user_cmd_t::FOOT_OSC);
@@ -115,6 +154,29 @@ pub fn build(name: &str, duration: Option<f64>, pushes: &[PushSpec]) -> anyhow::
         t + 19.0
     };
     let end = match name {
+        _ if walk_request(name, walk).is_some() => {
+            let c = walk_request(name, walk).expect("walking scenario");
+            let cfg = ctrl::config::WbcConfig::draco3()?;
+            let w = cfg.walking;
+            // steps the planner will make: as many as asked, or the fewest the limits allow
+            let n = if c.n_steps > 0 {
+                c.n_steps as usize
+            } else {
+                let req = planner::WalkRequest {
+                    turn: c.turn,
+                    strafe: c.strafe,
+                    ..planner::WalkRequest::in_place(0)
+                };
+                let h = cfg.step_limits.nominal_width / 2.0;
+                let feet = [h, -h]
+                    .map(|y| planner::SolePose::flat(nalgebra::Vector3::new(0.0, y, 0.0), 0.0));
+                planner::generate(&feet, &req, &cfg.step_limits)
+                    .map(|s| s.len())
+                    .unwrap_or(1)
+            };
+            ev.push((tb, Action::User(c)));
+            tb + w.t_transfer + n as f64 * (w.t_ds + w.t_ss) + w.t_ds + 4.0
+        }
         "balance" => tb + 20.0,
         "sway" => sway(tb, &mut ev),
         "squat" => squat(tb, &mut ev),
@@ -134,7 +196,8 @@ pub fn build(name: &str, duration: Option<f64>, pushes: &[PushSpec]) -> anyhow::
             t + 4.0
         }
         other => anyhow::bail!(
-            "unknown scenario {other} (balance, sway, squat, one_leg, gravcomp_osc, demo)"
+            "unknown scenario {other} (balance, sway, squat, one_leg, push_const, push_impulse, \
+             gravcomp_osc, step_in_place, walk_forward, turn, strafe, walk, demo)"
         ),
     };
     for p in pushes {
@@ -275,12 +338,15 @@ pub struct Monitor {
     last_wbc: Option<wbc_t>,
     steps: u64,
     trace: bool,
+    /// Truth samples between two trace lines (`DRACO_SIM_TRACE=N`, default 100).
+    trace_every: u64,
     /// Estimator-frame to simulator-frame offset (x, y), fixed when Balance starts (truth base
     /// minus estimated base): the controller's references in simulator coordinates.
     origin: Option<[f64; 2]>,
     est_base: Option<[f64; 3]>,
     osc_start: Option<(f64, [f64; 3])>,
     foot_err_max: f64,
+    walk: crate::walk_monitor::WalkMonitor,
 }
 
 fn roll_pitch(q: &[f64; 4]) -> (f64, f64) {
@@ -315,16 +381,26 @@ impl Monitor {
             last_wbc: None,
             steps: 0,
             trace: std::env::var_os("DRACO_SIM_TRACE").is_some(),
+            trace_every: std::env::var("DRACO_SIM_TRACE")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(100),
             origin: None,
             est_base: None,
             osc_start: None,
             foot_err_max: 0.0,
+            walk: Default::default(),
         })
     }
 
     /// Latest estimate (to relate the estimator's frame to the simulator's).
     pub fn on_state(&mut self, st: &lcmtypes::draco::state_t) {
         self.est_base = Some(st.base_pos);
+    }
+
+    /// A DRACO_PLAN.
+    pub fn on_plan(&mut self, p: &lcmtypes::draco::plan_t) {
+        self.walk.on_plan(p);
     }
 
     /// Latest WBC telemetry (references for tracking errors).
@@ -349,15 +425,17 @@ impl Monitor {
             self.knee_gap_max = self.knee_gap_max.max((s.q[p] - s.q[d]).abs());
         }
         let (roll, pitch) = roll_pitch(&s.base_quat);
-        if self.trace && self.steps.is_multiple_of(100) {
+        if self.trace && self.steps.is_multiple_of(self.trace_every) {
             let st = self
                 .last_wbc
                 .as_ref()
                 .map(|w| w.state_name.clone())
                 .unwrap_or_default();
             eprintln!(
-                "t {t:6.2} {st:<22} base z {:.3} rp {:+.3} {:+.3} com {:+.3} {:+.3} {:.3} Fz {:6.1} {:6.1}",
-                s.base_pos[2], roll, pitch, s.com_pos[0], s.com_pos[1], s.com_pos[2], s.lfoot_wrench[5], s.rfoot_wrench[5]
+                "t {t:6.3} {st:<22} base z {:.3} rp {:+.3} {:+.3} com {:+.3} {:+.3} {:.3} Fz {:6.1} {:6.1} feet z {:+.4} {:+.4}",
+                s.base_pos[2], roll, pitch, s.com_pos[0], s.com_pos[1], s.com_pos[2], s.lfoot_wrench[5], s.rfoot_wrench[5],
+                self.data.o_m_f.get(self.model.frame_id("l_foot_contact").unwrap()).map_or(0.0, |p| p.translation.z),
+                self.data.o_m_f.get(self.model.frame_id("r_foot_contact").unwrap()).map_or(0.0, |p| p.translation.z)
             );
         }
         if self.name != "gravcomp_osc"
@@ -407,6 +485,22 @@ impl Monitor {
             }
         }
         let [ox, oy] = self.origin.unwrap_or([0.0, 0.0]);
+        {
+            let sole = |m: &Monitor, n: &str| {
+                model::frame_placement(&m.model, &m.data, m.model.frame_id(n).unwrap()).translation
+            };
+            let r = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                s.base_quat[0],
+                s.base_quat[1],
+                s.base_quat[2],
+                s.base_quat[3],
+            ));
+            let pose = crate::walk_monitor::TruthPose {
+                soles: [sole(self, "l_foot_contact"), sole(self, "r_foot_contact")],
+                rpy: r.euler_angles(),
+            };
+            self.walk.on_truth(s, &pose, [ox, oy], state);
+        }
         if let Some(w) = &self.last_wbc {
             if state == "Squat" {
                 self.base_z = (self.base_z.0.min(base_z), self.base_z.1.max(base_z));
@@ -419,10 +513,11 @@ impl Monitor {
                 if state == "HoldFoot" && self.origin.is_some() {
                     self.com_err_max = self.com_err_max.max(ex.hypot(ey));
                 }
-                if self.trace && self.steps.is_multiple_of(500) {
+                if self.trace && self.steps.is_multiple_of(self.trace_every) {
+                    let (tr, tp) = roll_pitch(&w.torso_quat_act);
                     eprintln!(
-                        "  com err {ex:+.4} {ey:+.4} des {:+.4} {:+.4} origin {ox:+.4} {oy:+.4}",
-                        w.com_des[0], w.com_des[1]
+                        "  com err {ex:+.4} {ey:+.4} des {:+.4} {:+.4} origin {ox:+.4} {oy:+.4} wbc torso rp {tr:+.4} {tp:+.4} task err {:.4}",
+                        w.com_des[0], w.com_des[1], w.task_errors.get(1).copied().unwrap_or(0.0)
                     );
                 }
             }
@@ -499,6 +594,7 @@ impl Monitor {
         if self.name == "gravcomp_osc" {
             m.insert("foot_err_max_m".into(), json!(self.foot_err_max));
         }
+        self.walk.summary(&mut m);
         for (k, v) in extra {
             m.insert(k, v);
         }

@@ -179,6 +179,28 @@ pub struct WbcConfig {
     pub behavior: BehaviorConfig,
     /// Joint impedance.
     pub impedance: ImpedanceConfig,
+    /// Walking timing (DCM plan, swing) shared with the planner.
+    pub walking: planner::DcmConfig,
+    /// Footstep kinematic limits.
+    pub step_limits: planner::StepLimits,
+    /// Stepping details of the controller.
+    pub stepping: SteppingConfig,
+}
+
+/// How the controller executes a plan (PnC `walking:` block, draco3-facts.md §3).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SteppingConfig {
+    /// Sole force that ends a swing early once half of it has passed (N); 0 disables.
+    pub early_touchdown_force: f64,
+    /// The swing curve ends this far below the planned sole height (m), so the sole meets the
+    /// ground before the curve ends and the touchdown is felt, not assumed.
+    pub touchdown_depth: f64,
+    /// Longest wait past the planned touchdown for the sole to feel the ground (s).
+    pub late_touchdown_max: f64,
+    /// Use the modified swing Jacobian (PnC `use_modified_swing_jac`): the swing-foot task
+    /// rows lose their floating-base columns, so the swing task moves the leg, not the torso.
+    pub modified_swing_jacobian: bool,
 }
 
 impl WbcConfig {
@@ -217,6 +239,18 @@ impl WbcConfig {
         }
         if self.qp.lambda_qddot <= 0.0 {
             return bad("qp.lambda_qddot must be positive (it makes the cost Hessian definite)");
+        }
+        let w = &self.walking;
+        if !(w.t_ds > 0.0 && w.t_ss > 0.0 && w.t_transfer >= 0.0) {
+            return bad("walking.t_ds and t_ss must be positive, t_transfer non-negative");
+        }
+        if !(0.0..=1.0).contains(&w.alpha_ds) || !(0.0..1.0).contains(&w.percentage_settle) {
+            return bad("walking.alpha_ds must be in [0, 1], percentage_settle in [0, 1)");
+        }
+        let l = &self.step_limits;
+        if !(l.min_width > 0.0 && l.min_width <= l.nominal_width && l.nominal_width <= l.max_width)
+        {
+            return bad("step_limits: need 0 < min_width <= nominal_width <= max_width");
         }
         let n = self.upper_body.joints.len();
         if self.upper_body.kp.len() != n || self.upper_body.kd.len() != n {

@@ -9,6 +9,8 @@ use crate::wbc::{TaskId, Wbc};
 use model::Model;
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 
+mod walking;
+
 /// Joint command mode (the values of `draco.command_t.MODE_*`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -119,8 +121,10 @@ pub enum StateId {
     HoldFoot,
     /// Swing foot lands.
     LandFoot,
-    /// Swing-foot reloading.
+    /// Swing-foot reloading (and, walking, the double support before the next unloading).
     ContactTransitionStart,
+    /// Walking: the swing foot follows its curve to the next footstep.
+    Swing,
     /// CoM back to the middle of the feet.
     MoveComToCenter,
     /// Joint damping (after a fault or on request).
@@ -191,6 +195,7 @@ pub struct Controller {
     kd_imp: Vec<f64>,
     v_fixed: Vec<f64>,
     q_fixed: Vec<f64>,
+    walk: walking::Walk,
 }
 
 /// The behaviour timings and targets of [`crate::config::BehaviorConfig`], copied out so a
@@ -205,6 +210,11 @@ struct Timing {
     foot_move_dur: f64,
     osc_kp: f64,
     osc_kd: f64,
+    alpha_ds: f64,
+    t_ds: f64,
+    early_touchdown_force: f64,
+    touchdown_depth: f64,
+    late_touchdown_max: f64,
 }
 
 fn is_finite(x: &[f64]) -> bool {
@@ -243,6 +253,11 @@ impl Controller {
             foot_move_dur: b.foot_move_dur,
             osc_kp: config.foot_pos.kp[2],
             osc_kd: config.foot_pos.kd[2],
+            alpha_ds: config.walking.alpha_ds,
+            t_ds: config.walking.t_ds,
+            early_touchdown_force: config.stepping.early_touchdown_force,
+            touchdown_depth: config.stepping.touchdown_depth,
+            late_touchdown_max: config.stepping.late_touchdown_max,
         };
         let nv_total = model.nv;
         let wbc = Wbc::new(model, config)?;
@@ -291,6 +306,7 @@ impl Controller {
             kd_imp,
             v_fixed: vec![0.0; nv_total],
             q_fixed: vec![0.0; nv_total + 1],
+            walk: walking::Walk::new(),
         })
     }
 
@@ -610,6 +626,11 @@ impl Controller {
         let now = self.t;
         let sw = self.swing;
         match self.state {
+            StateId::ContactTransitionStart | StateId::ContactTransitionEnd | StateId::Swing
+                if self.walk.active =>
+            {
+                self.walk_references()
+            }
             StateId::Standup => {
                 self.set_com(self.com_from, self.com_to, b.stand_dur, e);
                 self.set_z(min_jerk(self.z_from, b.base_height, b.stand_dur, e));

@@ -341,6 +341,20 @@ impl Wbc {
         for (t, rows) in tasks.into_iter().zip(self.rows.iter_mut()) {
             t.update(&mut ctx, rows);
         }
+        if self.config.stepping.modified_swing_jacobian {
+            // PnC `use_modified_swing_jac`: a swing foot's task acts on the leg joints only
+            let swing_rows = [
+                [TaskId::LFootPos, TaskId::LFootOri],
+                [TaskId::RFootPos, TaskId::RFootOri],
+            ];
+            for k in 0..2 {
+                if !self.in_contact[k] {
+                    for id in swing_rows[k] {
+                        self.rows[id as usize].j.columns_mut(0, 6).fill(0.0);
+                    }
+                }
+            }
+        }
         for k in 0..2 {
             frame_jacobian(
                 &self.model,

@@ -115,3 +115,68 @@ fn clarabel_condensed_solve_allocates() {
     println!("clarabel condensed tick: {n} allocations");
     assert!(n > 0);
 }
+
+#[test]
+fn walking_tick_does_not_allocate() {
+    use ctrl::controller::{Controller, Request, StateId};
+    use planner::{PlanStart, SolePose, WalkRequest};
+    let m = model::draco3(model::BaseKind::Floating).unwrap();
+    let cfg = ctrl::config::WbcConfig::draco3().unwrap();
+    let mut q = m.neutral();
+    for (name, v) in &cfg.behavior.ini_joint_pos {
+        q[7 + m.joint_id(name).unwrap()] = *v;
+    }
+    q[2] = 0.7;
+    let v = vec![0.0; m.nv];
+    let (walking, limits) = (cfg.walking, cfg.step_limits);
+    let mut c = Controller::new(m, cfg).unwrap();
+    c.request(Request::Stand);
+    let mut t = 0.0;
+    for _ in 0..2600 {
+        c.tick(t, &q, &v);
+        t += 0.001;
+    }
+    assert_eq!(c.state, StateId::Balance);
+    // a plan from the soles the controller sees (held still: every touchdown comes late)
+    let d = &c.wbc.data;
+    let sole = |k: usize| {
+        let p = d.o_m_f[c.wbc.contacts[k].frame].translation;
+        SolePose::flat(p, 0.0)
+    };
+    let feet = [sole(0), sole(1)];
+    let steps = planner::generate(&feet, &WalkRequest::in_place(3), &limits).unwrap();
+    let com = d.com;
+    let start = PlanStart {
+        com,
+        dcm: com,
+        dcm_vel: nalgebra::Vector3::zeros(),
+        feet,
+        transfer: walking.t_transfer + walking.t_ds,
+        dz_vrp: com.z - feet[0].position.z,
+    };
+    let plan = planner::plan(&walking, &start, &steps);
+    c.set_plan(&plan, t);
+    let mut seen = std::collections::BTreeSet::new();
+    let mut states = Vec::with_capacity(16);
+    let before = ALLOCS.with(|x| x.get());
+    let mut first: Option<(f64, StateId, StateId)> = None;
+    for _ in 0..((plan.duration() + 1.0) / 0.001) as usize {
+        let (b, s0) = (ALLOCS.with(|x| x.get()), c.state);
+        c.tick(t, &q, &v);
+        if first.is_none() && ALLOCS.with(|x| x.get()) != b {
+            first = Some((t, s0, c.state));
+        }
+        if !states.contains(&c.state) && states.len() < states.capacity() {
+            states.push(c.state);
+        }
+        t += 0.001;
+    }
+    let n = ALLOCS.with(|x| x.get()) - before;
+    seen.extend(states.iter().map(|s| format!("{s:?}")));
+    assert!(seen.contains("Swing") && seen.contains("ContactTransitionEnd"), "{seen:?}");
+    assert_eq!(c.state, StateId::Balance, "the walk ends in Balance");
+    assert_eq!(
+        n, 0,
+        "walking ticks through {seen:?} allocated {n} times, first at (t, from, to) {first:?}"
+    );
+}

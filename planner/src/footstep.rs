@@ -264,7 +264,12 @@ pub fn check_step(
         .rem_euclid(std::f64::consts::TAU)
         - std::f64::consts::PI;
     let checks = [
-        ("forward offset", rel.x, -limits.max_backward, limits.max_forward),
+        (
+            "forward offset",
+            rel.x,
+            -limits.max_backward,
+            limits.max_forward,
+        ),
         ("width", lateral, limits.min_width, limits.max_width),
         ("yaw change", dyaw, -limits.max_turn, limits.max_turn),
     ];

@@ -11,8 +11,14 @@ use planner::{
 fn feet(yaw: f64) -> [SolePose; 2] {
     let r = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
     [
-        SolePose::flat(Vector3::new(0.3, 0.5, 0.0) + r * Vector3::new(0.0, 0.11, 0.0), yaw),
-        SolePose::flat(Vector3::new(0.3, 0.5, 0.0) + r * Vector3::new(0.0, -0.11, 0.0), yaw),
+        SolePose::flat(
+            Vector3::new(0.3, 0.5, 0.0) + r * Vector3::new(0.0, 0.11, 0.0),
+            yaw,
+        ),
+        SolePose::flat(
+            Vector3::new(0.3, 0.5, 0.0) + r * Vector3::new(0.0, -0.11, 0.0),
+            yaw,
+        ),
     ]
 }
 
@@ -84,7 +90,11 @@ fn dcm_is_continuous_across_every_segment_boundary() {
             assert!((w[0].t_start + w[0].duration - tb).abs() < 1e-12);
             let (a, va) = p.dcm(tb - eps);
             let (b, vb) = p.dcm(tb + eps);
-            assert!((a - b).norm() < 1e-7, "request {k}: DCM jumps {} at {tb}", (a - b).norm());
+            assert!(
+                (a - b).norm() < 1e-7,
+                "request {k}: DCM jumps {} at {tb}",
+                (a - b).norm()
+            );
             assert!(
                 (va - vb).norm() < 1e-6,
                 "request {k}: DCM velocity jumps {} at {tb}",
@@ -138,14 +148,17 @@ fn com_integrated_from_the_plan_ends_on_the_final_vrp() {
             }
             ff
         };
-        let vrp = (final_feet[0].position + final_feet[1].position) / 2.0
-            + Vector3::new(0.0, 0.0, 0.7);
+        let vrp =
+            (final_feet[0].position + final_feet[1].position) / 2.0 + Vector3::new(0.0, 0.0, 0.7);
         assert!(
             (x - vrp).norm() < 1e-3,
             "request {k} ({last} steps): CoM ends {:.4} m from the final VRP",
             (x - vrp).norm()
         );
-        assert!(worst_closed_form < 1e-6, "closed-form CoM off by {worst_closed_form}");
+        assert!(
+            worst_closed_form < 1e-6,
+            "closed-form CoM off by {worst_closed_form}"
+        );
     }
 }
 
@@ -198,7 +211,10 @@ fn footsteps_respect_the_kinematic_limits() {
             Err(FootstepError::OutOfLimits { .. } | FootstepError::Invalid(_)) => refused += 1,
         }
     }
-    assert!(accepted > 100 && refused > 100, "{accepted} accepted, {refused} refused");
+    assert!(
+        accepted > 100 && refused > 100,
+        "{accepted} accepted, {refused} refused"
+    );
 }
 
 #[test]
@@ -246,10 +262,7 @@ fn totals_are_walked() {
         ..base
     });
     assert!((d - Vector3::new(0.0, 0.5, 0.0)).norm() < 1e-12, "{d}");
-    let (d, ya, yb) = end(WalkRequest {
-        turn: 1.0,
-        ..base
-    });
+    let (d, ya, yb) = end(WalkRequest { turn: 1.0, ..base });
     assert!(d.norm() < 1e-12 && (ya - 1.0).abs() < 1e-12 && (yb - 1.0).abs() < 1e-12);
     let (d, _, _) = end(WalkRequest {
         n_steps: 21,

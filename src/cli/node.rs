@@ -11,6 +11,8 @@ pub enum NodeCmd {
     Estimator(UrlArg),
     /// The whole-body controller.
     Ctrl(CtrlNodeArgs),
+    /// The DCM footstep planner.
+    Planner(CtrlNodeArgs),
 }
 
 #[derive(clap::Args)]
@@ -85,6 +87,10 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
         }
         NodeCmd::Ctrl(a) => {
             let mut n = nodes::ctrl::CtrlNode::new(a.config.as_deref())?;
+            nodes::run_alone(&mut n, a.url.lcm_url.as_deref(), stop)
+        }
+        NodeCmd::Planner(a) => {
+            let mut n = nodes::planner::PlannerNode::new(a.config.as_deref())?;
             nodes::run_alone(&mut n, a.url.lcm_url.as_deref(), stop)
         }
     }

@@ -37,6 +37,18 @@ pub struct SimArgs {
     /// Push: T,FX,FY,FZ,DURATION (world force at the torso CoM from time T). Repeatable.
     #[arg(long, value_name = "T,FX,FY,FZ,DURATION", allow_hyphen_values = true)]
     pub push: Vec<String>,
+    /// Footsteps of `--scenario walk` (and the other walking scenarios).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Step length (m) of the walking scenarios.
+    #[arg(long, allow_hyphen_values = true)]
+    pub step_length: Option<f64>,
+    /// Total turn (rad) of the walking scenarios.
+    #[arg(long, allow_hyphen_values = true)]
+    pub turn: Option<f64>,
+    /// Total strafe (m) of the walking scenarios.
+    #[arg(long, allow_hyphen_values = true)]
+    pub strafe: Option<f64>,
     /// LCM URL for the separate-process mode.
     #[arg(long)]
     pub lcm_url: Option<String>,
@@ -88,6 +100,11 @@ impl Driver {
         let m = self.monitor.clone();
         lcm.subscribe::<lcmtypes::draco::state_t, _>(channels::STATE, 256, move |_, st| {
             m.borrow_mut().on_state(&st)
+        })
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let m = self.monitor.clone();
+        lcm.subscribe::<lcmtypes::draco::plan_t, _>(channels::PLAN, 16, move |_, p| {
+            m.borrow_mut().on_plan(&p)
         })
         .map_err(|e| anyhow::anyhow!("{e}"))?;
         let m = self.monitor.clone();
@@ -174,7 +191,13 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         .iter()
         .map(|s| parse_push(s))
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let sc = scenario::build(&a.scenario, a.duration, &pushes)?;
+    let walk = scenario::WalkSpec {
+        steps: a.steps,
+        step_length: a.step_length,
+        turn: a.turn,
+        strafe: a.strafe,
+    };
+    let sc = scenario::build(&a.scenario, a.duration, &pushes, &walk)?;
     let duration = sc.duration;
     let drop_height = sc.drop_height;
     let monitor = Rc::new(RefCell::new(Monitor::new(&sc.name)?));
@@ -205,8 +228,10 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         })?;
         let mut est = nodes::estimator::EstimatorNode::new()?;
         let mut ctl = nodes::ctrl::CtrlNode::new(None)?;
+        let mut pln = nodes::planner::PlannerNode::new(None)?;
         driver.attach(&mut lcm, a.log.as_ref())?;
         est.attach(&mut lcm)?;
+        pln.attach(&mut lcm)?;
         ctl.attach(&mut lcm)?;
         sim.attach(&mut lcm)?;
         loop {
@@ -214,6 +239,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             est.poll(&mut lcm)?;
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
             driver.poll(&mut lcm)?;
+            pln.poll(&mut lcm)?;
+            lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
             ctl.poll(&mut lcm)?;
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
             if !sim.poll(&mut lcm)? {
@@ -244,6 +271,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let mut kids = Children(vec![
             spawn(&["node", "estimator"])?,
             spawn(&["node", "ctrl"])?,
+            spawn(&["node", "planner"])?,
         ]);
         std::thread::sleep(Duration::from_millis(300));
         let (d, h) = (format!("{duration}"), format!("{drop_height}"));
@@ -259,11 +287,11 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
             driver.poll(&mut lcm)?;
-            if let Some(st) = kids.0[2].try_wait()? {
+            if let Some(st) = kids.0[3].try_wait()? {
                 anyhow::ensure!(st.success(), "the sim node failed: {st}");
                 break;
             }
-            for (i, name) in ["estimator", "ctrl"].iter().enumerate() {
+            for (i, name) in ["estimator", "ctrl", "planner"].iter().enumerate() {
                 if let Some(st) = kids.0[i].try_wait()? {
                     bail!("the {name} node exited early: {st}");
                 }

@@ -5,7 +5,7 @@ use super::{inbox, Inbox, Node};
 use ctrl::config::WbcConfig;
 use ctrl::controller::{Controller, Mode, Request};
 use lcmtypes::channels;
-use lcmtypes::draco::{command_t, sensors_t, state_t, user_cmd_t, wbc_t};
+use lcmtypes::draco::{command_t, plan_t, sensors_t, state_t, user_cmd_t, wbc_t};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -16,6 +16,9 @@ pub struct CtrlNode {
     sensors: Option<Inbox<sensors_t>>,
     states: Option<Inbox<state_t>>,
     cmds: Option<Inbox<user_cmd_t>>,
+    plans: Option<Inbox<plan_t>>,
+    /// Plans refused as malformed, with the last reason.
+    pub plans_refused: (u64, String),
     pending: VecDeque<sensors_t>,
     q: Vec<f64>,
     v: Vec<f64>,
@@ -71,6 +74,8 @@ impl CtrlNode {
             sensors: None,
             states: None,
             cmds: None,
+            plans: None,
+            plans_refused: (0, String::new()),
             pending: VecDeque::new(),
             q: vec![0.0; nq],
             v: vec![0.0; nv],
@@ -98,7 +103,13 @@ impl CtrlNode {
         self.v[3..6].copy_from_slice(wl.as_slice());
         self.v[6..].copy_from_slice(&s.qd);
         let t = s.utime as f64 * 1e-6;
-        let cmd = self.ctrl.tick(t, &self.q, &self.v);
+        self.ctrl.set_foot_forces(s.foot_force_z);
+        let faults = self.ctrl.fault_count;
+        self.ctrl.tick(t, &self.q, &self.v);
+        if self.ctrl.fault_count != faults {
+            eprintln!("ctrl: t {t:.3} s: fault {:?}, damping", self.ctrl.fault);
+        }
+        let cmd = &self.ctrl.cmd;
         let o = &mut self.out;
         o.utime = s.utime;
         o.seq = s.seq;
@@ -188,6 +199,7 @@ impl Node for CtrlNode {
         self.sensors = Some(inbox(lcm, channels::SENSORS, 64)?);
         self.states = Some(inbox(lcm, channels::STATE, 64)?);
         self.cmds = Some(inbox(lcm, channels::USER_CMD, 16)?);
+        self.plans = Some(inbox(lcm, channels::PLAN, 8)?);
         Ok(())
     }
 
@@ -198,6 +210,16 @@ impl Node for CtrlNode {
                 self.last_cmd_id = c.cmd_id;
                 if let Some(r) = request_of(&c) {
                     self.ctrl.request(r);
+                }
+            }
+        }
+        let plans = self.plans.as_ref().expect("attached").clone();
+        while let Some(p) = plans.borrow_mut().pop_front() {
+            match super::plan_msg::from_msg(&p) {
+                Ok((plan, t0)) => self.ctrl.set_plan(&plan, t0),
+                Err(e) => {
+                    eprintln!("ctrl: plan {} refused: {e}", p.plan_id);
+                    self.plans_refused = (self.plans_refused.0 + 1, e);
                 }
             }
         }

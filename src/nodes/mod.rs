@@ -5,6 +5,8 @@
 
 pub mod ctrl;
 pub mod estimator;
+pub mod plan_msg;
+pub mod planner;
 pub mod sim;
 
 use std::cell::RefCell;

@@ -1,0 +1,145 @@
+//! `draco.plan_t` <-> [`planner::Plan`]: the DRACO_PLAN message and its validation (a
+//! malformed plan is refused with a reason, never walked).
+
+use ::planner::{Footstep, Plan, PlannedStep, Segment, SegmentKind, Side, SolePose};
+use lcmtypes::draco::{dcm_segment_t, footstep_t, plan_t};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+fn v3(a: &[f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+fn arr(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// The message for `plan` whose time 0 is robot time `t0` (s).
+pub fn to_msg(plan: &Plan, t0: f64, id: i64, utime: i64) -> plan_t {
+    let footsteps: Vec<footstep_t> = plan
+        .steps
+        .iter()
+        .map(|s| {
+            let q = s.footstep.pose.orientation.quaternion();
+            footstep_t {
+                pos: arr(&s.footstep.pose.position),
+                quat: [q.w, q.i, q.j, q.k],
+                side: match s.footstep.side {
+                    Side::Left => footstep_t::LEFT,
+                    Side::Right => footstep_t::RIGHT,
+                },
+                t_liftoff: s.t_liftoff,
+                t_touchdown: s.t_touchdown,
+                swing_height: s.swing_height,
+            }
+        })
+        .collect();
+    let segments: Vec<dcm_segment_t> = plan
+        .segments
+        .iter()
+        .map(|s| dcm_segment_t {
+            kind: s.kind as i8,
+            t_start: s.t_start,
+            duration: s.duration,
+            vrp: arr(&s.vrp),
+            dcm_start: arr(&s.dcm_start),
+            dcm_end: arr(&s.dcm_end),
+            dcm_vel_start: arr(&s.dcm_vel_start),
+            dcm_vel_end: arr(&s.dcm_vel_end),
+        })
+        .collect();
+    plan_t {
+        utime,
+        plan_id: id,
+        t0,
+        omega: 1.0 / plan.b,
+        com_start: plan.com_start.first().map(arr).unwrap_or([0.0; 3]),
+        n_footsteps: footsteps.len() as i32,
+        footsteps,
+        n_segments: segments.len() as i32,
+        segments,
+    }
+}
+
+/// The plan in a message and its robot time 0, or why it is refused.
+pub fn from_msg(m: &plan_t) -> Result<(Plan, f64), String> {
+    let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
+    if !(m.omega.is_finite() && m.omega > 0.0 && m.t0.is_finite() && finite(&m.com_start)) {
+        return Err("omega, t0 or com_start not finite and positive".into());
+    }
+    if m.segments.is_empty() {
+        return Err("no segments".into());
+    }
+    let mut segments = Vec::with_capacity(m.segments.len());
+    let mut t = 0.0;
+    for (i, s) in m.segments.iter().enumerate() {
+        let kind = match s.kind {
+            dcm_segment_t::EXPONENTIAL => SegmentKind::Exponential,
+            dcm_segment_t::CUBIC => SegmentKind::Cubic,
+            dcm_segment_t::HOLD => SegmentKind::Hold,
+            k => return Err(format!("segment {i}: unknown kind {k}")),
+        };
+        let nums = [
+            &s.vrp[..],
+            &s.dcm_start,
+            &s.dcm_end,
+            &s.dcm_vel_start,
+            &s.dcm_vel_end,
+            &[s.t_start, s.duration],
+        ];
+        if !nums.iter().all(|x| finite(x)) || s.duration < 0.0 {
+            return Err(format!(
+                "segment {i}: non-finite value or negative duration"
+            ));
+        }
+        if (s.t_start - t).abs() > 1e-6 {
+            return Err(format!("segment {i} starts at {} s, not {t} s", s.t_start));
+        }
+        t = s.t_start + s.duration;
+        segments.push(Segment {
+            kind,
+            t_start: s.t_start,
+            duration: s.duration,
+            vrp: v3(&s.vrp),
+            dcm_start: v3(&s.dcm_start),
+            dcm_end: v3(&s.dcm_end),
+            dcm_vel_start: v3(&s.dcm_vel_start),
+            dcm_vel_end: v3(&s.dcm_vel_end),
+        });
+    }
+    let mut steps = Vec::with_capacity(m.footsteps.len());
+    for (i, f) in m.footsteps.iter().enumerate() {
+        let nums = [f.t_liftoff, f.t_touchdown, f.swing_height];
+        if !finite(&f.pos) || !finite(&f.quat) || !finite(&nums) || f.t_touchdown <= f.t_liftoff {
+            return Err(format!("footstep {i}: non-finite value or empty swing"));
+        }
+        let side = match f.side {
+            footstep_t::LEFT => Side::Left,
+            footstep_t::RIGHT => Side::Right,
+            s => return Err(format!("footstep {i}: unknown side {s}")),
+        };
+        let q = Quaternion::new(f.quat[0], f.quat[1], f.quat[2], f.quat[3]);
+        if (q.norm() - 1.0).abs() > 1e-3 {
+            return Err(format!("footstep {i}: quaternion norm {}", q.norm()));
+        }
+        steps.push(PlannedStep {
+            footstep: Footstep {
+                pose: SolePose {
+                    position: v3(&f.pos),
+                    orientation: UnitQuaternion::from_quaternion(q),
+                },
+                side,
+            },
+            t_liftoff: f.t_liftoff,
+            t_touchdown: f.t_touchdown,
+            swing_height: f.swing_height,
+        });
+    }
+    let mut p = Plan {
+        b: 1.0 / m.omega,
+        segments,
+        steps,
+        com_start: Vec::new(),
+    };
+    p.propagate_com(v3(&m.com_start));
+    Ok((p, m.t0))
+}

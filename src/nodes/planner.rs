@@ -1,0 +1,248 @@
+//! `draco node planner`: DRACO_USER_CMD (STEP, WALK, STOP) + DRACO_STATE + DRACO_SENSORS ->
+//! footsteps and the DCM plan -> DRACO_PLAN. At each touchdown (the swing sole's contact flag
+//! in DRACO_STATE coming back after half the swing) it replans the remaining footsteps from the
+//! measured DCM and the measured soles.
+
+use super::plan_msg::to_msg;
+use super::{inbox, Inbox, Node};
+use ::planner::{DcmConfig, Footstep, Plan, PlanStart, SolePose, StepLimits, WalkRequest};
+use ctrl::config::WbcConfig;
+use lcmtypes::channels;
+use lcmtypes::draco::{sensors_t, state_t, user_cmd_t};
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+
+struct Active {
+    plan: Plan,
+    t0: f64,
+    /// Footsteps of `plan` not yet landed, in order.
+    remaining: Vec<Footstep>,
+}
+
+/// The planner node.
+pub struct PlannerNode {
+    model: model::Model,
+    data: model::Data,
+    q: Vec<f64>,
+    feet: [usize; 2],
+    cfg: DcmConfig,
+    limits: StepLimits,
+    cmds: Option<Inbox<user_cmd_t>>,
+    states: Option<Inbox<state_t>>,
+    sensors: Option<Inbox<sensors_t>>,
+    joints: Option<([f64; 27], [f64; 27])>,
+    v: Vec<f64>,
+    last_state: Option<state_t>,
+    last_cmd_id: i64,
+    next_id: i64,
+    active: Option<Active>,
+    /// Requests refused (limits, missing state), with the last reason.
+    pub refused: (u64, String),
+    /// Plans published.
+    pub published: u64,
+}
+
+impl PlannerNode {
+    /// With the DRACO 3 model and the walking sections of `robots/draco3/wbc.toml` (or `config`).
+    pub fn new(config: Option<&std::path::Path>) -> anyhow::Result<Self> {
+        let model = model::draco3(model::BaseKind::Floating)?;
+        let cfg = match config {
+            Some(p) => WbcConfig::load(p)?,
+            None => WbcConfig::draco3()?,
+        };
+        let f = |n: &str| {
+            model
+                .frame_id(n)
+                .ok_or_else(|| anyhow::anyhow!("no frame {n}"))
+        };
+        let nv = model.nv;
+        Ok(PlannerNode {
+            data: model::Data::new(&model),
+            q: model.neutral(),
+            feet: [f("l_foot_contact")?, f("r_foot_contact")?],
+            model,
+            cfg: cfg.walking,
+            limits: cfg.step_limits,
+            cmds: None,
+            states: None,
+            sensors: None,
+            joints: None,
+            v: vec![0.0; nv],
+            last_state: None,
+            last_cmd_id: -1,
+            next_id: 0,
+            active: None,
+            refused: (0, String::new()),
+            published: 0,
+        })
+    }
+
+    /// The soles, and the CoM with its velocity, from the estimated base state and the encoders
+    /// (unfiltered, as the controller's ICP task sees them).
+    fn kinematics(
+        &mut self,
+        st: &state_t,
+        (q, qd): &([f64; 27], [f64; 27]),
+    ) -> ([SolePose; 2], Vector3<f64>, Vector3<f64>) {
+        self.q[..3].copy_from_slice(&st.base_pos);
+        let b = st.base_quat;
+        self.q[3..7].copy_from_slice(&[b[1], b[2], b[3], b[0]]);
+        self.q[7..].copy_from_slice(q);
+        let r = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(b[0], b[1], b[2], b[3]));
+        let (vl, wl) = (
+            r.inverse() * Vector3::from(st.base_lin_vel),
+            r.inverse() * Vector3::from(st.base_ang_vel),
+        );
+        self.v[..3].copy_from_slice(vl.as_slice());
+        self.v[3..6].copy_from_slice(wl.as_slice());
+        self.v[6..].copy_from_slice(qd);
+        let com = model::center_of_mass(&self.model, &mut self.data, &self.q, &self.v);
+        let vcom = self.data.vcom;
+        let soles = self.feet.map(|f| {
+            let p = model::frame_placement(&self.model, &self.data, f);
+            SolePose {
+                position: p.translation,
+                orientation: UnitQuaternion::from_rotation_matrix(
+                    &Rotation3::from_matrix_unchecked(p.rotation),
+                ),
+            }
+        });
+        (soles, com, vcom)
+    }
+
+    fn refuse(&mut self, why: String) {
+        eprintln!("planner: request refused: {why}");
+        self.refused = (self.refused.0 + 1, why);
+    }
+
+    /// Plans `steps` from the state `st` with a first double support of `transfer` seconds.
+    #[allow(clippy::too_many_arguments)]
+    fn make_plan(
+        &mut self,
+        st: &state_t,
+        (feet, com, vcom): ([SolePose; 2], Vector3<f64>, Vector3<f64>),
+        steps: Vec<Footstep>,
+        dcm_vel: Vector3<f64>,
+        transfer: f64,
+        lcm: &mut lcm::Lcm,
+    ) -> anyhow::Result<()> {
+        let sole_z = (feet[0].position.z + feet[1].position.z) / 2.0;
+        let dz = com.z - sole_z;
+        // the measured DCM ξ = x + b ẋ
+        let dcm = com + (dz / self.cfg.gravity).sqrt() * vcom;
+        let start = PlanStart {
+            com,
+            dcm: Vector3::new(dcm.x, dcm.y, com.z),
+            dcm_vel: Vector3::new(dcm_vel.x, dcm_vel.y, 0.0),
+            feet,
+            transfer,
+            dz_vrp: dz,
+        };
+        let plan = ::planner::plan(&self.cfg, &start, &steps);
+        let t0 = st.utime as f64 * 1e-6;
+        let msg = to_msg(&plan, t0, self.next_id, st.utime);
+        self.next_id += 1;
+        lcm.publish(channels::PLAN, &msg)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        self.published += 1;
+        self.active = Some(Active {
+            plan,
+            t0,
+            remaining: steps,
+        });
+        Ok(())
+    }
+
+    fn on_cmd(&mut self, c: &user_cmd_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let req = match c.behavior {
+            user_cmd_t::STEP => WalkRequest::in_place(c.n_steps.max(0) as usize),
+            user_cmd_t::WALK => WalkRequest {
+                n_steps: c.n_steps.max(0) as usize,
+                step_length: c.step_length,
+                step_width: c.step_width,
+                turn: c.turn,
+                strafe: c.strafe,
+                first_swing: None,
+            },
+            user_cmd_t::STOP => {
+                self.active = None;
+                return Ok(());
+            }
+            _ => return Ok(()),
+        };
+        if self.active.is_some() {
+            self.refuse("a walk is in progress".into());
+            return Ok(());
+        }
+        let (Some(st), Some(j)) = (self.last_state.clone(), self.joints) else {
+            self.refuse("no DRACO_STATE / DRACO_SENSORS yet".into());
+            return Ok(());
+        };
+        let k = self.kinematics(&st, &j);
+        match ::planner::generate(&k.0, &req, &self.limits) {
+            Ok(steps) => {
+                let transfer = self.cfg.t_transfer + self.cfg.t_ds;
+                self.make_plan(&st, k, steps, Vector3::zeros(), transfer, lcm)
+            }
+            Err(e) => {
+                self.refuse(e.to_string());
+                Ok(())
+            }
+        }
+    }
+
+    fn on_state(&mut self, st: &state_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let Some(a) = &self.active else {
+            return Ok(());
+        };
+        let tp = st.utime as f64 * 1e-6 - a.t0;
+        let Some(s) = a.plan.steps.first() else {
+            if tp > a.plan.duration() {
+                self.active = None;
+            }
+            return Ok(());
+        };
+        let k = s.footstep.side.index();
+        let half = s.t_liftoff + 0.5 * (s.t_touchdown - s.t_liftoff);
+        if tp < half || !st.contact[k] {
+            return Ok(());
+        }
+        // touchdown of the first remaining footstep: replan the rest from here
+        let (_, dcm_vel) = a.plan.dcm(tp);
+        let rest = a.remaining[1..].to_vec();
+        let Some(j) = self.joints else {
+            return Ok(());
+        };
+        let k = self.kinematics(st, &j);
+        let t_ds = self.cfg.t_ds;
+        self.make_plan(st, k, rest, dcm_vel, t_ds, lcm)
+    }
+}
+
+impl Node for PlannerNode {
+    fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        self.cmds = Some(inbox(lcm, channels::USER_CMD, 16)?);
+        self.states = Some(inbox(lcm, channels::STATE, 64)?);
+        self.sensors = Some(inbox(lcm, channels::SENSORS, 64)?);
+        Ok(())
+    }
+
+    fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
+        let sens = self.sensors.as_ref().expect("attached").clone();
+        while let Some(s) = sens.borrow_mut().pop_front() {
+            self.joints = Some((s.q, s.qd));
+        }
+        let states = self.states.as_ref().expect("attached").clone();
+        while let Some(st) = states.borrow_mut().pop_front() {
+            self.on_state(&st, lcm)?;
+            self.last_state = Some(st);
+        }
+        let cmds = self.cmds.as_ref().expect("attached").clone();
+        while let Some(c) = cmds.borrow_mut().pop_front() {
+            if c.cmd_id != self.last_cmd_id {
+                self.last_cmd_id = c.cmd_id;
+                self.on_cmd(&c, lcm)?;
+            }
+        }
+        Ok(true)
+    }
+}

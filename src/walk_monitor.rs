@@ -1,0 +1,177 @@
+//! Walking metrics from simulator truth against DRACO_PLAN (issue 6): DCM error, torso roll and
+//! pitch, footstep placement error, distance, speed, step length, turn and strafe.
+
+use crate::nodes::plan_msg::from_msg;
+use lcmtypes::draco::{plan_t, sim_truth_t};
+use nalgebra::{Vector2, Vector3};
+use planner::Plan;
+use serde_json::{json, Map, Value};
+
+/// A touchdown seen in the truth: side, time, and the sole's pose once settled.
+#[derive(Clone, Copy, Debug)]
+struct Touchdown {
+    side: usize,
+    t: f64,
+    xy: Option<Vector2<f64>>,
+}
+
+/// Accumulates the walking metrics.
+#[derive(Default)]
+pub struct WalkMonitor {
+    plan: Option<(Plan, f64)>,
+    /// Footsteps of the walk (estimator frame): side and position, from the first plan.
+    targets: Vec<(usize, Vector3<f64>)>,
+    active: bool,
+    done: bool,
+    start: Option<(f64, Vector3<f64>, f64)>,
+    end: Option<(f64, Vector3<f64>, f64)>,
+    airborne: [bool; 2],
+    touchdowns: Vec<Touchdown>,
+    first_stance: Option<Vector2<f64>>,
+    dcm_err_max: f64,
+    roll_max: f64,
+    pitch_max: f64,
+    footstep_err_max: f64,
+    /// Plans received and refused.
+    pub plans: (u64, u64),
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+/// The sole positions and the torso attitude of one truth sample (from the monitor's FK).
+pub struct TruthPose {
+    /// Sole positions (left, right), world.
+    pub soles: [Vector3<f64>; 2],
+    /// Torso roll, pitch, yaw.
+    pub rpy: (f64, f64, f64),
+}
+
+impl WalkMonitor {
+    /// A DRACO_PLAN message.
+    pub fn on_plan(&mut self, m: &plan_t) {
+        match from_msg(m) {
+            Ok((p, t0)) => {
+                self.plans.0 += 1;
+                if !self.active && !self.done {
+                    self.targets = p
+                        .steps
+                        .iter()
+                        .map(|s| (s.footstep.side.index(), s.footstep.pose.position))
+                        .collect();
+                    self.active = true;
+                }
+                self.plan = Some((p, t0));
+            }
+            Err(_) => self.plans.1 += 1,
+        }
+    }
+
+    /// One truth sample; `origin` maps the estimator frame into the simulator's, `state` is
+    /// the controller's state name.
+    pub fn on_truth(&mut self, s: &sim_truth_t, pose: &TruthPose, origin: [f64; 2], state: &str) {
+        if !self.active {
+            return;
+        }
+        let t = s.utime as f64 * 1e-6;
+        let com = Vector3::from(s.com_pos);
+        let o = Vector2::new(origin[0], origin[1]);
+        if self.start.is_none() {
+            self.start = Some((t, com, pose.rpy.2));
+        }
+        let (roll, pitch, yaw) = pose.rpy;
+        self.roll_max = self.roll_max.max(roll.abs());
+        self.pitch_max = self.pitch_max.max(pitch.abs());
+        if let Some((p, t0)) = &self.plan {
+            // truth DCM ξ = x + b ẋ against the plan's
+            let xi = com.xy() + p.b * Vector3::from(s.com_vel).xy();
+            let (xd, _) = p.dcm(t - t0);
+            self.dcm_err_max = self.dcm_err_max.max((xi - (xd.xy() + o)).norm());
+            if std::env::var_os("DRACO_WALK_TRACE").is_some() && (s.utime / 1000) % 20 == 0 {
+                eprintln!(
+                    "walk t {t:.3} {state:<22} dcm {:+.4} {:+.4} plan {:+.4} {:+.4} err {:.4} rp {:+.3} {:+.3}",
+                    xi.x, xi.y, xd.x + o.x, xd.y + o.y, (xi - (xd.xy() + o)).norm(), roll, pitch
+                );
+            }
+        }
+        let fz = [s.lfoot_wrench[5], s.rfoot_wrench[5]];
+        for (k, &f) in fz.iter().enumerate() {
+            // airborne: the sole 1 cm above the ground; landed: it carries 50 N again
+            if pose.soles[k].z > 0.01 {
+                if !self.airborne[k] && self.first_stance.is_none() {
+                    self.first_stance = Some(pose.soles[1 - k].xy());
+                }
+                self.airborne[k] = true;
+            } else if self.airborne[k] && f > 50.0 {
+                self.airborne[k] = false;
+                self.touchdowns.push(Touchdown {
+                    side: k,
+                    t,
+                    xy: None,
+                });
+            }
+        }
+        // the landed sole's position once it has settled (0.1 s after touchdown)
+        let n_done = self.touchdowns.iter().filter(|d| d.xy.is_some()).count();
+        if let Some(d) = self.touchdowns.get_mut(n_done) {
+            if t - d.t >= 0.1 {
+                let xy = pose.soles[d.side].xy();
+                d.xy = Some(xy);
+                if let Some((side, target)) = self.targets.get(n_done) {
+                    let e = if *side == d.side {
+                        (xy - (target.xy() + o)).norm()
+                    } else {
+                        f64::INFINITY
+                    };
+                    self.footstep_err_max = self.footstep_err_max.max(e);
+                }
+            }
+        }
+        if state == "Balance" && self.touchdowns.len() >= self.targets.len() {
+            self.active = false;
+            self.done = true;
+            self.end = Some((t, com, yaw));
+        }
+    }
+
+    /// The walking entries of the summary.
+    pub fn summary(&self, m: &mut Map<String, Value>) {
+        if self.targets.is_empty() && !self.done {
+            return;
+        }
+        m.insert("walk_finished".into(), json!(self.done));
+        m.insert("footsteps_planned".into(), json!(self.targets.len()));
+        m.insert("touchdowns".into(), json!(self.touchdowns.len()));
+        m.insert("dcm_err_max_m".into(), json!(self.dcm_err_max));
+        m.insert("torso_roll_max_rad".into(), json!(self.roll_max));
+        m.insert("torso_pitch_max_rad".into(), json!(self.pitch_max));
+        m.insert("footstep_err_max_m".into(), json!(self.footstep_err_max));
+        let (Some((t0, c0, y0)), Some((t1, c1, y1))) = (self.start, self.end) else {
+            return;
+        };
+        let d = (c1 - c0).xy();
+        // displacement in the walk's initial heading frame
+        let (fwd, lat) = (
+            d.x * y0.cos() + d.y * y0.sin(),
+            -d.x * y0.sin() + d.y * y0.cos(),
+        );
+        m.insert("distance_m".into(), json!(fwd));
+        m.insert("strafe_m".into(), json!(lat));
+        m.insert("turn_rad".into(), json!(wrap(y1 - y0)));
+        m.insert("walk_time_s".into(), json!(t1 - t0));
+        m.insert("speed_mps".into(), json!(d.norm() / (t1 - t0).max(1e-9)));
+        // forward advance between consecutive footprints (the squaring-up step excluded)
+        let mut prints: Vec<Vector2<f64>> = self.first_stance.into_iter().collect();
+        prints.extend(self.touchdowns.iter().filter_map(|d| d.xy));
+        let h = Vector2::new(y0.cos(), y0.sin());
+        let adv: Vec<f64> = prints.windows(2).map(|w| (w[1] - w[0]).dot(&h)).collect();
+        if adv.len() >= 2 {
+            let n = adv.len() - 1;
+            m.insert(
+                "step_length_m".into(),
+                json!(adv[..n].iter().sum::<f64>() / n as f64),
+            );
+        }
+    }
+}
