@@ -252,6 +252,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             serde_json::json!(sim.lockstep_timeouts()),
         );
         extra.insert("mode".into(), serde_json::json!("in-process"));
+        extra.insert("plans_published".into(), serde_json::json!(pln.published));
+        extra.insert("plans_refused".into(), serde_json::json!(pln.refused.0));
+        extra.insert(
+            "ctrl_plans_refused".into(),
+            serde_json::json!(ctl.plans_refused.0),
+        );
     } else {
         let exe = std::env::current_exe()?;
         let url = a

@@ -143,3 +143,89 @@ pub fn from_msg(m: &plan_t) -> Result<(Plan, f64), String> {
     p.propagate_com(v3(&m.com_start));
     Ok((p, m.t0))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use planner::{DcmConfig, PlanStart, StepLimits, WalkRequest};
+
+    fn a_plan() -> Plan {
+        let feet = [0.11, -0.11].map(|y| SolePose::flat(Vector3::new(0.2, y, 0.0), 0.1));
+        let req = WalkRequest {
+            n_steps: 5,
+            step_length: 0.2,
+            turn: 0.3,
+            ..WalkRequest::in_place(0)
+        };
+        let steps = planner::generate(&feet, &req, &StepLimits::default()).unwrap();
+        let com = Vector3::new(0.2, 0.01, 0.7);
+        let start = PlanStart {
+            com,
+            dcm: com,
+            dcm_vel: Vector3::zeros(),
+            feet,
+            transfer: 0.9,
+            dz_vrp: 0.7,
+        };
+        planner::plan(&DcmConfig::default(), &start, &steps)
+    }
+
+    #[test]
+    fn plan_survives_the_message_and_its_encoding() {
+        let p = a_plan();
+        let m = to_msg(&p, 12.5, 7, 12_500_000);
+        let bytes = lcmtypes::Message::encode(&m).unwrap();
+        let back = <plan_t as lcmtypes::Message>::decode(&bytes).unwrap();
+        let (q, t0) = from_msg(&back).unwrap();
+        assert_eq!(t0, 12.5);
+        assert!((q.b - p.b).abs() < 1e-12);
+        assert_eq!(q.steps.len(), p.steps.len());
+        let mut t = 0.0;
+        while t < p.duration() {
+            let (a, b) = (p.dcm(t), q.dcm(t));
+            assert!((a.0 - b.0).norm() < 1e-12 && (a.1 - b.1).norm() < 1e-12);
+            assert!((p.com(t).pos - q.com(t).pos).norm() < 1e-12);
+            t += 0.01;
+        }
+        for (a, b) in p.steps.iter().zip(&q.steps) {
+            assert_eq!(a.footstep.side, b.footstep.side);
+            assert!((a.footstep.pose.position - b.footstep.pose.position).norm() < 1e-12);
+            assert!(a.footstep.pose.orientation.angle_to(&b.footstep.pose.orientation) < 1e-9);
+        }
+    }
+
+    #[test]
+    fn malformed_plans_are_refused_with_a_reason() {
+        let good = to_msg(&a_plan(), 1.0, 1, 1_000_000);
+        let mut cases: Vec<(plan_t, &str)> = Vec::new();
+        let mut m = good.clone();
+        m.omega = f64::NAN;
+        cases.push((m, "omega"));
+        let mut m = good.clone();
+        m.segments[3].dcm_end[1] = f64::INFINITY;
+        cases.push((m, "segment 3"));
+        let mut m = good.clone();
+        m.segments[2].kind = 9;
+        cases.push((m, "unknown kind"));
+        let mut m = good.clone();
+        m.segments[4].t_start += 0.5;
+        cases.push((m, "segment 4 starts"));
+        let mut m = good.clone();
+        m.footsteps[1].side = 5;
+        cases.push((m, "unknown side"));
+        let mut m = good.clone();
+        m.footsteps[0].quat = [2.0, 0.0, 0.0, 0.0];
+        cases.push((m, "quaternion"));
+        let mut m = good.clone();
+        m.footsteps[2].t_touchdown = m.footsteps[2].t_liftoff;
+        cases.push((m, "empty swing"));
+        let mut m = good;
+        m.segments.clear();
+        m.n_segments = 0;
+        cases.push((m, "no segments"));
+        for (m, why) in cases {
+            let e = from_msg(&m).unwrap_err();
+            assert!(e.contains(why), "{e:?} should mention {why:?}");
+        }
+    }
+}

@@ -1,0 +1,103 @@
+//! Stepping and walking in Bullet (issue 6), judged on simulator truth against DRACO_PLAN:
+//! the planner, estimator, WBC and sim bridge in one process on memq://, and as separate
+//! processes on UDP multicast inside a private network namespace.
+
+mod common;
+
+use common::{draco, in_private_netns};
+use serde_json::Value;
+
+fn run(args: &[&str]) -> Value {
+    let out = draco()
+        .args(["sim", "--json"])
+        .args(args)
+        .output()
+        .expect("draco sim");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "draco sim {args:?} failed:\n{stderr}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().last().unwrap_or_default();
+    let v: Value =
+        serde_json::from_str(line).unwrap_or_else(|e| panic!("summary {line:?}: {e}\n{stderr}"));
+    println!("{v}");
+    v
+}
+
+fn f(v: &Value, k: &str) -> f64 {
+    v[k].as_f64()
+        .unwrap_or_else(|| panic!("summary lacks {k}: {v}"))
+}
+
+/// No fall, knees closed, every planned footstep landed and the walk ended in Balance.
+fn assert_walked(v: &Value, steps: u64) {
+    assert_eq!(v["fell"], false, "the robot fell: {v}");
+    assert!(f(v, "knee_gap_max_rad") <= 0.01, "knee gap: {v}");
+    assert_eq!(v["walk_finished"], true, "walk unfinished: {v}");
+    assert_eq!(v["footsteps_planned"].as_u64(), Some(steps), "{v}");
+    assert_eq!(v["touchdowns"].as_u64(), Some(steps), "{v}");
+}
+
+#[test]
+fn step_in_place_tracks_the_dcm_plan() {
+    let v = run(&["--scenario", "step_in_place", "--in-process"]);
+    assert_walked(&v, 20);
+    assert!(f(&v, "dcm_err_max_m") <= 0.02, "DCM error: {v}");
+    assert!(f(&v, "torso_roll_max_rad") <= 0.02, "torso roll: {v}");
+    assert!(f(&v, "torso_pitch_max_rad") <= 0.02, "torso pitch: {v}");
+    assert!(f(&v, "footstep_err_max_m") <= 0.005, "footstep error: {v}");
+}
+
+#[test]
+fn walk_forward_five_metres() {
+    let v = run(&["--scenario", "walk_forward", "--in-process"]);
+    assert_walked(&v, 21);
+    assert!(f(&v, "distance_m") >= 4.95, "distance: {v}");
+    assert!(f(&v, "speed_mps") >= 0.2, "speed: {v}");
+    let l = f(&v, "step_length_m");
+    assert!((l - 0.25).abs() <= 0.01, "step length {l}: {v}");
+}
+
+#[test]
+fn turn_ninety_degrees_in_place() {
+    let v = run(&["--scenario", "turn", "--in-process"]);
+    assert_eq!(v["fell"], false, "{v}");
+    assert_eq!(v["walk_finished"], true, "{v}");
+    let e = (f(&v, "turn_rad") - std::f64::consts::FRAC_PI_2).abs();
+    assert!(e <= 5f64.to_radians(), "turn off by {e} rad: {v}");
+}
+
+#[test]
+fn strafe_half_a_metre() {
+    let v = run(&["--scenario", "strafe", "--in-process"]);
+    assert_eq!(v["fell"], false, "{v}");
+    assert_eq!(v["walk_finished"], true, "{v}");
+    assert!((f(&v, "strafe_m") - 0.5).abs() <= 0.02, "strafe: {v}");
+}
+
+#[test]
+fn stepping_as_processes() {
+    if in_private_netns("stepping_as_processes") {
+        return;
+    }
+    let v = run(&["--scenario", "step_in_place", "--steps", "4"]);
+    assert_walked(&v, 4);
+    assert!(f(&v, "dcm_err_max_m") <= 0.02, "DCM error: {v}");
+}
+
+#[test]
+fn over_long_walk_is_refused_and_the_robot_keeps_standing() {
+    let v = run(&[
+        "--scenario",
+        "walk",
+        "--in-process",
+        "--steps",
+        "4",
+        "--step-length",
+        "0.9",
+        "--duration",
+        "8",
+    ]);
+    assert_eq!(v["fell"], false, "{v}");
+    assert!(v.get("touchdowns").is_none(), "no plan expected: {v}");
+    assert!(f(&v, "plans_refused") >= 1.0, "{v}");
+}
