@@ -57,8 +57,10 @@ pub struct Scenario {
 }
 
 /// A walk for `--scenario walk` (and the overrides of the walking scenarios).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct WalkSpec {
+    /// The walking configuration (default robots/draco3/wbc.toml).
+    pub config: Option<std::path::PathBuf>,
     /// Number of footsteps.
     pub steps: Option<usize>,
     /// Step length (m).
@@ -156,7 +158,10 @@ pub fn build(
     let end = match name {
         _ if walk_request(name, walk).is_some() => {
             let c = walk_request(name, walk).expect("walking scenario");
-            let cfg = ctrl::config::WbcConfig::draco3()?;
+            let cfg = match &walk.config {
+                Some(p) => ctrl::config::WbcConfig::load(p)?,
+                None => ctrl::config::WbcConfig::draco3()?,
+            };
             let w = cfg.walking;
             // steps the planner will make: as many as asked, or the fewest the limits allow
             let n = if c.n_steps > 0 {

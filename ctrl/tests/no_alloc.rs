@@ -173,7 +173,10 @@ fn walking_tick_does_not_allocate() {
     }
     let n = ALLOCS.with(|x| x.get()) - before;
     seen.extend(states.iter().map(|s| format!("{s:?}")));
-    assert!(seen.contains("Swing") && seen.contains("ContactTransitionEnd"), "{seen:?}");
+    assert!(
+        seen.contains("Swing") && seen.contains("ContactTransitionEnd"),
+        "{seen:?}"
+    );
     assert_eq!(c.state, StateId::Balance, "the walk ends in Balance");
     assert_eq!(
         n, 0,

@@ -7,9 +7,25 @@ use lcmtypes::draco::user_cmd_t;
 
 #[derive(clap::Args)]
 pub struct CmdArgs {
-    /// initialize, stand, balance, sway, squat, one-leg, stop, damp, estop; on the gantry:
+    /// initialize, stand, balance, sway, squat, one-leg, step (--steps), walk (--steps,
+    /// --step-length, --step-width, --turn, --strafe), stop, damp, estop; on the gantry:
     /// gravcomp, foot-osc (--side, --amplitude, --frequency).
     behavior: String,
+    /// Footsteps of step / walk (0: the fewest the limits allow).
+    #[arg(long, default_value_t = 0)]
+    steps: i32,
+    /// Walk step length (m), negative backward.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    step_length: f64,
+    /// Walk step width (m); 0 is the nominal width.
+    #[arg(long, default_value_t = 0.0)]
+    step_width: f64,
+    /// Walk total turn (rad), positive left.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    turn: f64,
+    /// Walk total strafe (m), positive left.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    strafe: f64,
     /// Sway axis x,y (world).
     #[arg(long, default_value = "0,1", allow_hyphen_values = true)]
     axis: String,
@@ -41,12 +57,14 @@ pub fn run(a: CmdArgs) -> anyhow::Result<()> {
         "sway" => user_cmd_t::SWAY,
         "squat" => user_cmd_t::SQUAT,
         "one-leg" | "one_leg" => user_cmd_t::ONE_LEG,
+        "step" => user_cmd_t::STEP,
+        "walk" => user_cmd_t::WALK,
         "stop" => user_cmd_t::STOP,
         "damp" => user_cmd_t::DAMP,
         "estop" => user_cmd_t::ESTOP,
         "gravcomp" => user_cmd_t::GRAVCOMP,
         "foot-osc" | "foot_osc" => user_cmd_t::FOOT_OSC,
-        other => bail!("unknown behavior {other} (initialize, stand, balance, sway, squat, one-leg, stop, damp, estop, gravcomp, foot-osc)"),
+        other => bail!("unknown behavior {other} (initialize, stand, balance, sway, squat, one-leg, step, walk, stop, damp, estop, gravcomp, foot-osc)"),
     };
     let axis: Vec<f64> = a
         .axis
@@ -72,6 +90,11 @@ pub fn run(a: CmdArgs) -> anyhow::Result<()> {
         height: a.height,
         duration: a.duration,
         side,
+        n_steps: a.steps,
+        step_length: a.step_length,
+        step_width: a.step_width,
+        turn: a.turn,
+        strafe: a.strafe,
         note: format!("draco cmd {}", a.behavior),
         ..Default::default()
     };

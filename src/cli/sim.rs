@@ -49,6 +49,10 @@ pub struct SimArgs {
     /// Total strafe (m) of the walking scenarios.
     #[arg(long, allow_hyphen_values = true)]
     pub strafe: Option<f64>,
+    /// Controller and walking configuration for the ctrl and planner nodes (default
+    /// robots/draco3/wbc.toml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// LCM URL for the separate-process mode.
     #[arg(long)]
     pub lcm_url: Option<String>,
@@ -192,6 +196,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         .map(|s| parse_push(s))
         .collect::<anyhow::Result<Vec<_>>>()?;
     let walk = scenario::WalkSpec {
+        config: a.config.clone(),
         steps: a.steps,
         step_length: a.step_length,
         turn: a.turn,
@@ -227,8 +232,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             ..Default::default()
         })?;
         let mut est = nodes::estimator::EstimatorNode::new()?;
-        let mut ctl = nodes::ctrl::CtrlNode::new(None)?;
-        let mut pln = nodes::planner::PlannerNode::new(None)?;
+        let mut ctl = nodes::ctrl::CtrlNode::new(a.config.as_deref())?;
+        let mut pln = nodes::planner::PlannerNode::new(a.config.as_deref())?;
         driver.attach(&mut lcm, a.log.as_ref())?;
         est.attach(&mut lcm)?;
         pln.attach(&mut lcm)?;
@@ -267,28 +272,30 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             .unwrap_or_else(|| channels::DEFAULT_URL.into());
         let mut lcm = lcm::Lcm::new(Some(&url)).map_err(|e| anyhow::anyhow!("{e}"))?;
         driver.attach(&mut lcm, a.log.as_ref())?;
-        let spawn = |args: &[&str]| -> anyhow::Result<Child> {
+        let config: Vec<String> = a
+            .config
+            .iter()
+            .flat_map(|p| ["--config".to_string(), p.display().to_string()])
+            .collect();
+        let spawn = |args: &[&str], with_config: bool| -> anyhow::Result<Child> {
             Command::new(&exe)
                 .args(args)
+                .args(if with_config { &config[..] } else { &[] })
                 .args(["--lcm-url", &url])
                 .spawn()
                 .with_context(|| format!("starting draco {}", args.join(" ")))
         };
         let mut kids = Children(vec![
-            spawn(&["node", "estimator"])?,
-            spawn(&["node", "ctrl"])?,
-            spawn(&["node", "planner"])?,
+            spawn(&["node", "estimator"], false)?,
+            spawn(&["node", "ctrl"], true)?,
+            spawn(&["node", "planner"], true)?,
         ]);
         std::thread::sleep(Duration::from_millis(300));
         let (d, h) = (format!("{duration}"), format!("{drop_height}"));
-        kids.0.push(spawn(&[
-            "node",
-            "sim",
-            "--duration",
-            &d,
-            "--drop-height",
-            &h,
-        ])?);
+        kids.0.push(spawn(
+            &["node", "sim", "--duration", &d, "--drop-height", &h],
+            false,
+        )?);
         loop {
             lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;

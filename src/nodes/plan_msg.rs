@@ -190,7 +190,13 @@ mod tests {
         for (a, b) in p.steps.iter().zip(&q.steps) {
             assert_eq!(a.footstep.side, b.footstep.side);
             assert!((a.footstep.pose.position - b.footstep.pose.position).norm() < 1e-12);
-            assert!(a.footstep.pose.orientation.angle_to(&b.footstep.pose.orientation) < 1e-9);
+            assert!(
+                a.footstep
+                    .pose
+                    .orientation
+                    .angle_to(&b.footstep.pose.orientation)
+                    < 1e-9
+            );
         }
     }
 
