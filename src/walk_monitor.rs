@@ -96,6 +96,12 @@ impl WalkMonitor {
             }
         }
         let fz = [s.lfoot_wrench[5], s.rfoot_wrench[5]];
+        if std::env::var_os("DRACO_WALK_TRACE").is_some() && (s.utime / 1000) % 100 == 0 {
+            eprintln!(
+                "soles t {t:.2} {state:<22} L {:+.4} {:+.4} {:+.4} R {:+.4} {:+.4} {:+.4} fz {:5.0} {:5.0}",
+                pose.soles[0].x, pose.soles[0].y, pose.soles[0].z, pose.soles[1].x, pose.soles[1].y, pose.soles[1].z, fz[0], fz[1]
+            );
+        }
         for (k, &f) in fz.iter().enumerate() {
             // airborne: the sole 1 cm above the ground; landed: it carries 50 N again
             if pose.soles[k].z > 0.01 {
@@ -125,6 +131,10 @@ impl WalkMonitor {
                         f64::INFINITY
                     };
                     self.footstep_err_max = self.footstep_err_max.max(e);
+                    if std::env::var_os("DRACO_WALK_TRACE").is_some() {
+                        let d = xy - (target.xy() + o);
+                        eprintln!("touchdown {n_done} side {side} err {e:.4} ({:+.4} {:+.4}) land {:+.4} {:+.4} target+o {:+.4} {:+.4} o {:+.4} {:+.4}", d.x, d.y, xy.x, xy.y, target.x + o.x, target.y + o.y, o.x, o.y);
+                    }
                 }
             }
         }

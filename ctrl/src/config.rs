@@ -198,6 +198,8 @@ pub struct SteppingConfig {
     pub touchdown_depth: f64,
     /// Longest wait past the planned touchdown for the sole to feel the ground (s).
     pub late_touchdown_max: f64,
+    /// Speed at which a late sole keeps descending to find the ground (m/s).
+    pub touchdown_search_speed: f64,
     /// Use the modified swing Jacobian (PnC `use_modified_swing_jac`): the swing-foot task
     /// rows lose their floating-base columns, so the swing task moves the leg, not the torso.
     pub modified_swing_jacobian: bool,

@@ -215,6 +215,7 @@ struct Timing {
     early_touchdown_force: f64,
     touchdown_depth: f64,
     late_touchdown_max: f64,
+    touchdown_search_speed: f64,
 }
 
 fn is_finite(x: &[f64]) -> bool {
@@ -258,6 +259,7 @@ impl Controller {
             early_touchdown_force: config.stepping.early_touchdown_force,
             touchdown_depth: config.stepping.touchdown_depth,
             late_touchdown_max: config.stepping.late_touchdown_max,
+            touchdown_search_speed: config.stepping.touchdown_search_speed,
         };
         let nv_total = model.nv;
         let wbc = Wbc::new(model, config)?;

@@ -4,9 +4,22 @@
 //!   `DracoStateEstimator`, facts §5): orientation and angular velocity from the IMU, base
 //!   position and velocity from stance-leg kinematics with the offset update on stance switch,
 //!   CoM and DCM with the lab's filters.
+//! * [`kf::KalmanEstimator`] — a linear Kalman filter of base position, velocity and the soles
+//!   with the IMU acceleration as input (the paper's future work, §5).
+//! * [`contact::ContactDetector`] — sole-force hysteresis and the kinematic heel/toe check.
+//! * [`orientation::Complementary`] — a gyro/accelerometer complementary filter, the option to
+//!   the IMU's own attitude.
 
+pub mod com;
+pub mod config;
+pub mod contact;
 pub mod filters;
+pub mod kf;
 pub mod kinematic;
+pub mod legs;
+pub mod orientation;
+
+pub use config::{EstimatorConfig, Kind};
 
 /// One sensor sample, in the model's joint order.
 #[derive(Clone, Debug)]
@@ -58,6 +71,84 @@ pub struct Estimate {
     pub dcm_vel: [f64; 3],
     /// Anchoring stance foot.
     pub stance: Stance,
-    /// Contact states from the sole forces (left, right).
+    /// Contact states (left, right).
     pub contact: [bool; 2],
+    /// Whether a sole corner touches the ground by kinematics (left, right).
+    pub kinematic_touch: [bool; 2],
+}
+
+impl Estimate {
+    /// A zero estimate for `model`.
+    pub fn new(model: &model::Model) -> Self {
+        Estimate {
+            q: model.neutral(),
+            v: vec![0.0; model.nv],
+            base_lin_vel_world: [0.0; 3],
+            base_ang_vel_world: [0.0; 3],
+            com: [0.0; 3],
+            com_vel: [0.0; 3],
+            dcm: [0.0; 3],
+            dcm_vel: [0.0; 3],
+            stance: Stance::Left,
+            contact: [false; 2],
+            kinematic_touch: [false; 2],
+        }
+    }
+
+    /// Fills the configuration and velocity from the base position `p_b` and world velocity
+    /// `v_b`, the orientation and rates in `legs`, and the joint rates `qd`.
+    pub fn set_base(
+        &mut self,
+        legs: &legs::LegKinematics,
+        p_b: nalgebra::Vector3<f64>,
+        v_b: nalgebra::Vector3<f64>,
+        qd: &[f64],
+    ) {
+        let nj = qd.len();
+        self.q.copy_from_slice(&legs.q);
+        self.q[..3].copy_from_slice(p_b.as_slice());
+        let vl = legs.r_wb.inverse() * v_b;
+        let wl = legs.r_wb.inverse() * legs.omega_w;
+        self.v[..3].copy_from_slice(vl.as_slice());
+        self.v[3..6].copy_from_slice(wl.as_slice());
+        self.v[6..6 + nj].copy_from_slice(qd);
+        self.base_lin_vel_world = v_b.into();
+        self.base_ang_vel_world = legs.omega_w.into();
+    }
+}
+
+/// Either estimator, chosen by [`EstimatorConfig::kind`].
+pub enum Estimator {
+    /// The paper's kinematic estimator.
+    Kinematic(Box<kinematic::KinematicEstimator>),
+    /// The Kalman filter.
+    Kf(Box<kf::KalmanEstimator>),
+}
+
+impl Estimator {
+    /// The estimator `cfg.kind` names, for `model`.
+    pub fn new(model: model::Model, cfg: EstimatorConfig) -> Result<Self, String> {
+        Ok(match cfg.kind {
+            Kind::Kinematic => {
+                Estimator::Kinematic(Box::new(kinematic::KinematicEstimator::new(model, cfg)?))
+            }
+            Kind::Kf => Estimator::Kf(Box::new(kf::KalmanEstimator::new(model, cfg)?)),
+        })
+    }
+
+    /// One update.
+    pub fn update(&mut self, s: &SensorSample) -> &Estimate {
+        match self {
+            Estimator::Kinematic(e) => e.update(s),
+            Estimator::Kf(e) => e.update(s),
+        }
+    }
+
+    /// The latest estimate.
+    pub fn estimate(&self) -> &Estimate {
+        match self {
+            Estimator::Kinematic(e) => &e.est,
+            Estimator::Kf(e) => &e.est,
+        }
+    }
 }

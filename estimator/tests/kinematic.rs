@@ -5,7 +5,8 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use estimator::kinematic::{KinematicConfig, KinematicEstimator};
+use estimator::kinematic::KinematicEstimator;
+use estimator::EstimatorConfig;
 use estimator::{SensorSample, Stance};
 use model::{
     draco3, forward_kinematics_vel, frame_placement, frame_velocity, BaseKind, Data, ReferenceFrame,
@@ -42,7 +43,7 @@ fn sample_for<'a>(
 fn recovers_base_pose_and_a_still_stance_foot() {
     let m = draco3(BaseKind::Floating).unwrap();
     let mut d = Data::new(&m);
-    let mut est = KinematicEstimator::new(m.clone(), KinematicConfig::default()).unwrap();
+    let mut est = KinematicEstimator::new(m.clone(), EstimatorConfig::default()).unwrap();
     let mut q = m.neutral();
     q[..3].copy_from_slice(&[0.3, -0.2, 0.8]);
     let rot = UnitQuaternion::from_euler_angles(0.05, -0.03, 0.4);
@@ -87,7 +88,7 @@ fn recovers_base_pose_and_a_still_stance_foot() {
 #[test]
 fn stance_switch_keeps_the_base_position_continuous() {
     let m = draco3(BaseKind::Floating).unwrap();
-    let mut est = KinematicEstimator::new(m.clone(), KinematicConfig::default()).unwrap();
+    let mut est = KinematicEstimator::new(m.clone(), EstimatorConfig::default()).unwrap();
     let mut q = m.neutral();
     q[2] = 0.8;
     for (j, l) in m.limits.iter().enumerate() {

@@ -7,6 +7,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod firmware;
+pub mod noise;
 pub mod plant;
 
 pub use firmware::{Firmware, JointMode};

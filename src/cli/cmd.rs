@@ -96,7 +96,6 @@ pub fn run(a: CmdArgs) -> anyhow::Result<()> {
         turn: a.turn,
         strafe: a.strafe,
         note: format!("draco cmd {}", a.behavior),
-        ..Default::default()
     };
     let mut lcm = lcm::Lcm::new(a.lcm_url.as_deref()).map_err(|e| anyhow::anyhow!("{e}"))?;
     lcm.publish(channels::USER_CMD, &msg)

@@ -7,8 +7,8 @@ use std::sync::atomic::AtomicBool;
 pub enum NodeCmd {
     /// The Bullet simulation bridge.
     Sim(SimNodeArgs),
-    /// The kinematic state estimator.
-    Estimator(UrlArg),
+    /// The state estimator (kinematic or Kalman filter).
+    Estimator(EstimatorNodeArgs),
     /// The whole-body controller.
     Ctrl(CtrlNodeArgs),
     /// The DCM footstep planner.
@@ -38,9 +38,33 @@ pub struct SimNodeArgs {
     /// Initial height of the soles above the ground (m).
     #[arg(long, default_value_t = 0.005)]
     pub drop_height: f64,
+    /// Perfect sensors (no noise from robots/draco3/sensors.toml).
+    #[arg(long)]
+    pub no_noise: bool,
     /// Lockstep timeout (ms of wall time) before a step is taken in damping.
     #[arg(long, default_value_t = 200)]
     pub lockstep_timeout_ms: u64,
+}
+
+#[derive(clap::Args)]
+pub struct EstimatorNodeArgs {
+    #[command(flatten)]
+    pub url: UrlArg,
+    /// Estimator configuration (default robots/draco3/estimator.toml).
+    #[arg(long)]
+    pub config: Option<std::path::PathBuf>,
+    /// kinematic or kf (overrides the configuration's `kind`).
+    #[arg(long)]
+    pub estimator: Option<String>,
+}
+
+/// `kinematic` or `kf`.
+pub fn parse_kind(s: &str) -> anyhow::Result<estimator::Kind> {
+    match s {
+        "kinematic" => Ok(estimator::Kind::Kinematic),
+        "kf" => Ok(estimator::Kind::Kf),
+        o => anyhow::bail!("--estimator is kinematic or kf, not {o}"),
+    }
 }
 
 #[derive(clap::Args)]
@@ -76,14 +100,20 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 duration: a.duration,
                 lockstep_timeout: std::time::Duration::from_millis(a.lockstep_timeout_ms),
                 drop_height: a.drop_height,
+                noise: if a.no_noise {
+                    None
+                } else {
+                    Some(sim_bridge::noise::NoiseConfig::draco3().map_err(anyhow::Error::msg)?)
+                },
                 ..Default::default()
             };
             let mut n = nodes::sim::SimNode::new(opts)?;
             nodes::run_alone(&mut n as &mut dyn Node, a.url.lcm_url.as_deref(), stop)
         }
         NodeCmd::Estimator(a) => {
-            let mut n = nodes::estimator::EstimatorNode::new()?;
-            nodes::run_alone(&mut n, a.lcm_url.as_deref(), stop)
+            let kind = a.estimator.as_deref().map(parse_kind).transpose()?;
+            let mut n = nodes::estimator::EstimatorNode::new(a.config.as_deref(), kind)?;
+            nodes::run_alone(&mut n, a.url.lcm_url.as_deref(), stop)
         }
         NodeCmd::Ctrl(a) => {
             let mut n = nodes::ctrl::CtrlNode::new(a.config.as_deref())?;

@@ -53,6 +53,12 @@ pub struct SimArgs {
     /// robots/draco3/wbc.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Estimator: kinematic or kf (default: robots/draco3/estimator.toml's `kind`).
+    #[arg(long)]
+    pub estimator: Option<String>,
+    /// Perfect sensors (default: the noise of robots/draco3/sensors.toml).
+    #[arg(long)]
+    pub no_noise: bool,
     /// LCM URL for the separate-process mode.
     #[arg(long)]
     pub lcm_url: Option<String>,
@@ -190,6 +196,11 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     if a.rrd.is_some() {
         bail!("--rrd needs the viz node, which is not built yet (issue 8); use --log and convert later");
     }
+    let kind = a
+        .estimator
+        .as_deref()
+        .map(crate::cli::node::parse_kind)
+        .transpose()?;
     let pushes = a
         .push
         .iter()
@@ -229,9 +240,14 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let mut sim = nodes::sim::SimNode::new(nodes::sim::SimOptions {
             duration: Some(duration),
             drop_height,
+            noise: if a.no_noise {
+                None
+            } else {
+                Some(sim_bridge::noise::NoiseConfig::draco3().map_err(anyhow::Error::msg)?)
+            },
             ..Default::default()
         })?;
-        let mut est = nodes::estimator::EstimatorNode::new()?;
+        let mut est = nodes::estimator::EstimatorNode::new(None, kind)?;
         let mut ctl = nodes::ctrl::CtrlNode::new(a.config.as_deref())?;
         let mut pln = nodes::planner::PlannerNode::new(a.config.as_deref())?;
         driver.attach(&mut lcm, a.log.as_ref())?;
@@ -286,16 +302,27 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("starting draco {}", args.join(" ")))
         };
         let mut kids = Children(vec![
-            spawn(&["node", "estimator"], false)?,
+            spawn(
+                &[
+                    &["node", "estimator"][..],
+                    &a.estimator
+                        .as_deref()
+                        .map(|k| vec!["--estimator", k])
+                        .unwrap_or_default()[..],
+                ]
+                .concat(),
+                false,
+            )?,
             spawn(&["node", "ctrl"], true)?,
             spawn(&["node", "planner"], true)?,
         ]);
         std::thread::sleep(Duration::from_millis(300));
         let (d, h) = (format!("{duration}"), format!("{drop_height}"));
-        kids.0.push(spawn(
-            &["node", "sim", "--duration", &d, "--drop-height", &h],
-            false,
-        )?);
+        let mut sim_args = vec!["node", "sim", "--duration", &d, "--drop-height", &h];
+        if a.no_noise {
+            sim_args.push("--no-noise");
+        }
+        kids.0.push(spawn(&sim_args, false)?);
         loop {
             lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;

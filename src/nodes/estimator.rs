@@ -1,25 +1,33 @@
-//! `draco node estimator`: DRACO_SENSORS -> kinematic estimator -> DRACO_STATE.
+//! `draco node estimator`: DRACO_SENSORS -> the configured estimator (kinematic or Kalman
+//! filter, `robots/draco3/estimator.toml`) -> DRACO_STATE.
 
 use super::{inbox, Inbox, Node};
-use estimator::kinematic::{KinematicConfig, KinematicEstimator};
-use estimator::SensorSample;
+use estimator::{Estimator, EstimatorConfig, Kind, SensorSample};
 use lcmtypes::channels;
 use lcmtypes::draco::{sensors_t, state_t};
 
 /// The estimator node.
 pub struct EstimatorNode {
-    est: KinematicEstimator,
+    est: Estimator,
     sensors: Option<Inbox<sensors_t>>,
     out: state_t,
 }
 
 impl EstimatorNode {
-    /// With the DRACO 3 model.
-    pub fn new() -> anyhow::Result<Self> {
+    /// With the DRACO 3 model and `robots/draco3/estimator.toml` (or `config`); `kind`
+    /// overrides the file's choice of estimator.
+    pub fn new(config: Option<&std::path::Path>, kind: Option<Kind>) -> anyhow::Result<Self> {
         let m = model::draco3(model::BaseKind::Floating)?;
+        let mut cfg = match config {
+            Some(p) => EstimatorConfig::load(p),
+            None => EstimatorConfig::draco3(),
+        }
+        .map_err(anyhow::Error::msg)?;
+        if let Some(k) = kind {
+            cfg.kind = k;
+        }
         Ok(EstimatorNode {
-            est: KinematicEstimator::new(m, KinematicConfig::default())
-                .map_err(anyhow::Error::msg)?,
+            est: Estimator::new(m, cfg).map_err(anyhow::Error::msg)?,
             sensors: None,
             out: state_t::default(),
         })
@@ -62,7 +70,9 @@ impl Node for EstimatorNode {
                 state_t::STANCE_RIGHT
             };
             o.contact = e.contact;
-            o.contact_prob = [e.contact[0] as i32 as f64, e.contact[1] as i32 as f64];
+            // force and kinematics agreeing: 1; one of them: 0.5
+            o.contact_prob =
+                [0, 1].map(|k| 0.5 * (e.contact[k] as i32 + e.kinematic_touch[k] as i32) as f64);
             lcm.publish(channels::STATE, &self.out)
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
         }

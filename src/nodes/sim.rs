@@ -31,6 +31,8 @@ pub struct SimOptions {
     pub duration: Option<f64>,
     /// Initial height of the sole frames above the ground (m).
     pub drop_height: f64,
+    /// Sensor noise (`None`: perfect sensors).
+    pub noise: Option<sim_bridge::noise::NoiseConfig>,
 }
 
 impl Default for SimOptions {
@@ -42,6 +44,7 @@ impl Default for SimOptions {
             gantry: true,
             duration: None,
             drop_height: 0.005,
+            noise: None,
         }
     }
 }
@@ -58,6 +61,7 @@ pub struct SimNode {
     cmd: Option<command_t>,
     cmd_time: f64,
     seq: i64,
+    noise: Option<sim_bridge::noise::SensorNoise>,
     waiting_since: Option<Instant>,
     started: Instant,
     t0_sim: f64,
@@ -91,6 +95,9 @@ impl SimNode {
                 .joint_id(name)
                 .ok_or_else(|| anyhow::anyhow!("joint {name}"))?] = *v;
         }
+        let noise = opts
+            .noise
+            .map(|c| sim_bridge::noise::SensorNoise::new(c, 0.001));
         // base height that puts the soles drop_height above z = 0
         let mut data = model::Data::new(&model);
         let mut qf = model.neutral();
@@ -146,6 +153,7 @@ impl SimNode {
             q: vec![0.0; nq],
             v: vec![0.0; nv],
             model_hash: urdf_hash(&model::draco3_urdf_path()),
+            noise,
             model,
         })
     }
@@ -153,7 +161,7 @@ impl SimNode {
     fn publish_sample(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let s = &self.plant.state;
         let th = 30.0;
-        let msg = sensors_t {
+        let mut msg = sensors_t {
             utime: utime(s.t),
             seq: self.seq,
             q: s.q.clone().try_into().expect("27 joints"),
@@ -163,8 +171,20 @@ impl SimNode {
             imu_gyro: s.imu_gyro,
             imu_accel: s.imu_accel,
             foot_force_z: s.foot_force_z,
-            foot_contact: [s.foot_force_z[0] > th, s.foot_force_z[1] > th],
+            foot_contact: [false; 2],
         };
+        if let Some(n) = &mut self.noise {
+            n.apply(sim_bridge::noise::Readings {
+                q: &mut msg.q,
+                qd: &mut msg.qd,
+                tau: &mut msg.tau,
+                imu_quat: &mut msg.imu_quat,
+                imu_gyro: &mut msg.imu_gyro,
+                imu_accel: &mut msg.imu_accel,
+                foot_force_z: &mut msg.foot_force_z,
+            });
+        }
+        msg.foot_contact = [msg.foot_force_z[0] > th, msg.foot_force_z[1] > th];
         lcm.publish(channels::SENSORS, &msg)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         // truth, with the CoM from our model at the true state

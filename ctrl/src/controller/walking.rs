@@ -199,6 +199,13 @@ impl Controller {
                     fo.rot_des = r.orientation;
                     fo.ang_vel_des = r.angular_vel;
                     fo.ang_acc_des = r.angular_acc;
+                    // late: keep lowering the sole until it feels the ground
+                    let late = into - dur;
+                    if late > 0.0 {
+                        let v = self.timing.touchdown_search_speed;
+                        fp.pos_des.z -= v * late;
+                        fp.vel_des.z = -v;
+                    }
                 }
             }
             _ => {}

@@ -1,0 +1,180 @@
+//! Linear Kalman filter of the floating base and the soles (the lab's successor estimator and
+//! MIT Cheetah 3's, draco3-facts.md §5 / anchors.md §5; Bloesch et al., "State estimation for
+//! legged robots", RSS 2012, in its linear form with the orientation taken from the IMU):
+//!
+//! - state `x = [p_b, v_b, p_l, p_r]` (world, 12);
+//! - prediction with the IMU's specific force as input, `a = R_w,imu f + g`:
+//!   `p_b ← p_b + v_b dt + ½ a dt²`, `v_b ← v_b + a dt`, soles constant;
+//! - measurements per sole in contact: `p_f − p_b = R r_f(q)` (leg kinematics) and
+//!   `v_b = −(ω × R r_f + R J_f q̇)` (the sole is still);
+//! - covariance switching: a sole in swing gets a large process noise and no measurement, so
+//!   it is found again from kinematics at touchdown; in stance only a small slip noise.
+//!
+//! Fixed-size matrices: an update allocates nothing.
+
+use crate::com::ComDcm;
+use crate::config::{EstimatorConfig, KfConfig};
+use crate::contact::ContactDetector;
+use crate::kinematic::base_orientation;
+use crate::legs::LegKinematics;
+use crate::orientation::Complementary;
+use crate::{Estimate, SensorSample, Stance};
+use model::Model;
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+type M12 = SMatrix<f64, 12, 12>;
+type V12 = SVector<f64, 12>;
+
+/// The filter.
+pub struct KalmanEstimator {
+    /// Leg kinematics relative to the base.
+    pub legs: LegKinematics,
+    cfg: EstimatorConfig,
+    /// Contact detection.
+    pub detector: ContactDetector,
+    com: ComDcm,
+    attitude: Complementary,
+    /// State `[p_b, v_b, p_l, p_r]`.
+    pub x: V12,
+    /// Covariance.
+    pub p: M12,
+    started: bool,
+    /// Latest estimate.
+    pub est: Estimate,
+}
+
+impl KalmanEstimator {
+    /// For the floating-base `model`.
+    pub fn new(model: Model, cfg: EstimatorConfig) -> Result<Self, String> {
+        let est = Estimate::new(&model);
+        Ok(KalmanEstimator {
+            legs: LegKinematics::new(model)?,
+            detector: ContactDetector::new(cfg.contact),
+            com: ComDcm::new(
+                cfg.dt,
+                cfg.com_vel_time_constant,
+                cfg.dcm_vel_alpha,
+                cfg.gravity,
+            ),
+            attitude: Complementary::new(cfg.complementary, cfg.gravity),
+            cfg,
+            x: V12::zeros(),
+            p: M12::identity() * 1e-4,
+            started: false,
+            est,
+        })
+    }
+
+    fn predict(&mut self, a: &Vector3<f64>, contact: [bool; 2]) {
+        let (dt, k) = (self.cfg.dt, self.cfg.kf);
+        let mut f = M12::identity();
+        f.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(Matrix3::identity() * dt));
+        let v = self.x.fixed_rows::<3>(3).into_owned();
+        let mut pb = self.x.fixed_rows_mut::<3>(0);
+        pb += v * dt + a * (0.5 * dt * dt);
+        let mut vb = self.x.fixed_rows_mut::<3>(3);
+        vb += a * dt;
+        self.p = f * self.p * f.transpose();
+        let mut q = V12::zeros();
+        let any = contact[0] || contact[1];
+        for i in 0..3 {
+            q[i] = k.base_pos_noise.powi(2) * dt;
+            q[3 + i] = k.accel_noise.powi(2) * dt;
+            for s in 0..2 {
+                let n = if contact[s] || !any {
+                    k.stance_foot_noise
+                } else {
+                    k.swing_foot_noise
+                };
+                q[6 + 3 * s + i] = n * n * dt;
+            }
+        }
+        for i in 0..12 {
+            self.p[(i, i)] += q[i];
+        }
+    }
+
+    /// Sequential update with a 3-D measurement `z = H x + n`, `H` given by the rows
+    /// `(col_a, sign_a)`, `(col_b, sign_b)` of identity blocks, noise variance `r`.
+    fn correct(&mut self, z: &Vector3<f64>, blocks: &[(usize, f64)], r: f64) {
+        let mut h = SMatrix::<f64, 3, 12>::zeros();
+        for &(c, sgn) in blocks {
+            h.fixed_view_mut::<3, 3>(0, c)
+                .copy_from(&(Matrix3::identity() * sgn));
+        }
+        let s = h * self.p * h.transpose() + Matrix3::identity() * r;
+        let Some(s_inv) = s.try_inverse() else {
+            return;
+        };
+        let k = self.p * h.transpose() * s_inv;
+        let y = z - h * self.x;
+        self.x += k * y;
+        // Joseph form keeps P symmetric and positive
+        let ikh = M12::identity() - k * h;
+        self.p = ikh * self.p * ikh.transpose() + k * (Matrix3::identity() * r) * k.transpose();
+    }
+
+    /// One update with a sensor sample.
+    pub fn update(&mut self, s: &SensorSample) -> &Estimate {
+        let kc: KfConfig = self.cfg.kf;
+        let r_wb = base_orientation(&self.legs, &mut self.attitude, &self.cfg, s);
+        self.legs.update(s, r_wb);
+        let soles = [self.legs.sole_placement(0), self.legs.sole_placement(1)];
+        let r = [soles[0].translation, soles[1].translation];
+        if !self.started {
+            // world origin at the left sole, as the kinematic estimator
+            let pb = -r[0];
+            self.x.fixed_rows_mut::<3>(0).copy_from(&pb);
+            self.x.fixed_rows_mut::<3>(6).copy_from(&(pb + r[0]));
+            self.x.fixed_rows_mut::<3>(9).copy_from(&(pb + r[1]));
+            self.started = true;
+        }
+        // contacts against the ground height of the sole last in contact
+        let pb = self.x.fixed_rows::<3>(0).into_owned();
+        let ground = (0..2)
+            .filter(|&k| self.est.contact[k])
+            .map(|k| self.x[6 + 3 * k + 2])
+            .fold(None, |a: Option<f64>, z| Some(a.map_or(z, |a| a.min(z))));
+        let heights = soles.map(|p| {
+            ground.map(|g| pb.z + self.detector.lowest_corner(&p.translation, &p.rotation) - g)
+        });
+        let contact = self.detector.update(s.foot_force_z, heights);
+        // prediction with the IMU acceleration
+        let r_w_imu = r_wb * self.legs.imu_in_base();
+        let a = r_w_imu * Vector3::from(s.imu_accel) - Vector3::new(0.0, 0.0, self.cfg.gravity);
+        self.predict(&a, contact);
+        // leg measurements: the soles in contact (both, weakly, when none is: on the gantry)
+        let any = contact[0] || contact[1];
+        let factor = if any { 1.0 } else { kc.no_contact_factor };
+        for k in 0..2 {
+            if any && !contact[k] {
+                continue;
+            }
+            let rp = (kc.kin_pos_noise * factor).powi(2);
+            self.correct(&r[k], &[(0, -1.0), (6 + 3 * k, 1.0)], rp);
+            let v = -self.legs.sole_velocity(k);
+            let rv = (kc.kin_vel_noise * factor).powi(2);
+            self.correct(&v, &[(3, 1.0)], rv);
+        }
+        self.est.contact = contact;
+        self.est.kinematic_touch = self.detector.kinematic_touch;
+        let cur = self.est.stance as usize;
+        if !contact[cur] && contact[1 - cur] {
+            self.est.stance = if cur == 0 {
+                Stance::Right
+            } else {
+                Stance::Left
+            };
+        }
+        let p_b = self.x.fixed_rows::<3>(0).into_owned();
+        let v_b = self.x.fixed_rows::<3>(3).into_owned();
+        self.est.set_base(&self.legs, p_b, v_b, s.qd);
+        let e = &mut self.est;
+        let [c, cv, x, xd] =
+            self.com
+                .update(&self.legs.model, &mut self.legs.data, &e.q, &e.v, e.dcm_vel);
+        (e.com, e.com_vel, e.dcm, e.dcm_vel) = (c, cv, x, xd);
+        &self.est
+    }
+}
