@@ -39,6 +39,8 @@ enum Cmd {
     /// Performance figures (WBC tick latency against TSID).
     #[command(subcommand)]
     Bench(cli::bench::BenchCmd),
+    /// Replay a recorded run through both estimators and score them against the truth.
+    EstEval(cli::est_eval::EstEvalArgs),
     /// Centroidal Inertia Isotropy study: DRACO 3 as built vs a collocated knee.
     Cii(cli::cii::CiiArgs),
     /// Bus self-tests used by the end-to-end tests (publisher and checking subscriber).
@@ -64,6 +66,7 @@ fn main() {
         Cmd::Spy(a) => cli::spy::run(a),
         Cmd::Model(c) => cli::model::run(c),
         Cmd::Cii(a) => cli::cii::run(a),
+        Cmd::EstEval(a) => cli::est_eval::run(a),
         Cmd::Bench(c) => cli::bench::run(c),
         Cmd::Node(c) => cli::node::run(c),
         Cmd::Sim(a) => cli::sim::run(a),

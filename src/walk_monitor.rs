@@ -28,6 +28,8 @@ pub struct WalkMonitor {
     airborne: [bool; 2],
     touchdowns: Vec<Touchdown>,
     first_stance: Option<Vector2<f64>>,
+    first_liftoff: Option<(f64, Vector3<f64>)>,
+    last_touchdown: Option<(f64, Vector3<f64>)>,
     dcm_err_max: f64,
     roll_max: f64,
     pitch_max: f64,
@@ -107,10 +109,12 @@ impl WalkMonitor {
             if pose.soles[k].z > 0.01 {
                 if !self.airborne[k] && self.first_stance.is_none() {
                     self.first_stance = Some(pose.soles[1 - k].xy());
+                    self.first_liftoff = Some((t, com));
                 }
                 self.airborne[k] = true;
             } else if self.airborne[k] && f > 50.0 {
                 self.airborne[k] = false;
+                self.last_touchdown = Some((t, com));
                 self.touchdowns.push(Touchdown {
                     side: k,
                     t,
@@ -170,7 +174,17 @@ impl WalkMonitor {
         m.insert("strafe_m".into(), json!(lat));
         m.insert("turn_rad".into(), json!(wrap(y1 - y0)));
         m.insert("walk_time_s".into(), json!(t1 - t0));
-        m.insert("speed_mps".into(), json!(d.norm() / (t1 - t0).max(1e-9)));
+        m.insert(
+            "average_speed_mps".into(),
+            json!(d.norm() / (t1 - t0).max(1e-9)),
+        );
+        // walking speed: CoM travel from the first lift-off to the last touchdown
+        if let (Some((ta, ca)), Some((tb, cb))) = (self.first_liftoff, self.last_touchdown) {
+            m.insert(
+                "speed_mps".into(),
+                json!((cb - ca).xy().norm() / (tb - ta).max(1e-9)),
+            );
+        }
         // forward advance between consecutive footprints (the squaring-up step excluded)
         let mut prints: Vec<Vector2<f64>> = self.first_stance.into_iter().collect();
         prints.extend(self.touchdowns.iter().filter_map(|d| d.xy));

@@ -1,10 +1,11 @@
-//! Stepping and walking in Bullet (issue 6), judged on simulator truth against DRACO_PLAN:
-//! the planner, estimator, WBC and sim bridge in one process on memq://, and as separate
-//! processes on UDP multicast inside a private network namespace.
+//! Stepping and walking in Bullet with noisy sensors (issues 6 and 7), judged on simulator
+//! truth against DRACO_PLAN: the planner, estimator, WBC and sim bridge in one process on
+//! memq://, and as separate processes on UDP multicast inside a private network namespace.
+//! The recorded runs are replayed through both estimators by `draco est-eval`.
 
 mod common;
 
-use common::{draco, in_private_netns};
+use common::{draco, in_private_netns, scratch};
 use serde_json::Value;
 
 fn run(args: &[&str]) -> Value {
@@ -37,9 +38,92 @@ fn assert_walked(v: &Value, steps: u64) {
     assert_eq!(v["touchdowns"].as_u64(), Some(steps), "{v}");
 }
 
+fn est_eval(log: &std::path::Path) -> (Value, String) {
+    let out = draco()
+        .args(["est-eval", "--json"])
+        .arg(log)
+        .output()
+        .expect("draco est-eval");
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "est-eval failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_str(text.trim()).expect("est-eval JSON");
+    println!("{v}");
+    (v, text)
+}
+
+/// Issue 7 on a recorded noisy run: the KF's velocity RMSE ≤ 0.02 m/s and below the kinematic
+/// estimator's, horizontal drift ≤ 2 % of the distance walked, every touchdown and lift-off
+/// detected within 10 ms; a second replay gives the same bytes.
+fn assert_estimators(log: &std::path::Path) {
+    let (e, text) = est_eval(log);
+    let (kin, kf) = (&e["kinematic"], &e["kf"]);
+    assert!(f(kf, "vel_rmse_mps") <= 0.02, "KF velocity RMSE: {e}");
+    assert!(
+        f(kf, "vel_rmse_mps") < f(kin, "vel_rmse_mps"),
+        "KF not better than kinematic: {e}"
+    );
+    for est in [kin, kf] {
+        assert!(f(est, "drift_pct_of_distance") <= 2.0, "drift: {e}");
+        assert!(f(est, "contact_events") >= 20.0, "contact events: {e}");
+        assert_eq!(f(est, "contact_missed"), 0.0, "missed contact events: {e}");
+        assert!(
+            f(est, "contact_timing_err_max_s") <= 0.010,
+            "contact timing: {e}"
+        );
+    }
+    let (_, again) = est_eval(log);
+    assert_eq!(text, again, "est-eval is not deterministic");
+}
+
 #[test]
 fn step_in_place_tracks_the_dcm_plan() {
-    let v = run(&["--scenario", "step_in_place", "--in-process"]);
+    let log = scratch("step-in-place").join("run.lcmlog");
+    let v = run(&[
+        "--scenario",
+        "step_in_place",
+        "--in-process",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert_walked(&v, 20);
+    assert!(f(&v, "dcm_err_max_m") <= 0.02, "DCM error: {v}");
+    assert!(f(&v, "torso_roll_max_rad") <= 0.02, "torso roll: {v}");
+    assert!(f(&v, "torso_pitch_max_rad") <= 0.02, "torso pitch: {v}");
+    assert!(f(&v, "footstep_err_max_m") <= 0.005, "footstep error: {v}");
+    assert_estimators(&log);
+}
+
+#[test]
+fn walk_forward_five_metres() {
+    let log = scratch("walk-forward").join("run.lcmlog");
+    let v = run(&[
+        "--scenario",
+        "walk_forward",
+        "--in-process",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert_walked(&v, 21);
+    assert!(f(&v, "distance_m") >= 4.95, "distance: {v}");
+    assert!(f(&v, "speed_mps") >= 0.2, "speed: {v}");
+    let l = f(&v, "step_length_m");
+    assert!((l - 0.25).abs() <= 0.01, "step length {l}: {v}");
+    assert_estimators(&log);
+}
+
+#[test]
+fn step_in_place_with_the_kalman_filter() {
+    let v = run(&[
+        "--scenario",
+        "step_in_place",
+        "--in-process",
+        "--estimator",
+        "kf",
+    ]);
     assert_walked(&v, 20);
     assert!(f(&v, "dcm_err_max_m") <= 0.02, "DCM error: {v}");
     assert!(f(&v, "torso_roll_max_rad") <= 0.02, "torso roll: {v}");
@@ -48,13 +132,34 @@ fn step_in_place_tracks_the_dcm_plan() {
 }
 
 #[test]
-fn walk_forward_five_metres() {
-    let v = run(&["--scenario", "walk_forward", "--in-process"]);
+fn walk_forward_with_the_kalman_filter() {
+    let v = run(&[
+        "--scenario",
+        "walk_forward",
+        "--in-process",
+        "--estimator",
+        "kf",
+    ]);
     assert_walked(&v, 21);
     assert!(f(&v, "distance_m") >= 4.95, "distance: {v}");
     assert!(f(&v, "speed_mps") >= 0.2, "speed: {v}");
-    let l = f(&v, "step_length_m");
-    assert!((l - 0.25).abs() <= 0.01, "step length {l}: {v}");
+}
+
+#[test]
+fn est_eval_refuses_a_log_without_truth() {
+    let dir = scratch("est-eval-bad");
+    let log = dir.join("empty.lcmlog");
+    std::fs::write(&log, b"").unwrap();
+    let out = draco().args(["est-eval"]).arg(&log).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success(),
+        "est-eval accepted a log without a run"
+    );
+    assert!(
+        err.contains("DRACO_SIM_TRUTH") || err.contains("DRACO_SENSORS"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -48,7 +48,7 @@ impl Default for KfConfig {
         KfConfig {
             base_pos_noise: 0.001,
             accel_noise: 0.5,
-            stance_foot_noise: 0.002,
+            stance_foot_noise: 0.0005,
             swing_foot_noise: 1.0,
             kin_pos_noise: 0.002,
             kin_vel_noise: 0.1,

@@ -130,16 +130,9 @@ impl KalmanEstimator {
             self.x.fixed_rows_mut::<3>(9).copy_from(&(pb + r[1]));
             self.started = true;
         }
-        // contacts against the ground height of the sole last in contact
-        let pb = self.x.fixed_rows::<3>(0).into_owned();
-        let ground = (0..2)
-            .filter(|&k| self.est.contact[k])
-            .map(|k| self.x[6 + 3 * k + 2])
-            .fold(None, |a: Option<f64>, z| Some(a.map_or(z, |a| a.min(z))));
-        let heights = soles.map(|p| {
-            ground.map(|g| pb.z + self.detector.lowest_corner(&p.translation, &p.rotation) - g)
-        });
-        let contact = self.detector.update(s.foot_force_z, heights);
+        let heights = self.detector.corner_heights(&soles);
+        let touching = self.detector.update(s.foot_force_z, heights);
+        let contact = [0, 1].map(|k| self.detector.anchorable(k));
         // prediction with the IMU acceleration
         let r_w_imu = r_wb * self.legs.imu_in_base();
         let a = r_w_imu * Vector3::from(s.imu_accel) - Vector3::new(0.0, 0.0, self.cfg.gravity);
@@ -157,7 +150,7 @@ impl KalmanEstimator {
             let rv = (kc.kin_vel_noise * factor).powi(2);
             self.correct(&v, &[(3, 1.0)], rv);
         }
-        self.est.contact = contact;
+        self.est.contact = touching;
         self.est.kinematic_touch = self.detector.kinematic_touch;
         let cur = self.est.stance as usize;
         if !contact[cur] && contact[1 - cur] {

@@ -89,18 +89,13 @@ impl KinematicEstimator {
         self.legs.update(s, r_wb);
         let cur = self.est.stance as usize;
         let soles = [self.legs.sole_placement(0), self.legs.sole_placement(1)];
-        // contacts: forces, and sole corners against the ground at the anchor sole's height
-        let heights = soles.map(|p| {
-            self.started.then(|| {
-                self.detector.lowest_corner(&p.translation, &p.rotation) - soles[cur].translation.z
-            })
-        });
+        let heights = self.detector.corner_heights(&soles);
         self.est.contact = self.detector.update(s.foot_force_z, heights);
         self.est.kinematic_touch = self.detector.kinematic_touch;
         let other = 1 - cur;
         let want = match self.pending_stance.take() {
             Some(st) => st as usize,
-            None if !self.est.contact[cur] && self.est.contact[other] => other,
+            None if !self.detector.anchorable(cur) && self.detector.anchorable(other) => other,
             None => cur,
         };
         if !self.started {

@@ -13,6 +13,7 @@
 pub mod com;
 pub mod config;
 pub mod contact;
+pub mod eval;
 pub mod filters;
 pub mod kf;
 pub mod kinematic;

@@ -47,3 +47,33 @@ impl Complementary {
         r
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tilt_error_decays_and_yaw_follows_the_gyro() {
+        let mut f = Complementary::new(ComplementaryConfig::default(), 9.81);
+        // start 0.1 rad off in roll; the robot is still and level, turning at 0.2 rad/s
+        let wrong = UnitQuaternion::from_euler_angles(0.1, 0.0, 0.0);
+        let mut r = wrong;
+        for _ in 0..20_000 {
+            // specific force of a level, still IMU: +g along z of the IMU frame
+            r = f.update(
+                Vector3::new(0.0, 0.0, 0.2),
+                Vector3::new(0.0, 0.0, 9.81),
+                0.001,
+                &wrong,
+            );
+        }
+        let (roll, pitch, yaw) = r.euler_angles();
+        assert!(
+            roll.abs() < 1e-3 && pitch.abs() < 1e-3,
+            "tilt {roll} {pitch}"
+        );
+        let want = (0.2f64 * 20.0 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        assert!((yaw - want).abs() < 0.02, "yaw {yaw} vs {want}");
+    }
+}

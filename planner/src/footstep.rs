@@ -108,7 +108,8 @@ impl Default for StepLimits {
     }
 }
 
-/// What to walk: totals over the sequence.
+/// What to walk: totals over the sequence. With no length, turn, strafe or width, the soles
+/// step back onto their own footprints.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WalkRequest {
     /// Number of footsteps; 0 picks the fewest the limits allow (at least 2).
@@ -226,6 +227,10 @@ pub fn generate(
     }
     let dyaw = req.turn / moves as f64;
     let dy = req.strafe / lead_moves.max(1) as f64;
+    // in place at the current stance (no motion, no width asked): each sole steps back onto
+    // its own footprint
+    let in_place =
+        req.step_length == 0.0 && req.turn == 0.0 && req.strafe == 0.0 && req.step_width <= 0.0;
     let mut mid = mid_frame(&feet[0], &feet[1]);
     let mut cur = *feet;
     let mut out = Vec::with_capacity(n);
@@ -235,10 +240,15 @@ pub fn generate(
             let lateral = if side == lead { dy } else { 0.0 };
             mid = offset(&mid, req.step_length, lateral, dyaw);
         }
-        let pose = offset(&mid, 0.0, side.sign() * width / 2.0, 0.0);
-        let pose = SolePose {
-            position: Vector3::new(pose.position.x, pose.position.y, mid.position.z),
-            ..pose
+        let pose = if in_place {
+            let f = feet[side.index()];
+            SolePose::flat(f.position, f.yaw())
+        } else {
+            let p = offset(&mid, 0.0, side.sign() * width / 2.0, 0.0);
+            SolePose {
+                position: Vector3::new(p.position.x, p.position.y, mid.position.z),
+                ..p
+            }
         };
         let step = Footstep { pose, side };
         check_step(&cur[side.other().index()], &step, limits, k)?;

@@ -206,3 +206,70 @@ mod tests {
         assert!((0..100).all(|_| a.normal() == b.normal()));
     }
 }
+
+#[cfg(test)]
+mod model_tests {
+    use super::*;
+
+    fn cfg() -> NoiseConfig {
+        NoiseConfig {
+            seed: 3,
+            gyro_noise_density: 6.1e-5,
+            gyro_bias_sigma: 0.0,
+            gyro_bias_walk: 0.0,
+            accel_noise_density: 1.4e-3,
+            accel_bias_sigma: 0.0,
+            accel_bias_walk: 0.0,
+            attitude_noise: 5e-4,
+            attitude_bias_sigma: 0.0,
+            encoder_resolution: 3.835e-4,
+            joint_vel_noise: 0.01,
+            joint_torque_noise: 0.2,
+            foot_force_noise: 2.0,
+        }
+    }
+
+    #[test]
+    fn sample_statistics_follow_the_densities() {
+        let (dt, n) = (0.001, 20_000);
+        let mut noise = SensorNoise::new(cfg(), dt);
+        let (mut gyro, mut force, mut att) = (Vec::new(), Vec::new(), Vec::new());
+        let mut quantised = true;
+        for _ in 0..n {
+            let (mut q, mut qd, mut tau) = ([0.1234567; 27], [0.0; 27], [0.0; 27]);
+            let (mut quat, mut g, mut a, mut f) = (
+                [1.0, 0.0, 0.0, 0.0],
+                [0.0; 3],
+                [0.0, 0.0, 9.81],
+                [100.0, 100.0],
+            );
+            noise.apply(Readings {
+                q: &mut q,
+                qd: &mut qd,
+                tau: &mut tau,
+                imu_quat: &mut quat,
+                imu_gyro: &mut g,
+                imu_accel: &mut a,
+                foot_force_z: &mut f,
+            });
+            gyro.push(g[0]);
+            force.push(f[1] - 100.0);
+            att.push(2.0 * quat[1]);
+            let k = q[5] / 3.835e-4;
+            quantised &= (k - k.round()).abs() < 1e-9;
+        }
+        let sd = |x: &[f64]| {
+            let m = x.iter().sum::<f64>() / x.len() as f64;
+            (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
+        };
+        let want_gyro = 6.1e-5 / dt.sqrt();
+        assert!(
+            (sd(&gyro) / want_gyro - 1.0).abs() < 0.03,
+            "{} vs {want_gyro}",
+            sd(&gyro)
+        );
+        assert!((sd(&force) / 2.0 - 1.0).abs() < 0.03);
+        assert!((sd(&att) / 5e-4 - 1.0).abs() < 0.03);
+        assert!(quantised, "positions land on the encoder grid");
+    }
+}
