@@ -223,7 +223,7 @@ pub fn build(
 /// The push drivers, closed on simulator truth.
 ///
 /// * `push_const`: a lateral (+y) force at the torso CoM raised in 5 N levels held 2 s each. A
-///   level is held if both soles keep >= 15 N and the torso tilts <= 0.05 rad; the ramp stops at
+///   level is held if both soles keep >= 15 N (mean over 20 ms) and the torso tilts <= 0.05 rad; the ramp stops at
 ///   the first level not held, and the run goes on to end standing.
 /// * `push_impulse`: lateral 0.1 s pushes of 2, 3, 4 … 20 N·s, one every 3 s (after the robot
 ///   has settled). An impulse is survived if the robot is standing 3 s later (torso below
@@ -245,6 +245,8 @@ pub struct PushRamp {
     pub ok: bool,
     /// The current impulse was marginal (torso past 0.08 rad).
     pub unloaded: bool,
+    /// Sole forces over the last 20 ms (Bullet's per-step contact force chatters).
+    pub fz_window: std::collections::VecDeque<[f64; 2]>,
 }
 
 impl PushRamp {
@@ -278,7 +280,15 @@ impl PushRamp {
         }
         let (roll, pitch) = roll_pitch(&s.base_quat);
         let tilt = roll.abs().max(pitch.abs());
-        let unloaded = s.lfoot_wrench[5] < 15.0 || s.rfoot_wrench[5] < 15.0;
+        // a sole lifts when its mean force over 20 ms falls below 15 N
+        self.fz_window
+            .push_back([s.lfoot_wrench[5], s.rfoot_wrench[5]]);
+        if self.fz_window.len() > 20 {
+            self.fz_window.pop_front();
+        }
+        let n = self.fz_window.len() as f64;
+        let mean = |k: usize| self.fz_window.iter().map(|f| f[k]).sum::<f64>() / n;
+        let unloaded = mean(0) < 15.0 || mean(1) < 15.0;
         if self.level > 0.0 {
             if self.impulse {
                 // marginal: the torso tipped past 0.08 rad while recovering
