@@ -38,7 +38,7 @@ impl Default for ContactConfig {
             off_force: 8.0,
             foot_half_length: 0.11,
             foot_half_width: 0.0425,
-            contact_tol: 0.0012,
+            contact_tol: 0.003,
             settle_time: 0.03,
             min_load_share: 0.2,
             dt: 0.001,

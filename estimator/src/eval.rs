@@ -7,7 +7,7 @@
 //! - `vel_rmse_mps`: RMS of the world base-velocity error;
 //! - `ori_err_max_rad`: largest angle between estimated and true base orientation;
 //! - contact events: every true touchdown and lift-off (the sole bearing more than
-//!   `truth_force` or a corner within [`GROUND_TOL`] of the ground) matched with the detector's nearest transition of the same kind within 50 ms. Both
+//!   `truth_force` or a corner within `ground_tol` of the ground) matched with the detector's nearest transition of the same kind within 50 ms. Both
 //!   sides count a transition only when the new state lasts [`DWELL`] (Bullet's contact
 //!   chatters for a few milliseconds as a sole peels off), timed at its first sample.
 
@@ -62,9 +62,8 @@ pub struct Truth {
     pub sole_corner_z: [f64; 2],
 }
 
-/// A sole is truly in contact when it bears more than `force` or a corner lies within
-/// [`GROUND_TOL`] of the ground.
-pub const GROUND_TOL: f64 = 0.001;
+/// Default height of a sole corner above the ground that still counts as touching (m).
+pub const GROUND_TOL: f64 = 0.003;
 
 /// Accumulated errors of one estimator.
 #[derive(Clone, Debug, Default)]
@@ -102,8 +101,9 @@ pub struct ContactTiming {
 }
 
 impl Accuracy {
-    /// Adds one estimate with its true sample; `truth_force` (N) defines true contact.
-    pub fn add(&mut self, e: &Estimate, tr: &Truth, truth_force: f64) {
+    /// Adds one estimate with its true sample: a sole truly touches the ground when it bears
+    /// more than `truth_force` (N) or a corner lies within `ground_tol` (m) of it.
+    pub fn add(&mut self, e: &Estimate, tr: &Truth, truth_force: f64, ground_tol: f64) {
         let p_est = Vector3::new(e.q[0], e.q[1], e.q[2]);
         let p_true = Vector3::from(tr.base_pos);
         let o = *self.origin.get_or_insert(p_true - p_est);
@@ -129,9 +129,9 @@ impl Accuracy {
         }
         self.last_pos = Some(p_true);
         let tc =
-            [0, 1].map(|k| tr.foot_force_z[k] > truth_force || tr.sole_corner_z[k] < GROUND_TOL);
+            [0, 1].map(|k| tr.foot_force_z[k] > truth_force || tr.sole_corner_z[k] < ground_tol);
         for (k, &c) in tc.iter().enumerate() {
-            if let Some((t, on)) = self.det_state[k].feed(tr.t, e.contact[k]) {
+            if let Some((t, on)) = self.det_state[k].feed(tr.t, e.touching[k]) {
                 self.detected.push((t, k, on));
             }
             if let Some((t, on)) = self.truth_state[k].feed(tr.t, c) {

@@ -150,7 +150,8 @@ impl KalmanEstimator {
             let rv = (kc.kin_vel_noise * factor).powi(2);
             self.correct(&v, &[(3, 1.0)], rv);
         }
-        self.est.contact = touching;
+        self.est.touching = touching;
+        self.est.contact = self.detector.loaded;
         self.est.kinematic_touch = self.detector.kinematic_touch;
         let cur = self.est.stance as usize;
         if !contact[cur] && contact[1 - cur] {

@@ -90,7 +90,8 @@ impl KinematicEstimator {
         let cur = self.est.stance as usize;
         let soles = [self.legs.sole_placement(0), self.legs.sole_placement(1)];
         let heights = self.detector.corner_heights(&soles);
-        self.est.contact = self.detector.update(s.foot_force_z, heights);
+        self.est.touching = self.detector.update(s.foot_force_z, heights);
+        self.est.contact = self.detector.loaded;
         self.est.kinematic_touch = self.detector.kinematic_touch;
         let other = 1 - cur;
         let want = match self.pending_stance.take() {

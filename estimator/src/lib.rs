@@ -72,8 +72,10 @@ pub struct Estimate {
     pub dcm_vel: [f64; 3],
     /// Anchoring stance foot.
     pub stance: Stance,
-    /// Contact states (left, right).
+    /// Load-bearing soles: the force with hysteresis (left, right).
     pub contact: [bool; 2],
+    /// Soles touching the ground: loaded, or a heel/toe on the ground by kinematics.
+    pub touching: [bool; 2],
     /// Whether a sole corner touches the ground by kinematics (left, right).
     pub kinematic_touch: [bool; 2],
 }
@@ -92,6 +94,7 @@ impl Estimate {
             dcm_vel: [0.0; 3],
             stance: Stance::Left,
             contact: [false; 2],
+            touching: [false; 2],
             kinematic_touch: [false; 2],
         }
     }

@@ -26,6 +26,9 @@ pub struct EstEvalArgs {
     /// True sole force above which a sole is in contact (N).
     #[arg(long, default_value_t = 1.0)]
     truth_force: f64,
+    /// Height of a true sole corner above the ground that still counts as touching (m).
+    #[arg(long, default_value_t = estimator::eval::GROUND_TOL)]
+    truth_ground_tol: f64,
 }
 
 /// True sole corner heights from our model at the true configuration.
@@ -153,7 +156,7 @@ pub fn run(a: EstEvalArgs) -> anyhow::Result<()> {
                 let tr = truth_of(&m, &mut geo);
                 if tr.t >= a.from {
                     for (e, acc) in ests.iter_mut() {
-                        acc.add(e.estimate(), &tr, a.truth_force);
+                        acc.add(e.estimate(), &tr, a.truth_force, a.truth_ground_tol);
                     }
                 }
             }

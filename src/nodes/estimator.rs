@@ -70,9 +70,16 @@ impl Node for EstimatorNode {
                 state_t::STANCE_RIGHT
             };
             o.contact = e.contact;
-            // force and kinematics agreeing: 1; one of them: 0.5
-            o.contact_prob =
-                [0, 1].map(|k| 0.5 * (e.contact[k] as i32 + e.kinematic_touch[k] as i32) as f64);
+            // contact: load-bearing; contact_prob: 1 loaded, 0.5 touching by kinematics only
+            o.contact_prob = [0, 1].map(|k| {
+                if e.contact[k] {
+                    1.0
+                } else if e.touching[k] {
+                    0.5
+                } else {
+                    0.0
+                }
+            });
             lcm.publish(channels::STATE, &self.out)
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
         }
