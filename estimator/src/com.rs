@@ -6,8 +6,10 @@ use crate::filters::ExpFilter;
 use model::{center_of_mass, Data, Model};
 use nalgebra::Vector3;
 
-/// The CoM/DCM stage shared by the estimators.
+/// The CoM/DCM stage shared by the estimators (with its own model data, so the leg
+/// kinematics' placements stay relative to the base).
 pub struct ComDcm {
+    data: Data,
     com_vel: [ExpFilter; 3],
     prev_dcm: Option<Vector3<f64>>,
     dt: f64,
@@ -16,9 +18,17 @@ pub struct ComDcm {
 }
 
 impl ComDcm {
-    /// With the CoM-velocity time constant (s), the DCM-rate weight α, period and gravity.
-    pub fn new(dt: f64, com_vel_time_constant: f64, dcm_vel_alpha: f64, gravity: f64) -> Self {
+    /// For `model`, with the CoM-velocity time constant (s), the DCM-rate weight α, period and
+    /// gravity.
+    pub fn new(
+        model: &Model,
+        dt: f64,
+        com_vel_time_constant: f64,
+        dcm_vel_alpha: f64,
+        gravity: f64,
+    ) -> Self {
         ComDcm {
+            data: Data::new(model),
             com_vel: [0, 1, 2].map(|_| ExpFilter::new(dt, com_vel_time_constant, 1.0)),
             prev_dcm: None,
             dt,
@@ -31,13 +41,12 @@ impl ComDcm {
     pub fn update(
         &mut self,
         model: &Model,
-        data: &mut Data,
         q: &[f64],
         v: &[f64],
         prev_rate: [f64; 3],
     ) -> [[f64; 3]; 4] {
-        let com = center_of_mass(model, data, q, v);
-        let vcom = data.vcom;
+        let com = center_of_mass(model, &mut self.data, q, v);
+        let vcom = self.data.vcom;
         let cv = Vector3::new(
             self.com_vel[0].update(vcom.x),
             self.com_vel[1].update(vcom.y),

@@ -60,15 +60,17 @@ impl KinematicEstimator {
     /// For the floating-base `model`.
     pub fn new(model: Model, cfg: EstimatorConfig) -> Result<Self, String> {
         let est = Estimate::new(&model);
+        let com = ComDcm::new(
+            &model,
+            cfg.dt,
+            cfg.com_vel_time_constant,
+            cfg.dcm_vel_alpha,
+            cfg.gravity,
+        );
         Ok(KinematicEstimator {
             legs: LegKinematics::new(model)?,
             detector: ContactDetector::new(cfg.contact),
-            com: ComDcm::new(
-                cfg.dt,
-                cfg.com_vel_time_constant,
-                cfg.dcm_vel_alpha,
-                cfg.gravity,
-            ),
+            com,
             attitude: Complementary::new(cfg.complementary, cfg.gravity),
             cfg,
             offset: Vector3::zeros(),
@@ -114,9 +116,7 @@ impl KinematicEstimator {
         let v_b = -self.legs.sole_velocity(want);
         self.est.set_base(&self.legs, p_b, v_b, s.qd);
         let e = &mut self.est;
-        let [c, cv, x, xd] =
-            self.com
-                .update(&self.legs.model, &mut self.legs.data, &e.q, &e.v, e.dcm_vel);
+        let [c, cv, x, xd] = self.com.update(&self.legs.model, &e.q, &e.v, e.dcm_vel);
         (e.com, e.com_vel, e.dcm, e.dcm_vel) = (c, cv, x, xd);
         &self.est
     }

@@ -95,15 +95,44 @@ fn stance_switch_keeps_the_base_position_continuous() {
         q[7 + j] = 0.5 * (l.lower + l.upper);
     }
     let v = vec![0.0; m.nv];
-    let before = est
-        .update(&sample_for(&m, &q, &v, [300.0, 100.0]))
-        .q
-        .clone();
-    // the left foot unloads: the estimator anchors on the right sole
+    // both soles loaded long enough to be anchors
+    let mut before = Vec::new();
+    for _ in 0..50 {
+        before = est
+            .update(&sample_for(&m, &q, &v, [300.0, 100.0]))
+            .q
+            .clone();
+    }
+    // the left sole unloads: the estimator anchors on the right one at once
     let after = est.update(&sample_for(&m, &q, &v, [5.0, 380.0])).clone();
     assert_eq!(after.stance, Stance::Right);
     for k in 0..3 {
         assert!((after.q[k] - before[k]).abs() < 1e-12, "jump on axis {k}");
     }
     assert_eq!(after.contact, [false, true]);
+}
+
+#[test]
+fn a_sole_just_landed_is_not_an_anchor_yet() {
+    let m = draco3(BaseKind::Floating).unwrap();
+    let mut est = KinematicEstimator::new(m.clone(), EstimatorConfig::default()).unwrap();
+    let mut q = m.neutral();
+    q[2] = 0.8;
+    for (j, l) in m.limits.iter().enumerate() {
+        q[7 + j] = 0.5 * (l.lower + l.upper);
+    }
+    let v = vec![0.0; m.nv];
+    for _ in 0..50 {
+        est.update(&sample_for(&m, &q, &v, [380.0, 0.0]));
+    }
+    // the right sole lands and the left one unloads within 10 ms: still anchored left
+    for _ in 0..10 {
+        est.update(&sample_for(&m, &q, &v, [5.0, 380.0]));
+    }
+    assert_eq!(est.est.stance, Stance::Left);
+    // once the right sole has carried the load for the settle time, it takes over
+    for _ in 0..30 {
+        est.update(&sample_for(&m, &q, &v, [5.0, 380.0]));
+    }
+    assert_eq!(est.est.stance, Stance::Right);
 }
