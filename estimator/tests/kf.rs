@@ -85,7 +85,7 @@ fn a_sole_is_found_again_where_it_lands() {
     let hip = m.joint_id("r_hip_fe").unwrap();
     let mut kf = KalmanEstimator::new(m, cfg).unwrap();
     let qd = vec![0.0; 27];
-    let mut run = |kf: &mut KalmanEstimator, q: &[f64], forces: [f64; 2], n: usize| {
+    let run = |kf: &mut KalmanEstimator, q: &[f64], forces: [f64; 2], n: usize| {
         for _ in 0..n {
             let s = SensorSample {
                 t: 0.0,
