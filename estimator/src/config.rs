@@ -93,6 +93,9 @@ pub struct EstimatorConfig {
     pub com_vel_time_constant: f64,
     /// DCM rate filter weight of the new finite difference (PnC `dcm_vel_filter_alpha`).
     pub dcm_vel_alpha: f64,
+    /// Re-anchor on the controller's stance choice (DRACO_WBC `stance_request`, the lab's
+    /// switch at each unloading) instead of only on the sole loads.
+    pub controller_stance: bool,
     /// Contact detection.
     pub contact: ContactConfig,
     /// Kalman filter.
@@ -110,6 +113,7 @@ impl Default for EstimatorConfig {
             gravity: 9.81,
             com_vel_time_constant: 0.2,
             dcm_vel_alpha: 0.1,
+            controller_stance: false,
             contact: ContactConfig::default(),
             kf: KfConfig::default(),
             complementary: ComplementaryConfig::default(),

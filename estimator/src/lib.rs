@@ -148,6 +148,16 @@ impl Estimator {
         }
     }
 
+    /// Anchors on `stance` from the next update (the controller's request at each unloading,
+    /// PnC `ContactTransitionStart::getNextState`). The Kalman filter anchors on every loaded
+    /// sole and only reports it.
+    pub fn set_stance(&mut self, stance: Stance) {
+        match self {
+            Estimator::Kinematic(e) => e.set_stance(stance),
+            Estimator::Kf(e) => e.est.stance = stance,
+        }
+    }
+
     /// The latest estimate.
     pub fn estimate(&self) -> &Estimate {
         match self {

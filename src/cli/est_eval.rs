@@ -1,11 +1,11 @@
-//! `draco est-eval RUN.lcmlog`: replays the log's DRACO_SENSORS through both estimators
-//! offline and scores each against DRACO_SIM_TRUTH (base position drift, velocity RMSE,
+//! `draco est-eval RUN.lcmlog`: replays the log's DRACO_SENSORS (and the controller's stance
+//! choices in DRACO_WBC, as the estimator node takes them) through both estimators offline and scores each against DRACO_SIM_TRUTH (base position drift, velocity RMSE,
 //! orientation error, contact timing). Deterministic: the same log gives the same numbers.
 
 use anyhow::Context;
 use estimator::eval::{Accuracy, Truth};
 use estimator::{Estimator, EstimatorConfig, Kind, SensorSample};
-use lcmtypes::draco::{sensors_t, sim_truth_t};
+use lcmtypes::draco::{sensors_t, sim_truth_t, wbc_t};
 use lcmtypes::{channels, Message};
 use serde_json::{json, Map, Value};
 use std::collections::VecDeque;
@@ -120,8 +120,25 @@ pub fn run(a: EstEvalArgs) -> anyhow::Result<()> {
         .with_context(|| format!("opening {}", a.log.display()))?;
     let mut pending: VecDeque<(i64, f64)> = VecDeque::new();
     let (mut n_sensors, mut n_truth, mut bad, mut paired) = (0u64, 0u64, 0u64, 0u64);
+    let mut stance_request = -1i8;
     for ev in reader {
-        if ev.channel == channels::SENSORS {
+        if ev.channel == channels::WBC {
+            // the controller's stance choice, applied as the estimator node does
+            if let Ok(w) = wbc_t::decode(&ev.data) {
+                let changed = w.stance_request != stance_request;
+                if base.controller_stance && changed && (0..=1).contains(&w.stance_request) {
+                    let st = if w.stance_request == 0 {
+                        estimator::Stance::Left
+                    } else {
+                        estimator::Stance::Right
+                    };
+                    for (e, _) in ests.iter_mut() {
+                        e.set_stance(st);
+                    }
+                }
+                stance_request = w.stance_request;
+            }
+        } else if ev.channel == channels::SENSORS {
             let Ok(s) = sensors_t::decode(&ev.data) else {
                 bad += 1;
                 continue;

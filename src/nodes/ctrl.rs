@@ -140,6 +140,7 @@ impl CtrlNode {
             let _ = write!(m.state_name, "{:?}", self.ctrl.state);
         }
         m.state = self.ctrl.state.id() as i32;
+        m.stance_request = self.ctrl.stance_request().map_or(-1, |s| s.index() as i8);
         m.com_des = [w.com.com_des.x, w.com.com_des.y, w.data.com.z];
         m.com_act = w.data.com.into();
         m.icp_des = [w.com.icp_des.x, w.com.icp_des.y, 0.0];

@@ -1,15 +1,20 @@
 //! `draco node estimator`: DRACO_SENSORS -> the configured estimator (kinematic or Kalman
-//! filter, `robots/draco3/estimator.toml`) -> DRACO_STATE.
+//! filter, `robots/draco3/estimator.toml`) -> DRACO_STATE; the controller's stance choice
+//! (DRACO_WBC `stance_request`) re-anchors the kinematic estimator when it changes, if the
+//! configuration's `controller_stance` says so.
 
 use super::{inbox, Inbox, Node};
 use estimator::{Estimator, EstimatorConfig, Kind, SensorSample};
 use lcmtypes::channels;
-use lcmtypes::draco::{sensors_t, state_t};
+use lcmtypes::draco::{sensors_t, state_t, wbc_t};
 
 /// The estimator node.
 pub struct EstimatorNode {
     est: Estimator,
     sensors: Option<Inbox<sensors_t>>,
+    wbc: Option<Inbox<wbc_t>>,
+    stance_request: i8,
+    controller_stance: bool,
     out: state_t,
 }
 
@@ -26,9 +31,13 @@ impl EstimatorNode {
         if let Some(k) = kind {
             cfg.kind = k;
         }
+        let controller_stance = cfg.controller_stance;
         Ok(EstimatorNode {
             est: Estimator::new(m, cfg).map_err(anyhow::Error::msg)?,
             sensors: None,
+            wbc: None,
+            stance_request: -1,
+            controller_stance,
             out: state_t::default(),
         })
     }
@@ -37,10 +46,24 @@ impl EstimatorNode {
 impl Node for EstimatorNode {
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         self.sensors = Some(inbox(lcm, channels::SENSORS, 64)?);
+        self.wbc = Some(inbox(lcm, channels::WBC, 64)?);
         Ok(())
     }
 
     fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
+        // the controller's stance choice, taken when it changes
+        let wbc = self.wbc.as_ref().expect("attached").clone();
+        while let Some(w) = wbc.borrow_mut().pop_front() {
+            let changed = w.stance_request != self.stance_request;
+            if self.controller_stance && changed && (0..=1).contains(&w.stance_request) {
+                self.est.set_stance(if w.stance_request == 0 {
+                    estimator::Stance::Left
+                } else {
+                    estimator::Stance::Right
+                });
+            }
+            self.stance_request = w.stance_request;
+        }
         let inbox = self.sensors.as_ref().expect("attached").clone();
         while let Some(s) = inbox.borrow_mut().pop_front() {
             let sample = SensorSample {
