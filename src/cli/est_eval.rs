@@ -96,6 +96,7 @@ fn report(a: &Accuracy) -> Value {
     })
 }
 
+/// Runs `draco est-eval`.
 pub fn run(a: EstEvalArgs) -> anyhow::Result<()> {
     let base = match &a.config {
         Some(p) => EstimatorConfig::load(p),
