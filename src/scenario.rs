@@ -198,7 +198,13 @@ pub fn build(
             p.force = [0.0, 40.0, 0.0];
             p.duration = 0.5;
             ev.push((t, Action::Sim(p)));
-            t + 4.0
+            // then a short walk: 6 steps of 0.2 m and one squaring the feet
+            let t = t + 4.0;
+            let mut w = user(user_cmd_t::WALK);
+            w.n_steps = 7;
+            w.step_length = 0.2;
+            ev.push((t, Action::User(w)));
+            t + 12.0
         }
         other => anyhow::bail!(
             "unknown scenario {other} (balance, sway, squat, one_leg, push_const, push_impulse, \
