@@ -69,6 +69,8 @@ pub struct WalkSpec {
     pub turn: Option<f64>,
     /// Total strafe (m).
     pub strafe: Option<f64>,
+    /// Send STOP this long after the walk request (s).
+    pub stop_after: Option<f64>,
 }
 
 /// The walking scenarios' request: (behaviour, steps, length, turn, strafe).
@@ -180,6 +182,9 @@ pub fn build(
                     .unwrap_or(1)
             };
             ev.push((tb, Action::User(c)));
+            if let Some(d) = walk.stop_after {
+                ev.push((tb + d, Action::User(user(user_cmd_t::STOP))));
+            }
             tb + w.t_transfer + n as f64 * (w.t_ds + w.t_ss) + w.t_ds + 4.0
         }
         "balance" => tb + 20.0,

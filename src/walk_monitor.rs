@@ -142,7 +142,8 @@ impl WalkMonitor {
                 }
             }
         }
-        if state == "Balance" && self.touchdowns.len() >= self.targets.len() {
+        // the controller is back in Balance after at least one step (all of them, or a STOP)
+        if state == "Balance" && !self.touchdowns.is_empty() {
             self.active = false;
             self.done = true;
             self.end = Some((t, com, yaw));

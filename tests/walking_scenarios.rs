@@ -206,3 +206,28 @@ fn over_long_walk_is_refused_and_the_robot_keeps_standing() {
     assert!(v.get("touchdowns").is_none(), "no plan expected: {v}");
     assert!(f(&v, "plans_refused") >= 1.0, "{v}");
 }
+
+#[test]
+fn stop_ends_the_walk_at_the_next_touchdown() {
+    let v = run(&[
+        "--scenario",
+        "walk",
+        "--in-process",
+        "--steps",
+        "12",
+        "--step-length",
+        "0.2",
+        "--stop-after",
+        "4",
+    ]);
+    assert_eq!(v["fell"], false, "{v}");
+    assert_eq!(
+        v["walk_finished"], true,
+        "the robot did not come back to Balance: {v}"
+    );
+    let n = f(&v, "touchdowns");
+    assert!(
+        (2.0..12.0).contains(&n),
+        "{n} touchdowns for a walk stopped after 4 s: {v}"
+    );
+}

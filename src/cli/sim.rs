@@ -49,6 +49,9 @@ pub struct SimArgs {
     /// Total strafe (m) of the walking scenarios.
     #[arg(long, allow_hyphen_values = true)]
     pub strafe: Option<f64>,
+    /// Send STOP this many seconds after the walking scenario's request.
+    #[arg(long)]
+    pub stop_after: Option<f64>,
     /// Controller and walking configuration for the ctrl and planner nodes (default
     /// robots/draco3/wbc.toml).
     #[arg(long)]
@@ -212,6 +215,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         step_length: a.step_length,
         turn: a.turn,
         strafe: a.strafe,
+        stop_after: a.stop_after,
     };
     let sc = scenario::build(&a.scenario, a.duration, &pushes, &walk)?;
     let duration = sc.duration;

@@ -1,7 +1,7 @@
 //! `draco node planner`: DRACO_USER_CMD (STEP, WALK, STOP) + DRACO_STATE + DRACO_SENSORS ->
 //! footsteps and the DCM plan -> DRACO_PLAN. At each touchdown (the swing sole's contact flag
 //! in DRACO_STATE coming back after half the swing) it replans the remaining footsteps from the
-//! measured DCM and the measured soles.
+//! measured DCM and the measured soles; after a STOP, none (the robot comes to rest there).
 
 use super::plan_msg::to_msg;
 use super::{inbox, Inbox, Node};
@@ -35,6 +35,10 @@ pub struct PlannerNode {
     last_cmd_id: i64,
     next_id: i64,
     active: Option<Active>,
+    /// A STOP waits for the next touchdown.
+    stopping: bool,
+    /// Footsteps of the walk's first plan.
+    walk_len: usize,
     /// Requests refused (limits, missing state), with the last reason.
     pub refused: (u64, String),
     /// Plans published.
@@ -71,6 +75,8 @@ impl PlannerNode {
             last_cmd_id: -1,
             next_id: 0,
             active: None,
+            stopping: false,
+            walk_len: 0,
             refused: (0, String::new()),
             published: 0,
         })
@@ -163,10 +169,7 @@ impl PlannerNode {
                 strafe: c.strafe,
                 first_swing: None,
             },
-            user_cmd_t::STOP => {
-                self.active = None;
-                return Ok(());
-            }
+            user_cmd_t::STOP => return self.stop(lcm),
             _ => return Ok(()),
         };
         if self.active.is_some() {
@@ -180,6 +183,8 @@ impl PlannerNode {
         let k = self.kinematics(&st, &j);
         match ::planner::generate(&k.0, &req, &self.limits) {
             Ok(steps) => {
+                self.walk_len = steps.len();
+                self.stopping = false;
                 let transfer = self.cfg.t_transfer + self.cfg.t_ds;
                 self.make_plan(&st, k, steps, Vector3::zeros(), transfer, lcm)
             }
@@ -188,6 +193,28 @@ impl PlannerNode {
                 Ok(())
             }
         }
+    }
+
+    /// STOP: before the first sole starts unloading, a plan with no step at once; later, the
+    /// walk ends at the next touchdown (the sole in the air lands where it was going).
+    fn stop(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let (Some(a), Some(st), Some(j)) = (&self.active, self.last_state.clone(), self.joints)
+        else {
+            return Ok(());
+        };
+        let tp = st.utime as f64 * 1e-6 - a.t0;
+        let unload = (1.0 - self.cfg.alpha_ds) * self.cfg.t_ds;
+        let before_first = a.plan.steps.first().is_some_and(|s| {
+            a.remaining.len() == self.walk_len && tp < s.t_liftoff - unload - 0.05
+        });
+        if before_first {
+            let (_, dcm_vel) = a.plan.dcm(tp);
+            let k = self.kinematics(&st, &j);
+            let t_ds = self.cfg.t_ds;
+            return self.make_plan(&st, k, Vec::new(), dcm_vel, t_ds, lcm);
+        }
+        self.stopping = !a.plan.steps.is_empty();
+        Ok(())
     }
 
     fn on_state(&mut self, st: &state_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
@@ -208,7 +235,13 @@ impl PlannerNode {
         }
         // touchdown of the first remaining footstep: replan the rest from here
         let (_, dcm_vel) = a.plan.dcm(tp);
-        let rest = a.remaining[1..].to_vec();
+        // a stop request ends the walk at this touchdown
+        let rest = if self.stopping {
+            Vec::new()
+        } else {
+            a.remaining[1..].to_vec()
+        };
+        self.stopping = false;
         let Some(j) = self.joints else {
             return Ok(());
         };
