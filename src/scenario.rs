@@ -92,6 +92,32 @@ fn walk_request(name: &str, w: &WalkSpec) -> Option<user_cmd_t> {
     Some(c)
 }
 
+/// Simulated time a walk request takes: the initial transfer, a double and a single support
+/// per footstep (as many as asked, or the fewest the limits allow), the final transfer and 4 s.
+fn walk_duration(c: &user_cmd_t, walk: &WalkSpec) -> anyhow::Result<f64> {
+    let cfg = match &walk.config {
+        Some(p) => ctrl::config::WbcConfig::load(p)?,
+        None => ctrl::config::WbcConfig::draco3()?,
+    };
+    let w = cfg.walking;
+    let n = if c.n_steps > 0 {
+        c.n_steps as usize
+    } else {
+        let req = planner::WalkRequest {
+            turn: c.turn,
+            strafe: c.strafe,
+            ..planner::WalkRequest::in_place(0)
+        };
+        let h = cfg.step_limits.nominal_width / 2.0;
+        let feet =
+            [h, -h].map(|y| planner::SolePose::flat(nalgebra::Vector3::new(0.0, y, 0.0), 0.0));
+        planner::generate(&feet, &req, &cfg.step_limits)
+            .map(|s| s.len())
+            .unwrap_or(1)
+    };
+    Ok(w.t_transfer + n as f64 * (w.t_ds + w.t_ss) + w.t_ds + 4.0)
+}
+
 /// Builds scenario `name` (`balance`, `sway`, `squat`, `one_leg`, `push_const`,
 /// `push_impulse`, `gravcomp_osc`, `step_in_place`, `walk_forward`, `turn`, `strafe`, `walk`,
 /// `demo`).
@@ -157,35 +183,16 @@ pub fn build(
         ev.push((t, Action::User(c)));
         t + 19.0
     };
+    let walking = walk_request(name, walk);
     let end = match name {
-        _ if walk_request(name, walk).is_some() => {
-            let c = walk_request(name, walk).expect("walking scenario");
-            let cfg = match &walk.config {
-                Some(p) => ctrl::config::WbcConfig::load(p)?,
-                None => ctrl::config::WbcConfig::draco3()?,
-            };
-            let w = cfg.walking;
-            // steps the planner will make: as many as asked, or the fewest the limits allow
-            let n = if c.n_steps > 0 {
-                c.n_steps as usize
-            } else {
-                let req = planner::WalkRequest {
-                    turn: c.turn,
-                    strafe: c.strafe,
-                    ..planner::WalkRequest::in_place(0)
-                };
-                let h = cfg.step_limits.nominal_width / 2.0;
-                let feet = [h, -h]
-                    .map(|y| planner::SolePose::flat(nalgebra::Vector3::new(0.0, y, 0.0), 0.0));
-                planner::generate(&feet, &req, &cfg.step_limits)
-                    .map(|s| s.len())
-                    .unwrap_or(1)
-            };
+        _ if walking.is_some() => {
+            let c = walking.expect("walking scenario");
+            let d = walk_duration(&c, walk)?;
             ev.push((tb, Action::User(c)));
             if let Some(d) = walk.stop_after {
                 ev.push((tb + d, Action::User(user(user_cmd_t::STOP))));
             }
-            tb + w.t_transfer + n as f64 * (w.t_ds + w.t_ss) + w.t_ds + 4.0
+            tb + d
         }
         "balance" => tb + 20.0,
         "sway" => sway(tb, &mut ev),
@@ -415,7 +422,9 @@ impl Monitor {
             est_base: None,
             osc_start: None,
             foot_err_max: 0.0,
-            walk: Default::default(),
+            walk: crate::walk_monitor::WalkMonitor::new(
+                std::env::var_os("DRACO_WALK_TRACE").is_some(),
+            ),
         })
     }
 
@@ -458,10 +467,8 @@ impl Monitor {
                 .map(|w| w.state_name.clone())
                 .unwrap_or_default();
             eprintln!(
-                "t {t:6.3} {st:<22} base z {:.3} rp {:+.3} {:+.3} com {:+.3} {:+.3} {:.3} Fz {:6.1} {:6.1} feet z {:+.4} {:+.4}",
-                s.base_pos[2], roll, pitch, s.com_pos[0], s.com_pos[1], s.com_pos[2], s.lfoot_wrench[5], s.rfoot_wrench[5],
-                self.data.o_m_f.get(self.model.frame_id("l_foot_contact").unwrap()).map_or(0.0, |p| p.translation.z),
-                self.data.o_m_f.get(self.model.frame_id("r_foot_contact").unwrap()).map_or(0.0, |p| p.translation.z)
+                "t {t:6.3} {st:<22} base z {:.3} rp {:+.3} {:+.3} com {:+.3} {:+.3} {:.3} Fz {:6.1} {:6.1}",
+                s.base_pos[2], roll, pitch, s.com_pos[0], s.com_pos[1], s.com_pos[2], s.lfoot_wrench[5], s.rfoot_wrench[5]
             );
         }
         if self.name != "gravcomp_osc"

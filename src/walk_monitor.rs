@@ -36,6 +36,8 @@ pub struct WalkMonitor {
     footstep_err_max: f64,
     /// Plans received and refused.
     pub plans: (u64, u64),
+    /// Print DCM, sole and touchdown traces to stderr (`DRACO_WALK_TRACE`).
+    trace: bool,
 }
 
 fn wrap(a: f64) -> f64 {
@@ -51,6 +53,14 @@ pub struct TruthPose {
 }
 
 impl WalkMonitor {
+    /// A monitor; `trace` prints its samples and touchdowns to stderr.
+    pub fn new(trace: bool) -> Self {
+        WalkMonitor {
+            trace,
+            ..Default::default()
+        }
+    }
+
     /// A DRACO_PLAN message.
     pub fn on_plan(&mut self, m: &plan_t) {
         match from_msg(m) {
@@ -90,7 +100,7 @@ impl WalkMonitor {
             let xi = com.xy() + p.b * Vector3::from(s.com_vel).xy();
             let (xd, _) = p.dcm(t - t0);
             self.dcm_err_max = self.dcm_err_max.max((xi - (xd.xy() + o)).norm());
-            if std::env::var_os("DRACO_WALK_TRACE").is_some() && (s.utime / 1000) % 20 == 0 {
+            if self.trace && (s.utime / 1000) % 20 == 0 {
                 eprintln!(
                     "walk t {t:.3} {state:<22} dcm {:+.4} {:+.4} plan {:+.4} {:+.4} err {:.4} rp {:+.3} {:+.3}",
                     xi.x, xi.y, xd.x + o.x, xd.y + o.y, (xi - (xd.xy() + o)).norm(), roll, pitch
@@ -98,7 +108,7 @@ impl WalkMonitor {
             }
         }
         let fz = [s.lfoot_wrench[5], s.rfoot_wrench[5]];
-        if std::env::var_os("DRACO_WALK_TRACE").is_some() && (s.utime / 1000) % 100 == 0 {
+        if self.trace && (s.utime / 1000) % 100 == 0 {
             eprintln!(
                 "soles t {t:.2} {state:<22} L {:+.4} {:+.4} {:+.4} R {:+.4} {:+.4} {:+.4} fz {:5.0} {:5.0}",
                 pose.soles[0].x, pose.soles[0].y, pose.soles[0].z, pose.soles[1].x, pose.soles[1].y, pose.soles[1].z, fz[0], fz[1]
@@ -135,7 +145,7 @@ impl WalkMonitor {
                         f64::INFINITY
                     };
                     self.footstep_err_max = self.footstep_err_max.max(e);
-                    if std::env::var_os("DRACO_WALK_TRACE").is_some() {
+                    if self.trace {
                         let d = xy - (target.xy() + o);
                         eprintln!("touchdown {n_done} side {side} err {e:.4} ({:+.4} {:+.4}) land {:+.4} {:+.4} target+o {:+.4} {:+.4} o {:+.4} {:+.4}", d.x, d.y, xy.x, xy.y, target.x + o.x, target.y + o.y, o.x, o.y);
                     }

@@ -4,29 +4,8 @@
 
 mod common;
 
-use common::{draco, in_private_netns, scratch};
+use common::{draco, in_private_netns, num as f, scratch, sim_summary as run};
 use serde_json::Value;
-
-fn run(args: &[&str]) -> Value {
-    let out = draco()
-        .args(["sim", "--json"])
-        .args(args)
-        .output()
-        .expect("draco sim");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "draco sim {args:?} failed:\n{stderr}");
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text.lines().last().unwrap_or_default();
-    let v: Value =
-        serde_json::from_str(line).unwrap_or_else(|e| panic!("summary {line:?}: {e}\n{stderr}"));
-    println!("{v}");
-    v
-}
-
-fn f(v: &Value, k: &str) -> f64 {
-    v[k].as_f64()
-        .unwrap_or_else(|| panic!("summary lacks {k}: {v}"))
-}
 
 fn assert_standing(v: &Value) {
     assert_eq!(v["fell"], false, "the robot fell: {v}");

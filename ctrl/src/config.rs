@@ -191,7 +191,8 @@ pub struct WbcConfig {
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SteppingConfig {
-    /// Sole force that ends a swing early once half of it has passed (N); 0 disables.
+    /// Sole force that ends a swing once half of it has passed (N); 0 turns force sensing off
+    /// and the swing ends at its planned time.
     pub early_touchdown_force: f64,
     /// The swing curve ends this far below the planned sole height (m), so the sole meets the
     /// ground before the curve ends and the touchdown is felt, not assumed.

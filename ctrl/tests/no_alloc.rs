@@ -58,9 +58,8 @@ fn control_tick_does_not_allocate() {
     }
 }
 
-#[test]
-fn controller_tick_does_not_allocate() {
-    use ctrl::controller::{Controller, Request};
+/// A controller asked to stand, with the nominal posture 0.7 m up and at rest.
+fn standing_controller() -> (ctrl::controller::Controller, Vec<f64>, Vec<f64>) {
     let m = model::draco3(model::BaseKind::Floating).unwrap();
     let cfg = ctrl::config::WbcConfig::draco3().unwrap();
     let mut q = m.neutral();
@@ -69,8 +68,15 @@ fn controller_tick_does_not_allocate() {
     }
     q[2] = 0.7;
     let v = vec![0.0; m.nv];
-    let mut c = Controller::new(m, cfg).unwrap();
-    c.request(Request::Stand);
+    let mut c = ctrl::controller::Controller::new(m, cfg).unwrap();
+    c.request(ctrl::controller::Request::Stand);
+    (c, q, v)
+}
+
+#[test]
+fn controller_tick_does_not_allocate() {
+    use ctrl::controller::Request;
+    let (mut c, q, v) = standing_controller();
     let mut t = 0.0;
     // stand up, then start the one-leg sequence (its transitions run inside ticks)
     for _ in 0..1500 {
@@ -118,19 +124,10 @@ fn clarabel_condensed_solve_allocates() {
 
 #[test]
 fn walking_tick_does_not_allocate() {
-    use ctrl::controller::{Controller, Request, StateId};
+    use ctrl::controller::StateId;
     use planner::{PlanStart, SolePose, WalkRequest};
-    let m = model::draco3(model::BaseKind::Floating).unwrap();
-    let cfg = ctrl::config::WbcConfig::draco3().unwrap();
-    let mut q = m.neutral();
-    for (name, v) in &cfg.behavior.ini_joint_pos {
-        q[7 + m.joint_id(name).unwrap()] = *v;
-    }
-    q[2] = 0.7;
-    let v = vec![0.0; m.nv];
-    let (walking, limits) = (cfg.walking, cfg.step_limits);
-    let mut c = Controller::new(m, cfg).unwrap();
-    c.request(Request::Stand);
+    let (mut c, q, v) = standing_controller();
+    let (walking, limits) = (c.wbc.config.walking, c.wbc.config.step_limits);
     let mut t = 0.0;
     for _ in 0..2600 {
         c.tick(t, &q, &v);

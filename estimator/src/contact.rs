@@ -27,8 +27,6 @@ pub struct ContactConfig {
     /// Smallest share of the total sole load a sole must carry for an estimator to anchor on
     /// it: a sole being unloaded for lift-off can slide before it leaves the ground.
     pub min_load_share: f64,
-    /// Sample period (s).
-    pub dt: f64,
 }
 
 impl Default for ContactConfig {
@@ -41,9 +39,17 @@ impl Default for ContactConfig {
             contact_tol: 0.003,
             settle_time: 0.03,
             min_load_share: 0.2,
-            dt: 0.001,
         }
     }
+}
+
+/// Lowest corner height of a sole of the size in `cfg` at `p` with rotation `r` (world).
+pub fn lowest_corner(cfg: &ContactConfig, p: &Vector3<f64>, r: &Matrix3<f64>) -> f64 {
+    let (l, w) = (cfg.foot_half_length, cfg.foot_half_width);
+    [(l, w), (l, -w), (-l, w), (-l, -w)]
+        .iter()
+        .map(|&(x, y)| (p + r * Vector3::new(x, y, 0.0)).z)
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The detector's state.
@@ -63,14 +69,14 @@ pub struct ContactDetector {
 }
 
 impl ContactDetector {
-    /// A detector with both soles out of contact.
-    pub fn new(cfg: ContactConfig) -> Self {
+    /// A detector sampled every `dt` seconds, with both soles out of contact.
+    pub fn new(cfg: ContactConfig, dt: f64) -> Self {
         ContactDetector {
             cfg,
             contact: [false; 2],
             loaded: [false; 2],
             dwell: [0.0; 2],
-            dt: cfg.dt,
+            dt,
             force: [0.0; 2],
             kinematic_touch: [false; 2],
         }
@@ -78,11 +84,7 @@ impl ContactDetector {
 
     /// Lowest corner height of a sole at `p` with rotation `r` (world).
     pub fn lowest_corner(&self, p: &Vector3<f64>, r: &Matrix3<f64>) -> f64 {
-        let (l, w) = (self.cfg.foot_half_length, self.cfg.foot_half_width);
-        [(l, w), (l, -w), (-l, w), (-l, -w)]
-            .iter()
-            .map(|&(x, y)| (p + r * Vector3::new(x, y, 0.0)).z)
-            .fold(f64::INFINITY, f64::min)
+        lowest_corner(&self.cfg, p, r)
     }
 
     /// Each sole's lowest-corner height above the other sole's plane, when the other bears
@@ -137,7 +139,7 @@ mod tests {
     #[test]
     fn hysteresis_does_not_chatter_between_the_thresholds() {
         let c = ContactConfig::default();
-        let mut d = ContactDetector::new(c);
+        let mut d = ContactDetector::new(c, 0.001);
         let (on, off) = (c.on_force, c.off_force);
         let seq = [
             0.0,
@@ -154,7 +156,7 @@ mod tests {
             assert_eq!(d.update([*f, 0.0], [None, None])[0], w, "force {f}");
         }
         // a corner on the ground is touching before the force says so; not loaded yet
-        let mut d = ContactDetector::new(c);
+        let mut d = ContactDetector::new(c, 0.001);
         assert_eq!(
             d.update([5.0, 5.0], [Some(0.0005), Some(0.01)]),
             [true, false]

@@ -110,12 +110,6 @@ impl Accuracy {
         let err = p_est + o - p_true;
         let h = err.xy().norm();
         self.pos_drift_m = h;
-        if std::env::var_os("DRACO_EVAL_TRACE2").is_some() && self.samples.is_multiple_of(50) {
-            eprintln!(
-                "err t {:.3} {:+.5} {:+.5} {:+.5} stance {:?} contact {:?}",
-                tr.t, err.x, err.y, err.z, e.stance, e.contact
-            );
-        }
         self.pos_err_max_m = self.pos_err_max_m.max(h);
         let dv = Vector3::from(e.base_lin_vel_world) - Vector3::from(tr.base_lin_vel);
         self.vel_sq += dv.norm_squared();
@@ -158,15 +152,6 @@ impl Accuracy {
                 .filter(|d| d.1 == k && d.2 == on)
                 .map(|d| (d.0 - t).abs())
                 .fold(f64::INFINITY, f64::min);
-            if std::env::var_os("DRACO_EVAL_TRACE").is_some() {
-                let signed = self
-                    .detected
-                    .iter()
-                    .filter(|d| d.1 == k && d.2 == on)
-                    .map(|d| d.0 - t)
-                    .fold(f64::INFINITY, |a, x| if x.abs() < a.abs() { x } else { a });
-                eprintln!("truth t {t:.3} foot {k} on {on} nearest detection {signed:+.3}");
-            }
             if best <= 0.05 {
                 c.err_max_s = c.err_max_s.max(best);
             } else {

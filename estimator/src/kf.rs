@@ -12,12 +12,8 @@
 //!
 //! Fixed-size matrices: an update allocates nothing.
 
-use crate::com::ComDcm;
 use crate::config::{EstimatorConfig, KfConfig};
-use crate::contact::ContactDetector;
-use crate::kinematic::base_orientation;
-use crate::legs::LegKinematics;
-use crate::orientation::Complementary;
+use crate::front::Front;
 use crate::{Estimate, SensorSample, Stance};
 use model::Model;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
@@ -27,13 +23,9 @@ type V12 = SVector<f64, 12>;
 
 /// The filter.
 pub struct KalmanEstimator {
-    /// Leg kinematics relative to the base.
-    pub legs: LegKinematics,
+    /// The shared stages (orientation, legs, contacts, CoM/DCM).
+    pub front: Front,
     cfg: EstimatorConfig,
-    /// Contact detection.
-    pub detector: ContactDetector,
-    com: ComDcm,
-    attitude: Complementary,
     /// State `[p_b, v_b, p_l, p_r]`.
     pub x: V12,
     /// Covariance.
@@ -46,24 +38,13 @@ pub struct KalmanEstimator {
 impl KalmanEstimator {
     /// For the floating-base `model`.
     pub fn new(model: Model, cfg: EstimatorConfig) -> Result<Self, String> {
-        let est = Estimate::new(&model);
-        let com = ComDcm::new(
-            &model,
-            cfg.dt,
-            cfg.com_vel_time_constant,
-            cfg.dcm_vel_alpha,
-            cfg.gravity,
-        );
         Ok(KalmanEstimator {
-            legs: LegKinematics::new(model)?,
-            detector: ContactDetector::new(cfg.contact),
-            com,
-            attitude: Complementary::new(cfg.complementary, cfg.gravity),
+            est: Estimate::new(&model),
+            front: Front::new(model, &cfg)?,
             cfg,
             x: V12::zeros(),
             p: M12::identity() * 1e-4,
             started: false,
-            est,
         })
     }
 
@@ -120,9 +101,7 @@ impl KalmanEstimator {
     /// One update with a sensor sample.
     pub fn update(&mut self, s: &SensorSample) -> &Estimate {
         let kc: KfConfig = self.cfg.kf;
-        let r_wb = base_orientation(&self.legs, &mut self.attitude, &self.cfg, s);
-        self.legs.update(s, r_wb);
-        let soles = [self.legs.sole_placement(0), self.legs.sole_placement(1)];
+        let soles = self.front.sense(&self.cfg, s, &mut self.est);
         let r = [soles[0].translation, soles[1].translation];
         if !self.started {
             // world origin at the left sole, as the kinematic estimator
@@ -132,11 +111,10 @@ impl KalmanEstimator {
             self.x.fixed_rows_mut::<3>(9).copy_from(&(pb + r[1]));
             self.started = true;
         }
-        let heights = self.detector.corner_heights(&soles);
-        let touching = self.detector.update(s.foot_force_z, heights);
-        let contact = [0, 1].map(|k| self.detector.anchorable(k));
+        let contact = [0, 1].map(|k| self.front.detector.anchorable(k));
         // prediction with the IMU acceleration
-        let r_w_imu = r_wb * self.legs.imu_in_base();
+        let legs = &self.front.legs;
+        let r_w_imu = legs.r_wb * legs.imu_in_base();
         let a = r_w_imu * Vector3::from(s.imu_accel) - Vector3::new(0.0, 0.0, self.cfg.gravity);
         self.predict(&a, contact);
         // leg measurements: the soles in contact (both, weakly, when none is: on the gantry)
@@ -148,13 +126,10 @@ impl KalmanEstimator {
             }
             let rp = (kc.kin_pos_noise * factor).powi(2);
             self.correct(&r[k], &[(0, -1.0), (6 + 3 * k, 1.0)], rp);
-            let v = -self.legs.sole_velocity(k);
+            let v = -self.front.legs.sole_velocity(k);
             let rv = (kc.kin_vel_noise * factor).powi(2);
             self.correct(&v, &[(3, 1.0)], rv);
         }
-        self.est.touching = touching;
-        self.est.contact = self.detector.loaded;
-        self.est.kinematic_touch = self.detector.kinematic_touch;
         let cur = self.est.stance as usize;
         if !contact[cur] && contact[1 - cur] {
             self.est.stance = if cur == 0 {
@@ -165,10 +140,7 @@ impl KalmanEstimator {
         }
         let p_b = self.x.fixed_rows::<3>(0).into_owned();
         let v_b = self.x.fixed_rows::<3>(3).into_owned();
-        self.est.set_base(&self.legs, p_b, v_b, s.qd);
-        let e = &mut self.est;
-        let [c, cv, x, xd] = self.com.update(&self.legs.model, &e.q, &e.v, e.dcm_vel);
-        (e.com, e.com_vel, e.dcm, e.dcm_vel) = (c, cv, x, xd);
+        self.front.finish(&mut self.est, p_b, v_b, s.qd);
         &self.est
     }
 }

@@ -11,24 +11,17 @@
 //! ([`crate::contact`]) and the other is in contact, or when [`KinematicEstimator::set_stance`]
 //! asks.
 
-use crate::com::ComDcm;
 use crate::config::EstimatorConfig;
-use crate::contact::ContactDetector;
-use crate::legs::LegKinematics;
-use crate::orientation::Complementary;
+use crate::front::Front;
 use crate::{Estimate, SensorSample, Stance};
 use model::Model;
 use nalgebra::Vector3;
 
 /// The estimator and its workspace.
 pub struct KinematicEstimator {
-    /// Leg kinematics relative to the base.
-    pub legs: LegKinematics,
+    /// The shared stages (orientation, legs, contacts, CoM/DCM).
+    pub front: Front,
     cfg: EstimatorConfig,
-    /// Contact detection.
-    pub detector: ContactDetector,
-    com: ComDcm,
-    attitude: Complementary,
     offset: Vector3<f64>,
     started: bool,
     pending_stance: Option<Stance>,
@@ -36,47 +29,16 @@ pub struct KinematicEstimator {
     pub est: Estimate,
 }
 
-/// The base orientation a sample gives with the configured source.
-pub(crate) fn base_orientation(
-    legs: &LegKinematics,
-    attitude: &mut Complementary,
-    cfg: &EstimatorConfig,
-    s: &SensorSample,
-) -> nalgebra::UnitQuaternion<f64> {
-    let imu = LegKinematics::imu_attitude(s);
-    let r_w_imu = match cfg.orientation {
-        crate::config::OrientationSource::Imu => imu,
-        crate::config::OrientationSource::Complementary => attitude.update(
-            Vector3::from(s.imu_gyro),
-            Vector3::from(s.imu_accel),
-            cfg.dt,
-            &imu,
-        ),
-    };
-    legs.base_from_imu(&r_w_imu)
-}
-
 impl KinematicEstimator {
     /// For the floating-base `model`.
     pub fn new(model: Model, cfg: EstimatorConfig) -> Result<Self, String> {
-        let est = Estimate::new(&model);
-        let com = ComDcm::new(
-            &model,
-            cfg.dt,
-            cfg.com_vel_time_constant,
-            cfg.dcm_vel_alpha,
-            cfg.gravity,
-        );
         Ok(KinematicEstimator {
-            legs: LegKinematics::new(model)?,
-            detector: ContactDetector::new(cfg.contact),
-            com,
-            attitude: Complementary::new(cfg.complementary, cfg.gravity),
+            est: Estimate::new(&model),
+            front: Front::new(model, &cfg)?,
             cfg,
             offset: Vector3::zeros(),
             started: false,
             pending_stance: None,
-            est,
         })
     }
 
@@ -87,18 +49,13 @@ impl KinematicEstimator {
 
     /// One update with a sensor sample.
     pub fn update(&mut self, s: &SensorSample) -> &Estimate {
-        let r_wb = base_orientation(&self.legs, &mut self.attitude, &self.cfg, s);
-        self.legs.update(s, r_wb);
+        let soles = self.front.sense(&self.cfg, s, &mut self.est);
         let cur = self.est.stance as usize;
-        let soles = [self.legs.sole_placement(0), self.legs.sole_placement(1)];
-        let heights = self.detector.corner_heights(&soles);
-        self.est.touching = self.detector.update(s.foot_force_z, heights);
-        self.est.contact = self.detector.loaded;
-        self.est.kinematic_touch = self.detector.kinematic_touch;
         let other = 1 - cur;
+        let d = &self.front.detector;
         let want = match self.pending_stance.take() {
             Some(st) => st as usize,
-            None if !self.detector.anchorable(cur) && self.detector.anchorable(other) => other,
+            None if !d.anchorable(cur) && d.anchorable(other) => other,
             None => cur,
         };
         if !self.started {
@@ -113,11 +70,8 @@ impl KinematicEstimator {
             Stance::Right
         };
         let p_b = self.offset - soles[want].translation;
-        let v_b = -self.legs.sole_velocity(want);
-        self.est.set_base(&self.legs, p_b, v_b, s.qd);
-        let e = &mut self.est;
-        let [c, cv, x, xd] = self.com.update(&self.legs.model, &e.q, &e.v, e.dcm_vel);
-        (e.com, e.com_vel, e.dcm, e.dcm_vel) = (c, cv, x, xd);
+        let v_b = -self.front.legs.sole_velocity(want);
+        self.front.finish(&mut self.est, p_b, v_b, s.qd);
         &self.est
     }
 }

@@ -14,7 +14,8 @@ pub struct LegKinematics {
     pub model: Model,
     /// Its data (placements of the last update).
     pub data: Data,
-    b_m_imu: Se3,
+    /// Orientation of the IMU frame in the base frame.
+    r_b_imu: UnitQuaternion<f64>,
     /// Sole frames (left, right).
     pub feet: [usize; 2],
     jac: Matrix6xX<f64>,
@@ -44,7 +45,9 @@ impl LegKinematics {
         let nv = model.nv;
         Ok(LegKinematics {
             data: Data::new(&model),
-            b_m_imu: fr.placement,
+            r_b_imu: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+                fr.placement.rotation,
+            )),
             feet,
             jac: Matrix6xX::zeros(nv),
             q: model.neutral(),
@@ -57,10 +60,7 @@ impl LegKinematics {
 
     /// The base orientation implied by an IMU attitude `r_w_imu`.
     pub fn base_from_imu(&self, r_w_imu: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
-        let r_b_imu = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
-            self.b_m_imu.rotation,
-        ));
-        r_w_imu * r_b_imu.inverse()
+        r_w_imu * self.r_b_imu.inverse()
     }
 
     /// The IMU's attitude in the sample.
@@ -71,9 +71,7 @@ impl LegKinematics {
 
     /// The IMU frame's orientation relative to the base.
     pub fn imu_in_base(&self) -> UnitQuaternion<f64> {
-        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
-            self.b_m_imu.rotation,
-        ))
+        self.r_b_imu
     }
 
     /// Updates the kinematics with base orientation `r_wb` and the sample's joints and gyro.

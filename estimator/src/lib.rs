@@ -15,6 +15,7 @@ pub mod config;
 pub mod contact;
 pub mod eval;
 pub mod filters;
+pub mod front;
 pub mod kf;
 pub mod kinematic;
 pub mod legs;

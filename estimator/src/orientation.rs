@@ -3,7 +3,9 @@
 //! `Ṙ = R [ω_gyro + k_p e]×`, `e = â × v̂`, `â` the measured specific-force direction and `v̂` the
 //! predicted gravity direction, both in the IMU frame; yaw follows the gyro alone).
 
-use crate::config::ComplementaryConfig;
+use crate::config::{ComplementaryConfig, EstimatorConfig, OrientationSource};
+use crate::legs::LegKinematics;
+use crate::SensorSample;
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// The complementary filter's state.
@@ -46,6 +48,26 @@ impl Complementary {
         self.r = Some(r);
         r
     }
+}
+
+/// The base orientation a sample gives with the configured source.
+pub fn base_orientation(
+    legs: &LegKinematics,
+    attitude: &mut Complementary,
+    cfg: &EstimatorConfig,
+    s: &SensorSample,
+) -> nalgebra::UnitQuaternion<f64> {
+    let imu = LegKinematics::imu_attitude(s);
+    let r_w_imu = match cfg.orientation {
+        OrientationSource::Imu => imu,
+        OrientationSource::Complementary => attitude.update(
+            Vector3::from(s.imu_gyro),
+            Vector3::from(s.imu_accel),
+            cfg.dt,
+            &imu,
+        ),
+    };
+    legs.base_from_imu(&r_w_imu)
 }
 
 #[cfg(test)]

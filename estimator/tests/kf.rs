@@ -17,13 +17,16 @@ fn standing() -> (model::Model, Vec<f64>) {
     (m, q)
 }
 
-fn imu_quat(m: &model::Model) -> [f64; 4] {
+/// Attitude and specific force of the IMU of a level, still base: +g along the world's up,
+/// in the IMU frame.
+fn still_imu(m: &model::Model) -> ([f64; 4], nalgebra::Vector3<f64>) {
     let imu = &m.frames[m.frame_id("torso_imu").unwrap()];
     let r = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
         imu.placement.rotation,
     ));
     let c = r.quaternion();
-    [c.w, c.i, c.j, c.k]
+    let f = r.inverse() * nalgebra::Vector3::new(0.0, 0.0, 9.81);
+    ([c.w, c.i, c.j, c.k], f)
 }
 
 #[test]
@@ -33,12 +36,7 @@ fn biased_accelerometer_does_not_make_a_standing_robot_drift() {
         kind: Kind::Kf,
         ..EstimatorConfig::default()
     };
-    let quat = imu_quat(&m);
-    // a still IMU measures +g along the world's up, in its own frame
-    let r = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-        quat[0], quat[1], quat[2], quat[3],
-    ));
-    let f = r.inverse() * nalgebra::Vector3::new(0.0, 0.0, 9.81);
+    let (quat, f) = still_imu(&m);
     let mut kf = KalmanEstimator::new(m, cfg).unwrap();
     let qd = vec![0.0; 27];
     let mut seed = 1u64;
@@ -77,11 +75,7 @@ fn a_sole_is_found_again_where_it_lands() {
         kind: Kind::Kf,
         ..EstimatorConfig::default()
     };
-    let quat = imu_quat(&m);
-    let r = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-        quat[0], quat[1], quat[2], quat[3],
-    ));
-    let f = r.inverse() * nalgebra::Vector3::new(0.0, 0.0, 9.81);
+    let (quat, f) = still_imu(&m);
     let hip = m.joint_id("r_hip_fe").unwrap();
     let mut kf = KalmanEstimator::new(m, cfg).unwrap();
     let qd = vec![0.0; 27];
@@ -108,7 +102,7 @@ fn a_sole_is_found_again_where_it_lands() {
     run(&mut kf, &q, [190.0, 190.0], 500);
     let base = kf.x.fixed_rows::<3>(0).into_owned();
     let foot = kf.x.fixed_rows::<3>(9).into_owned();
-    let want = base + kf.legs.sole(1);
+    let want = base + kf.front.legs.sole(1);
     assert!(
         (base - base0).norm() < 1e-3,
         "base moved {}",

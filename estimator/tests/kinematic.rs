@@ -85,15 +85,21 @@ fn recovers_base_pose_and_a_still_stance_foot() {
     assert_eq!(e.stance, Stance::Left);
 }
 
-#[test]
-fn stance_switch_keeps_the_base_position_continuous() {
-    let m = draco3(BaseKind::Floating).unwrap();
-    let mut est = KinematicEstimator::new(m.clone(), EstimatorConfig::default()).unwrap();
+/// The base 0.8 m up, every joint at the middle of its range.
+fn mid_range(m: &model::Model) -> Vec<f64> {
     let mut q = m.neutral();
     q[2] = 0.8;
     for (j, l) in m.limits.iter().enumerate() {
         q[7 + j] = 0.5 * (l.lower + l.upper);
     }
+    q
+}
+
+#[test]
+fn stance_switch_keeps_the_base_position_continuous() {
+    let m = draco3(BaseKind::Floating).unwrap();
+    let mut est = KinematicEstimator::new(m.clone(), EstimatorConfig::default()).unwrap();
+    let q = mid_range(&m);
     let v = vec![0.0; m.nv];
     // both soles loaded long enough to be anchors
     let mut before = Vec::new();
@@ -116,11 +122,7 @@ fn stance_switch_keeps_the_base_position_continuous() {
 fn a_sole_just_landed_is_not_an_anchor_yet() {
     let m = draco3(BaseKind::Floating).unwrap();
     let mut est = KinematicEstimator::new(m.clone(), EstimatorConfig::default()).unwrap();
-    let mut q = m.neutral();
-    q[2] = 0.8;
-    for (j, l) in m.limits.iter().enumerate() {
-        q[7 + j] = 0.5 * (l.lower + l.upper);
-    }
+    let q = mid_range(&m);
     let v = vec![0.0; m.nv];
     for _ in 0..50 {
         est.update(&sample_for(&m, &q, &v, [380.0, 0.0]));

@@ -2,13 +2,13 @@
 //! choices in DRACO_WBC, as the estimator node takes them) through both estimators offline and scores each against DRACO_SIM_TRUTH (base position drift, velocity RMSE,
 //! orientation error, contact timing). Deterministic: the same log gives the same numbers.
 
+use crate::nodes::estimator::{sample_of, StanceRequests};
 use anyhow::Context;
 use estimator::eval::{Accuracy, Truth};
-use estimator::{Estimator, EstimatorConfig, Kind, SensorSample};
+use estimator::{Estimator, EstimatorConfig, Kind};
 use lcmtypes::draco::{sensors_t, sim_truth_t, wbc_t};
 use lcmtypes::{channels, Message};
 use serde_json::{json, Map, Value};
-use std::collections::VecDeque;
 
 #[derive(clap::Args)]
 pub struct EstEvalArgs {
@@ -37,7 +37,7 @@ struct SoleGeometry {
     data: model::Data,
     q: Vec<f64>,
     feet: [usize; 2],
-    detector: estimator::contact::ContactDetector,
+    sole: estimator::contact::ContactConfig,
 }
 
 impl SoleGeometry {
@@ -52,7 +52,7 @@ impl SoleGeometry {
             data: model::Data::new(&model),
             q: model.neutral(),
             feet: [f("l_foot_contact")?, f("r_foot_contact")?],
-            detector: estimator::contact::ContactDetector::new(cfg.contact),
+            sole: cfg.contact,
             model,
         })
     }
@@ -65,7 +65,7 @@ impl SoleGeometry {
         model::forward_kinematics(&self.model, &mut self.data, &self.q);
         self.feet.map(|f| {
             let p = model::frame_placement(&self.model, &self.data, f);
-            self.detector.lowest_corner(&p.translation, &p.rotation)
+            estimator::contact::lowest_corner(&self.sole, &p.translation, &p.rotation)
         })
     }
 }
@@ -119,25 +119,17 @@ pub fn run(a: EstEvalArgs) -> anyhow::Result<()> {
     let mut geo = SoleGeometry::new(&base)?;
     let reader = lcm::log::LogReader::open(&a.log)
         .with_context(|| format!("opening {}", a.log.display()))?;
-    let mut pending: VecDeque<(i64, f64)> = VecDeque::new();
+    // seq of the last sensor sample: the bridge publishes a step's truth right after it
+    let mut last_seq: Option<i64> = None;
     let (mut n_sensors, mut n_truth, mut bad, mut paired) = (0u64, 0u64, 0u64, 0u64);
-    let mut stance_request = -1i8;
+    let mut stance = StanceRequests::new(base.controller_stance);
     for ev in reader {
         if ev.channel == channels::WBC {
             // the controller's stance choice, applied as the estimator node does
-            if let Ok(w) = wbc_t::decode(&ev.data) {
-                let changed = w.stance_request != stance_request;
-                if base.controller_stance && changed && (0..=1).contains(&w.stance_request) {
-                    let st = if w.stance_request == 0 {
-                        estimator::Stance::Left
-                    } else {
-                        estimator::Stance::Right
-                    };
-                    for (e, _) in ests.iter_mut() {
-                        e.set_stance(st);
-                    }
+            if let Some(st) = wbc_t::decode(&ev.data).ok().and_then(|w| stance.on_wbc(&w)) {
+                for (e, _) in ests.iter_mut() {
+                    e.set_stance(st);
                 }
-                stance_request = w.stance_request;
             }
         } else if ev.channel == channels::SENSORS {
             let Ok(s) = sensors_t::decode(&ev.data) else {
@@ -145,31 +137,18 @@ pub fn run(a: EstEvalArgs) -> anyhow::Result<()> {
                 continue;
             };
             n_sensors += 1;
-            let t = s.utime as f64 * 1e-6;
-            let sample = SensorSample {
-                t,
-                q: &s.q,
-                qd: &s.qd,
-                imu_quat: s.imu_quat,
-                imu_gyro: s.imu_gyro,
-                imu_accel: s.imu_accel,
-                foot_force_z: s.foot_force_z,
-            };
+            let sample = sample_of(&s);
             for (e, _) in ests.iter_mut() {
                 e.update(&sample);
             }
-            pending.push_back((s.seq, t));
-            if pending.len() > 4 {
-                pending.pop_front();
-            }
+            last_seq = Some(s.seq);
         } else if ev.channel == channels::SIM_TRUTH {
             let Ok(m) = sim_truth_t::decode(&ev.data) else {
                 bad += 1;
                 continue;
             };
             n_truth += 1;
-            // the bridge publishes the truth of a step right after its sensor sample
-            if pending.back().is_some_and(|&(seq, _)| seq == m.seq) {
+            if last_seq == Some(m.seq) {
                 paired += 1;
                 let tr = truth_of(&m, &mut geo);
                 if tr.t >= a.from {

@@ -8,13 +8,52 @@ use estimator::{Estimator, EstimatorConfig, Kind, SensorSample};
 use lcmtypes::channels;
 use lcmtypes::draco::{sensors_t, state_t, wbc_t};
 
+/// The estimator's view of one DRACO_SENSORS sample.
+pub fn sample_of(s: &sensors_t) -> SensorSample<'_> {
+    SensorSample {
+        t: s.utime as f64 * 1e-6,
+        q: &s.q,
+        qd: &s.qd,
+        imu_quat: s.imu_quat,
+        imu_gyro: s.imu_gyro,
+        imu_accel: s.imu_accel,
+        foot_force_z: s.foot_force_z,
+    }
+}
+
+/// The controller's stance choices (DRACO_WBC `stance_request`: -1 none, 0 left, 1 right),
+/// passed on to an estimator when they change, if `enabled` (`controller_stance`).
+#[derive(Clone, Copy, Debug)]
+pub struct StanceRequests {
+    /// Whether the requests re-anchor the estimator.
+    pub enabled: bool,
+    last: i8,
+}
+
+impl StanceRequests {
+    /// No request seen yet.
+    pub fn new(enabled: bool) -> Self {
+        StanceRequests { enabled, last: -1 }
+    }
+
+    /// The stance to set for the request in `w`, if it is a new one.
+    pub fn on_wbc(&mut self, w: &wbc_t) -> Option<estimator::Stance> {
+        let changed = w.stance_request != self.last;
+        self.last = w.stance_request;
+        match w.stance_request {
+            0 if changed && self.enabled => Some(estimator::Stance::Left),
+            1 if changed && self.enabled => Some(estimator::Stance::Right),
+            _ => None,
+        }
+    }
+}
+
 /// The estimator node.
 pub struct EstimatorNode {
     est: Estimator,
     sensors: Option<Inbox<sensors_t>>,
     wbc: Option<Inbox<wbc_t>>,
-    stance_request: i8,
-    controller_stance: bool,
+    stance: StanceRequests,
     out: state_t,
 }
 
@@ -31,13 +70,12 @@ impl EstimatorNode {
         if let Some(k) = kind {
             cfg.kind = k;
         }
-        let controller_stance = cfg.controller_stance;
+        let stance = StanceRequests::new(cfg.controller_stance);
         Ok(EstimatorNode {
             est: Estimator::new(m, cfg).map_err(anyhow::Error::msg)?,
             sensors: None,
             wbc: None,
-            stance_request: -1,
-            controller_stance,
+            stance,
             out: state_t::default(),
         })
     }
@@ -54,28 +92,13 @@ impl Node for EstimatorNode {
         // the controller's stance choice, taken when it changes
         let wbc = self.wbc.as_ref().expect("attached").clone();
         while let Some(w) = wbc.borrow_mut().pop_front() {
-            let changed = w.stance_request != self.stance_request;
-            if self.controller_stance && changed && (0..=1).contains(&w.stance_request) {
-                self.est.set_stance(if w.stance_request == 0 {
-                    estimator::Stance::Left
-                } else {
-                    estimator::Stance::Right
-                });
+            if let Some(st) = self.stance.on_wbc(&w) {
+                self.est.set_stance(st);
             }
-            self.stance_request = w.stance_request;
         }
         let inbox = self.sensors.as_ref().expect("attached").clone();
         while let Some(s) = inbox.borrow_mut().pop_front() {
-            let sample = SensorSample {
-                t: s.utime as f64 * 1e-6,
-                q: &s.q,
-                qd: &s.qd,
-                imu_quat: s.imu_quat,
-                imu_gyro: s.imu_gyro,
-                imu_accel: s.imu_accel,
-                foot_force_z: s.foot_force_z,
-            };
-            let e = self.est.update(&sample);
+            let e = self.est.update(&sample_of(&s));
             let o = &mut self.out;
             o.utime = s.utime;
             o.seq = s.seq;

@@ -66,3 +66,26 @@ pub fn in_private_netns(test_name: &str) -> bool {
     );
     true
 }
+
+/// Runs `draco sim --json ARGS` and returns its summary (the last stdout line).
+pub fn sim_summary(args: &[&str]) -> serde_json::Value {
+    let out = draco()
+        .args(["sim", "--json"])
+        .args(args)
+        .output()
+        .expect("draco sim");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "draco sim {args:?} failed:\n{stderr}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().last().unwrap_or_default();
+    let v: serde_json::Value =
+        serde_json::from_str(line).unwrap_or_else(|e| panic!("summary {line:?}: {e}\n{stderr}"));
+    println!("{v}");
+    v
+}
+
+/// Number `k` of a summary, or a panic naming it.
+pub fn num(v: &serde_json::Value, k: &str) -> f64 {
+    v[k].as_f64()
+        .unwrap_or_else(|| panic!("summary lacks {k}: {v}"))
+}

@@ -16,8 +16,10 @@ pub(super) struct Walk {
     pub active: bool,
     plan: Plan,
     t0: f64,
-    /// A replan that arrived outside a double support, applied at the next touchdown.
-    pending: Option<(Plan, f64)>,
+    /// A replan that arrived outside a double support (and its time 0), swapped in at the next
+    /// touchdown.
+    pending: Plan,
+    pending_t0: Option<f64>,
     /// Step of the current plan being unloaded or swung.
     step: usize,
     swing: Option<SwingTrajectory>,
@@ -27,18 +29,24 @@ pub(super) struct Walk {
     pub stance: Option<Side>,
 }
 
+/// An empty plan with room for 127 footsteps.
+fn reserved_plan() -> Plan {
+    Plan {
+        b: 0.3,
+        segments: Vec::with_capacity(256),
+        steps: Vec::with_capacity(128),
+        com_start: Vec::with_capacity(256),
+    }
+}
+
 impl Walk {
     pub(super) fn new() -> Self {
         Walk {
             active: false,
-            plan: Plan {
-                b: 0.3,
-                segments: Vec::with_capacity(256),
-                steps: Vec::with_capacity(128),
-                com_start: Vec::with_capacity(256),
-            },
+            plan: reserved_plan(),
             t0: 0.0,
-            pending: None,
+            pending: reserved_plan(),
+            pending_t0: None,
             step: 0,
             swing: None,
             foot_force: [0.0; 2],
@@ -66,7 +74,8 @@ impl Controller {
                 self.walk.plan.clone_from(plan);
                 self.walk.t0 = t0;
             } else {
-                self.walk.pending = Some((plan.clone(), t0));
+                self.walk.pending.clone_from(plan);
+                self.walk.pending_t0 = Some(t0);
             }
             return;
         }
@@ -76,7 +85,7 @@ impl Controller {
         self.walk.plan.clone_from(plan);
         self.walk.t0 = t0;
         self.walk.active = true;
-        self.walk.pending = None;
+        self.walk.pending_t0 = None;
         self.enter(StateId::ContactTransitionStart);
     }
 
@@ -117,8 +126,8 @@ impl Controller {
         self.wbc.foot_ori[k].ang_vel_des = Vector3::zeros();
         self.wbc.foot_ori[k].ang_acc_des = Vector3::zeros();
         self.walk.swing = None;
-        if let Some((p, t0)) = self.walk.pending.take() {
-            self.walk.plan = p;
+        if let Some(t0) = self.walk.pending_t0.take() {
+            std::mem::swap(&mut self.walk.plan, &mut self.walk.pending);
             self.walk.t0 = t0;
         }
         self.enter(StateId::ContactTransitionStart);
@@ -185,9 +194,16 @@ impl Controller {
                 let into = tp - s.t_liftoff;
                 let dur = s.t_touchdown - s.t_liftoff;
                 // touchdown once the sole feels the ground after half the swing, or when the
-                // wait past the planned touchdown runs out
-                let felt = self.walk.foot_force[k] > self.timing.early_touchdown_force;
-                let late = tp >= s.t_touchdown + self.timing.late_touchdown_max;
+                // wait past the planned touchdown runs out (at the planned time when force
+                // sensing is off)
+                let f_min = self.timing.early_touchdown_force;
+                let felt = f_min > 0.0 && self.walk.foot_force[k] > f_min;
+                let wait = if f_min > 0.0 {
+                    self.timing.late_touchdown_max
+                } else {
+                    0.0
+                };
+                let late = tp >= s.t_touchdown + wait;
                 if (felt && into > 0.5 * dur) || late {
                     self.touchdown(k);
                 } else if let Some(c) = &self.walk.swing {

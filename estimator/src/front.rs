@@ -1,0 +1,68 @@
+//! The stages both estimators share around their own base-position logic: base orientation
+//! ([`crate::orientation`]), leg kinematics relative to the base ([`crate::legs`]), contact
+//! detection ([`crate::contact`]) before it, and the CoM/DCM stage ([`crate::com`]) after it.
+
+use crate::com::ComDcm;
+use crate::config::EstimatorConfig;
+use crate::contact::ContactDetector;
+use crate::legs::LegKinematics;
+use crate::orientation::{base_orientation, Complementary};
+use crate::{Estimate, SensorSample};
+use model::{Model, Se3};
+use nalgebra::Vector3;
+
+/// Shared stages and their state.
+pub struct Front {
+    /// Leg kinematics relative to the base.
+    pub legs: LegKinematics,
+    /// Contact detection.
+    pub detector: ContactDetector,
+    com: ComDcm,
+    attitude: Complementary,
+}
+
+impl Front {
+    /// For the floating-base `model` with `cfg`.
+    pub fn new(model: Model, cfg: &EstimatorConfig) -> Result<Self, String> {
+        Ok(Front {
+            com: ComDcm::new(
+                &model,
+                cfg.dt,
+                cfg.com_vel_time_constant,
+                cfg.dcm_vel_alpha,
+                cfg.gravity,
+            ),
+            legs: LegKinematics::new(model)?,
+            detector: ContactDetector::new(cfg.contact, cfg.dt),
+            attitude: Complementary::new(cfg.complementary, cfg.gravity),
+        })
+    }
+
+    /// Orientation, leg kinematics and contacts of one sample (into `est`'s contact fields);
+    /// returns the soles relative to the base, world-aligned.
+    pub fn sense(
+        &mut self,
+        cfg: &EstimatorConfig,
+        s: &SensorSample,
+        est: &mut Estimate,
+    ) -> [Se3; 2] {
+        let r_wb = base_orientation(&self.legs, &mut self.attitude, cfg, s);
+        self.legs.update(s, r_wb);
+        let soles = [self.legs.sole_placement(0), self.legs.sole_placement(1)];
+        let heights = self.detector.corner_heights(&soles);
+        est.touching = self.detector.update(s.foot_force_z, heights);
+        est.contact = self.detector.loaded;
+        est.kinematic_touch = self.detector.kinematic_touch;
+        soles
+    }
+
+    /// Completes `est` from the base position `p_b` and world velocity `v_b`: the full state,
+    /// then CoM and DCM.
+    pub fn finish(&mut self, est: &mut Estimate, p_b: Vector3<f64>, v_b: Vector3<f64>, qd: &[f64]) {
+        est.set_base(&self.legs, p_b, v_b, qd);
+        let [c, cv, x, xd] = self
+            .com
+            .update(&self.legs.model, &est.q, &est.v, est.dcm_vel);
+        (est.com, est.com_vel, est.dcm, est.dcm_vel) = (c, cv, x, xd);
+    }
+}
