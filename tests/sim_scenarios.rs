@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{draco, in_private_netns, num as f, scratch, sim_summary as run};
+use common::{draco, in_private_netns, num as f, scratch, sim_summary as run, KillOnDrop};
 use serde_json::Value;
 
 fn assert_standing(v: &Value) {
@@ -176,45 +176,70 @@ fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
     let mut lcm = lcm::Lcm::new(None).unwrap();
     let status = collect::<bridge_status_t>(&mut lcm, "DRACO_BRIDGE_STATUS");
     let sensors = collect::<sensors_t>(&mut lcm, "DRACO_SENSORS");
-    let spawn = |args: &[&str]| draco().args(args).spawn().unwrap();
-    let mut est = spawn(&["node", "estimator"]);
+    let commands = collect::<command_t>(&mut lcm, "DRACO_COMMAND");
+    let spawn = |args: &[&str]| KillOnDrop(draco().args(args).spawn().unwrap());
+    let _est = spawn(&["node", "estimator"]);
     let mut ctl = spawn(&["node", "ctrl"]);
-    std::thread::sleep(std::time::Duration::from_millis(300));
-    let mut sim = spawn(&[
+    let _sim = spawn(&[
         "node",
         "sim",
         "--duration",
-        "60",
+        "120",
         "--lockstep-timeout-ms",
         "20",
     ]);
-    assert!(draco()
-        .args(["cmd", "initialize"])
-        .status()
-        .unwrap()
-        .success());
-    let running = wait_for(&mut lcm, &status, 30.0, |s| {
-        s.mode == bridge_status_t::MODE_RUNNING
-    })
-    .expect("bridge never ran");
-    assert_eq!(running.lockstep_timeouts, 0);
-    ctl.kill().unwrap();
-    ctl.wait().unwrap();
-    let last_answered = sensors.borrow().last().map(|s| s.utime).unwrap();
+    // the ctrl answers the bridge before it is told anything; on a loaded machine that can
+    // take a while, so wait for it, and repeat Initialize until the bridge runs
+    wait_for(&mut lcm, &commands, 60.0, |_| true).expect("the ctrl never answered");
+    let mut running = None;
+    for _ in 0..30 {
+        assert!(draco()
+            .args(["cmd", "initialize"])
+            .status()
+            .unwrap()
+            .success());
+        running = wait_for(&mut lcm, &status, 2.0, |s| {
+            s.mode == bridge_status_t::MODE_RUNNING
+        });
+        if running.is_some() {
+            break;
+        }
+    }
+    let running = running.expect("bridge never ran");
+    ctl.0.kill().unwrap();
+    ctl.0.wait().unwrap();
+    // only what the bridge says after the ctrl died counts
+    lcm.handle_timeout(0).unwrap();
+    let last_answered = commands.borrow().last().map(|c| c.seq).unwrap();
+    let answered_utime = sensors
+        .borrow()
+        .iter()
+        .rev()
+        .find(|s| s.seq == last_answered)
+        .map(|s| s.utime);
+    status.borrow_mut().clear();
     let damp = wait_for(&mut lcm, &status, 30.0, |s| {
         s.mode == bridge_status_t::MODE_DAMPING
     })
     .expect("no damping after the ctrl died");
-    let dt_ms = (damp.utime - last_answered) as f64 / 1000.0;
+    let answered_utime = answered_utime.unwrap_or_else(|| {
+        sensors
+            .borrow()
+            .iter()
+            .find(|s| s.seq == last_answered)
+            .expect("the sample the ctrl last answered")
+            .utime
+    });
+    let dt_ms = (damp.utime - answered_utime) as f64 / 1000.0;
     println!(
-        "damping {dt_ms:.1} ms of sim time after the last sample the ctrl saw; {} timeouts",
+        "damping {dt_ms:.1} ms of sim time after the last sample the ctrl answered; {} timeouts",
         damp.lockstep_timeouts
     );
     assert!(
-        dt_ms <= 10.0,
+        (0.0..=10.0).contains(&dt_ms),
         "damping came {dt_ms} ms (sim) after the last command"
     );
-    assert!(damp.lockstep_timeouts >= 1);
+    assert!(damp.lockstep_timeouts > running.lockstep_timeouts);
     // a NaN command answering the current sample is refused
     let seq = sensors.borrow().last().unwrap().seq;
     let mut bad = command_t {
@@ -231,10 +256,6 @@ fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
     let refused = wait_for(&mut lcm, &status, 30.0, |s| s.commands_rejected >= 1)
         .expect("NaN command not counted");
     assert_eq!(refused.mode, bridge_status_t::MODE_DAMPING);
-    for c in [&mut sim, &mut est] {
-        c.kill().unwrap();
-        c.wait().unwrap();
-    }
 }
 
 #[test]

@@ -1,8 +1,10 @@
 //! Helpers for the end-to-end tests.
 #![allow(dead_code)]
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
 
 /// Root of the workspace.
 pub fn root() -> &'static Path {
@@ -38,33 +40,75 @@ pub fn python() -> PathBuf {
 
 /// Run the named test of this binary again inside a private network namespace
 /// (`unshare -n`, loopback up, multicast routed to it), so UDP multicast never leaves the
-/// machine. Returns true in the parent (which has asserted the child passed); false inside
-/// the namespace, where the caller does the real work.
+/// machine. The namespace also has its own PID namespace, so every process the test spawned
+/// dies with it even when the test panics, and the whole run is killed after
+/// `NETNS_DEADLINE`. Returns true in the parent (which has asserted the child passed); false
+/// inside the namespace, where the caller does the real work.
 pub fn in_private_netns(test_name: &str) -> bool {
     if std::env::var_os("DRACO_IN_NETNS").is_some() {
         return false;
     }
     let exe = std::env::current_exe().unwrap();
     let script = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$0\" \"$@\"";
-    let out = Command::new("unshare")
-        .args(["-n", "sh", "-c", script])
+    let mut child = Command::new("unshare")
+        .args(["-n", "-p", "-f", "--kill-child", "sh", "-c", script])
         .arg(&exe)
         .args(["--exact", test_name, "--nocapture", "--test-threads=1"])
         .env("DRACO_IN_NETNS", "1")
-        .output()
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
         .expect("unshare (util-linux) and ip (iproute2) are needed; run as root");
+    let drain = |r: Option<Box<dyn Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(mut r) = r {
+                let _ = r.read_to_end(&mut buf);
+            }
+            buf
+        })
+    };
+    let out = drain(child.stdout.take().map(|r| Box::new(r) as _));
+    let err = drain(child.stderr.take().map(|r| Box::new(r) as _));
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break Some(s);
+        }
+        if t0.elapsed() > NETNS_DEADLINE {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
     let text = format!(
         "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
+        String::from_utf8_lossy(&out.join().unwrap()),
+        String::from_utf8_lossy(&err.join().unwrap())
     );
     println!("{text}");
-    assert!(out.status.success(), "test in private netns failed");
+    let status = status
+        .unwrap_or_else(|| panic!("{test_name} in private netns killed after {NETNS_DEADLINE:?}"));
+    assert!(status.success(), "test in private netns failed");
     assert!(
         text.contains("1 passed"),
         "the test did not run inside the namespace"
     );
     true
+}
+
+/// Longest a namespaced test may run before it is killed and fails.
+pub const NETNS_DEADLINE: Duration = Duration::from_secs(600);
+
+/// A child process killed (and reaped) when dropped, so a failing test leaves nothing running.
+pub struct KillOnDrop(pub std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }
 
 /// Runs `draco sim --json ARGS` and returns its summary (the last stdout line).
