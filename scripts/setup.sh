@@ -16,11 +16,11 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 
-PIP_PKGS=(lcm==1.5.3 numpy pin==4.1.0 quadprog==0.1.14)
+PIP_PKGS=(lcm==1.5.3 numpy pin==4.1.0 quadprog==0.1.14 rerun-sdk==0.36.3)
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
-if ! .venv/bin/python -c 'import lcm, numpy, pinocchio, quadprog' 2>/dev/null; then
+if ! .venv/bin/python -c 'import lcm, numpy, pinocchio, quadprog, rerun' 2>/dev/null; then
   echo "setup: pip install ${PIP_PKGS[*]}"
   .venv/bin/pip install -q --disable-pip-version-check "${PIP_PKGS[@]}"
 fi

@@ -52,6 +52,9 @@ unsafe extern "C" {
     /// C `signal(2)`; `handler` is a function pointer, or 0 for `SIG_DFL`.
     #[link_name = "signal"]
     pub(crate) fn c_signal(sig: i32, handler: usize) -> usize;
+    /// C `kill(2)`.
+    #[link_name = "kill"]
+    pub(crate) fn c_kill(pid: i32, sig: i32) -> i32;
 }
 
 fn main() {

@@ -39,6 +39,15 @@ pub enum LogCmd {
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
     },
+    /// Convert a log to a rerun .rrd: the same entities and rows the live viz node writes
+    /// for the same messages.
+    ToRrd {
+        input: PathBuf,
+        output: PathBuf,
+        /// Rate of the 3-D scene in robot time [Hz] (as `draco node viz --rate`).
+        #[arg(long, default_value_t = 60.0)]
+        rate: f64,
+    },
     /// Per-channel message counts, rates, types and decode failures.
     Info {
         file: PathBuf,
@@ -93,6 +102,11 @@ pub fn run(c: LogCmd) -> anyhow::Result<()> {
             exec(cmd.arg(file))
         }
         LogCmd::Info { file, json } => info(file, json),
+        LogCmd::ToRrd {
+            input,
+            output,
+            rate,
+        } => to_rrd(input, output, rate),
         LogCmd::Demo { file, seconds } => demo(file, seconds),
     }
 }
@@ -208,5 +222,56 @@ fn demo(file: PathBuf, seconds: f64) -> anyhow::Result<()> {
         }
     }
     println!("wrote {n} messages over {seconds} s to {}", file.display());
+    Ok(())
+}
+
+/// `draco log to-rrd`: every event of `input` through [`viz::Logger`] into `output`, with a
+/// progress bar when stderr is a terminal.
+fn to_rrd(input: PathBuf, output: PathBuf, rate: f64) -> anyhow::Result<()> {
+    use std::io::Write;
+    let size = std::fs::metadata(&input)
+        .with_context(|| format!("{}", input.display()))?
+        .len()
+        .max(1);
+    let reader =
+        LogReader::open(&input).map_err(|e| anyhow::anyhow!("{}: {e}", input.display()))?;
+    let opts = crate::cli::node::VizSinkArgs {
+        save: Some(output.clone()),
+        connect: None,
+        spawn: false,
+        rate,
+    };
+    let rec = opts.sink()?.open()?;
+    let mut logger = viz::Logger::new(rec, opts.options()?)?;
+    let (mut done, mut shown) = (0u64, u64::MAX);
+    let mut err = std::io::stderr();
+    let tty = std::io::IsTerminal::is_terminal(&err);
+    for ev in reader {
+        logger.handle(&ev.channel, &ev.data)?;
+        // an event on disk: 28 header bytes, the channel, the data
+        done += 28 + ev.channel.len() as u64 + ev.data.len() as u64;
+        let pct = (100 * done / size).min(100);
+        if tty && pct != shown {
+            shown = pct;
+            let bar = "#".repeat(pct as usize / 2);
+            let _ = write!(
+                err,
+                "\r[{bar:<50}] {pct:3}% {} messages",
+                logger.stats().received()
+            );
+        }
+    }
+    logger.recording().flush_blocking()?;
+    let s = logger.stats();
+    if tty {
+        let _ = writeln!(err);
+    }
+    eprintln!(
+        "wrote {}: {} messages, {} decode failures, {} on channels not drawn",
+        output.display(),
+        s.received(),
+        s.decode_failures,
+        s.ignored
+    );
     Ok(())
 }

@@ -13,6 +13,58 @@ pub enum NodeCmd {
     Ctrl(CtrlNodeArgs),
     /// The DCM footstep planner.
     Planner(CtrlNodeArgs),
+    /// rerun visualisation of every channel (prints `viz: ready` once subscribed).
+    Viz(VizNodeArgs),
+}
+
+/// Sink and rate of the viz node.
+#[derive(clap::Args)]
+pub struct VizSinkArgs {
+    /// Write the recording to this .rrd file.
+    #[arg(long, conflicts_with_all = ["connect", "spawn"])]
+    pub save: Option<std::path::PathBuf>,
+    /// Stream to a rerun viewer over gRPC (default rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    pub connect: Option<String>,
+    /// Start the `rerun` viewer in PATH and stream to it.
+    #[arg(long)]
+    pub spawn: bool,
+    /// Rate of the 3-D scene (robot poses, points, arrows) in robot time [Hz].
+    #[arg(long, default_value_t = 60.0)]
+    pub rate: f64,
+}
+
+impl VizSinkArgs {
+    /// The sink asked for (`--save`, `--connect` or `--spawn`).
+    pub fn sink(&self) -> anyhow::Result<viz::Sink> {
+        Ok(match (&self.save, &self.connect, self.spawn) {
+            (Some(p), _, _) => viz::Sink::Save(p.clone()),
+            (_, Some(u), _) => viz::Sink::Connect(u.clone()),
+            (_, _, true) => viz::Sink::Spawn,
+            _ => anyhow::bail!("the viz needs a sink: --save FILE.rrd, --connect [URL] or --spawn"),
+        })
+    }
+
+    /// Logger options from these flags.
+    pub fn options(&self) -> anyhow::Result<viz::LoggerOptions> {
+        anyhow::ensure!(
+            self.rate.is_finite() && self.rate > 0.0,
+            "--rate must be a positive number of Hz, not {}",
+            self.rate
+        );
+        Ok(viz::LoggerOptions {
+            frame_rate_hz: self.rate,
+            ..Default::default()
+        })
+    }
+}
+
+#[derive(clap::Args)]
+pub struct VizNodeArgs {
+    #[command(flatten)]
+    pub url: UrlArg,
+    #[command(flatten)]
+    pub sink: VizSinkArgs,
 }
 
 #[derive(clap::Args)]
@@ -123,5 +175,48 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
             let mut n = nodes::planner::PlannerNode::new(a.config.as_deref())?;
             nodes::run_alone(&mut n, a.url.lcm_url.as_deref(), stop)
         }
+        NodeCmd::Viz(a) => viz_node(a, stop),
     }
+}
+
+/// The viz node: subscribe, say `viz: ready`, log until SIGINT/SIGTERM, then take what is
+/// still queued, flush the sink and print the message counts.
+fn viz_node(a: VizNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
+    use std::io::Write;
+    let rec = a.sink.sink()?.open()?;
+    let mut n = nodes::viz::VizNode::new(rec, a.sink.options()?)?;
+    let mut lcm = lcm::Lcm::new(a.url.lcm_url.as_deref()).map_err(|e| anyhow::anyhow!("{e}"))?;
+    n.attach(&mut lcm)?;
+    println!("viz: ready");
+    std::io::stdout().flush()?;
+    let t0 = std::time::Instant::now();
+    let cpu0 = nodes::viz::cpu_seconds();
+    let stopped = || stop.load(std::sync::atomic::Ordering::Relaxed);
+    while !stopped() {
+        // the stop signal interrupts a waiting lcm_handle: that is not an error
+        match lcm.handle_timeout(50).and_then(|_| lcm.handle_pending()) {
+            Err(_) if stopped() => break,
+            r => r.map_err(|e| anyhow::anyhow!("{e}"))?,
+        };
+        n.poll(&mut lcm)?;
+    }
+    // what is already on the socket still counts
+    while lcm
+        .handle_timeout(100)
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+    {
+        lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    n.poll(&mut lcm)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = nodes::viz::cpu_seconds() - cpu0;
+    n.flush()?;
+    eprintln!(
+        "{}; CPU {:.1} s over {:.1} s ({:.0} % of one core)",
+        n.summary(),
+        cpu,
+        wall,
+        100.0 * cpu / wall.max(1e-9)
+    );
+    Ok(())
 }

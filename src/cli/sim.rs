@@ -25,7 +25,7 @@ pub struct SimArgs {
     /// Record every channel to this .lcmlog.
     #[arg(long)]
     pub log: Option<PathBuf>,
-    /// Write a rerun .rrd (needs the viz node).
+    /// Write a rerun .rrd of the run (the viz node's recording).
     #[arg(long)]
     pub rrd: Option<PathBuf>,
     /// Print the summary as JSON.
@@ -195,10 +195,51 @@ impl Drop for Children {
     }
 }
 
-pub fn run(a: SimArgs) -> anyhow::Result<()> {
-    if a.rrd.is_some() {
-        bail!("--rrd needs the viz node, which is not built yet (issue 8); use --log and convert later");
+/// The viz node as a child process: started before the other nodes, told to finish with
+/// SIGTERM (it then drains the bus and flushes its .rrd).
+struct VizChild(Child);
+
+impl VizChild {
+    fn start(exe: &std::path::Path, rrd: &std::path::Path, url: &str) -> anyhow::Result<Self> {
+        use std::io::BufRead;
+        let mut c = Command::new(exe)
+            .args(["node", "viz", "--lcm-url", url, "--save"])
+            .arg(rrd)
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .context("starting draco node viz")?;
+        let mut out = std::io::BufReader::new(c.stdout.take().expect("piped stdout"));
+        let mut line = String::new();
+        out.read_line(&mut line)?;
+        if line.trim() != "viz: ready" {
+            let _ = c.kill();
+            let st = c.wait()?;
+            bail!("the viz node did not start ({st}): {line}");
+        }
+        Ok(VizChild(c))
     }
+
+    fn finish(mut self) -> anyhow::Result<()> {
+        // SAFETY: kill(2) on our own child's pid
+        unsafe {
+            crate::c_kill(self.0.id() as i32, 15);
+        }
+        let st = self.0.wait()?;
+        anyhow::ensure!(st.success(), "the viz node failed: {st}");
+        Ok(())
+    }
+}
+
+impl Drop for VizChild {
+    fn drop(&mut self) {
+        if let Ok(None) = self.0.try_wait() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+pub fn run(a: SimArgs) -> anyhow::Result<()> {
     let kind = a
         .estimator
         .as_deref()
@@ -255,6 +296,15 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let mut ctl = nodes::ctrl::CtrlNode::new(a.config.as_deref())?;
         let mut pln = nodes::planner::PlannerNode::new(a.config.as_deref())?;
         driver.attach(&mut lcm, a.log.as_ref())?;
+        let mut viewer = match &a.rrd {
+            Some(p) => {
+                let rec = viz::Sink::Save(p.clone()).open()?;
+                let mut v = nodes::viz::VizNode::new(rec, viz::LoggerOptions::default())?;
+                v.attach(&mut lcm)?;
+                Some(v)
+            }
+            None => None,
+        };
         est.attach(&mut lcm)?;
         pln.attach(&mut lcm)?;
         ctl.attach(&mut lcm)?;
@@ -268,9 +318,17 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
             ctl.poll(&mut lcm)?;
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+            if let Some(v) = &mut viewer {
+                v.poll(&mut lcm)?;
+            }
             if !sim.poll(&mut lcm)? {
                 break;
             }
+        }
+        lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+        if let Some(v) = &viewer {
+            v.flush()?;
+            eprintln!("{}", v.summary());
         }
         extra.insert(
             "lockstep_timeouts".into(),
@@ -304,6 +362,11 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
                 .args(["--lcm-url", &url])
                 .spawn()
                 .with_context(|| format!("starting draco {}", args.join(" ")))
+        };
+        // the viz first, and only once it listens, so it sees every message the log does
+        let mut viewer = match &a.rrd {
+            Some(p) => Some(VizChild::start(&exe, p, &url)?),
+            None => None,
         };
         let mut kids = Children(vec![
             spawn(
@@ -340,6 +403,10 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
                     bail!("the {name} node exited early: {st}");
                 }
             }
+        }
+        drop(kids);
+        if let Some(v) = viewer.take() {
+            v.finish()?;
         }
         extra.insert("mode".into(), serde_json::json!("processes"));
     }

@@ -8,6 +8,7 @@ pub mod estimator;
 pub mod plan_msg;
 pub mod planner;
 pub mod sim;
+pub mod viz;
 
 use std::cell::RefCell;
 use std::collections::VecDeque;

@@ -1,0 +1,126 @@
+//! The rerun visualisation end to end: a short `balance` run as separate processes (the viz
+//! node on UDP inside a private network namespace) writes an `.rrd` and an `.lcmlog`;
+//! `draco log to-rrd` converts the log; rerun-sdk 0.36.3 (Python, the test venv) reads both
+//! files back and `rerun rrd verify` checks them.
+
+mod common;
+
+use common::{draco, in_private_netns, num as f, python, root, scratch, sim_summary};
+use serde_json::Value;
+use std::path::Path;
+
+fn rerun_cli() -> std::path::PathBuf {
+    python().parent().unwrap().join("rerun")
+}
+
+fn read_back(files: &[&Path], from_s: f64) -> Value {
+    let out = std::process::Command::new(python())
+        .arg(root().join("tests/python/rrd_check.py"))
+        .arg(root().join("robots/draco3/draco3.urdf"))
+        .arg(from_s.to_string())
+        .args(files)
+        .output()
+        .expect("python");
+    assert!(
+        out.status.success(),
+        "rrd_check.py failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("rrd_check.py JSON")
+}
+
+#[test]
+fn balance_rrd_live_and_converted_read_back() {
+    if in_private_netns("balance_rrd_live_and_converted_read_back") {
+        return;
+    }
+    let dir = scratch("viz-rrd");
+    let (live, log, conv) = (
+        dir.join("live.rrd"),
+        dir.join("run.lcmlog"),
+        dir.join("converted.rrd"),
+    );
+    let v = sim_summary(&[
+        "--scenario",
+        "balance",
+        "--duration",
+        "8",
+        "--rrd",
+        live.to_str().unwrap(),
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert_eq!(v["fell"], false, "{v}");
+    assert!(f(&v, "com_drift_m") <= 0.005, "{v}");
+    let st = draco()
+        .args(["log", "to-rrd"])
+        .args([&log, &conv])
+        .status()
+        .unwrap();
+    assert!(st.success(), "draco log to-rrd failed");
+    let verify = std::process::Command::new(rerun_cli())
+        .args(["rrd", "verify"])
+        .args([&live, &conv])
+        .output()
+        .expect("rerun CLI from rerun-sdk");
+    assert!(
+        verify.status.success(),
+        "rerun rrd verify:\n{}{}",
+        String::from_utf8_lossy(&verify.stdout),
+        String::from_utf8_lossy(&verify.stderr)
+    );
+
+    // balance starts at 5 s (after Initialize, Standup and settling)
+    let r = read_back(&[&live, &conv], 5.5);
+    let files = &r["files"];
+    let (a, b) = (
+        &files[live.to_str().unwrap()],
+        &files[conv.to_str().unwrap()],
+    );
+    for (name, x) in [("live", a), ("converted", b)] {
+        let names: Vec<&str> = x["joint_names"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{name}: no joint names on /joints/q"))
+            .iter()
+            .map(|n| n.as_str().unwrap())
+            .collect();
+        let mut ours = names.clone();
+        let mut pin: Vec<&str> = r["urdf_joints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| n.as_str().unwrap())
+            .collect();
+        ours.sort();
+        pin.sort();
+        assert_eq!(names.len(), 27, "{name}: {names:?}");
+        assert_eq!(ours, pin, "{name}: joint names differ from the URDF's");
+        let com = f(x, "com_z_err_max_m");
+        assert!(f(x, "com_samples") > 5000.0, "{name}: {x}");
+        assert!(com <= 0.02, "{name}: CoM height error {com}");
+        let (sum, mg) = (f(x, "foot_force_sum_mean_n"), f(&r, "mg_n"));
+        assert!(f(x, "foot_force_samples") > 1000.0, "{name}: {x}");
+        assert!(
+            (sum - mg).abs() <= 0.05 * mg,
+            "{name}: foot forces {sum} N vs m g {mg} N"
+        );
+        println!("{name}: CoM z error {com:.4} m, foot forces {sum:.1} N (m g {mg:.1} N)");
+    }
+    assert_eq!(a["rows"], b["rows"], "live and converted rows differ");
+    assert_eq!(a["static_rows"], b["static_rows"]);
+    let rows = a["rows"].as_object().unwrap();
+    for e in [
+        "/joints/q",
+        "/joints/tau",
+        "/series/com/truth",
+        "/series/icp/des",
+        "/transforms/estimated",
+        "/transforms/truth",
+        "/world/contacts/truth",
+        "/world/support_polygon",
+        "/log/state",
+    ] {
+        assert!(rows.contains_key(e), "{e} missing: {rows:?}");
+    }
+    println!("{} entities, rows: {rows:?}", rows.len());
+}
