@@ -261,7 +261,7 @@ fn to_rrd(input: PathBuf, output: PathBuf, rate: f64) -> anyhow::Result<()> {
             );
         }
     }
-    logger.recording().flush_blocking()?;
+    logger.flush()?;
     let s = logger.stats();
     if tty {
         let _ = writeln!(err);

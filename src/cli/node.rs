@@ -185,7 +185,14 @@ fn viz_node(a: VizNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     use std::io::Write;
     let rec = a.sink.sink()?.open()?;
     let mut n = nodes::viz::VizNode::new(rec, a.sink.options()?)?;
-    let mut lcm = lcm::Lcm::new(a.url.lcm_url.as_deref()).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let url = with_receive_buffer(
+        &a.url
+            .lcm_url
+            .clone()
+            .or_else(|| std::env::var("LCM_DEFAULT_URL").ok())
+            .unwrap_or_else(|| lcmtypes::channels::DEFAULT_URL.to_string()),
+    );
+    let mut lcm = lcm::Lcm::new(Some(&url)).map_err(|e| anyhow::anyhow!("{e}"))?;
     n.attach(&mut lcm)?;
     println!("viz: ready");
     std::io::stdout().flush()?;
@@ -219,4 +226,37 @@ fn viz_node(a: VizNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         100.0 * cpu / wall.max(1e-9)
     );
     Ok(())
+}
+
+/// Socket receive buffer the viz asks for on udpm (4 MiB, capped by `net.core.rmem_max`):
+/// five 1 kHz streams are ~7 MB/s, and the default 208 KiB overflows in a 30 ms stall.
+pub const VIZ_RECV_BUF: usize = 4 << 20;
+
+/// `url` with `recv_buf_size=VIZ_RECV_BUF` added when it is udpm and does not set one.
+fn with_receive_buffer(url: &str) -> String {
+    if !url.starts_with("udpm://") || url.contains("recv_buf_size") {
+        return url.to_string();
+    }
+    let sep = if url.contains('?') { '&' } else { '?' };
+    format!("{url}{sep}recv_buf_size={VIZ_RECV_BUF}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::with_receive_buffer;
+
+    #[test]
+    fn viz_url_gets_a_receive_buffer_once() {
+        assert_eq!(
+            with_receive_buffer("udpm://239.255.76.67:7667?ttl=0"),
+            "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+        );
+        assert_eq!(
+            with_receive_buffer("udpm://239.255.76.67:7667"),
+            "udpm://239.255.76.67:7667?recv_buf_size=4194304"
+        );
+        let set = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=1000";
+        assert_eq!(with_receive_buffer(set), set);
+        assert_eq!(with_receive_buffer("memq://"), "memq://");
+    }
 }

@@ -29,8 +29,7 @@ impl VizNode {
 
     /// Block until everything logged so far is written to the sink.
     pub fn flush(&self) -> anyhow::Result<()> {
-        self.logger.borrow().recording().flush_blocking()?;
-        Ok(())
+        self.logger.borrow_mut().flush()
     }
 
     /// One line for the node's log: messages, decode failures, messages lost (seq gaps).

@@ -19,6 +19,7 @@ pub mod geometry;
 pub mod logger;
 pub mod paths;
 pub mod robot;
+pub mod series;
 pub mod sink;
 
 pub use logger::{Logger, LoggerOptions, Stats};

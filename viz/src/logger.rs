@@ -5,6 +5,7 @@
 use crate::geometry::{center_of_pressure, convex_hull, Trail};
 use crate::paths::{JOINTS, LOG, SERIES, WORLD};
 use crate::robot::RobotFrames;
+use crate::series::SeriesBuffer;
 use lcmtypes::channels;
 use lcmtypes::draco::{
     bridge_status_t, plan_t, sensors_t, sim_ctrl_t, sim_truth_t, state_t, user_cmd_t, wbc_t,
@@ -97,14 +98,8 @@ pub struct Logger {
     wbc_state: Option<String>,
     bridge: Option<(i8, i32)>,
     stats: Stats,
-}
-
-fn series(rec: &RecordingStream, path: &str, values: &[f64]) -> anyhow::Result<()> {
-    rec.log(
-        format!("{SERIES}/{path}"),
-        &rerun::Scalars::new(values.iter().copied()),
-    )?;
-    Ok(())
+    series: SeriesBuffer,
+    secs: f64,
 }
 
 fn rpy(q_wxyz: &[f64; 4]) -> [f64; 3] {
@@ -183,6 +178,8 @@ impl Logger {
             wbc_state: None,
             bridge: None,
             stats: Stats::default(),
+            series: SeriesBuffer::default(),
+            secs: 0.0,
             rec,
             opts,
         })
@@ -244,7 +241,8 @@ impl Logger {
             *last = Some(seq);
             self.tick = seq;
         }
-        self.rec.set_duration_secs("sim_time", utime as f64 * 1e-6);
+        self.secs = utime as f64 * 1e-6;
+        self.rec.set_duration_secs("sim_time", self.secs);
         self.rec.set_time_sequence("tick", self.tick);
     }
 
@@ -273,6 +271,20 @@ impl Logger {
             let p = model::frame_placement(&self.model, &self.data, id).translation;
             [p.x, p.y, p.z]
         })
+    }
+
+    /// One row of the scalar series `root/path` at the current message's time.
+    fn scalars(&mut self, root: &str, path: &str, values: &[f64]) -> anyhow::Result<()> {
+        let entity = format!("{root}/{path}");
+        self.series
+            .push(&self.rec, &entity, self.tick, self.secs, values)
+    }
+
+    /// Send the buffered series and block until the sink has everything.
+    pub fn flush(&mut self) -> anyhow::Result<()> {
+        self.series.flush(&self.rec)?;
+        self.rec.flush_blocking()?;
+        Ok(())
     }
 
     fn text(&self, path: &str, text: String, level: &str) -> anyhow::Result<()> {
@@ -307,21 +319,18 @@ impl Logger {
         self.set_time(m.utime, Some((Stream::Sensors, m.seq)));
         self.q_enc = m.q;
         for (name, v) in [("q", &m.q), ("qd", &m.qd), ("tau", &m.tau)] {
-            self.rec.log(
-                format!("{JOINTS}/{name}"),
-                &rerun::Scalars::new(v.iter().copied()),
-            )?;
+            self.scalars(JOINTS, name, v)?;
         }
-        series(&self.rec, "foot_force/measured", &m.foot_force_z)
+        self.scalars(SERIES, "foot_force/measured", &m.foot_force_z)
     }
 
     fn on_state(&mut self, m: &state_t) -> anyhow::Result<()> {
         self.set_time(m.utime, Some((Stream::State, m.seq)));
-        series(&self.rec, "com/est", &m.com_pos)?;
-        series(&self.rec, "icp/est", &m.dcm)?;
-        series(&self.rec, "base_z/est", &m.base_pos[2..])?;
+        self.scalars(SERIES, "com/est", &m.com_pos)?;
+        self.scalars(SERIES, "icp/est", &m.dcm)?;
+        self.scalars(SERIES, "base_z/est", &m.base_pos[2..])?;
         let c = m.contact.map(|b| if b { 1.0 } else { 0.0 });
-        series(&self.rec, "contact/est", &c)?;
+        self.scalars(SERIES, "contact/est", &c)?;
         if !self.due(Stream::State, m.utime) {
             return Ok(());
         }
@@ -361,26 +370,23 @@ impl Logger {
             ("icp/act", &m.icp_act),
             ("cmp/des", &m.cmp_des),
         ] {
-            series(&self.rec, p, v)?;
+            self.scalars(SERIES, p, v)?;
         }
-        series(&self.rec, "base_height/des", &[m.base_height_des])?;
-        series(&self.rec, "base_height/act", &[m.base_height_act])?;
-        series(&self.rec, "torso_rpy/des", &rpy(&m.torso_quat_des))?;
-        series(&self.rec, "torso_rpy/act", &rpy(&m.torso_quat_act))?;
-        series(
-            &self.rec,
+        self.scalars(SERIES, "base_height/des", &[m.base_height_des])?;
+        self.scalars(SERIES, "base_height/act", &[m.base_height_act])?;
+        self.scalars(SERIES, "torso_rpy/des", &rpy(&m.torso_quat_des))?;
+        self.scalars(SERIES, "torso_rpy/act", &rpy(&m.torso_quat_act))?;
+        self.scalars(
+            SERIES,
             "foot_force/qp",
             &[m.lfoot_wrench[5], m.rfoot_wrench[5]],
         )?;
-        series(&self.rec, "foot_force/rf_z_max", &m.rf_z_max)?;
-        series(&self.rec, "qp/status", &[m.qp_status as f64])?;
-        series(&self.rec, "qp/iterations", &[m.qp_iterations as f64])?;
-        series(&self.rec, "qp/solve_time_us", &[m.qp_time_us])?;
-        series(&self.rec, "qp/tick_time_us", &[m.tick_time_us])?;
-        self.rec.log(
-            format!("{JOINTS}/tau_cmd"),
-            &rerun::Scalars::new(m.tau_cmd.iter().copied()),
-        )?;
+        self.scalars(SERIES, "foot_force/rf_z_max", &m.rf_z_max)?;
+        self.scalars(SERIES, "qp/status", &[m.qp_status as f64])?;
+        self.scalars(SERIES, "qp/iterations", &[m.qp_iterations as f64])?;
+        self.scalars(SERIES, "qp/solve_time_us", &[m.qp_time_us])?;
+        self.scalars(SERIES, "qp/tick_time_us", &[m.tick_time_us])?;
+        self.scalars(JOINTS, "tau_cmd", &m.tau_cmd)?;
         if !self.due(Stream::Wbc, m.utime) {
             return Ok(());
         }
@@ -398,11 +404,11 @@ impl Logger {
 
     fn on_truth(&mut self, m: &sim_truth_t) -> anyhow::Result<()> {
         self.set_time(m.utime, Some((Stream::Truth, m.seq)));
-        series(&self.rec, "com/truth", &m.com_pos)?;
-        series(&self.rec, "base_z/truth", &m.base_pos[2..])?;
-        series(&self.rec, "torso_rpy/truth", &rpy(&m.base_quat))?;
-        series(
-            &self.rec,
+        self.scalars(SERIES, "com/truth", &m.com_pos)?;
+        self.scalars(SERIES, "base_z/truth", &m.base_pos[2..])?;
+        self.scalars(SERIES, "torso_rpy/truth", &rpy(&m.base_quat))?;
+        self.scalars(
+            SERIES,
             "foot_force/truth",
             &[m.lfoot_wrench[5], m.rfoot_wrench[5]],
         )?;
@@ -530,8 +536,8 @@ impl Logger {
 
     fn on_bridge(&mut self, m: &bridge_status_t) -> anyhow::Result<()> {
         self.set_time(m.utime, None);
-        series(
-            &self.rec,
+        self.scalars(
+            SERIES,
             "bridge/counters",
             &[
                 m.lockstep_timeouts as f64,
