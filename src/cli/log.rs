@@ -47,6 +47,12 @@ pub enum LogCmd {
         /// Rate of the 3-D scene in robot time [Hz] (as `draco node viz --rate`).
         #[arg(long, default_value_t = 60.0)]
         rate: f64,
+        /// Only the events from this many seconds after the log's first event.
+        #[arg(long, default_value_t = 0.0)]
+        from: f64,
+        /// Only the events up to this many seconds after the log's first event.
+        #[arg(long)]
+        to: Option<f64>,
     },
     /// Per-channel message counts, rates, types and decode failures.
     Info {
@@ -106,7 +112,9 @@ pub fn run(c: LogCmd) -> anyhow::Result<()> {
             input,
             output,
             rate,
-        } => to_rrd(input, output, rate),
+            from,
+            to,
+        } => to_rrd(input, output, rate, (from, to.unwrap_or(f64::INFINITY))),
         LogCmd::Demo { file, seconds } => demo(file, seconds),
     }
 }
@@ -226,8 +234,8 @@ fn demo(file: PathBuf, seconds: f64) -> anyhow::Result<()> {
 }
 
 /// `draco log to-rrd`: every event of `input` through [`viz::Logger`] into `output`, with a
-/// progress bar when stderr is a terminal.
-fn to_rrd(input: PathBuf, output: PathBuf, rate: f64) -> anyhow::Result<()> {
+/// progress bar when stderr is a terminal. `window` (s after the first event) selects a part.
+fn to_rrd(input: PathBuf, output: PathBuf, rate: f64, window: (f64, f64)) -> anyhow::Result<()> {
     use std::io::Write;
     let size = std::fs::metadata(&input)
         .with_context(|| format!("{}", input.display()))?
@@ -246,8 +254,15 @@ fn to_rrd(input: PathBuf, output: PathBuf, rate: f64) -> anyhow::Result<()> {
     let (mut done, mut shown) = (0u64, u64::MAX);
     let mut err = std::io::stderr();
     let tty = std::io::IsTerminal::is_terminal(&err);
+    let mut first = None;
     for ev in reader {
-        logger.handle(&ev.channel, &ev.data)?;
+        let t = (ev.timestamp - *first.get_or_insert(ev.timestamp)) as f64 * 1e-6;
+        if t > window.1 {
+            break;
+        }
+        if t >= window.0 {
+            logger.handle(&ev.channel, &ev.data)?;
+        }
         // an event on disk: 28 header bytes, the channel, the data
         done += 28 + ev.channel.len() as u64 + ev.data.len() as u64;
         let pct = (100 * done / size).min(100);
