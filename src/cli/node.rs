@@ -228,12 +228,12 @@ fn viz_node(a: VizNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Socket receive buffer the viz asks for on udpm (4 MiB, capped by `net.core.rmem_max`):
+/// Socket receive buffer the viz (and `draco sim`'s recorder) asks for on udpm (4 MiB, capped by `net.core.rmem_max`):
 /// five 1 kHz streams are ~7 MB/s, and the default 208 KiB overflows in a 30 ms stall.
 pub const VIZ_RECV_BUF: usize = 4 << 20;
 
 /// `url` with `recv_buf_size=VIZ_RECV_BUF` added when it is udpm and does not set one.
-fn with_receive_buffer(url: &str) -> String {
+pub fn with_receive_buffer(url: &str) -> String {
     if !url.starts_with("udpm://") || url.contains("recv_buf_size") {
         return url.to_string();
     }

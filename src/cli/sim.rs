@@ -348,7 +348,9 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             .clone()
             .or_else(|| std::env::var("LCM_DEFAULT_URL").ok())
             .unwrap_or_else(|| channels::DEFAULT_URL.into());
-        let mut lcm = lcm::Lcm::new(Some(&url)).map_err(|e| anyhow::anyhow!("{e}"))?;
+        // the recorder and monitor, like the viz, must not lose messages in a stall
+        let mut lcm = lcm::Lcm::new(Some(&crate::cli::node::with_receive_buffer(&url)))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         driver.attach(&mut lcm, a.log.as_ref())?;
         let config: Vec<String> = a
             .config
