@@ -198,11 +198,12 @@ impl Logger {
     /// Handle one message. Undecodable messages are counted in [`Stats::decode_failures`] and
     /// dropped; the error returned is rerun's (a sink that failed).
     pub fn handle(&mut self, channel: &str, data: &[u8]) -> anyhow::Result<()> {
-        *self
-            .stats
-            .per_channel
-            .entry(channel.to_string())
-            .or_default() += 1;
+        match self.stats.per_channel.get_mut(channel) {
+            Some(n) => *n += 1,
+            None => {
+                self.stats.per_channel.insert(channel.to_string(), 1);
+            }
+        }
         macro_rules! on {
             ($t:ty, $f:ident) => {
                 match <$t>::decode(data) {
