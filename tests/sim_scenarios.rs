@@ -173,7 +173,11 @@ fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
     if in_private_netns("killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused") {
         return;
     }
-    let mut lcm = lcm::Lcm::new(None).unwrap();
+    // a large socket buffer: every command must be seen to find the last one
+    let mut lcm = lcm::Lcm::new(Some(
+        "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304",
+    ))
+    .unwrap();
     let status = collect::<bridge_status_t>(&mut lcm, "DRACO_BRIDGE_STATUS");
     let sensors = collect::<sensors_t>(&mut lcm, "DRACO_SENSORS");
     let commands = collect::<command_t>(&mut lcm, "DRACO_COMMAND");
@@ -208,35 +212,33 @@ fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
     let running = running.expect("bridge never ran");
     ctl.0.kill().unwrap();
     ctl.0.wait().unwrap();
-    // only what the bridge says after the ctrl died counts
-    lcm.handle_timeout(0).unwrap();
-    let last_answered = commands.borrow().last().map(|c| c.seq).unwrap();
+    // take in everything up to well after the kill, then find the last command the ctrl sent
+    // and the first damping status after the sample it answered
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs_f64() < 1.5 {
+        lcm.handle_timeout(20).unwrap();
+    }
+    let last_answered = commands.borrow().iter().map(|c| c.seq).max().unwrap();
     let answered_utime = sensors
         .borrow()
         .iter()
-        .rev()
         .find(|s| s.seq == last_answered)
-        .map(|s| s.utime);
-    status.borrow_mut().clear();
-    let damp = wait_for(&mut lcm, &status, 30.0, |s| {
-        s.mode == bridge_status_t::MODE_DAMPING
-    })
-    .expect("no damping after the ctrl died");
-    let answered_utime = answered_utime.unwrap_or_else(|| {
-        sensors
-            .borrow()
-            .iter()
-            .find(|s| s.seq == last_answered)
-            .expect("the sample the ctrl last answered")
-            .utime
-    });
+        .expect("the sample the ctrl last answered")
+        .utime;
+    let damp = status
+        .borrow()
+        .iter()
+        .filter(|s| s.mode == bridge_status_t::MODE_DAMPING && s.utime > answered_utime)
+        .min_by_key(|s| s.utime)
+        .cloned()
+        .expect("no damping after the ctrl died");
     let dt_ms = (damp.utime - answered_utime) as f64 / 1000.0;
     println!(
         "damping {dt_ms:.1} ms of sim time after the last sample the ctrl answered; {} timeouts",
         damp.lockstep_timeouts
     );
     assert!(
-        (0.0..=10.0).contains(&dt_ms),
+        dt_ms <= 10.0,
         "damping came {dt_ms} ms (sim) after the last command"
     );
     assert!(damp.lockstep_timeouts > running.lockstep_timeouts);
