@@ -124,3 +124,110 @@ fn balance_rrd_live_and_converted_read_back() {
     }
     println!("{} entities, rows: {rows:?}", rows.len());
 }
+
+/// Sends SIGNAL to a child (through kill(1), to stay free of libc bindings).
+fn signal(child: &std::process::Child, sig: &str) {
+    let st = std::process::Command::new("kill")
+        .args([sig, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+}
+
+#[test]
+fn connect_streams_to_a_rerun_grpc_server() {
+    use std::io::BufRead;
+    if in_private_netns("connect_streams_to_a_rerun_grpc_server") {
+        return;
+    }
+    let dir = scratch("viz-grpc");
+    let (log, got, conv) = (
+        dir.join("short.lcmlog"),
+        dir.join("grpc.rrd"),
+        dir.join("converted.rrd"),
+    );
+    let st = draco()
+        .args([
+            "sim",
+            "--scenario",
+            "balance",
+            "--duration",
+            "3",
+            "--in-process",
+            "--log",
+        ])
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert!(st.status.success());
+    // a rerun gRPC server (the pip wheel's) saving what it receives, as a viewer elsewhere would
+    let server_log = std::fs::File::create(dir.join("server.log")).unwrap();
+    let server = std::process::Command::new(rerun_cli())
+        .args(["--serve-grpc", "--port", "9877", "--save"])
+        .arg(&got)
+        .stdout(server_log.try_clone().unwrap())
+        .stderr(server_log)
+        .spawn()
+        .unwrap();
+    let server = common::KillOnDrop(server);
+    let t0 = std::time::Instant::now();
+    while !std::fs::read_to_string(dir.join("server.log"))
+        .unwrap_or_default()
+        .contains("Listening for gRPC")
+    {
+        assert!(
+            t0.elapsed().as_secs() < 60,
+            "the rerun server did not start"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let mut viz = draco()
+        .args([
+            "node",
+            "viz",
+            "--connect",
+            "rerun+http://127.0.0.1:9877/proxy",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(viz.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    assert_eq!(line.trim(), "viz: ready");
+    let play = std::process::Command::new("lcm-logplayer")
+        .args(["-s", "1.0"])
+        .arg(&log)
+        .output()
+        .expect("lcm-logplayer (liblcm-bin)");
+    assert!(play.status.success());
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    signal(&viz, "-TERM");
+    assert!(viz.wait().unwrap().success(), "the viz node failed");
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    signal(&server.0, "-INT");
+    let mut server = server;
+    let t0 = std::time::Instant::now();
+    while server.0.try_wait().unwrap().is_none() {
+        assert!(t0.elapsed().as_secs() < 30, "the rerun server did not stop");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let st = draco()
+        .args(["log", "to-rrd"])
+        .args([&log, &conv])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let r = read_back(&[&got, &conv], 0.0);
+    let (a, b) = (
+        &r["files"][got.to_str().unwrap()],
+        &r["files"][conv.to_str().unwrap()],
+    );
+    assert!(
+        a["rows"].as_object().is_some_and(|m| m.len() > 40),
+        "little arrived over gRPC: {a}"
+    );
+    assert_eq!(a["rows"], b["rows"], "gRPC and converted rows differ");
+    assert!(f(a, "com_z_err_max_m") <= 0.02);
+}
