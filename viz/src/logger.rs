@@ -86,6 +86,7 @@ pub struct Logger {
     model: Model,
     data: Data,
     qfull: Vec<f64>,
+    sole_frames: [usize; 2],
     estimated: RobotFrames,
     truth: Option<RobotFrames>,
     period_us: i64,
@@ -162,10 +163,17 @@ impl Logger {
             rec.log_static(format!("{SERIES}/{p}"), &names(&["left", "right"]))?;
         }
         let n_trail = (opts.trail_s * opts.frame_rate_hz).ceil().max(2.0) as usize;
+        let frame = |name: &str| {
+            model
+                .frame_id(name)
+                .ok_or_else(|| anyhow::anyhow!("the URDF has no sole frame {name}"))
+        };
+        let sole_frames = [frame(SOLES[0])?, frame(SOLES[1])?];
         Ok(Logger {
             period_us: (1e6 / opts.frame_rate_hz).round().max(1.0) as i64,
             data: Data::new(&model),
             qfull: model.neutral(),
+            sole_frames,
             model,
             estimated,
             truth: None,
@@ -267,8 +275,7 @@ impl Logger {
         self.qfull[7..].copy_from_slice(q);
         model::forward_kinematics(&self.model, &mut self.data, &self.qfull);
         model::update_frame_placements(&self.model, &mut self.data);
-        SOLES.map(|name| {
-            let id = self.model.frame_id(name).expect("sole frame");
+        self.sole_frames.map(|id| {
             let p = model::frame_placement(&self.model, &self.data, id).translation;
             [p.x, p.y, p.z]
         })
