@@ -1,5 +1,7 @@
 //! Bus description: the SubDevices in ring order (`robots/draco3/ethercat.toml`).
 
+use crate::params::ParamSpec;
+use crate::pdo::PdoSpecs;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -47,8 +49,21 @@ pub struct BusConfig {
     pub damping_kd: f64,
     /// After an e-stop, damping lasts this long, then the outputs are off [s].
     pub estop_off_after_s: f64,
+    /// Vendor ID the boards report (SII word 0x08, CoE 0x1018:1).
+    pub vendor_id: u32,
+    /// Directory of the boards' `NAME.params` files, relative to this file.
+    #[serde(default)]
+    pub params_dir: Option<String>,
+    /// Object-dictionary addresses of the `.params` keys.
+    #[serde(default)]
+    pub param: Vec<ParamSpec>,
+    /// Process-data layouts of the board kinds.
+    pub pdo: PdoSpecs,
     /// The SubDevices in ring order.
     pub subdevice: Vec<SubDeviceSpec>,
+    /// The file this was read from.
+    #[serde(skip)]
+    pub source: PathBuf,
 }
 
 /// A bus description that cannot be used.
@@ -75,7 +90,29 @@ impl BusConfig {
     pub fn load(path: impl AsRef<Path>) -> Result<Self, BusError> {
         let p = path.as_ref().to_path_buf();
         let text = std::fs::read_to_string(&p).map_err(|e| BusError::Io(p.clone(), e))?;
-        toml::from_str(&text).map_err(|e| BusError::Toml(p, e))
+        let mut c: BusConfig = toml::from_str(&text).map_err(|e| BusError::Toml(p.clone(), e))?;
+        c.source = p;
+        Ok(c)
+    }
+
+    /// Names in ring order.
+    pub fn names(&self) -> Vec<String> {
+        self.subdevice.iter().map(|s| s.name.clone()).collect()
+    }
+
+    /// Each SubDevice's parameters (`params_dir/NAME.params`; `None` where there is no file).
+    pub fn load_params(&self) -> Result<Vec<Option<crate::params::ParamSet>>, BusError> {
+        let Some(d) = &self.params_dir else {
+            return Ok(vec![None; self.subdevice.len()]);
+        };
+        let dir = self.source.parent().unwrap_or(Path::new(".")).join(d);
+        self.subdevice
+            .iter()
+            .map(|s| {
+                crate::params::ParamSet::load(&dir, &s.name, &self.param)
+                    .map_err(|e| BusError::Entry(s.name.clone(), e))
+            })
+            .collect()
     }
 
     /// What each SubDevice is, resolved against the model's joint names; every entry must be

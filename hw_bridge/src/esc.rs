@@ -1,0 +1,330 @@
+//! A software EtherCAT SubDevice at register level (ETG1000.4 §6 ESC memory, §6.4 AL state
+//! machine; SII access ETG1000.4 §6.4.4; SyncManagers §6.7, FMMUs §6.6): what the master sees
+//! of one board, for tests and hardware-in-the-loop. The "application" side (firmware) reads
+//! the outputs buffer and fills the inputs buffer through [`SoftSubDevice::outputs`] and
+//! [`SoftSubDevice::inputs_mut`].
+
+use crate::coe::ObjectDictionary;
+use crate::sii::{self, Identity};
+
+/// AL states (ETG1000.6 §6.4.1).
+pub mod al {
+    /// INIT.
+    pub const INIT: u8 = 1;
+    /// PRE-OP.
+    pub const PREOP: u8 = 2;
+    /// BOOT.
+    pub const BOOT: u8 = 3;
+    /// SAFE-OP.
+    pub const SAFEOP: u8 = 4;
+    /// OP.
+    pub const OP: u8 = 8;
+}
+
+/// AL status codes used here (ETG1000.6 Table 11).
+pub mod al_code {
+    /// Invalid requested state change.
+    pub const INVALID_CHANGE: u16 = 0x0011;
+    /// Bootstrap not supported.
+    pub const NO_BOOT: u16 = 0x0013;
+    /// Invalid mailbox configuration (PRE-OP).
+    pub const MAILBOX_CONFIG: u16 = 0x0016;
+    /// Invalid output configuration.
+    pub const OUTPUT_CONFIG: u16 = 0x001D;
+    /// Invalid input configuration.
+    pub const INPUT_CONFIG: u16 = 0x001E;
+}
+
+const AL_CONTROL: usize = 0x0120;
+const AL_STATUS: usize = 0x0130;
+const AL_CODE: usize = 0x0134;
+const SII_CONTROL: usize = 0x0502;
+const SII_IDLE: u16 = 0x00C0; // 8-byte reads, 2-byte addresses
+const FMMU: usize = 0x0600;
+const SM: usize = 0x0800;
+
+/// Registers the master cannot write (ESC information, DL status, AL status).
+fn read_only(a: usize) -> bool {
+    a < 0x0010
+        || (0x0110..0x0112).contains(&a)
+        || (AL_STATUS..0x0140).contains(&a)
+        || ((SM..SM + 16 * 8).contains(&a) && (a - SM) % 8 == 5)
+}
+
+/// One software SubDevice.
+pub struct SoftSubDevice {
+    mem: Vec<u8>,
+    sii: Vec<u8>,
+    /// Its CoE object dictionary.
+    pub od: ObjectDictionary,
+    out_len: usize,
+    in_len: usize,
+    identity: Identity,
+}
+
+impl SoftSubDevice {
+    /// A SubDevice in INIT with `out_len` / `in_len` bytes of process data; `last` says whether
+    /// port 1 is open (end of the line).
+    pub fn new(identity: Identity, out_len: usize, in_len: usize, od: ObjectDictionary) -> Self {
+        let mut mem = vec![0u8; 0x10000];
+        mem[0x0000] = 0x11; // type
+        mem[0x0001] = 0x01; // revision
+        mem[0x0004] = 8; // FMMUs
+        mem[0x0005] = 8; // SyncManagers
+        mem[0x0006] = 8; // RAM [KiB]
+        mem[0x0007] = 0x0F; // ports 0 and 1: MII
+        mem[0x0008] = 0x01; // FMMU bit operations; no DC
+        let sii = sii::image(&identity, out_len as u16, in_len as u16);
+        let mut d = SoftSubDevice {
+            mem,
+            sii,
+            od,
+            out_len,
+            in_len,
+            identity,
+        };
+        d.set_u16(SII_CONTROL, SII_IDLE);
+        d.set_links(true);
+        d.set_state(al::INIT, None);
+        d
+    }
+
+    /// Its identity (SII and CoE 0x1018).
+    pub fn identity(&self) -> &Identity {
+        &self.identity
+    }
+
+    /// DL status: link on port 0, and on port 1 unless it is the end of the line.
+    pub fn set_links(&mut self, last: bool) {
+        let v: u16 = if last { 0x0613 } else { 0x0A33 };
+        self.set_u16(0x0110, v);
+    }
+
+    fn u16_at(&self, a: usize) -> u16 {
+        u16::from_le_bytes([self.mem[a], self.mem[a + 1]])
+    }
+
+    fn set_u16(&mut self, a: usize, v: u16) {
+        self.mem[a..a + 2].copy_from_slice(&v.to_le_bytes());
+    }
+
+    /// Configured station address (register 0x0010).
+    pub fn station_address(&self) -> u16 {
+        self.u16_at(0x0010)
+    }
+
+    /// Station alias (register 0x0012).
+    pub fn alias(&self) -> u16 {
+        self.u16_at(0x0012)
+    }
+
+    /// Current AL state (`al::*`).
+    pub fn state(&self) -> u8 {
+        self.mem[AL_STATUS] & 0x0F
+    }
+
+    fn set_state(&mut self, s: u8, error: Option<u16>) {
+        let err = error.is_some() as u8;
+        self.mem[AL_STATUS] = s | (err << 4);
+        self.set_u16(AL_CODE, error.unwrap_or(0));
+    }
+
+    /// The outputs buffer (SM2), as the firmware sees it.
+    pub fn outputs(&self) -> &[u8] {
+        let a = sii::PD_OUT as usize;
+        &self.mem[a..a + self.out_len]
+    }
+
+    /// The inputs buffer (SM3), for the firmware to fill.
+    pub fn inputs_mut(&mut self) -> &mut [u8] {
+        let a = sii::PD_IN as usize;
+        &mut self.mem[a..a + self.in_len]
+    }
+
+    /// SyncManager `n`: (physical start, length, enabled).
+    fn sm(&self, n: usize) -> (usize, usize, bool) {
+        let b = SM + 8 * n;
+        (
+            self.u16_at(b) as usize,
+            self.u16_at(b + 2) as usize,
+            self.mem[b + 6] & 1 != 0,
+        )
+    }
+
+    /// Physical read with side effects (a read of the last byte of a full read-mailbox empties
+    /// it). Returns true (an ESC always answers a register read).
+    pub fn read(&mut self, ado: u16, out: &mut [u8]) -> bool {
+        let a = ado as usize;
+        let end = (a + out.len()).min(self.mem.len());
+        out[..end - a].copy_from_slice(&self.mem[a..end]);
+        let (start, len, en) = self.sm(1);
+        if en && len > 0 && a < start + len && end >= start + len {
+            self.mem[SM + 8 + 5] &= !0x08;
+        }
+        true
+    }
+
+    /// Physical write with side effects: AL control, SII commands, mailbox receipt.
+    pub fn write(&mut self, ado: u16, data: &[u8]) -> bool {
+        let a = ado as usize;
+        let end = (a + data.len()).min(self.mem.len());
+        for (i, b) in data[..end - a].iter().enumerate() {
+            if !read_only(a + i) {
+                self.mem[a + i] = *b;
+            }
+        }
+        let covers = |r: usize| a <= r && r < end;
+        if covers(AL_CONTROL) {
+            self.al_control();
+        }
+        if covers(SII_CONTROL) || covers(SII_CONTROL + 1) {
+            self.sii_command();
+        }
+        let (start, len, en) = self.sm(0);
+        if en && len > 0 && a < start + len && end >= start + len {
+            self.mailbox();
+        }
+        true
+    }
+
+    fn al_control(&mut self) {
+        let ctl = self.u16_at(AL_CONTROL);
+        let (req, ack) = ((ctl & 0x0F) as u8, ctl & 0x10 != 0);
+        let cur = self.state();
+        let in_error = self.mem[AL_STATUS] & 0x10 != 0;
+        if in_error && !ack && req != al::INIT {
+            return; // an error must be acknowledged first
+        }
+        let next = match (cur, req) {
+            (_, al::INIT) => Ok(al::INIT),
+            (_, al::BOOT) => Err(al_code::NO_BOOT),
+            (al::INIT, al::PREOP) => {
+                let (m0, m1) = (self.sm(0), self.sm(1));
+                if m0.2 && m1.2 && m0.1 > 0 && m1.1 > 0 {
+                    Ok(al::PREOP)
+                } else {
+                    Err(al_code::MAILBOX_CONFIG)
+                }
+            }
+            (al::PREOP | al::SAFEOP | al::OP, al::PREOP) => Ok(al::PREOP),
+            (al::PREOP | al::SAFEOP | al::OP, al::SAFEOP) => self.check_pd(),
+            (al::SAFEOP | al::OP, al::OP) => Ok(al::OP),
+            _ => Err(al_code::INVALID_CHANGE),
+        };
+        match next {
+            Ok(s) => self.set_state(s, None),
+            // ETG1000.6 §6.4.1.4: an error leaves the device in (or falls back to) the lower state
+            Err(code) => self.set_state(cur.min(al::PREOP).max(al::INIT), Some(code)),
+        }
+    }
+
+    /// The process-data SyncManagers must match this device's layout to leave PRE-OP.
+    fn check_pd(&self) -> Result<u8, u16> {
+        let (o, i) = (self.sm(2), self.sm(3));
+        let ok = |sm: (usize, usize, bool), len: usize, addr: u16| {
+            (len == 0 && !sm.2) || (sm.2 && sm.1 == len && sm.0 == addr as usize)
+        };
+        if !ok(o, self.out_len, sii::PD_OUT) {
+            Err(al_code::OUTPUT_CONFIG)
+        } else if !ok(i, self.in_len, sii::PD_IN) {
+            Err(al_code::INPUT_CONFIG)
+        } else {
+            Ok(al::SAFEOP)
+        }
+    }
+
+    fn sii_command(&mut self) {
+        let ctl = self.u16_at(SII_CONTROL);
+        let word = u32::from_le_bytes(self.mem[0x0504..0x0508].try_into().unwrap()) as usize;
+        let mut err = 0u16;
+        if ctl & 0x0100 != 0 {
+            for k in 0..8 {
+                self.mem[0x0508 + k] = *self.sii.get(word * 2 + k).unwrap_or(&0xFF);
+            }
+        } else if ctl & 0x0200 != 0 {
+            if ctl & 0x0001 != 0 && word * 2 + 2 <= self.sii.len() {
+                self.sii[word * 2] = self.mem[0x0508];
+                self.sii[word * 2 + 1] = self.mem[0x0509];
+            } else {
+                err = 0x2000; // command error
+            }
+        }
+        self.set_u16(SII_CONTROL, SII_IDLE | err);
+    }
+
+    fn mailbox(&mut self) {
+        let (s0, l0, _) = self.sm(0);
+        let (s1, l1, en1) = self.sm(1);
+        if !en1 || self.mem[SM + 8 + 5] & 0x08 != 0 || s1 + l1 > self.mem.len() {
+            return;
+        }
+        let req = self.mem[s0..s0 + l0].to_vec();
+        let in_preop = self.state() == al::PREOP;
+        let mut resp = vec![0u8; l1];
+        if self.od.serve(&req, &mut resp, in_preop) {
+            self.mem[s1..s1 + l1].copy_from_slice(&resp);
+            self.mem[SM + 8 + 5] |= 0x08;
+        }
+    }
+
+    /// FMMU `n`: (logical start, length, physical start, read, write, enabled).
+    fn fmmu(&self, n: usize) -> (u32, usize, usize, bool, bool, bool) {
+        let b = FMMU + 16 * n;
+        let m = &self.mem;
+        (
+            u32::from_le_bytes(m[b..b + 4].try_into().unwrap()),
+            self.u16_at(b + 4) as usize,
+            self.u16_at(b + 8) as usize,
+            m[b + 11] & 1 != 0,
+            m[b + 11] & 2 != 0,
+            m[b + 12] & 1 != 0,
+        )
+    }
+
+    /// Overlap of `[laddr, laddr + len)` with FMMU `n`: (offset in data, physical start, bytes).
+    fn overlap(&self, n: usize, laddr: u32, len: usize) -> Option<(usize, usize, usize)> {
+        let (ls, fl, ps, ..) = self.fmmu(n);
+        let (a0, a1) = (laddr as u64, laddr as u64 + len as u64);
+        let (f0, f1) = (ls as u64, ls as u64 + fl as u64);
+        let (lo, hi) = (a0.max(f0), a1.min(f1));
+        (lo < hi).then(|| ((lo - a0) as usize, ps + (lo - f0) as usize, (hi - lo) as usize))
+    }
+
+    /// The write half of LWR/LRW: data → outputs through write FMMUs (SAFE-OP and OP).
+    pub fn logical_write(&mut self, laddr: u32, data: &[u8]) -> bool {
+        if self.state() < al::SAFEOP {
+            return false;
+        }
+        let mut hit = false;
+        for n in 0..8 {
+            let f = self.fmmu(n);
+            if !(f.5 && f.4) {
+                continue;
+            }
+            if let Some((d, p, k)) = self.overlap(n, laddr, data.len()) {
+                self.mem[p..p + k].copy_from_slice(&data[d..d + k]);
+                hit = true;
+            }
+        }
+        hit
+    }
+
+    /// The read half of LRD/LRW: inputs → data through read FMMUs (SAFE-OP and OP).
+    pub fn logical_read(&mut self, laddr: u32, data: &mut [u8]) -> bool {
+        if self.state() < al::SAFEOP {
+            return false;
+        }
+        let mut hit = false;
+        for n in 0..8 {
+            let f = self.fmmu(n);
+            if !(f.5 && f.3) {
+                continue;
+            }
+            if let Some((d, p, k)) = self.overlap(n, laddr, data.len()) {
+                data[d..d + k].copy_from_slice(&self.mem[p..p + k]);
+                hit = true;
+            }
+        }
+        hit
+    }
+}

@@ -1,0 +1,216 @@
+//! A line of software SubDevices processing EtherCAT frames as the wire does (ETG1000.4 §5.4
+//! datagram commands and working-counter rules): every datagram passes every SubDevice in
+//! order; auto-increment addresses count up on the way; the reply leaves with the locally
+//! administered bit set in the source MAC (as real ESCs do, and as ethercrab expects).
+//!
+//! Logical datagrams are processed in two halves around the firmware hook: all SubDevices take
+//! their outputs first, the hook runs (the firmware reacts within the frame), then they put
+//! their inputs. A SubDevice can be unplugged: it then passes frames through untouched, as if
+//! its neighbours had closed the ring around it.
+
+use crate::esc::SoftSubDevice;
+
+/// EtherType of EtherCAT frames.
+pub const ETHERTYPE: u16 = 0x88A4;
+const ETH_HDR: usize = 14;
+const DG_HDR: usize = 10;
+
+/// EtherCAT command codes (ETG1000.4 Table 13).
+mod cmd {
+    pub const APRD: u8 = 1;
+    pub const APWR: u8 = 2;
+    pub const APRW: u8 = 3;
+    pub const FPRD: u8 = 4;
+    pub const FPWR: u8 = 5;
+    pub const FPRW: u8 = 6;
+    pub const BRD: u8 = 7;
+    pub const BWR: u8 = 8;
+    pub const BRW: u8 = 9;
+    pub const LRD: u8 = 10;
+    pub const LWR: u8 = 11;
+    pub const LRW: u8 = 12;
+    pub const ARMW: u8 = 13;
+    pub const FRMW: u8 = 14;
+}
+
+/// Counters of what the ring has seen.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RingStats {
+    /// Frames processed.
+    pub frames: u64,
+    /// Frames dropped as malformed (not EtherCAT, truncated datagrams).
+    pub malformed: u64,
+    /// Frames that carried process data (LRD/LWR/LRW).
+    pub cyclic: u64,
+}
+
+/// The line of SubDevices.
+pub struct Ring {
+    /// The SubDevices in ring order.
+    pub devices: Vec<SoftSubDevice>,
+    plugged: Vec<bool>,
+    /// Counters.
+    pub stats: RingStats,
+}
+
+/// One datagram's place in the frame.
+#[derive(Clone, Copy)]
+struct Datagram {
+    cmd: u8,
+    start: usize,
+    len: usize,
+}
+
+impl Ring {
+    /// A ring of `devices`, all plugged in.
+    pub fn new(mut devices: Vec<SoftSubDevice>) -> Self {
+        let n = devices.len();
+        for (i, d) in devices.iter_mut().enumerate() {
+            d.set_links(i + 1 == n);
+        }
+        Ring {
+            plugged: vec![true; n],
+            devices,
+            stats: RingStats::default(),
+        }
+    }
+
+    /// Unplugs (false) or re-plugs (true) SubDevice `i`.
+    pub fn set_plugged(&mut self, i: usize, on: bool) {
+        self.plugged[i] = on;
+        let last = self.plugged.iter().rposition(|p| *p);
+        for (k, d) in self.devices.iter_mut().enumerate() {
+            d.set_links(Some(k) == last);
+        }
+    }
+
+    fn parse(frame: &[u8]) -> Option<Vec<Datagram>> {
+        if frame.len() < ETH_HDR + 2 || u16::from_be_bytes([frame[12], frame[13]]) != ETHERTYPE {
+            return None;
+        }
+        let hdr = u16::from_le_bytes([frame[14], frame[15]]);
+        if hdr >> 12 != 1 {
+            return None;
+        }
+        let end = (ETH_HDR + 2 + (hdr & 0x07FF) as usize).min(frame.len());
+        let mut out = Vec::with_capacity(4);
+        let mut p = ETH_HDR + 2;
+        loop {
+            if p + DG_HDR + 2 > end {
+                return None;
+            }
+            let lf = u16::from_le_bytes([frame[p + 6], frame[p + 7]]);
+            let len = (lf & 0x07FF) as usize;
+            if p + DG_HDR + len + 2 > end {
+                return None;
+            }
+            out.push(Datagram {
+                cmd: frame[p],
+                start: p,
+                len,
+            });
+            p += DG_HDR + len + 2;
+            if lf & 0x8000 == 0 {
+                return Some(out);
+            }
+        }
+    }
+
+    /// Processes one Ethernet frame in place, calling `firmware(ring)` between the output and
+    /// input halves of its process data. Returns false (and leaves it) if it is not a valid
+    /// EtherCAT frame.
+    pub fn process(&mut self, frame: &mut [u8], firmware: &mut dyn FnMut(&mut Ring)) -> bool {
+        let Some(dgs) = Self::parse(frame) else {
+            self.stats.malformed += 1;
+            return false;
+        };
+        self.stats.frames += 1;
+        let logical = |c: u8| matches!(c, cmd::LRD | cmd::LWR | cmd::LRW);
+        let cyclic = dgs.iter().any(|d| logical(d.cmd));
+        for i in 0..self.devices.len() {
+            if self.plugged[i] {
+                for d in &dgs {
+                    self.datagram(i, frame, *d, true);
+                }
+            }
+        }
+        if cyclic {
+            self.stats.cyclic += 1;
+            firmware(self);
+            for i in 0..self.devices.len() {
+                if self.plugged[i] {
+                    for d in dgs.iter().filter(|d| logical(d.cmd)) {
+                        self.datagram(i, frame, *d, false);
+                    }
+                }
+            }
+        }
+        frame[6] |= 0x02; // reply: locally administered source MAC
+        true
+    }
+
+    /// Datagram `d` through device `i`. `first`: the physical commands and the output half of
+    /// logical ones; otherwise the input half of logical ones.
+    fn datagram(&mut self, i: usize, frame: &mut [u8], d: Datagram, first: bool) {
+        let (h, data_at) = (d.start, d.start + DG_HDR);
+        let wkc_at = data_at + d.len;
+        let adp = u16::from_le_bytes([frame[h + 2], frame[h + 3]]);
+        let ado = u16::from_le_bytes([frame[h + 4], frame[h + 5]]);
+        let laddr = u32::from_le_bytes([frame[h + 2], frame[h + 3], frame[h + 4], frame[h + 5]]);
+        let dev = &mut self.devices[i];
+        let data = &mut frame[data_at..wkc_at];
+        let mut inc = 0u16;
+        let fixed = adp == dev.station_address() || (adp != 0 && adp == dev.alias());
+        match d.cmd {
+            cmd::APRD | cmd::APWR | cmd::APRW | cmd::ARMW if first => {
+                let me = adp == 0;
+                frame[h + 2..h + 4].copy_from_slice(&adp.wrapping_add(1).to_le_bytes());
+                let data = &mut frame[data_at..wkc_at];
+                inc = Self::physical(dev, d.cmd, me, ado, data);
+            }
+            cmd::FPRD | cmd::FPWR | cmd::FPRW | cmd::FRMW if first => {
+                inc = Self::physical(dev, d.cmd, fixed, ado, data);
+            }
+            cmd::BRD if first => {
+                let mut tmp = vec![0u8; data.len()];
+                dev.read(ado, &mut tmp);
+                data.iter_mut().zip(&tmp).for_each(|(o, t)| *o |= t);
+                inc = 1;
+            }
+            cmd::BWR if first => inc = dev.write(ado, data) as u16,
+            cmd::BRW if first => {
+                let mut tmp = vec![0u8; data.len()];
+                dev.read(ado, &mut tmp);
+                dev.write(ado, data);
+                data.iter_mut().zip(&tmp).for_each(|(o, t)| *o |= t);
+                inc = 3;
+            }
+            cmd::LWR | cmd::LRW if first => inc = 2 * dev.logical_write(laddr, data) as u16,
+            cmd::LRD | cmd::LRW if !first => inc = dev.logical_read(laddr, data) as u16,
+            _ => {}
+        }
+        if inc > 0 {
+            let w = u16::from_le_bytes([frame[wkc_at], frame[wkc_at + 1]]).wrapping_add(inc);
+            frame[wkc_at..wkc_at + 2].copy_from_slice(&w.to_le_bytes());
+        }
+    }
+
+    /// A physically addressed datagram; `me`: this device is the one addressed.
+    fn physical(dev: &mut SoftSubDevice, c: u8, me: bool, ado: u16, data: &mut [u8]) -> u16 {
+        match c {
+            cmd::APRD | cmd::FPRD if me => dev.read(ado, data) as u16,
+            cmd::APWR | cmd::FPWR if me => dev.write(ado, data) as u16,
+            cmd::APRW | cmd::FPRW if me => {
+                let mut tmp = vec![0u8; data.len()];
+                dev.read(ado, &mut tmp);
+                dev.write(ado, data);
+                data.copy_from_slice(&tmp);
+                3
+            }
+            // read-multiple-write: the addressed device reads, every other one writes
+            cmd::ARMW | cmd::FRMW if me => dev.read(ado, data) as u16,
+            cmd::ARMW | cmd::FRMW => dev.write(ado, data) as u16,
+            _ => 0,
+        }
+    }
+}
