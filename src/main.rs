@@ -36,6 +36,9 @@ enum Cmd {
     Request(cli::cmd::CmdArgs),
     /// Simulate a scenario with the whole stack and print its summary.
     Sim(cli::sim::SimArgs),
+    /// EtherCAT bring-up: parameter files, bus scan with cycle timing, software bus.
+    #[command(subcommand)]
+    Hw(cli::hw::HwCmd),
     /// Performance figures (WBC tick latency against TSID).
     #[command(subcommand)]
     Bench(cli::bench::BenchCmd),
@@ -71,6 +74,7 @@ fn main() {
         Cmd::Cii(a) => cli::cii::run(a),
         Cmd::EstEval(a) => cli::est_eval::run(a),
         Cmd::Bench(c) => cli::bench::run(c),
+        Cmd::Hw(c) => cli::hw::run(c),
         Cmd::Node(c) => cli::node::run(c),
         Cmd::Sim(a) => cli::sim::run(a),
         Cmd::Request(a) => cli::cmd::run(a),

@@ -15,6 +15,7 @@
 //!   through a line of them), [`softbus`] (the DRACO 3 bus) and [`transport`] (in process
 //!   behind `PduTx`/`PduRx`, or raw frames on an interface).
 
+pub mod bridge;
 pub mod bus;
 pub mod coe;
 pub mod esc;
@@ -27,6 +28,7 @@ pub mod ring;
 pub mod safety;
 pub mod sii;
 pub mod softbus;
+pub mod timing;
 pub mod transport;
 
 pub use bus::{Board, BusConfig, SubDeviceSpec};

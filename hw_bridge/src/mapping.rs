@@ -168,6 +168,39 @@ impl ActuationMap {
         }
     }
 
+    /// Joints (model order) → what each actuator measures, ring order (the board's view, used
+    /// by the software SubDevices): q_knee = q_jp + q_jd, q̇ alike, τ_knee = τ_jd / 2; then the
+    /// transmission (q_m = r q, τ_m = τ / r).
+    pub fn actuator_state(&self, js: &JointState, out: &mut [ActuatorState]) {
+        for (a, o) in self.actuators.iter().zip(out.iter_mut()) {
+            let (q, qd, tau) = match a.board {
+                Board::Joint(j) => (js.q[j], js.qd[j], js.tau[j]),
+                Board::RollingKnee(p, d) => (js.q[p] + js.q[d], js.qd[p] + js.qd[d], js.tau[d] / 2.0),
+                _ => (0.0, 0.0, 0.0),
+            };
+            let r = a.ratio;
+            *o = ActuatorState {
+                q: q * r,
+                qd: qd * r,
+                tau: tau / r,
+            };
+        }
+    }
+
+    /// Actuator torques (ring order, board side) → joint torques (model order): τ = r τ_m; a
+    /// knee's goes to its distal joint doubled (τ_jd = 2 τ_knee), the proximal one is passive.
+    pub fn joint_torques(&self, tau_act: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        for (a, t) in self.actuators.iter().zip(tau_act) {
+            let t = t * a.ratio;
+            match a.board {
+                Board::Joint(j) => out[j] = t,
+                Board::RollingKnee(_, d) => out[d] = 2.0 * t,
+                _ => {}
+            }
+        }
+    }
+
     /// Each actuator's limits on its own side, from the model's (URDF) joint limits: a knee's
     /// range, speed and effort are the sums of its two joints' (so 2× each, the firmware's
     /// values, facts §6); a transmission scales them by r (effort by 1/r).

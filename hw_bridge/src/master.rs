@@ -20,7 +20,9 @@ pub const MAX_SUBDEVICES: usize = 32;
 /// Most bytes of process data (inputs + outputs).
 pub const MAX_PDI: usize = 2048;
 const MAX_FRAMES: usize = 16;
-const FRAME_DATA: usize = PduStorage::element_size(1500);
+// frames of at most 1500 bytes in all: ethercrab's raw-socket task receives into an
+// MTU-sized buffer, so a longer reply would be cut short
+const FRAME_DATA: usize = PduStorage::element_size(1472);
 
 /// The group type once in OP.
 pub type OpGroup = SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI, DefaultLock, Op>;

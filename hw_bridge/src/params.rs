@@ -101,3 +101,34 @@ impl ParamSet {
         }
     }
 }
+
+/// Default parameter files for every board of `bus`, from the model's (URDF) limits on each
+/// actuator's side ([`crate::ActuationMap::limits`]) and the description's cycle rate and
+/// damping: (board name, file text).
+pub fn defaults(
+    bus: &crate::BusConfig,
+    model: &model::Model,
+) -> Result<Vec<(String, String)>, crate::bus::BusError> {
+    let map = crate::ActuationMap::new(bus, model)?;
+    let limits = map.limits(model);
+    let period_ns = (1e9 / bus.cycle_hz).round() as u64;
+    let boards = bus.boards(&model.joint_names)?;
+    let mut a = 0;
+    let mut out = Vec::new();
+    for (s, b) in bus.subdevice.iter().zip(&boards) {
+        let mut t = format!(
+            "# {} firmware parameters (written by `draco hw params`; edit to suit)\nname={}\nECAT_period_ns={period_ns}\n",
+            s.name, s.name
+        );
+        if matches!(b, crate::Board::Joint(_) | crate::Board::RollingKnee(..)) {
+            let l = &limits[a];
+            a += 1;
+            t += &format!(
+                "Limits__Position__Min={}\nLimits__Position__Max={}\nLimits__Velocity__Max={}\nLimits__Effort__Max={}\nDamping__Kd={}\nLimits__Motor__Current__Max=20.0\n",
+                l.lower as f32, l.upper as f32, l.velocity as f32, l.effort as f32, bus.damping_kd as f32
+            );
+        }
+        out.push((s.name.clone(), t));
+    }
+    Ok(out)
+}

@@ -84,6 +84,11 @@ impl Ring {
         }
     }
 
+    /// Whether SubDevice `i` is on the ring.
+    pub fn plugged(&self, i: usize) -> bool {
+        self.plugged[i]
+    }
+
     fn parse(frame: &[u8]) -> Option<Vec<Datagram>> {
         if frame.len() < ETH_HDR + 2 || u16::from_be_bytes([frame[12], frame[13]]) != ETHERTYPE {
             return None;

@@ -122,3 +122,133 @@ pub fn board_torque(o: &ActuatorOutputs, s: &ActuatorState, effort_max: f64, d: 
         0.0
     }
 }
+
+/// The boards' side of a hardware-in-the-loop cycle: the firmware of every software actuator
+/// turns its outputs into a torque on the plant's state ([`board_torque`], limits and damping
+/// from its downloaded parameters, else the URDF's), and reports the plant back as inputs.
+pub struct BoardSide {
+    io: BusIo,
+    map: crate::mapping::ActuationMap,
+    effort_idx: Option<u16>,
+    damping_idx: Option<u16>,
+    limits: Vec<model::JointLimits>,
+    act_state: Vec<ActuatorState>,
+    tau_act: Vec<f64>,
+}
+
+impl BoardSide {
+    /// The boards of `bus` on `model`.
+    pub fn new(bus: &BusConfig, model: &model::Model) -> Result<Self, String> {
+        let io = BusIo::new(bus, &model.joint_names)?;
+        let map = crate::mapping::ActuationMap::new(bus, model).map_err(|e| e.to_string())?;
+        let n = map.len();
+        Ok(BoardSide {
+            limits: map.limits(model),
+            io,
+            map,
+            effort_idx: param_index(bus, "Limits__Effort__Max"),
+            damping_idx: param_index(bus, "Damping__Kd"),
+            act_state: vec![ActuatorState::default(); n],
+            tau_act: vec![0.0; n],
+        })
+    }
+
+    /// Joint torques (model order) the boards apply given their outputs and the plant's
+    /// joint state; boards not in OP apply none.
+    pub fn torques(&mut self, ring: &Ring, joints: &crate::JointState, tau: &mut [f64]) {
+        self.map.actuator_state(joints, &mut self.act_state);
+        let mut a = 0;
+        for (i, d) in ring.devices.iter().enumerate() {
+            if !matches!(self.io.boards[i], Board::Joint(_) | Board::RollingKnee(..)) {
+                continue;
+            }
+            let param = |idx: Option<u16>| idx.and_then(|x| d.od.value(x, 0)).filter(|v| *v > 0.0);
+            let effort = param(self.effort_idx).unwrap_or(self.limits[a].effort);
+            let damp = param(self.damping_idx).unwrap_or(0.0);
+            self.tau_act[a] = if d.state() == crate::esc::al::OP && ring.plugged(i) {
+                board_torque(&self.io.actuator_outputs(d.outputs()), &self.act_state[a], effort, damp)
+            } else {
+                0.0
+            };
+            a += 1;
+        }
+        self.map.joint_torques(&self.tau_act, tau);
+    }
+
+    /// Writes the plant's state into every board's inputs.
+    pub fn fill_inputs(
+        &mut self,
+        ring: &mut Ring,
+        joints: &crate::JointState,
+        sensors: &crate::io::SensillumInputs,
+    ) {
+        self.map.actuator_state(joints, &mut self.act_state);
+        let mut a = 0;
+        for (i, d) in ring.devices.iter_mut().enumerate() {
+            match self.io.boards[i] {
+                Board::Joint(_) | Board::RollingKnee(..) => {
+                    let enabled = self.io.actuator_outputs(d.outputs()).control_word & CW_ENABLE;
+                    let v = crate::io::ActuatorInputs {
+                        status_word: enabled,
+                        fault_bits: 0,
+                        state: self.act_state[a],
+                        motor_current: 0.0,
+                        temperature: 35.0,
+                    };
+                    self.io.put_actuator_inputs(d.inputs_mut(), &v);
+                    a += 1;
+                }
+                Board::Sensillum => self.io.put_sensillum_inputs(d.inputs_mut(), sensors),
+                Board::Medulla => {
+                    let m = crate::io::MedullaInputs {
+                        status_word: 1,
+                        estop: false,
+                        bus_voltage: 48.0,
+                    };
+                    self.io.put_medulla_inputs(d.inputs_mut(), &m)
+                }
+            }
+        }
+    }
+}
+
+/// Loopback firmware for bring-up rehearsals and tests: each actuator reports its set points
+/// back (q ← q*, q̇ ← q̇*, τ ← τ_ff, current ← kp, temperature ← kd, status ← mode, faults ←
+/// control word); the Sensillum counts cycles in its force, gyro and accelerometer fields.
+pub fn loopback(io: BusIo) -> crate::transport::Firmware {
+    let mut n = 0u32;
+    Box::new(move |ring: &mut Ring| {
+        n += 1;
+        for (i, d) in ring.devices.iter_mut().enumerate() {
+            match io.boards[i] {
+                Board::Joint(_) | Board::RollingKnee(..) => {
+                    let o = io.actuator_outputs(d.outputs());
+                    let v = crate::io::ActuatorInputs {
+                        status_word: o.mode as u16,
+                        fault_bits: o.control_word,
+                        state: ActuatorState {
+                            q: o.cmd.q,
+                            qd: o.cmd.qd,
+                            tau: o.cmd.tau,
+                        },
+                        motor_current: o.cmd.kp,
+                        temperature: o.cmd.kd,
+                    };
+                    io.put_actuator_inputs(d.inputs_mut(), &v);
+                }
+                Board::Sensillum => {
+                    let x = n as f64;
+                    let v = crate::io::SensillumInputs {
+                        status_word: (n % 65536) as u16,
+                        force_z: [x, -x],
+                        imu_quat: [1.0, x, 0.5, -0.5],
+                        imu_gyro: [x, 2.0 * x, 3.0 * x],
+                        imu_accel: [0.0, 0.0, x],
+                    };
+                    io.put_sensillum_inputs(d.inputs_mut(), &v);
+                }
+                Board::Medulla => {}
+            }
+        }
+    })
+}

@@ -113,6 +113,29 @@ impl RawSocket {
         }
     }
 
+    /// Sets how long [`RawSocket::recv`] waits.
+    pub fn set_timeout(&self, d: Duration) -> std::io::Result<()> {
+        let tv = libc::timeval {
+            tv_sec: d.as_secs() as libc::time_t,
+            tv_usec: d.subsec_micros() as libc::suseconds_t,
+        };
+        // SAFETY: setsockopt(2) with a timeval of the right size.
+        let r = unsafe {
+            libc::setsockopt(
+                self.fd,
+                libc::SOL_SOCKET,
+                libc::SO_RCVTIMEO,
+                &tv as *const _ as *const libc::c_void,
+                std::mem::size_of::<libc::timeval>() as u32,
+            )
+        };
+        if r == 0 {
+            Ok(())
+        } else {
+            Err(std::io::Error::last_os_error())
+        }
+    }
+
     /// Receives one incoming frame (outgoing copies are skipped); None on timeout.
     pub fn recv(&self, buf: &mut [u8]) -> std::io::Result<Option<usize>> {
         // SAFETY: recvfrom(2) into `buf` with a properly sized sockaddr_ll.

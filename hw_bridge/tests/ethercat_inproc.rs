@@ -2,11 +2,10 @@
 //! bring-up to OP, 10,000 cycles with no working-counter error, every mapped field round-trips
 //! through the process-data image, parameters arrive by SDO, an unplugged board is detected.
 
-use hw_bridge::io::{ActuatorInputs, ActuatorOutputs, BusIo, SensillumInputs};
+use hw_bridge::io::{ActuatorOutputs, BusIo};
 use hw_bridge::master::{Link, Master};
-use hw_bridge::ring::Ring;
 use hw_bridge::transport::SharedRing;
-use hw_bridge::{ActuatorCommand, ActuatorState, Board, BusConfig};
+use hw_bridge::{ActuatorCommand, Board, BusConfig};
 use std::sync::{Arc, Mutex};
 
 fn setup() -> (BusConfig, BusIo, SharedRing) {
@@ -15,47 +14,6 @@ fn setup() -> (BusConfig, BusIo, SharedRing) {
     let io = BusIo::new(&bus, &model.joint_names).unwrap();
     let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));
     (bus, io, ring)
-}
-
-/// Loopback firmware: each actuator reports its set points back (q ← q*, q̇ ← q̇*, τ ← τ_ff,
-/// current ← kp, temperature ← kd, status ← mode, faults ← control word); the Sensillum
-/// reports a counter in every field.
-fn loopback(io: BusIo) -> hw_bridge::transport::Firmware {
-    let mut n = 0u32;
-    Box::new(move |ring: &mut Ring| {
-        n += 1;
-        for (i, d) in ring.devices.iter_mut().enumerate() {
-            match io.boards[i] {
-                Board::Joint(_) | Board::RollingKnee(..) => {
-                    let o = io.actuator_outputs(d.outputs());
-                    let v = ActuatorInputs {
-                        status_word: o.mode as u16,
-                        fault_bits: o.control_word,
-                        state: ActuatorState {
-                            q: o.cmd.q,
-                            qd: o.cmd.qd,
-                            tau: o.cmd.tau,
-                        },
-                        motor_current: o.cmd.kp,
-                        temperature: o.cmd.kd,
-                    };
-                    io.put_actuator_inputs(d.inputs_mut(), &v);
-                }
-                Board::Sensillum => {
-                    let x = n as f64;
-                    let v = SensillumInputs {
-                        status_word: (n % 65536) as u16,
-                        force_z: [x, -x],
-                        imu_quat: [1.0, x, 0.5, -0.5],
-                        imu_gyro: [x, 2.0 * x, 3.0 * x],
-                        imu_accel: [0.0, 0.0, x],
-                    };
-                    io.put_sensillum_inputs(d.inputs_mut(), &v);
-                }
-                Board::Medulla => {}
-            }
-        }
-    })
 }
 
 fn f32r(x: f64) -> f64 {
@@ -67,7 +25,7 @@ fn master_brings_27_subdevices_to_op_and_exchanges_10000_cycles() {
     let (bus, io, ring) = setup();
     let params = bus.load_params().unwrap();
     let mut m = Master::bring_up(
-        Link::InProcess(ring.clone(), loopback(io.clone())),
+        Link::InProcess(ring.clone(), hw_bridge::softbus::loopback(io.clone())),
         &bus.names(),
         &params,
     )

@@ -4,6 +4,7 @@ pub mod bench;
 pub mod cii;
 pub mod cmd;
 pub mod est_eval;
+pub mod hw;
 pub mod log;
 pub mod model;
 pub mod node;

@@ -5,6 +5,7 @@
 
 pub mod ctrl;
 pub mod estimator;
+pub mod hw;
 pub mod plan_msg;
 pub mod planner;
 pub mod sim;

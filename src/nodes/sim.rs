@@ -33,6 +33,10 @@ pub struct SimOptions {
     pub drop_height: f64,
     /// Sensor noise (`None`: perfect sensors).
     pub noise: Option<sim_bridge::noise::NoiseConfig>,
+    /// Serve the joints and sensors as software EtherCAT SubDevices on this interface
+    /// instead of DRACO_SENSORS / DRACO_COMMAND (hardware in the loop, `draco node hw`
+    /// on the other end).
+    pub ethercat: Option<String>,
 }
 
 impl Default for SimOptions {
@@ -45,8 +49,20 @@ impl Default for SimOptions {
             duration: None,
             drop_height: 0.005,
             noise: None,
+            ethercat: None,
         }
     }
+}
+
+/// The EtherCAT side of the sim node: the software bus on a raw socket, and the boards'
+/// firmware between the plant and the process data.
+struct EcatSide {
+    sock: hw_bridge::transport::RawSocket,
+    ring: hw_bridge::ring::Ring,
+    boards: hw_bridge::softbus::BoardSide,
+    joints: hw_bridge::JointState,
+    tau: Vec<f64>,
+    frame: Vec<u8>,
 }
 
 /// The sim node.
@@ -73,6 +89,7 @@ pub struct SimNode {
     q: Vec<f64>,
     v: Vec<f64>,
     model_hash: String,
+    ecat: Option<Box<EcatSide>>,
 }
 
 /// FNV-1a 64 of the URDF the node loaded, as hex (so tools can tell models apart).
@@ -154,11 +171,19 @@ impl SimNode {
             v: vec![0.0; nv],
             model_hash: urdf_hash(&model::draco3_urdf_path()),
             noise,
+            ecat: None,
             model,
+        })
+        .and_then(|mut n| {
+            if let Some(iface) = n.opts.ethercat.clone() {
+                n.ecat = Some(Box::new(EcatSide::open(&iface, &n.model)?));
+            }
+            Ok(n)
         })
     }
 
-    fn publish_sample(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+    /// The sensor sample of the current state (noise applied when configured).
+    fn sample(&mut self) -> sensors_t {
         let s = &self.plant.state;
         let th = 30.0;
         let mut msg = sensors_t {
@@ -185,8 +210,19 @@ impl SimNode {
             });
         }
         msg.foot_contact = [msg.foot_force_z[0] > th, msg.foot_force_z[1] > th];
+        msg
+    }
+
+    fn publish_sample(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let msg = self.sample();
         lcm.publish(channels::SENSORS, &msg)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
+        self.publish_truth(lcm)
+    }
+
+    /// DRACO_SIM_TRUTH of the current state.
+    fn publish_truth(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let s = &self.plant.state;
         // truth, with the CoM from our model at the true state
         let r = UnitQuaternion::from_quaternion(Quaternion::new(
             s.base_quat[0],
@@ -212,8 +248,8 @@ impl SimNode {
             base_ang_vel: s.base_ang_vel,
             com_pos: com.into(),
             com_vel: self.data.vcom.into(),
-            q: msg.q,
-            qd: msg.qd,
+            q: s.q.as_slice().try_into().expect("27 joints"),
+            qd: s.qd.as_slice().try_into().expect("27 joints"),
             lfoot_wrench: s.foot_wrench[0],
             rfoot_wrench: s.foot_wrench[1],
             push_force: s.push_force,
@@ -376,12 +412,105 @@ impl SimNode {
     }
 }
 
+impl EcatSide {
+    fn open(iface: &str, model: &model::Model) -> anyhow::Result<Self> {
+        let bus = hw_bridge::BusConfig::load(hw_bridge::BusConfig::draco3_path())?;
+        let io = hw_bridge::io::BusIo::new(&bus, &model.joint_names).map_err(anyhow::Error::msg)?;
+        let n = model.njoints();
+        let sock = hw_bridge::transport::RawSocket::open(iface)
+            .map_err(|e| anyhow::anyhow!("EtherCAT interface {iface}: {e} (needs CAP_NET_RAW)"))?;
+        sock.set_timeout(Duration::from_millis(1))?;
+        Ok(EcatSide {
+            sock,
+            ring: hw_bridge::softbus::ring(&bus, &io),
+            boards: hw_bridge::softbus::BoardSide::new(&bus, model).map_err(anyhow::Error::msg)?,
+            joints: hw_bridge::JointState {
+                q: vec![0.0; n],
+                qd: vec![0.0; n],
+                tau: vec![0.0; n],
+            },
+            tau: vec![0.0; n],
+            frame: vec![0u8; 2048],
+        })
+    }
+}
+
+impl SimNode {
+    /// Serves the frames that arrived: each process-data frame applies the boards' torques,
+    /// steps the plant once (unless paused) and reports the new state.
+    fn poll_ethercat(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let mut e = self.ecat.take().expect("EtherCAT side");
+        let r = self.serve_frames(&mut e, lcm);
+        self.ecat = Some(e);
+        r
+    }
+
+    fn serve_frames(&mut self, e: &mut EcatSide, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        for _ in 0..8 {
+            let Some(n) = e.sock.recv(&mut e.frame)? else {
+                return Ok(());
+            };
+            if n < 14 || e.frame[6] & 0x02 != 0 {
+                continue;
+            }
+            let mut stepped = Ok(false);
+            let EcatSide {
+                ring,
+                boards,
+                joints,
+                tau,
+                frame,
+                ..
+            } = e;
+            let ok = ring.process(&mut frame[..n], &mut |ring| {
+                let s = &self.plant.state;
+                joints.q.copy_from_slice(&s.q);
+                joints.qd.copy_from_slice(&s.qd);
+                joints.tau.copy_from_slice(&s.tau);
+                boards.torques(ring, joints, tau);
+                if !self.paused {
+                    self.plant.set_torques(tau);
+                    let t0 = Instant::now();
+                    stepped = self.plant.step().map(|_| true);
+                    self.loop_times.push(t0.elapsed().as_secs_f64() * 1e6);
+                }
+                let m = self.sample();
+                joints.q.copy_from_slice(&m.q);
+                joints.qd.copy_from_slice(&m.qd);
+                joints.tau.copy_from_slice(&m.tau);
+                let sens = hw_bridge::io::SensillumInputs {
+                    status_word: 1,
+                    force_z: m.foot_force_z,
+                    imu_quat: m.imu_quat,
+                    imu_gyro: m.imu_gyro,
+                    imu_accel: m.imu_accel,
+                };
+                boards.fill_inputs(ring, joints, &sens);
+            });
+            if ok {
+                e.sock.send(&e.frame[..n])?;
+            }
+            if stepped.map_err(|e| anyhow::anyhow!("{e}"))? {
+                self.seq += 1;
+                self.publish_truth(lcm)?;
+                if self.seq % 1000 == 0 {
+                    self.periodic(lcm, false)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Node for SimNode {
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         self.commands = Some(inbox(lcm, channels::COMMAND, 64)?);
         self.ctrl = Some(inbox(lcm, channels::SIM_CTRL, 64)?);
         self.started = Instant::now();
         self.t0_sim = self.plant.state.t;
+        if self.ecat.is_some() {
+            return self.publish_truth(lcm);
+        }
         self.publish_sample(lcm)?;
         self.periodic(lcm, false)?;
         self.waiting_since = Some(Instant::now());
@@ -394,6 +523,10 @@ impl Node for SimNode {
             if self.plant.state.t - self.t0_sim >= d - 1e-9 {
                 return Ok(false);
             }
+        }
+        if self.ecat.is_some() {
+            self.poll_ethercat(lcm)?;
+            return Ok(true);
         }
         // take the commands that arrived
         let inbox = self.commands.as_ref().expect("attached").clone();

@@ -1,0 +1,219 @@
+//! `draco hw`: scripted EtherCAT bring-up — parameter files, a bus scan with cycle timing,
+//! and the software DRACO 3 bus served on an interface for rehearsals.
+
+use anyhow::Context;
+use hw_bridge::io::BusIo;
+use hw_bridge::master::{Link, Master};
+use hw_bridge::timing::{Pacer, Samples};
+use hw_bridge::BusConfig;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+#[derive(clap::Subcommand)]
+pub enum HwCmd {
+    /// Write each board's default .params file (from the URDF's limits) into a directory.
+    Params {
+        /// Output directory (the description's `params_dir` is robots/draco3/params).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Bring the bus to OP, list the SubDevices and their parameters, run cycles and print
+    /// the cycle timing.
+    Scan(ScanArgs),
+    /// Serve the software DRACO 3 bus (loopback firmware) on an interface until stopped.
+    Serve {
+        /// Interface (e.g. one end of a veth pair).
+        #[arg(long)]
+        iface: String,
+        /// Bus description (default robots/draco3/ethercat.toml).
+        #[arg(long)]
+        bus: Option<PathBuf>,
+    },
+}
+
+/// Bus, interface and real-time options shared by `draco hw scan` and `draco node hw`.
+#[derive(clap::Args, Clone)]
+pub struct BusArgs {
+    /// Bus description (default robots/draco3/ethercat.toml).
+    #[arg(long)]
+    pub bus: Option<PathBuf>,
+    /// Network interface of the bus (raw frames; CAP_NET_RAW).
+    #[arg(long)]
+    pub iface: Option<String>,
+    /// Run the cycle thread in SCHED_FIFO at this priority.
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// Pin the cycle thread to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+}
+
+impl BusArgs {
+    /// The bus description.
+    pub fn load(&self) -> anyhow::Result<BusConfig> {
+        Ok(BusConfig::load(
+            self.bus.clone().unwrap_or_else(BusConfig::draco3_path),
+        )?)
+    }
+
+    /// Applies `--fifo` / `--cpu` to the calling thread.
+    pub fn realtime(&self) -> anyhow::Result<()> {
+        if let Some(c) = self.cpu {
+            hw_bridge::timing::pin_cpu(c).with_context(|| format!("pinning to CPU {c}"))?;
+        }
+        if let Some(p) = self.fifo {
+            hw_bridge::timing::set_fifo(p).with_context(|| format!("SCHED_FIFO {p}"))?;
+        }
+        Ok(())
+    }
+
+    /// Brings the bus up on `--iface` (with the description's parameter files).
+    pub fn bring_up(&self, bus: &BusConfig) -> anyhow::Result<Master> {
+        let iface = self
+            .iface
+            .clone()
+            .context("--iface is needed (or --veth / --soft)")?;
+        Ok(Master::bring_up(
+            Link::Interface(iface),
+            &bus.names(),
+            &bus.load_params()?,
+        )?)
+    }
+}
+
+#[derive(clap::Args)]
+pub struct ScanArgs {
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// The software bus in this process behind PduTx/PduRx (no interface).
+    #[arg(long, conflicts_with_all = ["iface", "veth"])]
+    pub soft: bool,
+    /// Make a veth pair in this network namespace and serve the software bus on its far end.
+    #[arg(long, conflicts_with = "iface")]
+    pub veth: bool,
+    /// Cycles to run.
+    #[arg(long, default_value_t = 10_000)]
+    pub cycles: usize,
+    /// Print a JSON summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Names of the veth pair `--veth` makes (master end, SubDevice end).
+pub const VETH: (&str, &str) = ("draco-ecat0", "draco-ecat1");
+
+fn model_io(bus: &BusConfig) -> anyhow::Result<BusIo> {
+    let model = model::draco3(model::BaseKind::Floating)?;
+    BusIo::new(bus, &model.joint_names).map_err(anyhow::Error::msg)
+}
+
+fn scan(a: ScanArgs) -> anyhow::Result<()> {
+    let bus = a.bus.load()?;
+    let io = model_io(&bus)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let t_up = Instant::now();
+    let mut m = if a.soft {
+        let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));
+        Master::bring_up(
+            Link::InProcess(ring, hw_bridge::softbus::loopback(io.clone())),
+            &bus.names(),
+            &bus.load_params()?,
+        )?
+    } else if a.veth {
+        hw_bridge::transport::create_veth(VETH.0, VETH.1).context("creating the veth pair")?;
+        let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));
+        hw_bridge::transport::spawn_on_interface(
+            VETH.1,
+            ring,
+            hw_bridge::softbus::loopback(io.clone()),
+            stop.clone(),
+        )?;
+        let mut b = a.bus.clone();
+        b.iface = Some(VETH.0.into());
+        b.bring_up(&bus)?
+    } else {
+        a.bus.bring_up(&bus)?
+    };
+    let bring_up_s = t_up.elapsed().as_secs_f64();
+    if !a.json {
+        println!("OP: {} SubDevices in {bring_up_s:.2} s", m.names().len());
+        for (i, n) in m.names().iter().enumerate() {
+            let vendor = m.sdo_read_u32(i, 0x1018, 1).unwrap_or(0);
+            println!("  {i:2} {n:<14} vendor {vendor:#010x}");
+        }
+    }
+    a.bus.realtime()?;
+    let period = Duration::from_secs_f64(1.0 / bus.cycle_hz);
+    let mut pacer = Pacer::new(period);
+    let (mut late, mut exch, mut per) = (
+        Samples::with_capacity(a.cycles),
+        Samples::with_capacity(a.cycles),
+        Samples::with_capacity(a.cycles),
+    );
+    let mut bad = 0usize;
+    let mut last = None::<Instant>;
+    for _ in 0..a.cycles {
+        late.push(pacer.wait());
+        let t0 = Instant::now();
+        if let Some(l) = last {
+            per.push(t0 - l);
+        }
+        last = Some(t0);
+        let r = m.cycle()?;
+        exch.push(t0.elapsed());
+        bad += !r.healthy(m.names().len()) as usize;
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let (l, e, p) = (late.percentiles(), exch.percentiles(), per.percentiles());
+    let j = serde_json::json!({
+        "subdevices": m.names().len(),
+        "bring_up_s": bring_up_s,
+        "cycles": a.cycles,
+        "cycle_hz": bus.cycle_hz,
+        "wkc_errors": bad,
+        "wake_late_us": {"p50": l.p50, "p99": l.p99, "max": l.max},
+        "period_us": {"p50": p.p50, "p99": p.p99, "max": p.max},
+        "exchange_us": {"p50": e.p50, "p99": e.p99, "max": e.max},
+    });
+    if a.json {
+        println!("{j}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    }
+    anyhow::ensure!(bad == 0, "{bad} cycles with a working-counter or state error");
+    Ok(())
+}
+
+pub fn run(c: HwCmd) -> anyhow::Result<()> {
+    match c {
+        HwCmd::Params { out } => {
+            let bus = BusConfig::load(BusConfig::draco3_path())?;
+            let model = model::draco3(model::BaseKind::Floating)?;
+            std::fs::create_dir_all(&out)?;
+            for (name, text) in hw_bridge::params::defaults(&bus, &model)? {
+                let p = out.join(format!("{name}.params"));
+                std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
+            }
+            println!("wrote {} files to {}", bus.subdevice.len(), out.display());
+            Ok(())
+        }
+        HwCmd::Scan(a) => scan(a),
+        HwCmd::Serve { iface, bus } => {
+            let bus = BusConfig::load(bus.unwrap_or_else(BusConfig::draco3_path))?;
+            let io = model_io(&bus)?;
+            let stop = Arc::new(AtomicBool::new(false));
+            let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));
+            let h = hw_bridge::transport::spawn_on_interface(
+                &iface,
+                ring,
+                hw_bridge::softbus::loopback(io),
+                stop,
+            )?;
+            println!("serving {} software SubDevices on {iface}", bus.subdevice.len());
+            let _ = h.join();
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,284 @@
+//! `draco node hw`: the EtherCAT bridge on LCM. Each cycle it encodes the safety gate's
+//! outputs, exchanges process data, decodes the boards into DRACO_SENSORS (seq = cycle), and
+//! takes DRACO_COMMAND into the gate. Pacing: real time (hardware; absolute deadlines at the
+//! bus rate) or lockstep (HIL on the software SubDevices: the next cycle waits for the command
+//! answering the last sample, with a timeout that is counted). DRACO_USER_CMD e-stop and the
+//! Medulla's e-stop input stop the robot. Publishes DRACO_BRIDGE_STATUS at 10 Hz.
+
+use super::{inbox, utime, Inbox, Node};
+use hw_bridge::bridge::Bridge;
+use hw_bridge::master::{Master, MasterError};
+use hw_bridge::timing::{Pacer, Samples};
+use hw_bridge::{BusConfig, JointCommand, Mode};
+use lcmtypes::channels;
+use lcmtypes::draco::{bridge_status_t, command_t, robot_info_t, sensors_t, user_cmd_t};
+use std::time::{Duration, Instant};
+
+fn arr(v: &[f64]) -> [f64; 27] {
+    let mut a = [0.0; 27];
+    a.copy_from_slice(v);
+    a
+}
+
+/// How the cycle is paced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Pacing {
+    /// Absolute deadlines at the bus rate.
+    Realtime,
+    /// After the command answering the last sample, or this wall-time timeout.
+    Lockstep(Duration),
+}
+
+/// The hw node.
+pub struct HwNode {
+    master: Master,
+    bridge: Bridge,
+    pacing: Pacing,
+    pacer: Pacer,
+    period: f64,
+    started: Instant,
+    arm: bool,
+    seq: i64,
+    commands: Option<Inbox<command_t>>,
+    user: Option<Inbox<user_cmd_t>>,
+    answered: bool,
+    waiting_since: Instant,
+    jc: JointCommand,
+    status: bridge_status_t,
+    wake: Samples,
+    exchange: Samples,
+    bad_cycles: i64,
+    model_joints: Vec<String>,
+    damping_kd: f64,
+}
+
+impl HwNode {
+    /// A node over a master already in OP. `arm`: torque allowed once commands arrive.
+    pub fn new(
+        master: Master,
+        bus: &BusConfig,
+        pacing: Pacing,
+        arm: bool,
+    ) -> anyhow::Result<Self> {
+        let model = model::draco3(model::BaseKind::Floating)?;
+        let bridge = Bridge::new(bus, &model, 20.0)?;
+        let n = model.njoints();
+        let period = 1.0 / bus.cycle_hz;
+        Ok(HwNode {
+            master,
+            bridge,
+            pacing,
+            pacer: Pacer::new(Duration::from_secs_f64(period)),
+            period,
+            started: Instant::now(),
+            arm,
+            seq: 0,
+            commands: None,
+            user: None,
+            answered: false,
+            waiting_since: Instant::now(),
+            jc: JointCommand {
+                q: vec![0.0; n],
+                qd: vec![0.0; n],
+                tau: vec![0.0; n],
+                kp: vec![0.0; n],
+                kd: vec![0.0; n],
+            },
+            status: bridge_status_t {
+                bridge: "hw".into(),
+                ..Default::default()
+            },
+            wake: Samples::with_capacity(200),
+            exchange: Samples::with_capacity(200),
+            bad_cycles: 0,
+            model_joints: model.joint_names.clone(),
+            damping_kd: bus.damping_kd,
+        })
+    }
+
+    /// Bus time of this cycle [s]: cycles × period in lockstep, wall time in real time.
+    fn now(&self) -> f64 {
+        match self.pacing {
+            Pacing::Lockstep(_) => self.seq as f64 * self.period,
+            Pacing::Realtime => self.started.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// `DRACO_COMMAND` → joint command; per-joint damping and off modes become gains.
+    fn take_command(&mut self, c: &command_t) {
+        let j = &mut self.jc;
+        for i in 0..j.q.len() {
+            let (q, qd, tau, kp, kd) = match c.joint_mode[i] {
+                command_t::MODE_JOINT_IMPEDANCE => {
+                    (c.q_des[i], c.qd_des[i], c.tau_ff[i], c.kp[i], c.kd[i])
+                }
+                command_t::MODE_DAMPING => (0.0, 0.0, 0.0, 0.0, self.damping_kd),
+                _ => (0.0, 0.0, 0.0, 0.0, 0.0),
+            };
+            (j.q[i], j.qd[i], j.tau[i], j.kp[i], j.kd[i]) = (q, qd, tau, kp, kd);
+        }
+    }
+
+    fn cycle(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let now = self.now();
+        let (bridge, master) = (&mut self.bridge, &mut self.master);
+        master.with_io(|i, _, out| bridge.write(i, out));
+        let t0 = Instant::now();
+        let r = master.cycle();
+        self.exchange.push(t0.elapsed());
+        let healthy = match &r {
+            Ok(r) => r.healthy(master.names().len()),
+            Err(_) => false,
+        };
+        if !healthy {
+            self.bad_cycles += 1;
+        }
+        bridge.begin();
+        master.with_io(|i, inp, _| bridge.read(i, inp));
+        bridge.after_read(now);
+        let mode = bridge.decide(now, healthy);
+        self.seq += 1;
+        let t = match self.pacing {
+            Pacing::Lockstep(_) => self.seq as f64 * self.period,
+            Pacing::Realtime => self.started.elapsed().as_secs_f64(),
+        };
+        let rd = &bridge.readings;
+        let s = &rd.sensillum;
+        let msg = sensors_t {
+            utime: utime(t),
+            seq: self.seq,
+            q: arr(&rd.joints.q),
+            qd: arr(&rd.joints.qd),
+            tau: arr(&rd.joints.tau),
+            imu_quat: s.imu_quat,
+            imu_gyro: s.imu_gyro,
+            imu_accel: s.imu_accel,
+            foot_force_z: s.force_z,
+            foot_contact: [s.force_z[0] > 30.0, s.force_z[1] > 30.0],
+        };
+        lcm.publish(channels::SENSORS, &msg)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        self.status_message(lcm, mode, r.err())?;
+        self.answered = false;
+        self.waiting_since = Instant::now();
+        Ok(())
+    }
+
+    fn status_message(
+        &mut self,
+        lcm: &mut lcm::Lcm,
+        mode: Mode,
+        err: Option<MasterError>,
+    ) -> anyhow::Result<()> {
+        let m = match mode {
+            Mode::Off => bridge_status_t::MODE_OFF,
+            Mode::Damping => bridge_status_t::MODE_DAMPING,
+            Mode::Running => bridge_status_t::MODE_RUNNING,
+            Mode::Fault => bridge_status_t::MODE_FAULT,
+        };
+        if self.seq % 100 != 0 && m == self.status.mode && err.is_none() {
+            return Ok(());
+        }
+        let g = self.bridge.gate.stats();
+        let st = &mut self.status;
+        st.utime = utime(self.seq as f64 * self.period);
+        st.cycles = self.seq;
+        st.mode = m;
+        st.watchdog_trips = g.watchdog_trips as i64;
+        st.commands_rejected = g.refused as i64;
+        st.commands_clamped = g.clamped as i64;
+        st.decode_failures = lcm.decode_failures() as i64;
+        st.faults = (if g.faults > 0 && mode == Mode::Fault {
+            bridge_status_t::FAULT_BUS
+        } else {
+            0
+        }) | (if g.estops > 0 && mode != Mode::Running {
+            bridge_status_t::FAULT_ESTOP
+        } else {
+            0
+        }) | (if mode == Mode::Damping && g.watchdog_trips > 0 {
+            bridge_status_t::FAULT_WATCHDOG
+        } else {
+            0
+        });
+        st.fault_text = match (&err, mode) {
+            (Some(e), _) => e.to_string(),
+            (None, Mode::Fault) => format!(
+                "bus fault: {} bad cycles (working counter or SubDevice state)",
+                self.bad_cycles
+            ),
+            _ => String::new(),
+        };
+        let p = self.exchange.percentiles();
+        (st.loop_p50_us, st.loop_p99_us, st.loop_max_us) = (p.p50, p.p99, p.max);
+        self.exchange.clear();
+        self.wake.clear();
+        lcm.publish(channels::BRIDGE_STATUS, &self.status)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        if self.seq % 1000 == 0 {
+            let info = robot_info_t {
+                utime: self.status.utime,
+                robot: "draco3".into(),
+                n_joints: self.model_joints.len() as i32,
+                joint_names: self.model_joints.clone(),
+                ..Default::default()
+            };
+            lcm.publish(channels::ROBOT_INFO, &info)
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        Ok(())
+    }
+
+    /// Cycles so far and those with a bus error.
+    pub fn counts(&self) -> (i64, i64) {
+        (self.seq, self.bad_cycles)
+    }
+}
+
+impl Node for HwNode {
+    fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        self.commands = Some(inbox(lcm, channels::COMMAND, 64)?);
+        self.user = Some(inbox(lcm, channels::USER_CMD, 64)?);
+        self.started = Instant::now();
+        if self.arm {
+            self.bridge.gate.arm(0.0);
+        }
+        self.cycle(lcm)
+    }
+
+    fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
+        let now = self.now();
+        let user = self.user.as_ref().expect("attached").clone();
+        while let Some(u) = user.borrow_mut().pop_front() {
+            if u.behavior == user_cmd_t::ESTOP {
+                self.bridge.gate.estop(now);
+            }
+        }
+        let inbox = self.commands.as_ref().expect("attached").clone();
+        while let Some(c) = inbox.borrow_mut().pop_front() {
+            if c.seq > self.seq {
+                continue; // answers a sample this bridge never sent
+            }
+            self.take_command(&c);
+            if self.bridge.command(now, &self.jc) {
+                self.answered |= c.seq == self.seq;
+            }
+        }
+        match self.pacing {
+            Pacing::Realtime => {
+                let late = self.pacer.wait();
+                self.wake.push(late);
+                self.cycle(lcm)?;
+            }
+            Pacing::Lockstep(timeout) => {
+                if self.answered {
+                    self.cycle(lcm)?;
+                } else if self.waiting_since.elapsed() > timeout {
+                    self.status.lockstep_timeouts += 1;
+                    self.cycle(lcm)?;
+                }
+            }
+        }
+        Ok(true)
+    }
+}
