@@ -15,6 +15,23 @@ pub enum NodeCmd {
     Planner(CtrlNodeArgs),
     /// rerun visualisation of every channel (prints `viz: ready` once subscribed).
     Viz(VizNodeArgs),
+    /// The EtherCAT hardware bridge (prints `hw: OP` once the bus is up).
+    Hw(HwNodeArgs),
+}
+
+#[derive(clap::Args)]
+pub struct HwNodeArgs {
+    #[command(flatten)]
+    pub url: UrlArg,
+    #[command(flatten)]
+    pub bus: crate::cli::hw::BusArgs,
+    /// Allow torque: the controller's commands reach the boards (gains ramped in).
+    #[arg(long)]
+    pub arm: bool,
+    /// Lockstep with the controller (hardware in the loop on software SubDevices): the next
+    /// cycle waits for the command answering the last sample, at most this many ms.
+    #[arg(long)]
+    pub lockstep_ms: Option<u64>,
 }
 
 /// Sink and rate of the viz node.
@@ -96,6 +113,10 @@ pub struct SimNodeArgs {
     /// Lockstep timeout (ms of wall time) before a step is taken in damping.
     #[arg(long, default_value_t = 200)]
     pub lockstep_timeout_ms: u64,
+    /// Serve the robot as software EtherCAT SubDevices on this interface (for `draco node
+    /// hw`), instead of DRACO_SENSORS / DRACO_COMMAND.
+    #[arg(long)]
+    pub ethercat: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -157,9 +178,16 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 } else {
                     Some(sim_bridge::noise::NoiseConfig::draco3().map_err(anyhow::Error::msg)?)
                 },
+                ethercat: a.ethercat,
                 ..Default::default()
             };
+            let ecat = opts.ethercat.clone();
             let mut n = nodes::sim::SimNode::new(opts)?;
+            if let Some(i) = ecat {
+                use std::io::Write;
+                println!("sim: SubDevices on {i}");
+                std::io::stdout().flush()?;
+            }
             nodes::run_alone(&mut n as &mut dyn Node, a.url.lcm_url.as_deref(), stop)
         }
         NodeCmd::Estimator(a) => {
@@ -176,7 +204,37 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
             nodes::run_alone(&mut n, a.url.lcm_url.as_deref(), stop)
         }
         NodeCmd::Viz(a) => viz_node(a, stop),
+        NodeCmd::Hw(a) => hw_node(a, stop),
     }
+}
+
+/// The hw node: bring the bus to OP, say `hw: OP`, cycle until SIGINT/SIGTERM.
+fn hw_node(a: HwNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
+    use std::io::Write;
+    let bus = a.bus.load()?;
+    let master = a.bus.bring_up(&bus)?;
+    let pacing = match a.lockstep_ms {
+        Some(ms) => nodes::hw::Pacing::Lockstep(std::time::Duration::from_millis(ms)),
+        None => nodes::hw::Pacing::Realtime,
+    };
+    let n = master.names().len();
+    let mut node = nodes::hw::HwNode::new(master, &bus, pacing, a.arm)?;
+    let mut lcm = lcm::Lcm::new(a.url.lcm_url.as_deref()).map_err(|e| anyhow::anyhow!("{e}"))?;
+    a.bus.realtime()?;
+    node.attach(&mut lcm)?;
+    println!("hw: OP, {n} SubDevices{}", if a.arm { ", armed" } else { "" });
+    std::io::stdout().flush()?;
+    let wait = if a.lockstep_ms.is_some() { 1 } else { 0 };
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        match lcm.handle_timeout(wait).and_then(|_| lcm.handle_pending()) {
+            Err(_) if stop.load(std::sync::atomic::Ordering::Relaxed) => break,
+            r => r.map_err(|e| anyhow::anyhow!("{e}"))?,
+        };
+        node.poll(&mut lcm)?;
+    }
+    let (cycles, bad) = node.counts();
+    eprintln!("hw: {cycles} cycles, {bad} with a bus error");
+    Ok(())
 }
 
 /// The viz node: subscribe, say `viz: ready`, log until SIGINT/SIGTERM, then take what is

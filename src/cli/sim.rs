@@ -65,6 +65,37 @@ pub struct SimArgs {
     /// LCM URL for the separate-process mode.
     #[arg(long)]
     pub lcm_url: Option<String>,
+    /// Hardware in the loop: the sim serves the robot as software EtherCAT SubDevices on a
+    /// veth pair and `draco node hw` drives them (lockstep), so the controller reaches Bullet
+    /// through the real bridge path. Needs CAP_NET_ADMIN and CAP_NET_RAW (root in a private
+    /// network namespace).
+    #[arg(long, conflicts_with = "in_process")]
+    pub via_ethercat: bool,
+}
+
+/// A child node that says a line (`viz: ready`, `hw: OP…`) once it is up.
+fn spawn_ready(mut cmd: Command, what: &str, prefix: &str) -> anyhow::Result<Child> {
+    use std::io::BufRead;
+    let mut c = cmd
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .with_context(|| format!("starting {what}"))?;
+    let mut out = std::io::BufReader::new(c.stdout.take().expect("piped stdout"));
+    let mut line = String::new();
+    out.read_line(&mut line)?;
+    if !line.starts_with(prefix) {
+        let _ = c.kill();
+        let st = c.wait()?;
+        bail!("{what} did not start ({st}): {line}");
+    }
+    // keep draining its stdout so it never blocks on a full pipe
+    std::thread::spawn(move || {
+        let mut sink = String::new();
+        while out.read_line(&mut sink).is_ok_and(|n| n > 0) {
+            sink.clear();
+        }
+    });
+    Ok(c)
 }
 
 fn parse_push(s: &str) -> anyhow::Result<PushSpec> {
@@ -201,22 +232,9 @@ struct VizChild(Child);
 
 impl VizChild {
     fn start(exe: &std::path::Path, rrd: &std::path::Path, url: &str) -> anyhow::Result<Self> {
-        use std::io::BufRead;
-        let mut c = Command::new(exe)
-            .args(["node", "viz", "--lcm-url", url, "--save"])
-            .arg(rrd)
-            .stdout(std::process::Stdio::piped())
-            .spawn()
-            .context("starting draco node viz")?;
-        let mut out = std::io::BufReader::new(c.stdout.take().expect("piped stdout"));
-        let mut line = String::new();
-        out.read_line(&mut line)?;
-        if line.trim() != "viz: ready" {
-            let _ = c.kill();
-            let st = c.wait()?;
-            bail!("the viz node did not start ({st}): {line}");
-        }
-        Ok(VizChild(c))
+        let mut cmd = Command::new(exe);
+        cmd.args(["node", "viz", "--lcm-url", url, "--save"]).arg(rrd);
+        Ok(VizChild(spawn_ready(cmd, "draco node viz", "viz: ready")?))
     }
 
     fn finish(mut self) -> anyhow::Result<()> {
@@ -391,7 +409,23 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         if a.no_noise {
             sim_args.push("--no-noise");
         }
-        kids.0.push(spawn(&sim_args, false)?);
+        let (master_end, device_end) = crate::cli::hw::VETH;
+        if a.via_ethercat {
+            hw_bridge::transport::create_veth(master_end, device_end)
+                .context("--via-ethercat makes a veth pair: run as root in a network namespace")?;
+            sim_args.extend(["--ethercat", device_end]);
+            let mut cmd = Command::new(&exe);
+            cmd.args(&sim_args).args(["--lcm-url", &url]);
+            kids.0.push(spawn_ready(cmd, "draco node sim", "sim: SubDevices")?);
+        } else {
+            kids.0.push(spawn(&sim_args, false)?);
+        }
+        if a.via_ethercat {
+            let mut cmd = Command::new(&exe);
+            cmd.args(["node", "hw", "--iface", master_end, "--arm", "--lockstep-ms", "200"])
+                .args(["--lcm-url", &url]);
+            kids.0.push(spawn_ready(cmd, "draco node hw", "hw: OP")?);
+        }
         loop {
             lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -400,7 +434,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
                 anyhow::ensure!(st.success(), "the sim node failed: {st}");
                 break;
             }
-            for (i, name) in ["estimator", "ctrl", "planner"].iter().enumerate() {
+            let n = kids.0.len();
+            for (i, name) in ["estimator", "ctrl", "planner", "sim", "hw"]
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != 3 && *i < n)
+            {
                 if let Some(st) = kids.0[i].try_wait()? {
                     bail!("the {name} node exited early: {st}");
                 }
@@ -410,7 +449,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         if let Some(v) = viewer.take() {
             v.finish()?;
         }
-        extra.insert("mode".into(), serde_json::json!("processes"));
+        let mode = if a.via_ethercat {
+            "processes via EtherCAT"
+        } else {
+            "processes"
+        };
+        extra.insert("mode".into(), serde_json::json!(mode));
     }
     if let Some(r) = &ramp {
         let r = &r.borrow().0;
