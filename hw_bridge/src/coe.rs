@@ -160,7 +160,10 @@ impl ObjectDictionary {
         data: &[u8],
         in_preop: bool,
     ) -> Result<(), u32> {
-        let e = self.entries.get_mut(&(index, sub)).ok_or(abort::NO_OBJECT)?;
+        let e = self
+            .entries
+            .get_mut(&(index, sub))
+            .ok_or(abort::NO_OBJECT)?;
         if !e.writable {
             return Err(abort::READ_ONLY);
         }

@@ -123,6 +123,11 @@ impl SoftSubDevice {
         self.mem[AL_STATUS] & 0x0F
     }
 
+    /// AL status code (register 0x0134; 0 without an error).
+    pub fn al_status_code(&self) -> u16 {
+        self.u16_at(AL_CODE)
+    }
+
     fn set_state(&mut self, s: u8, error: Option<u16>) {
         let err = error.is_some() as u8;
         self.mem[AL_STATUS] = s | (err << 4);
@@ -213,8 +218,9 @@ impl SoftSubDevice {
         };
         match next {
             Ok(s) => self.set_state(s, None),
-            // ETG1000.6 §6.4.1.4: an error leaves the device in (or falls back to) the lower state
-            Err(code) => self.set_state(cur.min(al::PREOP).max(al::INIT), Some(code)),
+            // ETG1000.6 §6.4.1.4: a refused transition leaves the device where it was, with
+            // the error flag and code set
+            Err(code) => self.set_state(cur, Some(code)),
         }
     }
 
@@ -287,7 +293,13 @@ impl SoftSubDevice {
         let (a0, a1) = (laddr as u64, laddr as u64 + len as u64);
         let (f0, f1) = (ls as u64, ls as u64 + fl as u64);
         let (lo, hi) = (a0.max(f0), a1.min(f1));
-        (lo < hi).then(|| ((lo - a0) as usize, ps + (lo - f0) as usize, (hi - lo) as usize))
+        (lo < hi).then(|| {
+            (
+                (lo - a0) as usize,
+                ps + (lo - f0) as usize,
+                (hi - lo) as usize,
+            )
+        })
     }
 
     /// The write half of LWR/LRW: data → outputs through write FMMUs (SAFE-OP and OP).

@@ -213,7 +213,10 @@ impl BusIo {
     /// Master side: a board's control word (Medulla and Sensillum outputs).
     pub fn put_control_word(&self, i: usize, buf: &mut [u8], cw: u16) {
         match self.boards[i] {
-            Board::Medulla => self.medulla.outputs.set(buf, self.mf.control_word, cw as f64),
+            Board::Medulla => self
+                .medulla
+                .outputs
+                .set(buf, self.mf.control_word, cw as f64),
             Board::Sensillum => self
                 .sensillum
                 .outputs

@@ -175,7 +175,9 @@ impl ActuationMap {
         for (a, o) in self.actuators.iter().zip(out.iter_mut()) {
             let (q, qd, tau) = match a.board {
                 Board::Joint(j) => (js.q[j], js.qd[j], js.tau[j]),
-                Board::RollingKnee(p, d) => (js.q[p] + js.q[d], js.qd[p] + js.qd[d], js.tau[d] / 2.0),
+                Board::RollingKnee(p, d) => {
+                    (js.q[p] + js.q[d], js.qd[p] + js.qd[d], js.tau[d] / 2.0)
+                }
                 _ => (0.0, 0.0, 0.0),
             };
             let r = a.ratio;

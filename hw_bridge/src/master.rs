@@ -111,28 +111,21 @@ impl Master {
         let stop = Arc::new(AtomicBool::new(false));
         let mut threads = Vec::new();
         match link {
-            Link::InProcess(ring, fw) => threads.push(transport::spawn_in_process(
-                tx,
-                rx,
-                ring,
-                fw,
-                stop.clone(),
-            )),
+            Link::InProcess(ring, fw) => {
+                threads.push(transport::spawn_in_process(tx, rx, ring, fw, stop.clone()))
+            }
             Link::Interface(iface) => {
                 let task = ethercrab::std::tx_rx_task(&iface, tx, rx)?;
-                threads.push(
-                    std::thread::Builder::new()
-                        .name("ecat-txrx".into())
-                        .spawn(move || {
-                            let _ = async_io::block_on(task);
-                        })?,
-                );
+                threads.push(std::thread::Builder::new().name("ecat-txrx".into()).spawn(
+                    move || {
+                        let _ = async_io::block_on(task);
+                    },
+                )?);
             }
         }
-        let group = async_io::block_on(
-            md.init_single_group::<MAX_SUBDEVICES, MAX_PDI>(ethercat_now),
-        )
-        .map_err(ec("INIT → PRE-OP"))?;
+        let group =
+            async_io::block_on(md.init_single_group::<MAX_SUBDEVICES, MAX_PDI>(ethercat_now))
+                .map_err(ec("INIT → PRE-OP"))?;
         let names: Vec<String> = group.iter(&md).map(|s| s.name().to_string()).collect();
         if names != expected {
             return Err(MasterError::Mismatch(format!(
@@ -147,12 +140,8 @@ impl Master {
             let Some(p) = p else { continue };
             for (index, v) in p.entries() {
                 let r = match v {
-                    crate::params::Value::U32(x) => {
-                        async_io::block_on(sd.sdo_write(index, 0, x))
-                    }
-                    crate::params::Value::I32(x) => {
-                        async_io::block_on(sd.sdo_write(index, 0, x))
-                    }
+                    crate::params::Value::U32(x) => async_io::block_on(sd.sdo_write(index, 0, x)),
+                    crate::params::Value::I32(x) => async_io::block_on(sd.sdo_write(index, 0, x)),
                     crate::params::Value::F32(x) => {
                         async_io::block_on(sd.sdo_write(index, 0, x.to_bits()))
                     }

@@ -74,8 +74,14 @@ impl ParamSet {
                 .find(|s| s.key == k)
                 .ok_or_else(|| err(&format!("unknown key {k} (add it to [[param]])")))?;
             let val = match spec.ty.as_str() {
-                "u32" => v.parse().map(Value::U32).map_err(|e| err(&format!("{k}: {e}"))),
-                "i32" => v.parse().map(Value::I32).map_err(|e| err(&format!("{k}: {e}"))),
+                "u32" => v
+                    .parse()
+                    .map(Value::U32)
+                    .map_err(|e| err(&format!("{k}: {e}"))),
+                "i32" => v
+                    .parse()
+                    .map(Value::I32)
+                    .map_err(|e| err(&format!("{k}: {e}"))),
                 "f32" => v
                     .parse::<f32>()
                     .map_err(|e| err(&format!("{k}: {e}")))

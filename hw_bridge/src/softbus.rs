@@ -45,7 +45,10 @@ fn dictionary(bus: &BusConfig, io: &BusIo, i: usize, id: &Identity) -> ObjectDic
     let mut od = ObjectDictionary::default();
     od.insert(0x1000, 0, ObjType::U32, 0.0, false);
     od.insert(0x1018, 0, ObjType::U8, 4.0, false);
-    for (s, v) in [id.vendor, id.product, id.revision, id.serial].iter().enumerate() {
+    for (s, v) in [id.vendor, id.product, id.revision, id.serial]
+        .iter()
+        .enumerate()
+    {
         od.insert(0x1018, (s + 1) as u8, ObjType::U32, *v as f64, false);
     }
     od.insert(0x1C00, 0, ObjType::U8, 4.0, false);
@@ -166,7 +169,12 @@ impl BoardSide {
             let effort = param(self.effort_idx).unwrap_or(self.limits[a].effort);
             let damp = param(self.damping_idx).unwrap_or(0.0);
             self.tau_act[a] = if d.state() == crate::esc::al::OP && ring.plugged(i) {
-                board_torque(&self.io.actuator_outputs(d.outputs()), &self.act_state[a], effort, damp)
+                board_torque(
+                    &self.io.actuator_outputs(d.outputs()),
+                    &self.act_state[a],
+                    effort,
+                    damp,
+                )
             } else {
                 0.0
             };

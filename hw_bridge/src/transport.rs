@@ -229,18 +229,30 @@ pub fn spawn_on_interface(
         .expect("spawn the SubDevice responder"))
 }
 
-/// Creates the veth pair `a` ⇄ `b` and brings both ends up (needs CAP_NET_ADMIN; use it inside
-/// `unshare -n`).
+/// Creates the veth pair `a` ⇄ `b` (unless `a` exists) and brings both ends up (needs
+/// CAP_NET_ADMIN; use it inside `unshare -n`).
 pub fn create_veth(a: &str, b: &str) -> std::io::Result<()> {
     let run = |args: &[&str]| -> std::io::Result<()> {
         let st = std::process::Command::new("ip").args(args).status()?;
         if st.success() {
             Ok(())
         } else {
-            Err(std::io::Error::other(format!("ip {} failed", args.join(" "))))
+            Err(std::io::Error::other(format!(
+                "ip {} failed",
+                args.join(" ")
+            )))
         }
     };
-    run(&["link", "add", a, "type", "veth", "peer", "name", b])?;
+    // (sysfs shows the namespace it was mounted in, so ask ip)
+    let exists = std::process::Command::new("ip")
+        .args(["link", "show", a])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()?
+        .success();
+    if !exists {
+        run(&["link", "add", a, "type", "veth", "peer", "name", b])?;
+    }
     run(&["link", "set", a, "up"])?;
     run(&["link", "set", b, "up"])
 }

@@ -84,3 +84,73 @@ fn master_brings_27_subdevices_to_op_and_exchanges_10000_cycles() {
     let st = ring.lock().unwrap().stats;
     assert!(st.cyclic >= 10_000 && st.malformed == 0, "{st:?}");
 }
+
+#[test]
+fn parameters_arrive_by_sdo_in_preop() {
+    let (bus, io, ring) = setup();
+    let params = bus.load_params().unwrap();
+    let m = Master::bring_up(
+        Link::InProcess(ring.clone(), hw_bridge::softbus::loopback(io)),
+        &bus.names(),
+        &params,
+    )
+    .unwrap();
+    let r = ring.lock().unwrap();
+    let mut n = 0;
+    for (d, p) in r.devices.iter().zip(&params) {
+        for (index, v) in p
+            .as_ref()
+            .expect("every board has a .params file")
+            .entries()
+        {
+            assert_eq!(
+                d.od.value(index, 0),
+                Some(v.as_f64()),
+                "{}",
+                d.identity().name
+            );
+            n += 1;
+        }
+    }
+    assert!(n >= 25 * 7, "{n} parameters");
+    drop(r);
+    // read back through the master: the left knee's effort limit, and an identity object
+    let knee = bus.names().iter().position(|s| s == "L_Knee_FE").unwrap();
+    let bits = m.sdo_read_u32(knee, 0x2013, 0).unwrap();
+    assert_eq!(f32::from_bits(bits), 81.7);
+    assert_eq!(m.sdo_read_u32(knee, 0x1018, 1).unwrap(), bus.vendor_id);
+}
+
+#[test]
+fn a_bus_unlike_its_description_is_refused_with_the_reason() {
+    let (bus, io, ring) = setup();
+    let mut names = bus.names();
+    names.swap(0, 1);
+    let e = Master::bring_up(
+        Link::InProcess(ring, hw_bridge::softbus::loopback(io.clone())),
+        &names,
+        &[],
+    )
+    .err()
+    .expect("a swapped ring order must be refused");
+    assert!(e.to_string().contains("L_Hip_AA"), "{e}");
+
+    // a board whose outputs mapping the master reads short: SAFE-OP refused (AL 0x001D)
+    let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));
+    ring.lock().unwrap().devices[3].od.set(0x1600, 0, 2.0);
+    let e = Master::bring_up(
+        Link::InProcess(ring.clone(), hw_bridge::softbus::loopback(io)),
+        &bus.names(),
+        &[],
+    )
+    .err()
+    .expect("a mis-sized SyncManager must keep the board out of SAFE-OP");
+    assert!(e.to_string().contains("OP"), "{e}");
+    let r = ring.lock().unwrap();
+    assert_eq!(r.devices[3].state(), hw_bridge::esc::al::PREOP);
+    assert_eq!(
+        r.devices[3].al_status_code(),
+        hw_bridge::esc::al_code::OUTPUT_CONFIG
+    );
+    assert_eq!(r.devices[4].state(), hw_bridge::esc::al::SAFEOP);
+}

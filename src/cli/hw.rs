@@ -182,7 +182,10 @@ fn scan(a: ScanArgs) -> anyhow::Result<()> {
     } else {
         println!("{}", serde_json::to_string_pretty(&j)?);
     }
-    anyhow::ensure!(bad == 0, "{bad} cycles with a working-counter or state error");
+    anyhow::ensure!(
+        bad == 0,
+        "{bad} cycles with a working-counter or state error"
+    );
     Ok(())
 }
 
@@ -211,7 +214,10 @@ pub fn run(c: HwCmd) -> anyhow::Result<()> {
                 hw_bridge::softbus::loopback(io),
                 stop,
             )?;
-            println!("serving {} software SubDevices on {iface}", bus.subdevice.len());
+            println!(
+                "serving {} software SubDevices on {iface}",
+                bus.subdevice.len()
+            );
             let _ = h.join();
             Ok(())
         }

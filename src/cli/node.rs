@@ -222,7 +222,10 @@ fn hw_node(a: HwNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     let mut lcm = lcm::Lcm::new(a.url.lcm_url.as_deref()).map_err(|e| anyhow::anyhow!("{e}"))?;
     a.bus.realtime()?;
     node.attach(&mut lcm)?;
-    println!("hw: OP, {n} SubDevices{}", if a.arm { ", armed" } else { "" });
+    println!(
+        "hw: OP, {n} SubDevices{}",
+        if a.arm { ", armed" } else { "" }
+    );
     std::io::stdout().flush()?;
     let wait = if a.lockstep_ms.is_some() { 1 } else { 0 };
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {

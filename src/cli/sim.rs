@@ -233,7 +233,8 @@ struct VizChild(Child);
 impl VizChild {
     fn start(exe: &std::path::Path, rrd: &std::path::Path, url: &str) -> anyhow::Result<Self> {
         let mut cmd = Command::new(exe);
-        cmd.args(["node", "viz", "--lcm-url", url, "--save"]).arg(rrd);
+        cmd.args(["node", "viz", "--lcm-url", url, "--save"])
+            .arg(rrd);
         Ok(VizChild(spawn_ready(cmd, "draco node viz", "viz: ready")?))
     }
 
@@ -416,14 +417,23 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             sim_args.extend(["--ethercat", device_end]);
             let mut cmd = Command::new(&exe);
             cmd.args(&sim_args).args(["--lcm-url", &url]);
-            kids.0.push(spawn_ready(cmd, "draco node sim", "sim: SubDevices")?);
+            kids.0
+                .push(spawn_ready(cmd, "draco node sim", "sim: SubDevices")?);
         } else {
             kids.0.push(spawn(&sim_args, false)?);
         }
         if a.via_ethercat {
             let mut cmd = Command::new(&exe);
-            cmd.args(["node", "hw", "--iface", master_end, "--arm", "--lockstep-ms", "200"])
-                .args(["--lcm-url", &url]);
+            cmd.args([
+                "node",
+                "hw",
+                "--iface",
+                master_end,
+                "--arm",
+                "--lockstep-ms",
+                "200",
+            ])
+            .args(["--lcm-url", &url]);
             kids.0.push(spawn_ready(cmd, "draco node hw", "hw: OP")?);
         }
         loop {
