@@ -41,6 +41,18 @@ const AL_CODE: usize = 0x0134;
 const SII_CONTROL: usize = 0x0502;
 const SII_IDLE: u16 = 0x00C0; // 8-byte reads, 2-byte addresses
 const FMMU: usize = 0x0600;
+const DC_PORT_TIMES: usize = 0x0900;
+const DC_SYSTEM_TIME: usize = 0x0910;
+const DC_RECEIVE_TIME: usize = 0x0918;
+const DC_OFFSET: usize = 0x0920;
+const DC_DELAY: usize = 0x0928;
+const DC_DIFFERENCE: usize = 0x092C;
+
+/// The process-wide epoch of every software SubDevice's local clock.
+fn epoch() -> std::time::Instant {
+    static E: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    *E.get_or_init(std::time::Instant::now)
+}
 const SM: usize = 0x0800;
 
 /// Registers the master cannot write (ESC information, DL status, AL status).
@@ -60,6 +72,11 @@ pub struct SoftSubDevice {
     out_len: usize,
     in_len: usize,
     identity: Identity,
+    dc: bool,
+    /// Local clock at the epoch [ns] (each board's clock starts elsewhere).
+    clock_base: u64,
+    /// Time a frame takes to come back from the SubDevices after this one [ns].
+    downstream_ns: u64,
 }
 
 impl SoftSubDevice {
@@ -81,12 +98,40 @@ impl SoftSubDevice {
             od,
             out_len,
             in_len,
+            clock_base: 1_000_000_000 * (3 + identity.serial as u64 % 17),
             identity,
+            dc: false,
+            downstream_ns: 0,
         };
         d.set_u16(SII_CONTROL, SII_IDLE);
         d.set_links(true);
         d.set_state(al::INIT, None);
         d
+    }
+
+    /// Gives the SubDevice a distributed clock (ETG1000.4 §9: 64-bit local time, port receive
+    /// times latched by a write to 0x0900, system-time offset 0x0920 and delay 0x0928, and
+    /// the time-control loop on writes of 0x0910, settled at once here).
+    pub fn enable_dc(&mut self) {
+        self.dc = true;
+        self.mem[0x0008] |= 0x0C;
+    }
+
+    /// Sets how long a frame takes to return from the SubDevices after this one.
+    pub fn set_downstream_delay(&mut self, ns: u64) {
+        self.downstream_ns = ns;
+    }
+
+    fn local_ns(&self) -> u64 {
+        self.clock_base + epoch().elapsed().as_nanos() as u64
+    }
+
+    fn u64_at(&self, a: usize) -> u64 {
+        u64::from_le_bytes(self.mem[a..a + 8].try_into().unwrap())
+    }
+
+    fn system_ns(&self) -> u64 {
+        self.local_ns().wrapping_add(self.u64_at(DC_OFFSET))
     }
 
     /// Its identity (SII and CoE 0x1018).
@@ -121,6 +166,11 @@ impl SoftSubDevice {
     /// Current AL state (`al::*`).
     pub fn state(&self) -> u8 {
         self.mem[AL_STATUS] & 0x0F
+    }
+
+    /// `len` bytes of ESC memory at `addr`, without side effects (diagnostics).
+    pub fn peek(&self, addr: u16, len: usize) -> &[u8] {
+        &self.mem[addr as usize..addr as usize + len]
     }
 
     /// AL status code (register 0x0134; 0 without an error).
@@ -161,6 +211,10 @@ impl SoftSubDevice {
     pub fn read(&mut self, ado: u16, out: &mut [u8]) -> bool {
         let a = ado as usize;
         let end = (a + out.len()).min(self.mem.len());
+        if self.dc && a < DC_SYSTEM_TIME + 8 && end > DC_SYSTEM_TIME {
+            let t = self.system_ns();
+            self.mem[DC_SYSTEM_TIME..DC_SYSTEM_TIME + 8].copy_from_slice(&t.to_le_bytes());
+        }
         out[..end - a].copy_from_slice(&self.mem[a..end]);
         let (start, len, en) = self.sm(1);
         if en && len > 0 && a < start + len && end >= start + len {
@@ -179,6 +233,12 @@ impl SoftSubDevice {
             }
         }
         let covers = |r: usize| a <= r && r < end;
+        if self.dc && covers(DC_PORT_TIMES) {
+            self.latch_receive_times();
+        }
+        if self.dc && covers(DC_SYSTEM_TIME) && end >= DC_SYSTEM_TIME + 4 {
+            self.time_control(end - DC_SYSTEM_TIME);
+        }
         if covers(AL_CONTROL) {
             self.al_control();
         }
@@ -190,6 +250,60 @@ impl SoftSubDevice {
             self.mailbox();
         }
         true
+    }
+
+    /// A write of 0x0900 latches the local time of the frame at each port: port 0 now, port 1
+    /// when it comes back from downstream (open ports keep 0).
+    fn latch_receive_times(&mut self) {
+        let t = self.local_ns();
+        let last = self.u16_at(0x0110) & 0x0020 == 0;
+        self.mem[DC_PORT_TIMES..DC_PORT_TIMES + 4].copy_from_slice(&(t as u32).to_le_bytes());
+        let p1 = if last {
+            0
+        } else {
+            (t + self.downstream_ns) as u32
+        };
+        self.mem[DC_PORT_TIMES + 4..DC_PORT_TIMES + 8].copy_from_slice(&p1.to_le_bytes());
+        self.mem[DC_RECEIVE_TIME..DC_RECEIVE_TIME + 8].copy_from_slice(&t.to_le_bytes());
+    }
+
+    /// A write of the system time (`len` bytes of 0x0910, e.g. FRMW from the reference clock):
+    /// the difference to this clock (plus the propagation delay) is recorded in 0x092C and the
+    /// offset corrected by it.
+    fn time_control(&mut self, len: usize) {
+        let own = self.system_ns();
+        let mut w = [0u8; 8];
+        w[..len.min(8)].copy_from_slice(&self.mem[DC_SYSTEM_TIME..DC_SYSTEM_TIME + len.min(8)]);
+        let mut written = u64::from_le_bytes(w);
+        if len < 8 {
+            written |= own & !0xFFFF_FFFF; // 32-bit write: the upper half is this clock's
+        }
+        let delay = u32::from_le_bytes(self.mem[DC_DELAY..DC_DELAY + 4].try_into().unwrap());
+        let diff = written.wrapping_add(delay as u64).wrapping_sub(own) as i64;
+        let mag = diff.unsigned_abs().min(0x7FFF_FFFF) as u32 | ((diff < 0) as u32) << 31;
+        self.mem[DC_DIFFERENCE..DC_DIFFERENCE + 4].copy_from_slice(&mag.to_le_bytes());
+        let off = self.u64_at(DC_OFFSET).wrapping_add(diff as u64);
+        self.mem[DC_OFFSET..DC_OFFSET + 8].copy_from_slice(&off.to_le_bytes());
+    }
+
+    /// System-time difference register (0x092C) as a signed number of ns.
+    pub fn dc_difference_ns(&self) -> i64 {
+        let v = u32::from_le_bytes(
+            self.mem[DC_DIFFERENCE..DC_DIFFERENCE + 4]
+                .try_into()
+                .unwrap(),
+        );
+        let m = (v & 0x7FFF_FFFF) as i64;
+        if v >> 31 == 1 {
+            -m
+        } else {
+            m
+        }
+    }
+
+    /// The SubDevice's system time now [ns] (local clock plus offset).
+    pub fn system_time_ns(&self) -> u64 {
+        self.system_ns()
     }
 
     fn al_control(&mut self) {

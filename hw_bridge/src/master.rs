@@ -5,10 +5,10 @@
 
 use crate::params::ParamSet;
 use crate::transport::{self, Firmware, SharedRing};
-use ethercrab::subdevice_group::Op;
+use ethercrab::subdevice_group::{DcConfiguration, HasDc, Op};
 use ethercrab::{
-    std::ethercat_now, DefaultLock, MainDevice, MainDeviceConfig, PduStorage, SubDeviceGroup,
-    Timeouts,
+    std::ethercat_now, DcSync, DefaultLock, MainDevice, MainDeviceConfig, PduStorage,
+    SubDeviceGroup, Timeouts,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -26,6 +26,23 @@ const FRAME_DATA: usize = PduStorage::element_size(1472);
 
 /// The group type once in OP.
 pub type OpGroup = SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI, DefaultLock, Op>;
+/// The group type once in OP with distributed clocks (SYNC0).
+pub type OpGroupDc = SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI, DefaultLock, Op, HasDc>;
+
+type PdiRef<'a> = ethercrab::SubDeviceRef<'a, ethercrab::SubDevicePdi<'a, MAX_PDI, DefaultLock>>;
+
+enum Group {
+    Plain(OpGroup),
+    Dc(OpGroupDc),
+}
+
+/// Bring-up options.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BringUpOptions {
+    /// Distributed clocks: SYNC0 at this period on every SubDevice that has a clock, the
+    /// cycle aligned to the reference clock (ETG1020 §22.2); `None`: free-running.
+    pub dc_sync0: Option<Duration>,
+}
 
 /// Where the master's frames go.
 pub enum Link {
@@ -62,6 +79,9 @@ pub struct CycleResult {
     pub expected_wkc: u16,
     /// SubDevices that reported OP in this cycle's state checks.
     pub in_op: usize,
+    /// With distributed clocks: the reference clock's system time [ns] and how long to wait
+    /// for the next cycle to stay aligned with SYNC0.
+    pub dc: Option<(u64, Duration)>,
 }
 
 impl CycleResult {
@@ -74,7 +94,7 @@ impl CycleResult {
 /// A master with its group in OP.
 pub struct Master {
     md: Arc<MainDevice<'static>>,
-    group: OpGroup,
+    group: Group,
     names: Vec<String>,
     expected_wkc: u16,
     stop: Arc<AtomicBool>,
@@ -95,6 +115,16 @@ impl Master {
         expected: &[String],
         params: &[Option<ParamSet>],
     ) -> Result<Self, MasterError> {
+        Self::bring_up_with(link, expected, params, BringUpOptions::default())
+    }
+
+    /// [`Master::bring_up`] with options (distributed clocks).
+    pub fn bring_up_with(
+        link: Link,
+        expected: &[String],
+        params: &[Option<ParamSet>],
+        opts: BringUpOptions,
+    ) -> Result<Self, MasterError> {
         let (tx, rx, pdu_loop) = storage()
             .try_split()
             .map_err(|_| MasterError::Ethercat("PDU storage already split".into()))?;
@@ -106,7 +136,10 @@ impl Master {
         let md = Arc::new(MainDevice::new(
             pdu_loop,
             timeouts,
-            MainDeviceConfig::default(),
+            MainDeviceConfig {
+                dc_static_sync_iterations: 1000,
+                ..MainDeviceConfig::default()
+            },
         ));
         let stop = Arc::new(AtomicBool::new(false));
         let mut threads = Vec::new();
@@ -123,7 +156,7 @@ impl Master {
                 )?);
             }
         }
-        let group =
+        let mut group =
             async_io::block_on(md.init_single_group::<MAX_SUBDEVICES, MAX_PDI>(ethercat_now))
                 .map_err(ec("INIT → PRE-OP"))?;
         let names: Vec<String> = group.iter(&md).map(|s| s.name().to_string()).collect();
@@ -151,14 +184,41 @@ impl Master {
                 })?;
             }
         }
-        let group = async_io::block_on(group.into_op(&md)).map_err(ec("PRE-OP → OP"))?;
-        let expected_wkc = group
-            .iter(&md)
-            .map(|s| {
-                let io = s.io_raw();
-                (!io.inputs().is_empty()) as u16 + 2 * (!io.outputs().is_empty()) as u16
-            })
-            .sum();
+        let wkc = |s: PdiRef<'_>| {
+            let io = s.io_raw();
+            (!io.inputs().is_empty()) as u16 + 2 * (!io.outputs().is_empty()) as u16
+        };
+        let (group, expected_wkc) = match opts.dc_sync0 {
+            None => {
+                let g = async_io::block_on(group.into_op(&md)).map_err(ec("PRE-OP → OP"))?;
+                let w = g.iter(&md).map(wkc).sum();
+                (Group::Plain(g), w)
+            }
+            Some(period) => {
+                for mut sd in group.iter_mut(&md) {
+                    if sd.dc_support().any() {
+                        sd.set_dc_sync(DcSync::Sync0);
+                    }
+                }
+                let g = async_io::block_on(async {
+                    let g = group.into_pre_op_pdi(&md).await?;
+                    let g = g
+                        .configure_dc_sync(
+                            &md,
+                            DcConfiguration {
+                                start_delay: Duration::from_millis(50),
+                                sync0_period: period,
+                                sync0_shift: period / 2,
+                            },
+                        )
+                        .await?;
+                    g.into_safe_op(&md).await?.into_op(&md).await
+                })
+                .map_err(ec("PRE-OP → OP with DC"))?;
+                let w = g.iter(&md).map(wkc).sum();
+                (Group::Dc(g), w)
+            }
+        };
         Ok(Master {
             md,
             group,
@@ -176,36 +236,61 @@ impl Master {
 
     /// One process-data exchange (LRW plus the AL-status checks).
     pub fn cycle(&mut self) -> Result<CycleResult, MasterError> {
-        let r = async_io::block_on(self.group.tx_rx(&self.md)).map_err(ec("cycle"))?;
-        let in_op = r
-            .subdevice_states
-            .iter()
-            .filter(|s| **s == ethercrab::SubDeviceState::Op)
-            .count();
-        Ok(CycleResult {
-            wkc: r.working_counter,
-            expected_wkc: self.expected_wkc,
-            in_op,
+        let op = |s: &[ethercrab::SubDeviceState]| {
+            s.iter()
+                .filter(|s| **s == ethercrab::SubDeviceState::Op)
+                .count()
+        };
+        let md = &self.md;
+        Ok(match &self.group {
+            Group::Plain(g) => {
+                let r = async_io::block_on(g.tx_rx(md)).map_err(ec("cycle"))?;
+                CycleResult {
+                    wkc: r.working_counter,
+                    expected_wkc: self.expected_wkc,
+                    in_op: op(&r.subdevice_states),
+                    dc: None,
+                }
+            }
+            Group::Dc(g) => {
+                let r = async_io::block_on(g.tx_rx_dc(md)).map_err(ec("cycle"))?;
+                CycleResult {
+                    wkc: r.working_counter,
+                    expected_wkc: self.expected_wkc,
+                    in_op: op(&r.subdevice_states),
+                    dc: Some((r.extra.dc_system_time, r.extra.next_cycle_wait)),
+                }
+            }
         })
+    }
+
+    fn for_each(&self, mut f: impl FnMut(PdiRef<'_>)) {
+        match &self.group {
+            Group::Plain(g) => g.iter(&self.md).for_each(&mut f),
+            Group::Dc(g) => g.iter(&self.md).for_each(&mut f),
+        }
     }
 
     /// Calls `f(i, inputs, outputs)` for each SubDevice's process data.
     pub fn with_io(&self, mut f: impl FnMut(usize, &[u8], &mut [u8])) {
         let mut scratch = [0u8; 256];
-        for (i, sd) in self.group.iter(&self.md).enumerate() {
+        let mut i = 0;
+        self.for_each(|sd| {
             let mut io = sd.io_raw_mut();
             let n = io.inputs().len().min(scratch.len());
             scratch[..n].copy_from_slice(&io.inputs()[..n]);
             f(i, &scratch[..n], io.outputs());
-        }
+            i += 1;
+        });
     }
 
     /// Reads an object from SubDevice `i` (diagnostics).
     pub fn sdo_read_u32(&self, i: usize, index: u16, sub: u8) -> Result<u32, MasterError> {
-        let sd = self
-            .group
-            .subdevice(&self.md, i)
-            .map_err(ec("SubDevice index"))?;
+        let sd = match &self.group {
+            Group::Plain(g) => g.subdevice(&self.md, i),
+            Group::Dc(g) => g.subdevice(&self.md, i),
+        }
+        .map_err(ec("SubDevice index"))?;
         async_io::block_on(sd.sdo_read::<u32>(index, sub)).map_err(ec("SDO read"))
     }
 }

@@ -14,6 +14,8 @@ use crate::esc::SoftSubDevice;
 pub const ETHERTYPE: u16 = 0x88A4;
 const ETH_HDR: usize = 14;
 const DG_HDR: usize = 10;
+/// One hop of the line (cable plus the ESC's forwarding) [ns], for the DC receive times.
+pub const HOP_NS: u64 = 150;
 
 /// EtherCAT command codes (ETG1000.4 Table 13).
 mod cmd {
@@ -67,6 +69,7 @@ impl Ring {
         let n = devices.len();
         for (i, d) in devices.iter_mut().enumerate() {
             d.set_links(i + 1 == n);
+            d.set_downstream_delay(2 * HOP_NS * (n - 1 - i) as u64);
         }
         Ring {
             plugged: vec![true; n],

@@ -75,7 +75,7 @@ fn dictionary(bus: &BusConfig, io: &BusIo, i: usize, id: &Identity) -> ObjectDic
     od
 }
 
-/// The software SubDevices of `bus`, in ring order.
+/// The software SubDevices of `bus`, in ring order (every board has a distributed clock).
 pub fn build(bus: &BusConfig, io: &BusIo) -> Vec<SoftSubDevice> {
     bus.subdevice
         .iter()
@@ -91,7 +91,9 @@ pub fn build(bus: &BusConfig, io: &BusIo) -> Vec<SoftSubDevice> {
             };
             let od = dictionary(bus, io, i, &id);
             let pdo = io.pdo(i);
-            SoftSubDevice::new(id, pdo.outputs.len(), pdo.inputs.len(), od)
+            let mut d = SoftSubDevice::new(id, pdo.outputs.len(), pdo.inputs.len(), od);
+            d.enable_dc();
+            d
         })
         .collect()
 }

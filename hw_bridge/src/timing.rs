@@ -19,6 +19,11 @@ impl Pacer {
         }
     }
 
+    /// Moves the next deadline to `d` from now (to follow a distributed clock's SYNC0).
+    pub fn align(&mut self, d: Duration) {
+        self.next = Instant::now() + d;
+    }
+
     /// Sleeps until the next deadline (the last ~50 µs spinning) and returns how late the wake
     /// is. A deadline already missed by more than a period is skipped, not caught up.
     pub fn wait(&mut self) -> Duration {

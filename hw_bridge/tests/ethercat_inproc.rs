@@ -154,3 +154,44 @@ fn a_bus_unlike_its_description_is_refused_with_the_reason() {
     );
     assert_eq!(r.devices[4].state(), hw_bridge::esc::al::SAFEOP);
 }
+
+#[test]
+fn distributed_clocks_align_every_board_to_the_reference() {
+    let (bus, io, ring) = setup();
+    let spread = |r: &hw_bridge::ring::Ring| {
+        let t: Vec<u64> = r.devices.iter().map(|d| d.system_time_ns()).collect();
+        t.iter().max().unwrap() - t.iter().min().unwrap()
+    };
+    assert!(
+        spread(&ring.lock().unwrap()) > 1_000_000_000,
+        "clocks start seconds apart"
+    );
+    let mut m = Master::bring_up_with(
+        Link::InProcess(ring.clone(), hw_bridge::softbus::loopback(io)),
+        &bus.names(),
+        &bus.load_params().unwrap(),
+        hw_bridge::master::BringUpOptions {
+            dc_sync0: Some(std::time::Duration::from_millis(1)),
+        },
+    )
+    .unwrap();
+    let mut times = Vec::new();
+    for _ in 0..500 {
+        let r = m.cycle().unwrap();
+        assert!(r.healthy(27), "{r:?}");
+        times.push(r.dc.expect("DC cycle").0);
+        std::thread::sleep(std::time::Duration::from_micros(500));
+    }
+    let s = spread(&ring.lock().unwrap());
+    // what is left is the modelled propagation delay (≤ 2 × 150 ns per hop, 26 hops)
+    assert!(s < 20_000, "system times differ by {s} ns after alignment");
+    assert!(
+        times.windows(2).all(|w| w[1] > w[0]),
+        "reference time must advance"
+    );
+    // SYNC0 programmed on every board: cycle time 1 ms (0x09A0), SYNC0 + cyclic on (0x0981)
+    for d in &ring.lock().unwrap().devices {
+        assert_eq!(d.peek(0x09A0, 4), 1_000_000u32.to_le_bytes());
+        assert_eq!(d.peek(0x0981, 1)[0] & 0x03, 0x03);
+    }
+}

@@ -3,7 +3,7 @@
 
 use anyhow::Context;
 use hw_bridge::io::BusIo;
-use hw_bridge::master::{Link, Master};
+use hw_bridge::master::{BringUpOptions, Link, Master};
 use hw_bridge::timing::{Pacer, Samples};
 use hw_bridge::BusConfig;
 use std::path::PathBuf;
@@ -48,6 +48,9 @@ pub struct BusArgs {
     /// Pin the cycle thread to this CPU.
     #[arg(long)]
     pub cpu: Option<usize>,
+    /// Distributed clocks: SYNC0 at the bus rate, cycles aligned to the reference clock.
+    #[arg(long)]
+    pub dc: bool,
 }
 
 impl BusArgs {
@@ -69,16 +72,29 @@ impl BusArgs {
         Ok(())
     }
 
+    /// Bring-up options from `--dc`.
+    pub fn options(&self, bus: &BusConfig) -> BringUpOptions {
+        BringUpOptions {
+            dc_sync0: self.dc.then(|| Duration::from_secs_f64(1.0 / bus.cycle_hz)),
+        }
+    }
+
     /// Brings the bus up on `--iface` (with the description's parameter files).
     pub fn bring_up(&self, bus: &BusConfig) -> anyhow::Result<Master> {
         let iface = self
             .iface
             .clone()
             .context("--iface is needed (or --veth / --soft)")?;
-        Ok(Master::bring_up(
-            Link::Interface(iface),
+        self.bring_up_on(Link::Interface(iface), bus)
+    }
+
+    /// Brings the bus up on `link`.
+    pub fn bring_up_on(&self, link: Link, bus: &BusConfig) -> anyhow::Result<Master> {
+        Ok(Master::bring_up_with(
+            link,
             &bus.names(),
             &bus.load_params()?,
+            self.options(bus),
         )?)
     }
 }
@@ -116,11 +132,8 @@ fn scan(a: ScanArgs) -> anyhow::Result<()> {
     let t_up = Instant::now();
     let mut m = if a.soft {
         let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));
-        Master::bring_up(
-            Link::InProcess(ring, hw_bridge::softbus::loopback(io.clone())),
-            &bus.names(),
-            &bus.load_params()?,
-        )?
+        let fw = hw_bridge::softbus::loopback(io.clone());
+        a.bus.bring_up_on(Link::InProcess(ring, fw), &bus)?
     } else if a.veth {
         hw_bridge::transport::create_veth(VETH.0, VETH.1).context("creating the veth pair")?;
         let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));
@@ -163,6 +176,9 @@ fn scan(a: ScanArgs) -> anyhow::Result<()> {
         last = Some(t0);
         let r = m.cycle()?;
         exch.push(t0.elapsed());
+        if let Some((_, wait)) = r.dc {
+            pacer.align(wait.saturating_sub(t0.elapsed()));
+        }
         bad += !r.healthy(m.names().len()) as usize;
     }
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
@@ -172,6 +188,7 @@ fn scan(a: ScanArgs) -> anyhow::Result<()> {
         "bring_up_s": bring_up_s,
         "cycles": a.cycles,
         "cycle_hz": bus.cycle_hz,
+        "dc": a.bus.dc,
         "wkc_errors": bad,
         "wake_late_us": {"p50": l.p50, "p99": l.p99, "max": l.max},
         "period_us": {"p50": p.p50, "p99": p.p99, "max": p.max},

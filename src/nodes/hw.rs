@@ -125,6 +125,11 @@ impl HwNode {
             Ok(r) => r.healthy(master.names().len()),
             Err(_) => false,
         };
+        if let (Ok(c), Pacing::Realtime) = (&r, self.pacing) {
+            if let Some((_, wait)) = c.dc {
+                self.pacer.align(wait.saturating_sub(t0.elapsed()));
+            }
+        }
         if !healthy {
             self.bad_cycles += 1;
         }
