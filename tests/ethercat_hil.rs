@@ -47,3 +47,110 @@ fn hil_balance_and_sway_through_ethercat() {
     assert!(f(&v, "sway_amp_err_m") <= 0.005, "{v}");
     assert!(f(&v, "torso_rp_max_rad") <= 0.02, "{v}");
 }
+
+#[test]
+fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
+    use common::{collect, wait_for, KillOnDrop};
+    use lcmtypes::draco::{bridge_status_t, command_t, sensors_t};
+    if in_private_netns("hil_killing_ctrl_trips_the_watchdog_and_estop_damps") {
+        return;
+    }
+    let mut lcm = lcm::Lcm::new(Some(
+        "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304",
+    ))
+    .unwrap();
+    let status = collect::<bridge_status_t>(&mut lcm, "DRACO_BRIDGE_STATUS");
+    let sensors = collect::<sensors_t>(&mut lcm, "DRACO_SENSORS");
+    let commands = collect::<command_t>(&mut lcm, "DRACO_COMMAND");
+    let (m, d) = ("draco-ecat0", "draco-ecat1");
+    let ip = |a: &[&str]| {
+        assert!(std::process::Command::new("ip")
+            .args(a)
+            .status()
+            .unwrap()
+            .success())
+    };
+    ip(&["link", "add", m, "type", "veth", "peer", "name", d]);
+    ip(&["link", "set", m, "up"]);
+    ip(&["link", "set", d, "up"]);
+    let ready = |args: &[&str], prefix: &str| {
+        use std::io::BufRead;
+        let mut c = draco()
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        std::io::BufReader::new(c.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        assert!(line.starts_with(prefix), "{args:?}: {line}");
+        KillOnDrop(c)
+    };
+    let spawn = |args: &[&str]| KillOnDrop(draco().args(args).spawn().unwrap());
+    let _est = spawn(&["node", "estimator"]);
+    let mut ctl = spawn(&["node", "ctrl"]);
+    let _sim = ready(
+        &["node", "sim", "--ethercat", d, "--duration", "120"],
+        "sim:",
+    );
+    let _hw = ready(
+        &["node", "hw", "--iface", m, "--arm", "--lockstep-ms", "5"],
+        "hw: OP",
+    );
+    wait_for(&mut lcm, &commands, 60.0, |_| true).expect("the ctrl never answered");
+    let mut running = None;
+    for _ in 0..30 {
+        assert!(draco()
+            .args(["cmd", "initialize"])
+            .status()
+            .unwrap()
+            .success());
+        running = wait_for(&mut lcm, &status, 3.0, |s| {
+            s.bridge == "hw" && s.mode == bridge_status_t::MODE_RUNNING
+        });
+        if running.is_some() {
+            break;
+        }
+    }
+    running.expect("the hw bridge never ran the controller's commands");
+    ctl.0.kill().unwrap();
+    ctl.0.wait().unwrap();
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs_f64() < 1.5 {
+        lcm.handle_timeout(20).unwrap();
+    }
+    let last = commands.borrow().iter().map(|c| c.seq).max().unwrap();
+    let answered = sensors
+        .borrow()
+        .iter()
+        .find(|s| s.seq == last)
+        .expect("the sample the ctrl last answered")
+        .utime;
+    let damp = status
+        .borrow()
+        .iter()
+        .filter(|s| s.mode == bridge_status_t::MODE_DAMPING && s.utime > answered)
+        .min_by_key(|s| s.utime)
+        .cloned()
+        .expect("no damping after the ctrl died");
+    let dt_ms = (damp.utime - answered) as f64 / 1000.0;
+    println!("watchdog: damping {dt_ms:.1} ms of bus time after the last answered sample");
+    assert!(
+        dt_ms <= 5.0 + 1.0 + 1e-9,
+        "damping {dt_ms} ms after the last command"
+    );
+    assert!(damp.watchdog_trips >= 1);
+    assert_ne!(damp.faults & bridge_status_t::FAULT_WATCHDOG, 0);
+    // e-stop from DRACO_USER_CMD: damping (flagged), then off after estop_off_after_s
+    assert!(draco().args(["cmd", "estop"]).status().unwrap().success());
+    let e = wait_for(&mut lcm, &status, 30.0, |s| {
+        s.faults & bridge_status_t::FAULT_ESTOP != 0
+    })
+    .expect("e-stop never reported");
+    assert!(e.mode == bridge_status_t::MODE_DAMPING || e.mode == bridge_status_t::MODE_OFF);
+    wait_for(&mut lcm, &status, 60.0, |s| {
+        s.mode == bridge_status_t::MODE_OFF
+    })
+    .expect("never off after the e-stop");
+}

@@ -4,7 +4,9 @@
 
 mod common;
 
-use common::{draco, in_private_netns, num as f, scratch, sim_summary as run, KillOnDrop};
+use common::{
+    collect, draco, in_private_netns, num as f, scratch, sim_summary as run, wait_for, KillOnDrop,
+};
 use serde_json::Value;
 
 fn assert_standing(v: &Value) {
@@ -137,34 +139,6 @@ fn bad_push_argument_is_rejected() {
     let out = draco().args(["sim", "--push", "1,2,3"]).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("T,FX,FY,FZ,DURATION"));
-}
-
-/// Waits (up to `secs` of wall time) for a message on `channel` satisfying `pred`.
-fn wait_for<T: lcmtypes::Message + Clone + 'static>(
-    lcm: &mut lcm::Lcm,
-    inbox: &std::rc::Rc<std::cell::RefCell<Vec<T>>>,
-    secs: f64,
-    pred: impl Fn(&T) -> bool,
-) -> Option<T> {
-    let t0 = std::time::Instant::now();
-    while t0.elapsed().as_secs_f64() < secs {
-        lcm.handle_timeout(20).unwrap();
-        if let Some(m) = inbox.borrow().iter().find(|m| pred(m)).cloned() {
-            return Some(m);
-        }
-    }
-    None
-}
-
-fn collect<T: lcmtypes::Message + 'static>(
-    lcm: &mut lcm::Lcm,
-    ch: &str,
-) -> std::rc::Rc<std::cell::RefCell<Vec<T>>> {
-    let v = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
-    let w = v.clone();
-    lcm.subscribe::<T, _>(ch, 1000, move |_, m| w.borrow_mut().push(m))
-        .unwrap();
-    v
 }
 
 #[test]

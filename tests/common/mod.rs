@@ -133,3 +133,32 @@ pub fn num(v: &serde_json::Value, k: &str) -> f64 {
     v[k].as_f64()
         .unwrap_or_else(|| panic!("summary lacks {k}: {v}"))
 }
+
+/// Waits (up to `secs` of wall time) for a message on `channel` satisfying `pred`.
+pub fn wait_for<T: lcmtypes::Message + Clone + 'static>(
+    lcm: &mut lcm::Lcm,
+    inbox: &std::rc::Rc<std::cell::RefCell<Vec<T>>>,
+    secs: f64,
+    pred: impl Fn(&T) -> bool,
+) -> Option<T> {
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs_f64() < secs {
+        lcm.handle_timeout(20).unwrap();
+        if let Some(m) = inbox.borrow().iter().find(|m| pred(m)).cloned() {
+            return Some(m);
+        }
+    }
+    None
+}
+
+/// Collects every message on `ch`.
+pub fn collect<T: lcmtypes::Message + 'static>(
+    lcm: &mut lcm::Lcm,
+    ch: &str,
+) -> std::rc::Rc<std::cell::RefCell<Vec<T>>> {
+    let v = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+    let w = v.clone();
+    lcm.subscribe::<T, _>(ch, 1000, move |_, m| w.borrow_mut().push(m))
+        .unwrap();
+    v
+}
