@@ -134,11 +134,14 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
         .min_by_key(|s| s.utime)
         .cloned()
         .expect("no damping after the ctrl died");
-    let dt_ms = (damp.utime - answered) as f64 / 1000.0;
-    println!("watchdog: damping {dt_ms:.1} ms of bus time after the last answered sample");
+    // the controller's silence starts with the first sample it leaves unanswered
+    let dt_ms = (damp.utime - (answered + 1000)) as f64 / 1000.0;
+    println!(
+        "watchdog: damping decided {dt_ms:.1} ms of bus time after the first unanswered sample"
+    );
     assert!(
-        dt_ms <= 5.0 + 1.0 + 1e-9,
-        "damping {dt_ms} ms after the last command"
+        dt_ms <= 5.0 + 1e-9,
+        "damping {dt_ms} ms after the controller stopped"
     );
     assert!(damp.watchdog_trips >= 1);
     assert_ne!(damp.faults & bridge_status_t::FAULT_WATCHDOG, 0);

@@ -158,15 +158,18 @@ impl HwNode {
         };
         lcm.publish(channels::SENSORS, &msg)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        self.status_message(lcm, mode, r.err())?;
+        self.status_message(lcm, now, mode, r.err())?;
         self.answered = false;
         self.waiting_since = Instant::now();
         Ok(())
     }
 
+    /// DRACO_BRIDGE_STATUS (at 10 Hz and on a mode change); `utime` is the bus time of the
+    /// decision it reports.
     fn status_message(
         &mut self,
         lcm: &mut lcm::Lcm,
+        now: f64,
         mode: Mode,
         err: Option<MasterError>,
     ) -> anyhow::Result<()> {
@@ -181,7 +184,7 @@ impl HwNode {
         }
         let g = self.bridge.gate.stats();
         let st = &mut self.status;
-        st.utime = utime(self.seq as f64 * self.period);
+        st.utime = utime(now);
         st.cycles = self.seq;
         st.mode = m;
         st.watchdog_trips = g.watchdog_trips as i64;
