@@ -206,6 +206,7 @@ fn scan(a: ScanArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Runs a `draco hw` subcommand.
 pub fn run(c: HwCmd) -> anyhow::Result<()> {
     match c {
         HwCmd::Params { out } => {

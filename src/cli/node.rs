@@ -117,6 +117,9 @@ pub struct SimNodeArgs {
     /// hw`), instead of DRACO_SENSORS / DRACO_COMMAND.
     #[arg(long)]
     pub ethercat: Option<String>,
+    /// Bullet constraint-solver iterations per step (default 50).
+    #[arg(long)]
+    pub solver_iterations: Option<usize>,
 }
 
 #[derive(clap::Args)]
@@ -179,6 +182,7 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                     Some(sim_bridge::noise::NoiseConfig::draco3().map_err(anyhow::Error::msg)?)
                 },
                 ethercat: a.ethercat,
+                solver_iterations: a.solver_iterations,
                 ..Default::default()
             };
             let ecat = opts.ethercat.clone();

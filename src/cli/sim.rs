@@ -71,6 +71,9 @@ pub struct SimArgs {
     /// network namespace).
     #[arg(long, conflicts_with = "in_process")]
     pub via_ethercat: bool,
+    /// Bullet constraint-solver iterations per step (default 50; fewer is faster and softer).
+    #[arg(long)]
+    pub solver_iterations: Option<usize>,
 }
 
 /// A child node that says a line (`viz: ready`, `hw: OP…`) once it is up.
@@ -304,6 +307,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let mut sim = nodes::sim::SimNode::new(nodes::sim::SimOptions {
             duration: Some(duration),
             drop_height,
+            solver_iterations: a.solver_iterations,
             noise: if a.no_noise {
                 None
             } else {
@@ -409,6 +413,10 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let mut sim_args = vec!["node", "sim", "--duration", &d, "--drop-height", &h];
         if a.no_noise {
             sim_args.push("--no-noise");
+        }
+        let iters = a.solver_iterations.map(|n| n.to_string());
+        if let Some(n) = &iters {
+            sim_args.extend(["--solver-iterations", n]);
         }
         let (master_end, device_end) = crate::cli::hw::VETH;
         if a.via_ethercat {

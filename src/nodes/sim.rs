@@ -31,6 +31,8 @@ pub struct SimOptions {
     pub duration: Option<f64>,
     /// Initial height of the sole frames above the ground (m).
     pub drop_height: f64,
+    /// Bullet constraint-solver iterations per step (default: the plant's, 50).
+    pub solver_iterations: Option<usize>,
     /// Sensor noise (`None`: perfect sensors).
     pub noise: Option<sim_bridge::noise::NoiseConfig>,
     /// Serve the joints and sensors as software EtherCAT SubDevices on this interface
@@ -50,6 +52,7 @@ impl Default for SimOptions {
             drop_height: 0.005,
             noise: None,
             ethercat: None,
+            solver_iterations: None,
         }
     }
 }
@@ -123,8 +126,14 @@ impl SimNode {
         let sole = model::frame_placement(&model, &data, model.frame_id("l_foot_contact").unwrap())
             .translation;
         let base = [0.0, 0.0, -sole.z + opts.drop_height];
-        let mut plant =
-            Plant::new(&model, PlantConfig::draco3()).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut plant = Plant::new(&model, {
+            let mut c = PlantConfig::draco3();
+            if let Some(n) = opts.solver_iterations {
+                c.solver_iterations = n;
+            }
+            c
+        })
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
         plant
             .reset(base, [1.0, 0.0, 0.0, 0.0], &q0)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
