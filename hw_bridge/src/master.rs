@@ -284,6 +284,22 @@ impl Master {
         });
     }
 
+    /// The SubDevices that do not answer a read of their AL status (after a bus fault: which
+    /// boards dropped off). One datagram per SubDevice; a silent ring costs a PDU timeout each.
+    pub fn absent(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut i = 0;
+        self.for_each(|sd| {
+            let r =
+                async_io::block_on(sd.register_read::<u16>(ethercrab::RegisterAddress::AlStatus));
+            if r.is_err() {
+                out.push(self.names[i].clone());
+            }
+            i += 1;
+        });
+        out
+    }
+
     /// Reads an object from SubDevice `i` (diagnostics).
     pub fn sdo_read_u32(&self, i: usize, index: u16, sub: u8) -> Result<u32, MasterError> {
         let sd = match &self.group {

@@ -262,6 +262,11 @@ fn a_board_dropping_off_the_ring_is_a_fault_and_the_others_hold_damping() {
     r.br.command(r.now(), &c);
     assert_eq!(r.cycle(), Mode::Fault, "detected in the cycle it happens");
     assert_eq!(r.br.gate.stats().faults, 1);
+    assert_eq!(
+        r.m.absent(),
+        vec!["R_Hip_AA".to_string()],
+        "the lost board is named"
+    );
     for _ in 0..20 {
         r.br.command(r.now(), &c);
         assert_eq!(r.cycle(), Mode::Fault, "latched until re-armed");

@@ -50,6 +50,7 @@ pub struct HwNode {
     bad_cycles: i64,
     model_joints: Vec<String>,
     damping_kd: f64,
+    lost: Option<String>,
 }
 
 impl HwNode {
@@ -88,6 +89,7 @@ impl HwNode {
             bad_cycles: 0,
             model_joints: model.joint_names.clone(),
             damping_kd: bus.damping_kd,
+            lost: None,
         })
     }
 
@@ -132,6 +134,10 @@ impl HwNode {
         }
         if !healthy {
             self.bad_cycles += 1;
+            if self.lost.is_none() {
+                // the first bad cycle: find out which boards are gone (named in the status)
+                self.lost = Some(master.absent().join(", "));
+            }
         }
         bridge.begin();
         master.with_io(|i, inp, _| bridge.read(i, inp));
@@ -207,8 +213,12 @@ impl HwNode {
         st.fault_text = match (&err, mode) {
             (Some(e), _) => e.to_string(),
             (None, Mode::Fault) => format!(
-                "bus fault: {} bad cycles (working counter or SubDevice state)",
-                self.bad_cycles
+                "bus fault: {} bad cycles (working counter or SubDevice state); not answering: {}",
+                self.bad_cycles,
+                match self.lost.as_deref() {
+                    Some("") | None => "none",
+                    Some(l) => l,
+                }
             ),
             _ => String::new(),
         };
