@@ -222,3 +222,99 @@ impl Ring {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::coe::ObjectDictionary;
+    use crate::sii::Identity;
+
+    fn ring(n: usize) -> Ring {
+        let dev = |i: u32| {
+            let id = Identity {
+                vendor: 1,
+                product: 2,
+                revision: 3,
+                serial: i,
+                name: format!("D{i}"),
+                description: String::new(),
+            };
+            SoftSubDevice::new(id, 4, 4, ObjectDictionary::default())
+        };
+        Ring::new((0..n as u32).map(dev).collect())
+    }
+
+    /// An Ethernet frame with one datagram `cmd` at (adp, ado) carrying `len` zero bytes.
+    fn frame(cmd: u8, adp: u16, ado: u16, len: usize) -> Vec<u8> {
+        let mut f = vec![0xFF; 6];
+        f.extend_from_slice(&[0x10; 6]);
+        f.extend_from_slice(&ETHERTYPE.to_be_bytes());
+        let body = (DG_HDR + len + 2) as u16;
+        f.extend_from_slice(&(body | 0x1000).to_le_bytes());
+        f.extend_from_slice(&[cmd, 0]);
+        f.extend_from_slice(&adp.to_le_bytes());
+        f.extend_from_slice(&ado.to_le_bytes());
+        f.extend_from_slice(&(len as u16).to_le_bytes());
+        f.extend_from_slice(&[0, 0]);
+        f.extend(std::iter::repeat_n(0u8, len + 2));
+        f
+    }
+
+    fn wkc(f: &[u8]) -> u16 {
+        u16::from_le_bytes([f[f.len() - 2], f[f.len() - 1]])
+    }
+
+    #[test]
+    fn working_counters_follow_the_command_rules() {
+        let mut r = ring(3);
+        let mut none = |_: &mut Ring| {};
+        // BRD of the type register: every device answers, data ORed
+        let mut f = frame(cmd::BRD, 0, 0x0000, 1);
+        assert!(r.process(&mut f, &mut none));
+        assert_eq!((wkc(&f), f[ETH_HDR + 2 + DG_HDR]), (3, 0x11));
+        assert_eq!(f[6] & 0x02, 0x02, "reply marked as locally administered");
+        // APWR at position 1 (ADP = -1): only the second device takes the address
+        let mut f = frame(cmd::APWR, 0xFFFF, 0x0010, 2);
+        f[ETH_HDR + 2 + DG_HDR..ETH_HDR + 2 + DG_HDR + 2].copy_from_slice(&0x1234u16.to_le_bytes());
+        assert!(r.process(&mut f, &mut none));
+        assert_eq!(wkc(&f), 1);
+        assert_eq!(r.devices[1].station_address(), 0x1234);
+        assert_eq!(r.devices[0].station_address(), 0);
+        // FPRD of an address nobody has: wkc 0
+        let mut f = frame(cmd::FPRD, 0x4321, 0x0130, 2);
+        assert!(r.process(&mut f, &mut none));
+        assert_eq!(wkc(&f), 0);
+        // a write of AL status is ignored (read-only register)
+        let mut f = frame(cmd::BWR, 0, 0x0130, 2);
+        f[ETH_HDR + 2 + DG_HDR] = 0x08;
+        r.process(&mut f, &mut none);
+        assert_eq!(r.devices[2].state(), crate::esc::al::INIT);
+    }
+
+    #[test]
+    fn malformed_frames_are_counted_and_left_alone() {
+        let mut r = ring(2);
+        let mut none = |_: &mut Ring| {};
+        let good = frame(cmd::BRD, 0, 0, 2);
+        for bad in [
+            good[..good.len() - 3].to_vec(), // datagram cut short
+            {
+                let mut f = good.clone();
+                f[12] = 0x08; // IPv4, not EtherCAT
+                f
+            },
+            {
+                let mut f = good.clone();
+                f[15] = 0x50; // EtherCAT header type 5
+                f
+            },
+            good[..10].to_vec(),
+        ] {
+            let mut f = bad.clone();
+            assert!(!r.process(&mut f, &mut none));
+            assert_eq!(f, bad);
+        }
+        assert_eq!(r.stats.malformed, 4);
+        assert_eq!(r.stats.frames, 0);
+    }
+}
