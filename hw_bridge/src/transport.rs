@@ -98,18 +98,9 @@ impl RawSocket {
                 libc::close(fd);
                 return Err(e);
             }
-            let tv = libc::timeval {
-                tv_sec: 0,
-                tv_usec: 100_000,
-            };
-            libc::setsockopt(
-                fd,
-                libc::SOL_SOCKET,
-                libc::SO_RCVTIMEO,
-                &tv as *const _ as *const libc::c_void,
-                std::mem::size_of::<libc::timeval>() as u32,
-            );
-            Ok(RawSocket { fd, ifindex })
+            let sock = RawSocket { fd, ifindex };
+            sock.set_timeout(Duration::from_millis(100))?;
+            Ok(sock)
         }
     }
 
