@@ -128,7 +128,14 @@ impl Master {
         let (tx, rx, pdu_loop) = storage()
             .try_split()
             .map_err(|_| MasterError::Ethercat("PDU storage already split".into()))?;
+        // in process, a reply waits on a thread being scheduled, not on a wire: allow for a
+        // loaded machine (tests run several masters at once); on a wire keep ethercrab's 30 ms
+        let pdu = match &link {
+            Link::InProcess(..) => Duration::from_millis(250),
+            Link::Interface(_) => Timeouts::default().pdu,
+        };
         let timeouts = Timeouts {
+            pdu,
             wait_loop_delay: Duration::from_micros(200),
             mailbox_response: Duration::from_millis(500),
             ..Timeouts::default()
