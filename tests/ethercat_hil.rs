@@ -13,7 +13,10 @@ fn veth_master_brings_27_subdevices_to_op_and_exchanges_10000_cycles() {
         return;
     }
     let out = draco()
+        // the SubDevices are a thread of a user-space process: a loaded CI machine can stall
+        // it past ethercrab's 30 ms, which silicon never does
         .args(["hw", "scan", "--veth", "--cycles", "10000", "--json"])
+        .args(["--pdu-timeout-ms", "250"])
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -95,7 +98,17 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
         "sim:",
     );
     let _hw = ready(
-        &["node", "hw", "--iface", m, "--arm", "--lockstep-ms", "5"],
+        &[
+            "node",
+            "hw",
+            "--iface",
+            m,
+            "--arm",
+            "--lockstep-ms",
+            "5",
+            "--pdu-timeout-ms",
+            "250",
+        ],
         "hw: OP",
     );
     wait_for(&mut lcm, &commands, 60.0, |_| true).expect("the ctrl never answered");

@@ -42,6 +42,10 @@ pub struct BringUpOptions {
     /// Distributed clocks: SYNC0 at this period on every SubDevice that has a clock, the
     /// cycle aligned to the reference clock (ETG1020 §22.2); `None`: free-running.
     pub dc_sync0: Option<Duration>,
+    /// How long a frame may take to come back (default: 30 ms on an interface, 250 ms in
+    /// process). Software SubDevices in a user-space process can be descheduled for longer
+    /// than silicon ever is.
+    pub pdu_timeout: Option<Duration>,
 }
 
 /// Where the master's frames go.
@@ -130,10 +134,10 @@ impl Master {
             .map_err(|_| MasterError::Ethercat("PDU storage already split".into()))?;
         // in process, a reply waits on a thread being scheduled, not on a wire: allow for a
         // loaded machine (tests run several masters at once); on a wire keep ethercrab's 30 ms
-        let pdu = match &link {
+        let pdu = opts.pdu_timeout.unwrap_or(match &link {
             Link::InProcess(..) => Duration::from_millis(250),
             Link::Interface(_) => Timeouts::default().pdu,
-        };
+        });
         let timeouts = Timeouts {
             pdu,
             wait_loop_delay: Duration::from_micros(200),

@@ -172,6 +172,7 @@ fn distributed_clocks_align_every_board_to_the_reference() {
         &bus.load_params().unwrap(),
         hw_bridge::master::BringUpOptions {
             dc_sync0: Some(std::time::Duration::from_millis(1)),
+            ..Default::default()
         },
     )
     .unwrap();

@@ -51,6 +51,10 @@ pub struct BusArgs {
     /// Distributed clocks: SYNC0 at the bus rate, cycles aligned to the reference clock.
     #[arg(long)]
     pub dc: bool,
+    /// How long a frame may take to come back [ms] (default 30; raise it for software
+    /// SubDevices on a loaded machine).
+    #[arg(long)]
+    pub pdu_timeout_ms: Option<u64>,
 }
 
 impl BusArgs {
@@ -72,10 +76,11 @@ impl BusArgs {
         Ok(())
     }
 
-    /// Bring-up options from `--dc`.
+    /// Bring-up options from `--dc` and `--pdu-timeout-ms`.
     pub fn options(&self, bus: &BusConfig) -> BringUpOptions {
         BringUpOptions {
             dc_sync0: self.dc.then(|| Duration::from_secs_f64(1.0 / bus.cycle_hz)),
+            pdu_timeout: self.pdu_timeout_ms.map(Duration::from_millis),
         }
     }
 
