@@ -53,7 +53,9 @@ fn hil_balance_and_sway_through_ethercat() {
 
 #[test]
 fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
-    use common::{collect, wait_for, KillOnDrop};
+    use common::{
+        collect, damping_after_last_command, initialize_until_running, wait_for, KillOnDrop,
+    };
     use lcmtypes::draco::{bridge_status_t, command_t, sensors_t};
     if in_private_netns("hil_killing_ctrl_trips_the_watchdog_and_estop_damps") {
         return;
@@ -111,42 +113,10 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
         ],
         "hw: OP",
     );
-    wait_for(&mut lcm, &commands, 60.0, |_| true).expect("the ctrl never answered");
-    let mut running = None;
-    for _ in 0..30 {
-        assert!(draco()
-            .args(["cmd", "initialize"])
-            .status()
-            .unwrap()
-            .success());
-        running = wait_for(&mut lcm, &status, 3.0, |s| {
-            s.bridge == "hw" && s.mode == bridge_status_t::MODE_RUNNING
-        });
-        if running.is_some() {
-            break;
-        }
-    }
-    running.expect("the hw bridge never ran the controller's commands");
+    initialize_until_running(&mut lcm, &status, &commands, "hw");
     ctl.0.kill().unwrap();
     ctl.0.wait().unwrap();
-    let t0 = std::time::Instant::now();
-    while t0.elapsed().as_secs_f64() < 1.5 {
-        lcm.handle_timeout(20).unwrap();
-    }
-    let last = commands.borrow().iter().map(|c| c.seq).max().unwrap();
-    let answered = sensors
-        .borrow()
-        .iter()
-        .find(|s| s.seq == last)
-        .expect("the sample the ctrl last answered")
-        .utime;
-    let damp = status
-        .borrow()
-        .iter()
-        .filter(|s| s.mode == bridge_status_t::MODE_DAMPING && s.utime > answered)
-        .min_by_key(|s| s.utime)
-        .cloned()
-        .expect("no damping after the ctrl died");
+    let (answered, damp) = damping_after_last_command(&mut lcm, &status, &commands, &sensors);
     // the controller's silence starts with the first sample it leaves unanswered
     let dt_ms = (damp.utime - (answered + 1000)) as f64 / 1000.0;
     println!(

@@ -5,7 +5,8 @@
 mod common;
 
 use common::{
-    collect, draco, in_private_netns, num as f, scratch, sim_summary as run, wait_for, KillOnDrop,
+    collect, damping_after_last_command, draco, in_private_netns, initialize_until_running,
+    num as f, scratch, sim_summary as run, wait_for, KillOnDrop,
 };
 use serde_json::Value;
 
@@ -166,46 +167,10 @@ fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
         "--lockstep-timeout-ms",
         "20",
     ]);
-    // the ctrl answers the bridge before it is told anything; on a loaded machine that can
-    // take a while, so wait for it, and repeat Initialize until the bridge runs
-    wait_for(&mut lcm, &commands, 60.0, |_| true).expect("the ctrl never answered");
-    let mut running = None;
-    for _ in 0..30 {
-        assert!(draco()
-            .args(["cmd", "initialize"])
-            .status()
-            .unwrap()
-            .success());
-        running = wait_for(&mut lcm, &status, 2.0, |s| {
-            s.mode == bridge_status_t::MODE_RUNNING
-        });
-        if running.is_some() {
-            break;
-        }
-    }
-    let running = running.expect("bridge never ran");
+    let running = initialize_until_running(&mut lcm, &status, &commands, "sim");
     ctl.0.kill().unwrap();
     ctl.0.wait().unwrap();
-    // take in everything up to well after the kill, then find the last command the ctrl sent
-    // and the first damping status after the sample it answered
-    let t0 = std::time::Instant::now();
-    while t0.elapsed().as_secs_f64() < 1.5 {
-        lcm.handle_timeout(20).unwrap();
-    }
-    let last_answered = commands.borrow().iter().map(|c| c.seq).max().unwrap();
-    let answered_utime = sensors
-        .borrow()
-        .iter()
-        .find(|s| s.seq == last_answered)
-        .expect("the sample the ctrl last answered")
-        .utime;
-    let damp = status
-        .borrow()
-        .iter()
-        .filter(|s| s.mode == bridge_status_t::MODE_DAMPING && s.utime > answered_utime)
-        .min_by_key(|s| s.utime)
-        .cloned()
-        .expect("no damping after the ctrl died");
+    let (answered_utime, damp) = damping_after_last_command(&mut lcm, &status, &commands, &sensors);
     let dt_ms = (damp.utime - answered_utime) as f64 / 1000.0;
     println!(
         "damping {dt_ms:.1} ms of sim time after the last sample the ctrl answered; {} timeouts",

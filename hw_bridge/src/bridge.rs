@@ -9,9 +9,6 @@ use crate::pdo::{CW_ENABLE, MODE_DAMPING, MODE_IMPEDANCE, MODE_OFF};
 use crate::safety::{Mode, SafetyConfig, SafetyGate};
 use model::Model;
 
-/// Status bit of a board: a latched fault.
-pub const SW_FAULT: u16 = 0x0008;
-
 /// The bridge's view of the robot after a cycle.
 #[derive(Debug, Clone)]
 pub struct Readings {
@@ -21,8 +18,6 @@ pub struct Readings {
     pub sensillum: SensillumInputs,
     /// Power board.
     pub medulla: MedullaInputs,
-    /// Boards reporting a fault (count).
-    pub faulted_boards: usize,
 }
 
 /// The cycle logic.
@@ -79,7 +74,6 @@ impl Bridge {
                 },
                 sensillum: SensillumInputs::default(),
                 medulla: MedullaInputs::default(),
-                faulted_boards: 0,
             },
             map,
             current_limit,
@@ -97,12 +91,8 @@ impl Bridge {
             Board::Medulla => self.readings.medulla = self.io.medulla_inputs(inputs),
             Board::Sensillum => self.readings.sensillum = self.io.sensillum_inputs(inputs),
             _ => {
-                let v = self.io.actuator_inputs(inputs);
                 if let Some(a) = self.actuator_of[i] {
-                    self.act_state[a] = v.state;
-                    if v.status_word & SW_FAULT != 0 {
-                        self.readings.faulted_boards += 1;
-                    }
+                    self.act_state[a] = self.io.actuator_inputs(inputs).state;
                 }
             }
         }
@@ -115,11 +105,6 @@ impl Bridge {
         if self.readings.medulla.estop {
             self.gate.estop(now);
         }
-    }
-
-    /// Starts a new cycle's readings.
-    pub fn begin(&mut self) {
-        self.readings.faulted_boards = 0;
     }
 
     /// Offers the controller's joint command received at `now`; false if refused.

@@ -102,7 +102,8 @@ pub struct Master {
     names: Vec<String>,
     expected_wkc: u16,
     stop: Arc<AtomicBool>,
-    threads: Vec<JoinHandle<()>>,
+    /// The in-process SubDevice thread (joined on drop; an interface's tx/rx thread is not).
+    inproc: Option<JoinHandle<()>>,
 }
 
 /// The PDU storage lives as long as the process (ethercrab splits a storage only once; each
@@ -153,20 +154,21 @@ impl Master {
             },
         ));
         let stop = Arc::new(AtomicBool::new(false));
-        let mut threads = Vec::new();
-        match link {
+        let inproc = match link {
             Link::InProcess(ring, fw) => {
-                threads.push(transport::spawn_in_process(tx, rx, ring, fw, stop.clone()))
+                Some(transport::spawn_in_process(tx, rx, ring, fw, stop.clone()))
             }
             Link::Interface(iface) => {
+                // lives as long as the process: the raw-socket task has no stop signal
                 let task = ethercrab::std::tx_rx_task(&iface, tx, rx)?;
-                threads.push(std::thread::Builder::new().name("ecat-txrx".into()).spawn(
-                    move || {
+                std::thread::Builder::new()
+                    .name("ecat-txrx".into())
+                    .spawn(move || {
                         let _ = async_io::block_on(task);
-                    },
-                )?);
+                    })?;
+                None
             }
-        }
+        };
         let mut group =
             async_io::block_on(md.init_single_group::<MAX_SUBDEVICES, MAX_PDI>(ethercat_now))
                 .map_err(ec("INIT → PRE-OP"))?;
@@ -236,7 +238,7 @@ impl Master {
             names,
             expected_wkc,
             stop,
-            threads,
+            inproc,
         })
     }
 
@@ -325,10 +327,8 @@ impl Master {
 impl Drop for Master {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
-        for t in self.threads.drain(..) {
-            if t.thread().name() == Some("ecat-inproc") {
-                let _ = t.join();
-            }
+        if let Some(t) = self.inproc.take() {
+            let _ = t.join();
         }
     }
 }

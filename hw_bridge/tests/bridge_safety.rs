@@ -98,7 +98,6 @@ impl Rig {
         let (br, m) = (&mut self.br, &mut self.m);
         m.with_io(|i, _, o| br.write(i, o));
         let healthy = m.cycle().map(|r| r.healthy(27)).unwrap_or(false);
-        br.begin();
         m.with_io(|i, inp, _| br.read(i, inp));
         br.after_read(now);
         self.k += 1;
@@ -110,8 +109,8 @@ impl Rig {
     }
 }
 
-/// Every joint at `q`, or (`q` = NaN-free sentinel 0.3) at the middle of its range.
-fn command(q: f64) -> JointCommand {
+/// Every joint at `q`, or at the middle of its range (`None`).
+fn command(q: Option<f64>) -> JointCommand {
     let model = model::draco3(model::BaseKind::Floating).unwrap();
     let mid: Vec<f64> = model
         .limits
@@ -119,7 +118,7 @@ fn command(q: f64) -> JointCommand {
         .map(|l| 0.5 * (l.lower + l.upper))
         .collect();
     JointCommand {
-        q: if q == 0.3 { mid } else { vec![q; 27] },
+        q: q.map_or(mid, |q| vec![q; 27]),
         qd: vec![0.0; 27],
         tau: vec![0.5; 27],
         kp: vec![40.0; 27],
@@ -148,7 +147,7 @@ fn close(a: &[f64], b: &[f64]) -> bool {
 fn unarmed_bridge_gives_no_torque_whatever_is_commanded() {
     let mut r = Rig::new(false);
     for _ in 0..50 {
-        assert!(r.br.command(r.now(), &command(0.3)));
+        assert!(r.br.command(r.now(), &command(None)));
         assert_eq!(r.cycle(), Mode::Off);
     }
     assert!(r.applied().iter().all(|t| *t == 0.0), "{:?}", r.applied());
@@ -157,7 +156,7 @@ fn unarmed_bridge_gives_no_torque_whatever_is_commanded() {
 #[test]
 fn commands_are_clamped_or_refused_and_counted() {
     let mut r = Rig::new(true);
-    let c = command(0.3);
+    let c = command(None);
     for _ in 0..1100 {
         r.br.command(r.now(), &c);
         assert_eq!(r.cycle(), Mode::Running);
@@ -172,7 +171,7 @@ fn commands_are_clamped_or_refused_and_counted() {
     assert_eq!(r.br.gate.stats().clamped, 0);
 
     // far outside every joint's range: clamped to the limit, counted
-    let mut far = command(50.0);
+    let mut far = command(Some(50.0));
     far.tau = vec![1e4; 27];
     r.br.command(r.now(), &far);
     r.cycle();
@@ -188,7 +187,7 @@ fn commands_are_clamped_or_refused_and_counted() {
     }
 
     // NaN anywhere: refused whole, counted, the last good command stays
-    let mut bad = command(0.3);
+    let mut bad = command(None);
     bad.kd[5] = f64::NAN;
     assert!(!r.br.command(r.now(), &bad));
     assert_eq!(r.br.gate.stats().refused, 1);
@@ -197,7 +196,7 @@ fn commands_are_clamped_or_refused_and_counted() {
 #[test]
 fn silence_trips_the_watchdog_within_5_ms_and_estop_damps_in_one_cycle() {
     let mut r = Rig::new(true);
-    let c = command(0.3);
+    let c = command(None);
     for _ in 0..200 {
         r.br.command(r.now(), &c);
         r.cycle();
@@ -251,7 +250,7 @@ fn silence_trips_the_watchdog_within_5_ms_and_estop_damps_in_one_cycle() {
 #[test]
 fn a_board_dropping_off_the_ring_is_a_fault_and_the_others_hold_damping() {
     let mut r = Rig::new(true);
-    let c = command(0.3);
+    let c = command(None);
     for _ in 0..100 {
         r.br.command(r.now(), &c);
         assert_eq!(r.cycle(), Mode::Running);

@@ -112,7 +112,8 @@ fn parameters_arrive_by_sdo_in_preop() {
             n += 1;
         }
     }
-    assert!(n >= 25 * 7, "{n} parameters");
+    // 25 actuators × 7 keys, and the cycle period of the Medulla and the Sensillum
+    assert_eq!(n, 25 * 7 + 2, "parameters downloaded");
     drop(r);
     // read back through the master: the left knee's effort limit, and an identity object
     let knee = bus.names().iter().position(|s| s == "L_Knee_FE").unwrap();

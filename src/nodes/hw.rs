@@ -101,6 +101,14 @@ impl HwNode {
         }
     }
 
+    /// Bus time of the sample the next cycle publishes.
+    fn next_sample_time(&self) -> f64 {
+        match self.pacing {
+            Pacing::Lockstep(_) => (self.seq + 1) as f64 * self.period,
+            Pacing::Realtime => self.started.elapsed().as_secs_f64(),
+        }
+    }
+
     /// `DRACO_COMMAND` → joint command; per-joint damping and off modes become gains.
     fn take_command(&mut self, c: &command_t) {
         let j = &mut self.jc;
@@ -118,6 +126,7 @@ impl HwNode {
 
     fn cycle(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let now = self.now();
+        let t = self.next_sample_time();
         let (bridge, master) = (&mut self.bridge, &mut self.master);
         master.with_io(|i, _, out| bridge.write(i, out));
         let t0 = Instant::now();
@@ -139,15 +148,10 @@ impl HwNode {
                 self.lost = Some(master.absent().join(", "));
             }
         }
-        bridge.begin();
         master.with_io(|i, inp, _| bridge.read(i, inp));
         bridge.after_read(now);
         let mode = bridge.decide(now, healthy);
         self.seq += 1;
-        let t = match self.pacing {
-            Pacing::Lockstep(_) => self.seq as f64 * self.period,
-            Pacing::Realtime => self.started.elapsed().as_secs_f64(),
-        };
         let rd = &bridge.readings;
         let s = &rd.sensillum;
         let msg = sensors_t {

@@ -198,9 +198,9 @@ impl SimNode {
         let mut msg = sensors_t {
             utime: utime(s.t),
             seq: self.seq,
-            q: s.q.clone().try_into().expect("27 joints"),
-            qd: s.qd.clone().try_into().expect("27 joints"),
-            tau: s.tau.clone().try_into().expect("27 joints"),
+            q: s.q.as_slice().try_into().expect("27 joints"),
+            qd: s.qd.as_slice().try_into().expect("27 joints"),
+            tau: s.tau.as_slice().try_into().expect("27 joints"),
             imu_quat: s.imu_quat,
             imu_gyro: s.imu_gyro,
             imu_accel: s.imu_accel,

@@ -162,3 +162,59 @@ pub fn collect<T: lcmtypes::Message + 'static>(
         .unwrap();
     v
 }
+
+/// Waits for the ctrl's first command, then repeats Initialize until a DRACO_BRIDGE_STATUS
+/// from `bridge` reports RUNNING; returns that status.
+pub fn initialize_until_running(
+    lcm: &mut lcm::Lcm,
+    status: &std::rc::Rc<std::cell::RefCell<Vec<lcmtypes::draco::bridge_status_t>>>,
+    commands: &std::rc::Rc<std::cell::RefCell<Vec<lcmtypes::draco::command_t>>>,
+    bridge: &str,
+) -> lcmtypes::draco::bridge_status_t {
+    use lcmtypes::draco::bridge_status_t;
+    // the ctrl answers the bridge before it is told anything; on a loaded machine that can
+    // take a while, so wait for it, and repeat Initialize until the bridge runs
+    wait_for(lcm, commands, 60.0, |_| true).expect("the ctrl never answered");
+    for _ in 0..30 {
+        assert!(draco()
+            .args(["cmd", "initialize"])
+            .status()
+            .unwrap()
+            .success());
+        if let Some(s) = wait_for(lcm, status, 3.0, |s| {
+            s.bridge == bridge && s.mode == bridge_status_t::MODE_RUNNING
+        }) {
+            return s;
+        }
+    }
+    panic!("the {bridge} bridge never ran the controller's commands");
+}
+
+/// After the ctrl was killed: takes in everything for 1.5 s, then returns the utime of the
+/// last sample the ctrl answered and the first damping status after it.
+pub fn damping_after_last_command(
+    lcm: &mut lcm::Lcm,
+    status: &std::rc::Rc<std::cell::RefCell<Vec<lcmtypes::draco::bridge_status_t>>>,
+    commands: &std::rc::Rc<std::cell::RefCell<Vec<lcmtypes::draco::command_t>>>,
+    sensors: &std::rc::Rc<std::cell::RefCell<Vec<lcmtypes::draco::sensors_t>>>,
+) -> (i64, lcmtypes::draco::bridge_status_t) {
+    let t0 = Instant::now();
+    while t0.elapsed().as_secs_f64() < 1.5 {
+        lcm.handle_timeout(20).unwrap();
+    }
+    let last = commands.borrow().iter().map(|c| c.seq).max().unwrap();
+    let answered = sensors
+        .borrow()
+        .iter()
+        .find(|s| s.seq == last)
+        .expect("the sample the ctrl last answered")
+        .utime;
+    let damp = status
+        .borrow()
+        .iter()
+        .filter(|s| s.mode == lcmtypes::draco::bridge_status_t::MODE_DAMPING && s.utime > answered)
+        .min_by_key(|s| s.utime)
+        .cloned()
+        .expect("no damping after the ctrl died");
+    (answered, damp)
+}
