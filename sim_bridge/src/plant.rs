@@ -42,14 +42,18 @@ pub struct PlantConfig {
     pub gear_max_force: f64,
     /// Error-reduction parameter of the gear constraint.
     pub gear_erp: f64,
-    /// Solver iterations per step.
+    /// Solver iterations per step (at most: see `solver_residual_threshold`).
     pub solver_iterations: usize,
+    /// The solver stops early once the largest squared velocity change of a constraint row
+    /// in an iteration is below this (m²/s²; Bullet's `solverResidualThreshold`, 1e-7 by
+    /// default, which standing DRACO 3 almost never reaches in 50 iterations).
+    pub solver_residual_threshold: f64,
     /// Initial base (torso_link) position (m).
     pub base_position: [f64; 3],
 }
 
 impl PlantConfig {
-    /// DRACO 3 with the project's URDF, 1 ms steps.
+    /// DRACO 3 with the project's URDF, 1 ms steps, Bullet's solver defaults.
     pub fn draco3() -> Self {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
         PlantConfig {
@@ -61,6 +65,7 @@ impl PlantConfig {
             gear_max_force: 500.0,
             gear_erp: 0.8,
             solver_iterations: 50,
+            solver_residual_threshold: 1e-7,
             base_position: [0.0, 0.0, 1.0],
         }
     }
@@ -123,6 +128,10 @@ pub struct Plant {
     /// Effort limits per model joint.
     effort: Vec<f64>,
     passive: Vec<bool>,
+    /// Model indices of the actuated joints, their Bullet indices, and a torque buffer.
+    actuated: Vec<usize>,
+    actuated_bullet: Vec<usize>,
+    actuated_torques: Vec<f64>,
     knees: [(usize, usize); 2],
     foot_link: [usize; 2],
     base_inertial: Isometry3<f64>,
@@ -177,6 +186,7 @@ impl Plant {
             fixed_time_step: Some(Duration::from_secs_f64(cfg.dt)),
             num_solver_iterations: Some(cfg.solver_iterations),
             num_sub_steps: Some(0),
+            solver_residual_threshold: Some(cfg.solver_residual_threshold),
             ..Default::default()
         });
         client.set_gravity([0.0, 0.0, -cfg.gravity]);
@@ -188,6 +198,8 @@ impl Plant {
             },
         ))?;
         let [x, y, z] = cfg.base_position;
+        // not URDF_MERGE_FIXED_LINKS: it is faster, but the merged bodies do not move like the
+        // URDF (gravcomp_osc's foot error went from 1.0 to 10.1 mm)
         let robot = b(client.load_urdf(
             &cfg.urdf,
             UrdfOptions {
@@ -214,11 +226,13 @@ impl Plant {
             .iter()
             .map(|j| find(&by_name, j))
             .collect::<Result<Vec<_>, _>>()?;
-        let passive = model
+        let passive: Vec<bool> = model
             .joint_names
             .iter()
             .map(|j| j.ends_with("knee_fe_jp"))
             .collect();
+        let actuated: Vec<usize> = (0..passive.len()).filter(|&j| !passive[j]).collect();
+        let actuated_bullet = actuated.iter().map(|&j| bullet_joint[j]).collect();
         let effort = effort_limits(model);
         // disable the default velocity motors on every joint
         let all: Vec<usize> = (0..n).collect();
@@ -294,6 +308,9 @@ impl Plant {
             bullet_joint,
             effort,
             passive,
+            actuated_torques: vec![0.0; actuated.len()],
+            actuated,
+            actuated_bullet,
             knees,
             foot_link,
             base_inertial,
@@ -415,19 +432,21 @@ impl Plant {
 
     /// One physics step with the current torques and pushes, then a state read.
     pub fn step(&mut self) -> Result<&PlantState, PlantError> {
-        let act: Vec<usize> = (0..self.torques.len())
-            .filter(|&j| !self.passive[j])
-            .collect();
-        let idx: Vec<usize> = act.iter().map(|&j| self.bullet_joint[j]).collect();
-        let tq: Vec<f64> = act.iter().map(|&j| self.torques[j]).collect();
+        for (k, &j) in self.actuated.iter().enumerate() {
+            self.actuated_torques[k] = self.torques[j];
+        }
         b(self.client.set_joint_motor_control_array(
             self.robot,
-            &idx,
-            ControlCommandArray::Torques(&tq),
+            &self.actuated_bullet,
+            ControlCommandArray::Torques(&self.actuated_torques),
             None,
         ))?;
         let mut push_total = [0.0; 3];
-        let base = b(self.client.get_base_transform(self.robot))? * self.base_inertial.inverse();
+        let base = if self.pushes.is_empty() {
+            Isometry3::identity()
+        } else {
+            b(self.client.get_base_transform(self.robot))? * self.base_inertial.inverse()
+        };
         for p in &mut self.pushes {
             if p.remaining > 0.0 {
                 let at = base * na23::Point3::new(p.point[0], p.point[1], p.point[2]);

@@ -1,4 +1,5 @@
-//! `draco bench`: performance figures users can reproduce — the WBC tick latency against TSID.
+//! `draco bench`: performance figures users can reproduce — the WBC tick latency against TSID,
+//! and the simulation's real-time factor against Bullet alone (`bench_sim`).
 
 use anyhow::Context;
 use serde_json::{json, Value};
@@ -9,6 +10,8 @@ use std::process::Command;
 pub enum BenchCmd {
     /// WBC tick latency (p50/p99, double and single support) and the TSID peer, same run.
     Wbc(WbcArgs),
+    /// Real-time factor of `balance` in process and as processes, against Bullet alone.
+    Sim(crate::cli::bench_sim::SimBenchArgs),
 }
 
 #[derive(clap::Args)]
@@ -27,6 +30,7 @@ pub struct WbcArgs {
 pub fn run(c: BenchCmd) -> anyhow::Result<()> {
     match c {
         BenchCmd::Wbc(a) => wbc(a),
+        BenchCmd::Sim(a) => crate::cli::bench_sim::run(a),
     }
 }
 

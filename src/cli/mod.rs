@@ -1,6 +1,7 @@
 //! Subcommands of the `draco` CLI.
 
 pub mod bench;
+pub mod bench_sim;
 pub mod cii;
 pub mod cmd;
 pub mod est_eval;

@@ -120,6 +120,9 @@ pub struct SimNodeArgs {
     /// Bullet constraint-solver iterations per step (default 50).
     #[arg(long)]
     pub solver_iterations: Option<usize>,
+    /// Bullet solver residual threshold (m²/s², default Bullet's 1e-7).
+    #[arg(long)]
+    pub solver_residual: Option<f64>,
 }
 
 #[derive(clap::Args)]
@@ -183,6 +186,7 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 },
                 ethercat: a.ethercat,
                 solver_iterations: a.solver_iterations,
+                solver_residual: a.solver_residual,
                 ..Default::default()
             };
             let ecat = opts.ethercat.clone();

@@ -74,6 +74,10 @@ pub struct SimArgs {
     /// Bullet constraint-solver iterations per step (default 50; fewer is faster and softer).
     #[arg(long)]
     pub solver_iterations: Option<usize>,
+    /// Bullet solver residual threshold (m²/s², default Bullet's 1e-7): the solver stops
+    /// iterating below it. 1e-4 is faster (see `draco bench sim`) but moves touchdown timing.
+    #[arg(long)]
+    pub solver_residual: Option<f64>,
 }
 
 /// A child node that says a line (`viz: ready`, `hw: OP…`) once it is up.
@@ -308,6 +312,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             duration: Some(duration),
             drop_height,
             solver_iterations: a.solver_iterations,
+            solver_residual: a.solver_residual,
             noise: if a.no_noise {
                 None
             } else {
@@ -417,6 +422,10 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let iters = a.solver_iterations.map(|n| n.to_string());
         if let Some(n) = &iters {
             sim_args.extend(["--solver-iterations", n]);
+        }
+        let residual = a.solver_residual.map(|r| r.to_string());
+        if let Some(r) = &residual {
+            sim_args.extend(["--solver-residual", r]);
         }
         let (master_end, device_end) = crate::cli::hw::VETH;
         if a.via_ethercat {

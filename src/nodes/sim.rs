@@ -33,6 +33,8 @@ pub struct SimOptions {
     pub drop_height: f64,
     /// Bullet constraint-solver iterations per step (default: the plant's, 50).
     pub solver_iterations: Option<usize>,
+    /// Bullet solver residual threshold (default: the plant's).
+    pub solver_residual: Option<f64>,
     /// Sensor noise (`None`: perfect sensors).
     pub noise: Option<sim_bridge::noise::NoiseConfig>,
     /// Serve the joints and sensors as software EtherCAT SubDevices on this interface
@@ -53,6 +55,7 @@ impl Default for SimOptions {
             noise: None,
             ethercat: None,
             solver_iterations: None,
+            solver_residual: None,
         }
     }
 }
@@ -104,30 +107,52 @@ fn urdf_hash(path: &std::path::Path) -> String {
     format!("fnv1a64:{h:016x}")
 }
 
+/// The start of every scenario: the Initialize posture (`ini_joint_pos` of wbc.toml) with the
+/// torso upright and the soles `drop_height` above the ground; returns the joint positions
+/// (model order) and the torso_link position.
+pub fn standing_start(
+    model: &model::Model,
+    drop_height: f64,
+) -> anyhow::Result<(Vec<f64>, [f64; 3])> {
+    let wbc = ctrl::config::WbcConfig::draco3()?;
+    let mut q0 = vec![0.0; model.njoints()];
+    for (name, v) in &wbc.behavior.ini_joint_pos {
+        q0[model
+            .joint_id(name)
+            .ok_or_else(|| anyhow::anyhow!("joint {name}"))?] = *v;
+    }
+    let base = base_for(model, &q0, drop_height)?;
+    Ok((q0, base))
+}
+
+/// The torso_link position that puts the soles of an upright robot with joint positions `q`
+/// `drop_height` above the ground.
+pub fn base_for(model: &model::Model, q: &[f64], drop_height: f64) -> anyhow::Result<[f64; 3]> {
+    let mut data = model::Data::new(model);
+    let mut qf = model.neutral();
+    qf[7..].copy_from_slice(q);
+    model::forward_kinematics(model, &mut data, &qf);
+    let sole = model
+        .frame_id("l_foot_contact")
+        .ok_or_else(|| anyhow::anyhow!("l_foot_contact"))?;
+    let z = model::frame_placement(model, &data, sole).translation.z;
+    Ok([0.0, 0.0, -z + drop_height])
+}
+
 impl SimNode {
     /// Loads DRACO 3 standing in its nominal posture, soles `drop_height` above the ground.
     pub fn new(opts: SimOptions) -> anyhow::Result<Self> {
         let model = model::draco3(model::BaseKind::Floating)?;
-        let wbc = ctrl::config::WbcConfig::draco3()?;
-        let mut q0 = vec![0.0; model.njoints()];
-        for (name, v) in &wbc.behavior.ini_joint_pos {
-            q0[model
-                .joint_id(name)
-                .ok_or_else(|| anyhow::anyhow!("joint {name}"))?] = *v;
-        }
         let noise = opts
             .noise
             .map(|c| sim_bridge::noise::SensorNoise::new(c, 0.001));
-        // base height that puts the soles drop_height above z = 0
-        let mut data = model::Data::new(&model);
-        let mut qf = model.neutral();
-        qf[7..].copy_from_slice(&q0);
-        model::forward_kinematics(&model, &mut data, &qf);
-        let sole = model::frame_placement(&model, &data, model.frame_id("l_foot_contact").unwrap())
-            .translation;
-        let base = [0.0, 0.0, -sole.z + opts.drop_height];
+        let (q0, base) = standing_start(&model, opts.drop_height)?;
+        let data = model::Data::new(&model);
         let mut plant = Plant::new(&model, {
             let mut c = PlantConfig::draco3();
+            if let Some(r) = opts.solver_residual {
+                c.solver_residual_threshold = r;
+            }
             if let Some(n) = opts.solver_iterations {
                 c.solver_iterations = n;
             }
