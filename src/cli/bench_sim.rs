@@ -155,6 +155,22 @@ pub fn run(a: SimBenchArgs) -> anyhow::Result<()> {
             "ok": runs[k].iter().all(|r| r["standing"].as_bool().unwrap_or(false)
                 || r["fell"].as_bool() == Some(false)),
         });
+        if *c == "in_process" {
+            // where a step's wall time goes, from the summary's `wall_s`
+            let steps = a.duration / PlantConfig::draco3().dt;
+            let parts = runs[k][0]["wall_s"]
+                .as_object()
+                .cloned()
+                .unwrap_or_default();
+            let per_step: serde_json::Map<String, Value> = parts
+                .keys()
+                .map(|p| {
+                    let v = runs[k].iter().filter_map(|r| r["wall_s"][p].as_f64());
+                    (p.clone(), json!(1e6 * median(v.collect()) / steps))
+                })
+                .collect();
+            out[*c]["per_step_us"] = Value::Object(per_step);
+        }
         if c.starts_with("bullet") {
             out[*c]["step_us"] = json!(median(
                 runs[k]
@@ -193,6 +209,13 @@ pub fn run(a: SimBenchArgs) -> anyhow::Result<()> {
                 "  (FELL)"
             }
         );
+        if let Some(parts) = o["per_step_us"].as_object() {
+            let list: Vec<String> = parts
+                .iter()
+                .map(|(p, v)| format!("{p} {:.0}", v.as_f64().unwrap_or(0.0)))
+                .collect();
+            println!("    per step, us: {}", list.join(", "));
+        }
     }
     Ok(())
 }

@@ -80,6 +80,45 @@ pub struct SimArgs {
     pub solver_residual: Option<f64>,
 }
 
+/// The parts of the in-process loop.
+#[derive(Clone, Copy)]
+enum Part {
+    Dispatch,
+    Estimator,
+    PlannerDriver,
+    Ctrl,
+    Viz,
+    Sim,
+}
+
+/// Wall time of each part of the in-process loop (s).
+#[derive(Default)]
+struct WallTimes([f64; 6]);
+
+impl WallTimes {
+    /// Adds the time since `t` to `part` and restarts `t`.
+    fn lap(&mut self, t: &mut Instant, part: Part) {
+        let now = Instant::now();
+        self.0[part as usize] += (now - *t).as_secs_f64();
+        *t = now;
+    }
+
+    /// `wall_s` of the summary; `plant` is the sim node's time in the plant (Bullet's step
+    /// and the state read), the rest of `sim` is its sensor model and publishing.
+    fn summary(&self, plant: f64) -> serde_json::Value {
+        let w = &self.0;
+        serde_json::json!({
+            "lcm_dispatch": w[Part::Dispatch as usize],
+            "estimator": w[Part::Estimator as usize],
+            "planner_and_driver": w[Part::PlannerDriver as usize],
+            "ctrl": w[Part::Ctrl as usize],
+            "viz": w[Part::Viz as usize],
+            "sim_plant": plant,
+            "sim_rest": w[Part::Sim as usize] - plant,
+        })
+    }
+}
+
 /// A child node that says a line (`viz: ready`, `hw: OP…`) once it is up.
 fn spawn_ready(mut cmd: Command, what: &str, prefix: &str) -> anyhow::Result<Child> {
     use std::io::BufRead;
@@ -337,19 +376,32 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         pln.attach(&mut lcm)?;
         ctl.attach(&mut lcm)?;
         sim.attach(&mut lcm)?;
+        // wall time per part of the loop: where the real-time factor goes
+        let mut wall = WallTimes::default();
         loop {
+            let mut t = Instant::now();
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+            wall.lap(&mut t, Part::Dispatch);
             est.poll(&mut lcm)?;
+            wall.lap(&mut t, Part::Estimator);
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+            wall.lap(&mut t, Part::Dispatch);
             driver.poll(&mut lcm)?;
             pln.poll(&mut lcm)?;
+            wall.lap(&mut t, Part::PlannerDriver);
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+            wall.lap(&mut t, Part::Dispatch);
             ctl.poll(&mut lcm)?;
+            wall.lap(&mut t, Part::Ctrl);
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+            wall.lap(&mut t, Part::Dispatch);
             if let Some(v) = &mut viewer {
                 v.poll(&mut lcm)?;
             }
-            if !sim.poll(&mut lcm)? {
+            wall.lap(&mut t, Part::Viz);
+            let more = sim.poll(&mut lcm)?;
+            wall.lap(&mut t, Part::Sim);
+            if !more {
                 break;
             }
         }
@@ -363,6 +415,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             serde_json::json!(sim.lockstep_timeouts()),
         );
         extra.insert("mode".into(), serde_json::json!("in-process"));
+        extra.insert("wall_s".into(), wall.summary(sim.plant_wall_s()));
         extra.insert("plans_published".into(), serde_json::json!(pln.published));
         extra.insert("plans_refused".into(), serde_json::json!(pln.refused.0));
         extra.insert(

@@ -91,6 +91,8 @@ pub struct SimNode {
     initial: (Vec<f64>, [f64; 3]),
     status: bridge_status_t,
     loop_times: Vec<f64>,
+    /// Wall time spent in the plant's steps (Bullet and the state read), s.
+    plant_wall: f64,
     last_step: Instant,
     q: Vec<f64>,
     v: Vec<f64>,
@@ -200,6 +202,7 @@ impl SimNode {
             initial: (q0, base),
             status,
             loop_times: Vec::with_capacity(128),
+            plant_wall: 0.0,
             last_step: Instant::now(),
             q: vec![0.0; nq],
             v: vec![0.0; nv],
@@ -437,7 +440,9 @@ impl SimNode {
         self.plant.set_torques(&tau);
         let t0 = Instant::now();
         self.plant.step().map_err(|e| anyhow::anyhow!("{e}"))?;
-        self.loop_times.push(t0.elapsed().as_secs_f64() * 1e6);
+        let dt = t0.elapsed().as_secs_f64();
+        self.plant_wall += dt;
+        self.loop_times.push(dt * 1e6);
         self.seq += 1;
         self.publish_sample(lcm)?;
         self.periodic(lcm, damping)?;
@@ -506,7 +511,9 @@ impl SimNode {
                     self.plant.set_torques(tau);
                     let t0 = Instant::now();
                     stepped = self.plant.step().map(|_| true);
-                    self.loop_times.push(t0.elapsed().as_secs_f64() * 1e6);
+                    let dt = t0.elapsed().as_secs_f64();
+                    self.plant_wall += dt;
+                    self.loop_times.push(dt * 1e6);
                 }
                 let m = self.sample();
                 joints.q.copy_from_slice(&m.q);
@@ -612,5 +619,10 @@ impl SimNode {
     /// Lockstep timeouts so far.
     pub fn lockstep_timeouts(&self) -> i64 {
         self.status.lockstep_timeouts
+    }
+
+    /// Wall time spent stepping the plant (Bullet's step and the state read) so far, s.
+    pub fn plant_wall_s(&self) -> f64 {
+        self.plant_wall
     }
 }
