@@ -13,8 +13,8 @@ use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct SimBenchArgs {
-    /// Simulated seconds per case.
-    #[arg(long, default_value_t = 8.0)]
+    /// Simulated seconds per case (`balance`'s own length by default).
+    #[arg(long, default_value_t = 20.0)]
     duration: f64,
     /// Skip the separate-process case (it needs UDP multicast on loopback, see the README).
     #[arg(long)]
