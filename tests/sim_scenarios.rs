@@ -143,6 +143,33 @@ fn bad_push_argument_is_rejected() {
 }
 
 #[test]
+fn a_recording_that_cannot_be_written_fails_the_run() {
+    // /dev/full takes the open and refuses every write (ENOSPC)
+    let out = draco()
+        .args([
+            "sim",
+            "--scenario",
+            "balance",
+            "--duration",
+            "1",
+            "--in-process",
+        ])
+        .args(["--log", "/dev/full", "--json"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a lost recording passed: {err}");
+    assert!(
+        err.contains("/dev/full") && err.contains("could not be written"),
+        "{err}"
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "a summary was printed for a lost recording"
+    );
+}
+
+#[test]
 fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
     use lcmtypes::draco::{bridge_status_t, command_t, sensors_t};
     if in_private_netns("killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused") {

@@ -171,6 +171,8 @@ struct Driver {
     monitor: Rc<RefCell<Monitor>>,
     wall_start: Option<Instant>,
     ramp: Option<SharedRamp>,
+    /// Messages the `.lcmlog` writer failed to write, and the first error.
+    log_errors: Rc<RefCell<(u64, Option<String>)>>,
 }
 
 impl Driver {
@@ -205,8 +207,13 @@ impl Driver {
                 lcm::log::LogWriter::create(path)
                     .with_context(|| format!("creating {}", path.display()))?,
             ));
+            let errors = self.log_errors.clone();
             lcm.subscribe_raw(".*", 1024, move |info, data| {
-                let _ = w.borrow_mut().write(info.recv_utime, info.channel, data);
+                if let Err(e) = w.borrow_mut().write(info.recv_utime, info.channel, data) {
+                    let mut er = errors.borrow_mut();
+                    er.0 += 1;
+                    er.1.get_or_insert_with(|| e.to_string());
+                }
                 true
             })
             .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -343,6 +350,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         monitor: monitor.clone(),
         wall_start: None,
         ramp: ramp.clone(),
+        log_errors: Default::default(),
     };
     let mut extra = serde_json::Map::new();
     if a.in_process {
@@ -544,6 +552,14 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             "push_max_held_n"
         };
         extra.insert(key.into(), serde_json::json!(r.max_held));
+    }
+    // a recording that lost messages must say so, not end as if it were whole
+    let (lost, first) = driver.log_errors.borrow().clone();
+    if let (Some(path), Some(e)) = (&a.log, first) {
+        bail!(
+            "{}: {lost} messages could not be written (first: {e})",
+            path.display()
+        );
     }
     let summary = monitor.borrow().summary(driver.rtf(), extra);
     if a.json {
