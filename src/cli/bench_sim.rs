@@ -6,8 +6,7 @@
 
 use anyhow::Context;
 use serde_json::{json, Value};
-use sim_bridge::firmware::{Firmware, JointMode, SetPoint};
-use sim_bridge::plant::{effort_limits, Plant, PlantConfig};
+use sim_bridge::plant::{Plant, PlantConfig};
 use std::process::Command;
 use std::time::Instant;
 
@@ -55,33 +54,20 @@ fn bullet_alone(duration: f64, cfg: PlantConfig) -> anyhow::Result<Value> {
     plant
         .reset(base, [1.0, 0.0, 0.0, 0.0], &q0)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let fw = Firmware {
-        effort: effort_limits(&model),
-        damping: vec![0.0; model.njoints()],
-        passive: model
-            .joint_names
-            .iter()
-            .map(|n| n.ends_with("knee_fe_jp"))
-            .collect(),
-    };
-    let n = model.njoints();
-    let mut tau = vec![0.0; n];
+    // a joint PD hold; the plant clamps to the effort limits and leaves the passive knee
+    // joints free, as the firmware would
+    let (kp, kd) = (1000.0, 20.0);
+    let mut tau = vec![0.0; model.njoints()];
     let steps = (duration / plant.dt()).round() as usize;
-    let (mut t_step, start) = (0.0, Instant::now());
+    let (mut t_step, mut gap_max, start) = (0.0, 0.0f64, Instant::now());
     for _ in 0..steps {
         let s = &plant.state;
-        for j in 0..n {
-            let sp = SetPoint {
-                q: q0[j],
-                kp: 1000.0,
-                kd: 20.0,
-                ..Default::default()
-            };
-            tau[j] = fw.torque(j, JointMode::JointImpedance, &sp, s.q[j], s.qd[j]);
+        for (j, t) in tau.iter_mut().enumerate() {
+            *t = kp * (q0[j] - s.q[j]) - kd * s.qd[j];
         }
         plant.set_torques(&tau);
         let t0 = Instant::now();
-        plant.step().map_err(|e| anyhow::anyhow!("{e}"))?;
+        gap_max = gap_max.max(plant.step().map_err(|e| anyhow::anyhow!("{e}"))?.knee_gap);
         t_step += t0.elapsed().as_secs_f64();
     }
     let wall = start.elapsed().as_secs_f64();
@@ -90,8 +76,8 @@ fn bullet_alone(duration: f64, cfg: PlantConfig) -> anyhow::Result<Value> {
     Ok(json!({
         "rtf": sim / wall,
         "step_us": 1e6 * t_step / steps as f64,
-        "standing": s.base_pos[2] > 0.5 * base[2],
-        "knee_gap_max_rad": s.knee_gap,
+        "fell": s.base_pos[2] < 0.5 * base[2],
+        "knee_gap_max_rad": gap_max,
     }))
 }
 
@@ -152,8 +138,7 @@ pub fn run(a: SimBenchArgs) -> anyhow::Result<()> {
             "rtf": rtf(k),
             "rtf_runs": runs[k].iter().map(|r| r["rtf"].clone()).collect::<Vec<_>>(),
             "ratio_to_bullet_alone": rtf(k) / peer,
-            "ok": runs[k].iter().all(|r| r["standing"].as_bool().unwrap_or(false)
-                || r["fell"].as_bool() == Some(false)),
+            "ok": runs[k].iter().all(|r| r["fell"].as_bool() == Some(false)),
         });
         if *c == "in_process" {
             // where a step's wall time goes, from the summary's `wall_s`

@@ -93,6 +93,8 @@ pub struct SimNode {
     loop_times: Vec<f64>,
     /// Wall time spent in the plant's steps (Bullet and the state read), s.
     plant_wall: f64,
+    /// Joint torques of the emulated firmware for the next step (model order).
+    tau: Vec<f64>,
     last_step: Instant,
     q: Vec<f64>,
     v: Vec<f64>,
@@ -203,6 +205,7 @@ impl SimNode {
             status,
             loop_times: Vec::with_capacity(128),
             plant_wall: 0.0,
+            tau: vec![0.0; model.njoints()],
             last_step: Instant::now(),
             q: vec![0.0; nq],
             v: vec![0.0; nv],
@@ -394,10 +397,11 @@ impl SimNode {
         Ok(())
     }
 
-    fn torques(&mut self, damping: bool) -> Vec<f64> {
+    /// The emulated firmware's joint torques for the current command, into `self.tau`.
+    fn torques(&mut self, damping: bool) {
         let s = &self.plant.state;
-        (0..self.model.njoints())
-            .map(|j| {
+        for (j, t) in self.tau.iter_mut().enumerate() {
+            *t = {
                 let (mode, sp) = match (&self.cmd, damping) {
                     (Some(c), false) => {
                         let mode = match c.joint_mode[j] {
@@ -420,8 +424,18 @@ impl SimNode {
                     (None, _) => (JointMode::Off, SetPoint::default()),
                 };
                 self.firmware.torque(j, mode, &sp, s.q[j], s.qd[j])
-            })
-            .collect()
+            };
+        }
+    }
+
+    /// One plant step, timed (the status window and the in-process `wall_s`).
+    fn step_plant(&mut self) -> Result<(), sim_bridge::plant::PlantError> {
+        let t0 = Instant::now();
+        self.plant.step()?;
+        let dt = t0.elapsed().as_secs_f64();
+        self.plant_wall += dt;
+        self.loop_times.push(dt * 1e6);
+        Ok(())
     }
 
     fn valid(c: &command_t) -> bool {
@@ -436,13 +450,9 @@ impl SimNode {
     }
 
     fn step(&mut self, damping: bool, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
-        let tau = self.torques(damping);
-        self.plant.set_torques(&tau);
-        let t0 = Instant::now();
-        self.plant.step().map_err(|e| anyhow::anyhow!("{e}"))?;
-        let dt = t0.elapsed().as_secs_f64();
-        self.plant_wall += dt;
-        self.loop_times.push(dt * 1e6);
+        self.torques(damping);
+        self.plant.set_torques(&self.tau);
+        self.step_plant().map_err(|e| anyhow::anyhow!("{e}"))?;
         self.seq += 1;
         self.publish_sample(lcm)?;
         self.periodic(lcm, damping)?;
@@ -509,11 +519,7 @@ impl SimNode {
                 boards.torques(ring, joints, tau);
                 if !self.paused {
                     self.plant.set_torques(tau);
-                    let t0 = Instant::now();
-                    stepped = self.plant.step().map(|_| true);
-                    let dt = t0.elapsed().as_secs_f64();
-                    self.plant_wall += dt;
-                    self.loop_times.push(dt * 1e6);
+                    stepped = self.step_plant().map(|_| true);
                 }
                 let m = self.sample();
                 joints.q.copy_from_slice(&m.q);
