@@ -48,10 +48,10 @@ const DC_OFFSET: usize = 0x0920;
 const DC_DELAY: usize = 0x0928;
 const DC_DIFFERENCE: usize = 0x092C;
 
-/// The process-wide epoch of every software SubDevice's local clock.
-fn epoch() -> std::time::Instant {
+/// Wall time since the process-wide epoch of every software SubDevice's local clock [ns].
+pub(crate) fn epoch_ns() -> u64 {
     static E: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
-    *E.get_or_init(std::time::Instant::now)
+    E.get_or_init(std::time::Instant::now).elapsed().as_nanos() as u64
 }
 const SM: usize = 0x0800;
 
@@ -77,6 +77,9 @@ pub struct SoftSubDevice {
     clock_base: u64,
     /// Time a frame takes to come back from the SubDevices after this one [ns].
     downstream_ns: u64,
+    /// When the frame being processed reached this SubDevice (since the epoch) [ns]: an ESC
+    /// latches and compares times at the frame's arrival, however long software takes over it.
+    arrival_ns: u64,
 }
 
 impl SoftSubDevice {
@@ -102,6 +105,7 @@ impl SoftSubDevice {
             identity,
             dc: false,
             downstream_ns: 0,
+            arrival_ns: 0,
         };
         d.set_u16(SII_CONTROL, SII_IDLE);
         d.set_links(true);
@@ -122,8 +126,14 @@ impl SoftSubDevice {
         self.downstream_ns = ns;
     }
 
+    /// Marks the arrival of a frame at `t_ns` since the epoch ([`Ring`](crate::ring::Ring)
+    /// calls this for each frame, with the hops before this SubDevice included).
+    pub fn set_arrival(&mut self, t_ns: u64) {
+        self.arrival_ns = t_ns;
+    }
+
     fn local_ns(&self) -> u64 {
-        self.clock_base + epoch().elapsed().as_nanos() as u64
+        self.clock_base + self.arrival_ns
     }
 
     fn u64_at(&self, a: usize) -> u64 {
@@ -301,9 +311,9 @@ impl SoftSubDevice {
         }
     }
 
-    /// The SubDevice's system time now [ns] (local clock plus offset).
-    pub fn system_time_ns(&self) -> u64 {
-        self.system_ns()
+    /// The SubDevice's system time [ns] (local clock plus offset) at `t_ns` since the epoch.
+    pub fn system_time_at(&self, t_ns: u64) -> u64 {
+        (self.clock_base + t_ns).wrapping_add(self.u64_at(DC_OFFSET))
     }
 
     fn al_control(&mut self) {

@@ -139,8 +139,14 @@ impl Master {
             Link::InProcess(..) => Duration::from_millis(250),
             Link::Interface(_) => Timeouts::default().pdu,
         });
+        // ethercrab bounds each SII busy-wait by `eeprom` (10 ms by default) and each mailbox poll
+        // by `mailbox_echo`, yet one poll is a full round trip that may itself take up to `pdu`
+        let eeprom = pdu.max(Timeouts::default().eeprom);
+        let mailbox_echo = pdu.max(Timeouts::default().mailbox_echo);
         let timeouts = Timeouts {
             pdu,
+            eeprom,
+            mailbox_echo,
             wait_loop_delay: Duration::from_micros(200),
             mailbox_response: Duration::from_millis(500),
             ..Timeouts::default()

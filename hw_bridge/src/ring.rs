@@ -87,6 +87,13 @@ impl Ring {
         }
     }
 
+    /// Every SubDevice's system time at one instant [ns], in ring order (the spread is what
+    /// distributed-clock alignment leaves).
+    pub fn system_times_ns(&self) -> Vec<u64> {
+        let t = crate::esc::epoch_ns();
+        self.devices.iter().map(|d| d.system_time_at(t)).collect()
+    }
+
     /// Whether SubDevice `i` is on the ring.
     pub fn plugged(&self, i: usize) -> bool {
         self.plugged[i]
@@ -133,6 +140,10 @@ impl Ring {
             return false;
         };
         self.stats.frames += 1;
+        let t0 = crate::esc::epoch_ns();
+        for (i, d) in self.devices.iter_mut().enumerate() {
+            d.set_arrival(t0 + HOP_NS * i as u64);
+        }
         let logical = |c: u8| matches!(c, cmd::LRD | cmd::LWR | cmd::LRW);
         let cyclic = dgs.iter().any(|d| logical(d.cmd));
         for i in 0..self.devices.len() {

@@ -160,7 +160,7 @@ fn a_bus_unlike_its_description_is_refused_with_the_reason() {
 fn distributed_clocks_align_every_board_to_the_reference() {
     let (bus, io, ring) = setup();
     let spread = |r: &hw_bridge::ring::Ring| {
-        let t: Vec<u64> = r.devices.iter().map(|d| d.system_time_ns()).collect();
+        let t = r.system_times_ns();
         t.iter().max().unwrap() - t.iter().min().unwrap()
     };
     assert!(
