@@ -1,5 +1,5 @@
-//! The rerun visualisation end to end: a short `balance` run as separate processes (the viz
-//! node on UDP inside a private network namespace) writes an `.rrd` and an `.lcmlog`;
+//! The rerun visualisation end to end: a short `balance` run, as separate processes (the viz
+//! node on UDP inside a private network namespace) and in process, writes an `.rrd` and an `.lcmlog`;
 //! `draco log to-rrd` converts the log; rerun-sdk 0.36.3 (Python, the test venv) reads both
 //! files back and `rerun rrd verify` checks them.
 
@@ -34,22 +34,41 @@ fn balance_rrd_live_and_converted_read_back() {
     if in_private_netns("balance_rrd_live_and_converted_read_back") {
         return;
     }
-    let dir = scratch("viz-rrd");
+    live_and_converted_agree("viz-rrd", &[]);
+}
+
+/// In process the `.lcmlog` and the `.rrd` are written on the recorder thread, behind a queue:
+/// both must still hold every message (the converted log's rows equal the live recording's).
+#[test]
+fn in_process_recording_thread_loses_nothing() {
+    live_and_converted_agree("viz-rrd-inproc", &["--in-process"]);
+}
+
+/// A `balance` run writing `live.rrd` and `run.lcmlog`; the log converted by `draco log
+/// to-rrd`; both files verified by the rerun CLI and read back by rerun-sdk.
+fn live_and_converted_agree(tag: &str, mode: &[&str]) {
+    let dir = scratch(tag);
     let (live, log, conv) = (
         dir.join("live.rrd"),
         dir.join("run.lcmlog"),
         dir.join("converted.rrd"),
     );
-    let v = sim_summary(&[
-        "--scenario",
-        "balance",
-        "--duration",
-        "8",
-        "--rrd",
-        live.to_str().unwrap(),
-        "--log",
-        log.to_str().unwrap(),
-    ]);
+    let v = sim_summary(
+        &[
+            "--scenario",
+            "balance",
+            "--duration",
+            "8",
+            "--rrd",
+            live.to_str().unwrap(),
+            "--log",
+            log.to_str().unwrap(),
+        ]
+        .iter()
+        .chain(mode)
+        .copied()
+        .collect::<Vec<_>>(),
+    );
     assert_eq!(v["fell"], false, "{v}");
     assert!(f(&v, "com_drift_m") <= 0.005, "{v}");
     let st = draco()
@@ -58,6 +77,18 @@ fn balance_rrd_live_and_converted_read_back() {
         .status()
         .unwrap();
     assert!(st.success(), "draco log to-rrd failed");
+    if mode.contains(&"--in-process") {
+        // on memq every step's DRACO_SENSORS reaches the recorder (steps 0..=N)
+        let info = draco().args(["log", "info"]).arg(&log).output().unwrap();
+        let info = String::from_utf8_lossy(&info.stdout);
+        let n: u64 = info
+            .lines()
+            .find_map(|l| l.strip_prefix("DRACO_SENSORS "))
+            .and_then(|l| l.split_whitespace().next()?.parse().ok())
+            .unwrap_or_else(|| panic!("no DRACO_SENSORS in draco log info:\n{info}"));
+        let steps = (f(&v, "sim_time_s") * 1000.0).round() as u64;
+        assert_eq!(n, steps + 1, "the recording lost DRACO_SENSORS messages");
+    }
     let verify = std::process::Command::new(rerun_cli())
         .args(["rrd", "verify"])
         .args([&live, &conv])

@@ -38,6 +38,11 @@ impl std::error::Error for LogError {}
 
 struct Eventlog(NonNull<ffi::lcm_eventlog_t>);
 
+// SAFETY: an `lcm_eventlog_t` is a `FILE*` and an event counter owned by this handle alone
+// (no shared or thread-local state in liblcm's eventlog.c), so it may move to another thread;
+// it is not `Sync`, and `&mut` access keeps it to one thread at a time.
+unsafe impl Send for Eventlog {}
+
 impl Eventlog {
     fn open(path: &Path, mode: &str) -> Result<Eventlog, LogError> {
         let p = path.display().to_string();

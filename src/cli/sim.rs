@@ -171,12 +171,10 @@ struct Driver {
     monitor: Rc<RefCell<Monitor>>,
     wall_start: Option<Instant>,
     ramp: Option<SharedRamp>,
-    /// Messages the `.lcmlog` writer failed to write, and the first error.
-    log_errors: Rc<RefCell<(u64, Option<String>)>>,
 }
 
 impl Driver {
-    fn attach(&mut self, lcm: &mut lcm::Lcm, log: Option<&PathBuf>) -> anyhow::Result<()> {
+    fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let m = self.monitor.clone();
         let ramp = self.ramp.clone();
         lcm.subscribe::<sim_truth_t, _>(channels::SIM_TRUTH, 256, move |_, s| {
@@ -202,22 +200,6 @@ impl Driver {
         let m = self.monitor.clone();
         lcm.subscribe::<wbc_t, _>(channels::WBC, 256, move |_, w| m.borrow_mut().on_wbc(w))
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        if let Some(path) = log {
-            let w = Rc::new(RefCell::new(
-                lcm::log::LogWriter::create(path)
-                    .with_context(|| format!("creating {}", path.display()))?,
-            ));
-            let errors = self.log_errors.clone();
-            lcm.subscribe_raw(".*", 1024, move |info, data| {
-                if let Err(e) = w.borrow_mut().write(info.recv_utime, info.channel, data) {
-                    let mut er = errors.borrow_mut();
-                    er.0 += 1;
-                    er.1.get_or_insert_with(|| e.to_string());
-                }
-                true
-            })
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        }
         Ok(())
     }
 
@@ -350,8 +332,15 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         monitor: monitor.clone(),
         wall_start: None,
         ramp: ramp.clone(),
-        log_errors: Default::default(),
     };
+    let log = a
+        .log
+        .as_ref()
+        .map(|p| {
+            lcm::log::LogWriter::create(p).with_context(|| format!("creating {}", p.display()))
+        })
+        .transpose()?;
+    let mut report = None;
     let mut extra = serde_json::Map::new();
     if a.in_process {
         let mut lcm = lcm::Lcm::new(Some("memq://")).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -370,16 +359,20 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let mut est = nodes::estimator::EstimatorNode::new(None, kind)?;
         let mut ctl = nodes::ctrl::CtrlNode::new(a.config.as_deref())?;
         let mut pln = nodes::planner::PlannerNode::new(a.config.as_deref())?;
-        driver.attach(&mut lcm, a.log.as_ref())?;
-        let mut viewer = match &a.rrd {
-            Some(p) => {
-                let rec = viz::Sink::Save(p.clone()).open()?;
-                let mut v = nodes::viz::VizNode::new(rec, viz::LoggerOptions::default())?;
-                v.attach(&mut lcm)?;
-                Some(v)
-            }
+        driver.attach(&mut lcm)?;
+        // the .lcmlog and the rerun recording are written on a thread of their own
+        let logger = match &a.rrd {
+            Some(p) => Some(viz::Logger::new(
+                viz::Sink::Save(p.clone()).open()?,
+                viz::LoggerOptions::default(),
+            )?),
             None => None,
         };
+        let recorder =
+            nodes::recorder::Recorder::start(log, logger)?.map(|r| Rc::new(RefCell::new(r)));
+        if let Some(r) = &recorder {
+            nodes::recorder::Recorder::attach(r, &mut lcm)?;
+        }
         est.attach(&mut lcm)?;
         pln.attach(&mut lcm)?;
         ctl.attach(&mut lcm)?;
@@ -403,8 +396,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             wall.lap(&mut t, Part::Ctrl);
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
             wall.lap(&mut t, Part::Dispatch);
-            if let Some(v) = &mut viewer {
-                v.poll(&mut lcm)?;
+            if let Some(r) = &recorder {
+                r.borrow_mut().poll()?;
             }
             wall.lap(&mut t, Part::Viz);
             let more = sim.poll(&mut lcm)?;
@@ -414,9 +407,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             }
         }
         lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
-        if let Some(v) = &viewer {
-            v.flush()?;
-            eprintln!("{}", v.summary());
+        if let Some(r) = &recorder {
+            let rep = r.borrow_mut().finish()?;
+            if let Some(v) = &rep.viz {
+                eprintln!("{}", nodes::viz::summary(v));
+            }
+            report = Some(rep);
         }
         extra.insert(
             "lockstep_timeouts".into(),
@@ -440,7 +436,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         // the recorder and monitor, like the viz, must not lose messages in a stall
         let mut lcm = lcm::Lcm::new(Some(&crate::cli::node::with_receive_buffer(&url)))
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        driver.attach(&mut lcm, a.log.as_ref())?;
+        driver.attach(&mut lcm)?;
+        let recorder =
+            nodes::recorder::Recorder::start(log, None)?.map(|r| Rc::new(RefCell::new(r)));
+        if let Some(r) = &recorder {
+            nodes::recorder::Recorder::attach(r, &mut lcm)?;
+        }
         let config: Vec<String> = a
             .config
             .iter()
@@ -518,6 +519,9 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
             driver.poll(&mut lcm)?;
+            if let Some(r) = &recorder {
+                r.borrow_mut().poll()?;
+            }
             if let Some(st) = kids.0[3].try_wait()? {
                 anyhow::ensure!(st.success(), "the sim node failed: {st}");
                 break;
@@ -537,6 +541,9 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         if let Some(v) = viewer.take() {
             v.finish()?;
         }
+        if let Some(r) = &recorder {
+            report = Some(r.borrow_mut().finish()?);
+        }
         let mode = if a.via_ethercat {
             "processes via EtherCAT"
         } else {
@@ -554,7 +561,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         extra.insert(key.into(), serde_json::json!(r.max_held));
     }
     // a recording that lost messages must say so, not end as if it were whole
-    let (lost, first) = driver.log_errors.borrow().clone();
+    let (lost, first) = report.map(|r| r.log_errors).unwrap_or_default();
     if let (Some(path), Some(e)) = (&a.log, first) {
         bail!(
             "{}: {lost} messages could not be written (first: {e})",

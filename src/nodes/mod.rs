@@ -8,6 +8,7 @@ pub mod estimator;
 pub mod hw;
 pub mod plan_msg;
 pub mod planner;
+pub mod recorder;
 pub mod sim;
 pub mod viz;
 

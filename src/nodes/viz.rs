@@ -32,23 +32,27 @@ impl VizNode {
         self.logger.borrow_mut().flush()
     }
 
-    /// One line for the node's log: messages, decode failures, messages lost (seq gaps).
+    /// One line for the node's log (see [`summary`]).
     pub fn summary(&self) -> String {
-        let s = self.stats();
-        let per: Vec<String> = s
-            .per_channel
-            .iter()
-            .map(|(c, n)| format!("{c} {n}"))
-            .collect();
-        format!(
-            "viz: {} messages ({}), {} decode failures, {} ignored, {} dropped (seq gaps)",
-            s.received(),
-            per.join(", "),
-            s.decode_failures,
-            s.ignored,
-            s.seq_gaps
-        )
+        summary(&self.stats())
     }
+}
+
+/// One line for a log: messages per channel, decode failures, messages lost (seq gaps).
+pub fn summary(s: &viz::Stats) -> String {
+    let per: Vec<String> = s
+        .per_channel
+        .iter()
+        .map(|(c, n)| format!("{c} {n}"))
+        .collect();
+    format!(
+        "viz: {} messages ({}), {} decode failures, {} ignored, {} dropped (seq gaps)",
+        s.received(),
+        per.join(", "),
+        s.decode_failures,
+        s.ignored,
+        s.seq_gaps
+    )
 }
 
 impl Node for VizNode {
