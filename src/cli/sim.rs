@@ -87,7 +87,7 @@ enum Part {
     Estimator,
     PlannerDriver,
     Ctrl,
-    Viz,
+    Recorder,
     Sim,
 }
 
@@ -104,7 +104,9 @@ impl WallTimes {
     }
 
     /// `wall_s` of the summary; `plant` is the sim node's time in the plant (Bullet's step
-    /// and the state read), the rest of `sim` is its sensor model and publishing.
+    /// and the state read), the rest of `sim` is its sensor model and publishing. `recorder`
+    /// is only the check on the recorder thread: copying messages to it, and waiting when its
+    /// queue is full, count as `lcm_dispatch`.
     fn summary(&self, plant: f64) -> serde_json::Value {
         let w = &self.0;
         serde_json::json!({
@@ -112,7 +114,7 @@ impl WallTimes {
             "estimator": w[Part::Estimator as usize],
             "planner_and_driver": w[Part::PlannerDriver as usize],
             "ctrl": w[Part::Ctrl as usize],
-            "viz": w[Part::Viz as usize],
+            "recorder": w[Part::Recorder as usize],
             "sim_plant": plant,
             "sim_rest": w[Part::Sim as usize] - plant,
         })
@@ -399,7 +401,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             if let Some(r) = &recorder {
                 r.borrow_mut().poll()?;
             }
-            wall.lap(&mut t, Part::Viz);
+            wall.lap(&mut t, Part::Recorder);
             let more = sim.poll(&mut lcm)?;
             wall.lap(&mut t, Part::Sim);
             if !more {
