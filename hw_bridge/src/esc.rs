@@ -132,6 +132,7 @@ impl SoftSubDevice {
         self.arrival_ns = t_ns;
     }
 
+    /// The local clock at the current frame's arrival.
     fn local_ns(&self) -> u64 {
         self.clock_base + self.arrival_ns
     }
@@ -141,7 +142,7 @@ impl SoftSubDevice {
     }
 
     fn system_ns(&self) -> u64 {
-        self.local_ns().wrapping_add(self.u64_at(DC_OFFSET))
+        self.system_time_at(self.arrival_ns)
     }
 
     /// Its identity (SII and CoE 0x1018).

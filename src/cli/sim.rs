@@ -370,11 +370,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             )?),
             None => None,
         };
-        let recorder =
-            nodes::recorder::Recorder::start(log, logger)?.map(|r| Rc::new(RefCell::new(r)));
-        if let Some(r) = &recorder {
-            nodes::recorder::Recorder::attach(r, &mut lcm)?;
-        }
+        let mut recorder = nodes::recorder::Recorder::start(&mut lcm, log, logger)?;
         est.attach(&mut lcm)?;
         pln.attach(&mut lcm)?;
         ctl.attach(&mut lcm)?;
@@ -398,8 +394,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             wall.lap(&mut t, Part::Ctrl);
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
             wall.lap(&mut t, Part::Dispatch);
-            if let Some(r) = &recorder {
-                r.borrow_mut().poll()?;
+            if let Some(r) = &mut recorder {
+                r.poll()?;
             }
             wall.lap(&mut t, Part::Recorder);
             let more = sim.poll(&mut lcm)?;
@@ -409,8 +405,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             }
         }
         lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
-        if let Some(r) = &recorder {
-            let rep = r.borrow_mut().finish()?;
+        if let Some(r) = recorder {
+            let rep = r.finish(&mut lcm)?;
             if let Some(v) = &rep.viz {
                 eprintln!("{}", nodes::viz::summary(v));
             }
@@ -439,11 +435,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let mut lcm = lcm::Lcm::new(Some(&crate::cli::node::with_receive_buffer(&url)))
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         driver.attach(&mut lcm)?;
-        let recorder =
-            nodes::recorder::Recorder::start(log, None)?.map(|r| Rc::new(RefCell::new(r)));
-        if let Some(r) = &recorder {
-            nodes::recorder::Recorder::attach(r, &mut lcm)?;
-        }
+        let mut recorder = nodes::recorder::Recorder::start(&mut lcm, log, None)?;
         let config: Vec<String> = a
             .config
             .iter()
@@ -521,8 +513,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
             lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
             driver.poll(&mut lcm)?;
-            if let Some(r) = &recorder {
-                r.borrow_mut().poll()?;
+            if let Some(r) = &mut recorder {
+                r.poll()?;
             }
             if let Some(st) = kids.0[3].try_wait()? {
                 anyhow::ensure!(st.success(), "the sim node failed: {st}");
@@ -543,8 +535,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         if let Some(v) = viewer.take() {
             v.finish()?;
         }
-        if let Some(r) = &recorder {
-            report = Some(r.borrow_mut().finish()?);
+        if let Some(r) = recorder {
+            report = Some(r.finish(&mut lcm)?);
         }
         let mode = if a.via_ethercat {
             "processes via EtherCAT"

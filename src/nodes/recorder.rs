@@ -4,7 +4,6 @@
 //! fills and the loop waits for it, so a recording never loses a message to speed.
 
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
-use std::thread::JoinHandle;
 
 /// Messages queued between the bus and the recorder thread (about 0.5 s of the 1 kHz
 /// streams; beyond that the bus waits).
@@ -59,17 +58,18 @@ impl Sinks {
     }
 }
 
-/// The bus side of the recorder.
+/// The bus side of the recorder: its subscription (which owns the queue's sending end) and
+/// the thread.
 pub struct Recorder {
-    tx: Option<SyncSender<Msg>>,
-    free: Receiver<Msg>,
-    thread: Option<JoinHandle<anyhow::Result<RecordReport>>>,
+    sub: lcm::SubscriptionId,
+    thread: Option<std::thread::JoinHandle<anyhow::Result<RecordReport>>>,
 }
 
 impl Recorder {
-    /// A recorder writing `log` (an `.lcmlog`) and/or logging to `viz` (a rerun recording);
-    /// `None` for both when there is nothing to record.
+    /// Starts a recorder writing `log` (an `.lcmlog`) and/or logging to `viz` (a rerun
+    /// recording) every message on `lcm` from now on; `None` when there is nothing to record.
     pub fn start(
+        lcm: &mut lcm::Lcm,
         log: Option<lcm::log::LogWriter>,
         viz: Option<viz::Logger>,
     ) -> anyhow::Result<Option<Recorder>> {
@@ -86,57 +86,47 @@ impl Recorder {
         let thread = std::thread::Builder::new()
             .name("recorder".into())
             .spawn(move || sinks.run(rx, free_tx))?;
+        let sub = lcm
+            .subscribe_raw(".*", 1024, move |info, data| {
+                let mut m = free.try_recv().unwrap_or_default();
+                m.recv_utime = info.recv_utime;
+                m.channel.clear();
+                m.channel.push_str(info.channel);
+                m.data.clear();
+                m.data.extend_from_slice(data);
+                // a send fails only once the thread has ended on an error: poll() reports it
+                let _ = tx.send(m);
+                true
+            })
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         Ok(Some(Recorder {
-            tx: Some(tx),
-            free,
+            sub,
             thread: Some(thread),
         }))
     }
 
-    /// Takes every message on the bus from now on. The subscription fails the run (at the next
-    /// [`Recorder::poll`]) only if the recorder thread has stopped.
-    pub fn attach(
-        this: &std::rc::Rc<std::cell::RefCell<Self>>,
-        lcm: &mut lcm::Lcm,
-    ) -> anyhow::Result<()> {
-        let r = this.clone();
-        lcm.subscribe_raw(".*", 1024, move |info, data| {
-            r.borrow_mut().push(info.recv_utime, info.channel, data);
-            true
-        })
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-        Ok(())
-    }
-
-    fn push(&mut self, recv_utime: i64, channel: &str, data: &[u8]) {
-        let Some(tx) = &self.tx else { return };
-        let mut m = self.free.try_recv().unwrap_or_default();
-        m.recv_utime = recv_utime;
-        m.channel.clear();
-        m.channel.push_str(channel);
-        m.data.clear();
-        m.data.extend_from_slice(data);
-        if tx.send(m).is_err() {
-            self.tx = None; // the thread ended on an error: poll() reports it
-        }
-    }
-
-    /// Err once the recorder thread has stopped on an error (the rerun sink failed).
+    /// Err once the recorder thread has stopped on an error (the rerun sink failed): with
+    /// its subscription alive, that is the only way it ends.
     pub fn poll(&mut self) -> anyhow::Result<()> {
-        if self.tx.is_none() {
-            return self.finish().map(|_| ());
+        if !self.thread.as_ref().is_some_and(|t| t.is_finished()) {
+            return Ok(());
         }
-        Ok(())
+        self.join()?;
+        anyhow::bail!("the recorder thread ended early")
     }
 
-    /// Records what is queued, flushes the sinks and says what was recorded.
-    pub fn finish(&mut self) -> anyhow::Result<RecordReport> {
-        self.tx = None;
-        match self.thread.take() {
-            Some(t) => t
-                .join()
-                .map_err(|_| anyhow::anyhow!("the recorder thread panicked"))?,
-            None => anyhow::bail!("the recorder has already finished"),
-        }
+    /// Unsubscribes (which closes the queue), records what is queued, flushes the sinks and
+    /// says what was recorded.
+    pub fn finish(mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<RecordReport> {
+        lcm.unsubscribe(self.sub);
+        self.join()
+    }
+
+    fn join(&mut self) -> anyhow::Result<RecordReport> {
+        self.thread
+            .take()
+            .ok_or_else(|| anyhow::anyhow!("the recorder has already ended"))?
+            .join()
+            .map_err(|_| anyhow::anyhow!("the recorder thread panicked"))?
     }
 }
