@@ -1,17 +1,17 @@
 //! `draco`: the DRACO 3 control stack's command line — nodes, scenarios, bring-up scripts
 //! and LCM tools.
 
-mod cli;
-mod nodes;
-mod scenario;
-mod walk_monitor;
-
 use clap::{Parser, Subcommand};
+use draco::cli;
 
 /// DRACO 3 control stack.
 #[derive(Parser)]
 #[command(name = "draco", version, about)]
 struct Args {
+    /// The robot directory (docs/robot-directory.md); default: DRACO_ROBOT_DIR, then a
+    /// `robots/` folder installed beside the binary, then the source tree.
+    #[arg(long, global = true, value_name = "DIR")]
+    robot_dir: Option<std::path::PathBuf>,
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -44,6 +44,9 @@ enum Cmd {
     Bench(cli::bench::BenchCmd),
     /// Replay a recorded run through both estimators and score them against the truth.
     EstEval(cli::est_eval::EstEvalArgs),
+    /// Feed a recorded log's inputs to one node and compare what it publishes with the log
+    /// (exit 0: reproduced exactly, 1: outputs differ).
+    Replay(cli::replay::ReplayArgs),
     /// Centroidal Inertia Isotropy study: DRACO 3 as built vs a collocated knee.
     Cii(cli::cii::CiiArgs),
     /// Bus self-tests used by the end-to-end tests (publisher and checking subscriber).
@@ -51,21 +54,13 @@ enum Cmd {
     Selftest(cli::selftest::SelftestCmd),
 }
 
-unsafe extern "C" {
-    /// C `signal(2)`; `handler` is a function pointer, or 0 for `SIG_DFL`.
-    #[link_name = "signal"]
-    pub(crate) fn c_signal(sig: i32, handler: usize) -> usize;
-    /// C `kill(2)`.
-    #[link_name = "kill"]
-    pub(crate) fn c_kill(pid: i32, sig: i32) -> i32;
-}
-
 fn main() {
     // die quietly on a closed pipe (`draco model eval --json | head`), like other CLI tools
     unsafe {
-        c_signal(13, 0);
+        draco::c_signal(13, 0);
     }
     let args = Args::parse();
+    draco::robot::set_flag(args.robot_dir);
     let r = match args.cmd {
         Cmd::Types(a) => cli::types::run(a),
         Cmd::Log(c) => cli::log::run(c),
@@ -79,6 +74,14 @@ fn main() {
         Cmd::Sim(a) => cli::sim::run(a),
         Cmd::Request(a) => cli::cmd::run(a),
         Cmd::Selftest(c) => cli::selftest::run(c),
+        Cmd::Replay(a) => match cli::replay::run(a) {
+            Ok(true) => Ok(()),
+            Ok(false) => std::process::exit(1),
+            Err(e) => {
+                eprintln!("draco: {e:#}");
+                std::process::exit(2);
+            }
+        },
     };
     if let Err(e) = r {
         eprintln!("draco: {e:#}");

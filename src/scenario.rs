@@ -97,7 +97,7 @@ fn walk_request(name: &str, w: &WalkSpec) -> Option<user_cmd_t> {
 fn walk_duration(c: &user_cmd_t, walk: &WalkSpec) -> anyhow::Result<f64> {
     let cfg = match &walk.config {
         Some(p) => ctrl::config::WbcConfig::load(p)?,
-        None => ctrl::config::WbcConfig::draco3()?,
+        None => ctrl::config::WbcConfig::draco3(crate::robot::dir()?)?,
     };
     let w = cfg.walking;
     let n = if c.n_steps > 0 {
@@ -393,7 +393,7 @@ fn roll_pitch(q: &[f64; 4]) -> (f64, f64) {
 impl Monitor {
     /// For scenario `name`.
     pub fn new(name: &str) -> anyhow::Result<Self> {
-        let model = model::draco3(model::BaseKind::Floating)?;
+        let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         Ok(Monitor {
             data: model::Data::new(&model),
             q: model.neutral(),

@@ -7,8 +7,8 @@ fn main() {
         return;
     }
     cholesky_peer();
-    let model = model::draco3(model::BaseKind::Floating).unwrap();
-    let config = ctrl::config::WbcConfig::draco3().unwrap();
+    let model = model::draco3(&robot_dir(), model::BaseKind::Floating).unwrap();
+    let config = ctrl::config::WbcConfig::draco3(&robot_dir()).unwrap();
     for (name, single) in [("double_support", false), ("single_support", true)] {
         let l = ctrl::bench::tick_latency(&model, &config, single, 10_000).unwrap();
         println!(
@@ -58,4 +58,10 @@ fn cholesky_peer() {
         "cholesky n={n}: ours {t_ours:.2} us, faer {t_faer:.2} us, ratio {:.2}",
         t_ours / t_faer
     );
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
 }

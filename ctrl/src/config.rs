@@ -1,6 +1,6 @@
 //! Controller configuration: every gain, weight and timing, loaded from a TOML file
 //! (`robots/draco3/wbc.toml`). Defaults are the lab's simulation gains (PnC `config/draco/pnc.yaml`
-//! `sim_*` values; ../shared/reference/draco3-facts.md §3).
+//! `sim_*` values; docs/draco3.md "Controller").
 
 use serde::Deserialize;
 use std::path::Path;
@@ -187,7 +187,7 @@ pub struct WbcConfig {
     pub stepping: SteppingConfig,
 }
 
-/// How the controller executes a plan (PnC `walking:` block, draco3-facts.md §3).
+/// How the controller executes a plan (PnC `walking:` block, docs/draco3.md "Controller").
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SteppingConfig {
@@ -227,9 +227,9 @@ impl WbcConfig {
         Ok(c)
     }
 
-    /// The project's DRACO 3 configuration (`robots/draco3/wbc.toml`).
-    pub fn draco3() -> Result<Self, ConfigError> {
-        Self::load(Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/draco3/wbc.toml"))
+    /// DRACO 3's configuration: `draco3/wbc.toml` of the robot directory.
+    pub fn draco3(dir: &model::RobotDir) -> Result<Self, ConfigError> {
+        Self::load(dir.wbc_toml())
     }
 
     fn validate(&self) -> Result<(), ConfigError> {

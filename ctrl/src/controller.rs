@@ -136,9 +136,77 @@ pub enum StateId {
 }
 
 impl StateId {
+    /// Every state, in the order of their numeric ids.
+    pub const ALL: [StateId; 17] = [
+        StateId::Idle,
+        StateId::Initialize,
+        StateId::Standup,
+        StateId::Balance,
+        StateId::Sway,
+        StateId::Squat,
+        StateId::MoveComToFoot,
+        StateId::ContactTransitionEnd,
+        StateId::LiftFoot,
+        StateId::HoldFoot,
+        StateId::LandFoot,
+        StateId::ContactTransitionStart,
+        StateId::Swing,
+        StateId::MoveComToCenter,
+        StateId::Damping,
+        StateId::GravComp,
+        StateId::FootOsc,
+    ];
+
     /// Numeric id for telemetry (`DRACO_WBC.state`).
     pub fn id(self) -> i8 {
         self as i8
+    }
+}
+
+/// A numeric value on the wire that names no variant of an enum.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{value} is not a {what}")]
+pub struct UnknownValue {
+    /// The enum's name.
+    pub what: &'static str,
+    /// The value received.
+    pub value: i64,
+}
+
+impl TryFrom<i32> for StateId {
+    type Error = UnknownValue;
+
+    /// The state of a telemetry id ([`StateId::id`]).
+    fn try_from(value: i32) -> Result<Self, UnknownValue> {
+        StateId::ALL
+            .into_iter()
+            .find(|s| s.id() as i32 == value)
+            .ok_or(UnknownValue {
+                what: "controller state id",
+                value: value.into(),
+            })
+    }
+}
+
+impl From<Mode> for i8 {
+    /// The mode's wire value (`draco.command_t.MODE_*`).
+    fn from(m: Mode) -> i8 {
+        m as i8
+    }
+}
+
+impl TryFrom<i8> for Mode {
+    type Error = UnknownValue;
+
+    /// The mode of a wire value (`draco.command_t.MODE_*`).
+    fn try_from(value: i8) -> Result<Self, UnknownValue> {
+        [Mode::Off, Mode::Damping, Mode::JointImpedance]
+            .into_iter()
+            .find(|m| *m as i8 == value)
+            .ok_or(UnknownValue {
+                what: "joint command mode",
+                value: value.into(),
+            })
     }
 }
 

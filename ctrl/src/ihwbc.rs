@@ -8,8 +8,8 @@
 //! ```
 //!
 //! Two exactly equivalent forms: the full QP over `[q̈; F]` (the reference) and the condensed
-//! QP over `F` alone with `q̈(F)` eliminated through the Schur complement (DESIGN.md "QP
-//! budget"), which is what runs at 1 kHz.
+//! QP over `F` alone with `q̈(F)` eliminated through the Schur complement (docs/ihwbc.md,
+//! "Condensation"), which is what runs at 1 kHz.
 
 use crate::contact::{SurfaceContact, CONE_ROWS};
 use crate::dense::{mat, matmul, Cholesky, FactorError};
@@ -408,7 +408,7 @@ impl Ihwbc {
         self.j_int_cached = j_int.clone();
     }
 
-    /// The condensed QP (DESIGN.md "QP budget"), with the knee constraint eliminated first by
+    /// The condensed QP (docs/ihwbc.md "Condensation"), with the knee constraint eliminated first by
     /// `q̈ = T ξ` so the cost Hessian `Tᵀ H T` stays well conditioned (the knees' internal
     /// direction is otherwise weighted only by `λ_q̈ A`); requires `J̇_int q̇ = 0`.
     fn solve_condensed(

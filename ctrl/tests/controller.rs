@@ -7,8 +7,8 @@ use ctrl::controller::{Controller, Fault, Mode, Request, StateId};
 use model::{draco3, BaseKind};
 
 fn standing() -> (Controller, Vec<f64>, Vec<f64>) {
-    let m = draco3(BaseKind::Floating).unwrap();
-    let c = WbcConfig::draco3().unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
+    let c = WbcConfig::draco3(&robot_dir()).unwrap();
     let mut q = m.neutral();
     for (name, v) in &c.behavior.ini_joint_pos {
         q[7 + m.joint_id(name).unwrap()] = *v;
@@ -122,4 +122,26 @@ fn standup_balance_and_one_leg_sequence() {
             Balance
         ]
     );
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
+}
+
+#[test]
+fn state_ids_and_modes_round_trip_through_their_wire_values() {
+    use ctrl::controller::{Mode, StateId};
+    for (i, s) in StateId::ALL.into_iter().enumerate() {
+        assert_eq!(s.id() as usize, i, "{s:?}");
+        assert_eq!(StateId::try_from(s.id() as i32), Ok(s));
+    }
+    let e = StateId::try_from(StateId::ALL.len() as i32).unwrap_err();
+    assert_eq!(e.value, StateId::ALL.len() as i64);
+    for m in [Mode::Off, Mode::Damping, Mode::JointImpedance] {
+        assert_eq!(Mode::try_from(i8::from(m)), Ok(m));
+    }
+    assert!(Mode::try_from(3).is_err());
+    assert!(Mode::try_from(-1).is_err());
 }

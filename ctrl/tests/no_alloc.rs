@@ -60,8 +60,8 @@ fn control_tick_does_not_allocate() {
 
 /// A controller asked to stand, with the nominal posture 0.7 m up and at rest.
 fn standing_controller() -> (ctrl::controller::Controller, Vec<f64>, Vec<f64>) {
-    let m = model::draco3(model::BaseKind::Floating).unwrap();
-    let cfg = ctrl::config::WbcConfig::draco3().unwrap();
+    let m = model::draco3(&robot_dir(), model::BaseKind::Floating).unwrap();
+    let cfg = ctrl::config::WbcConfig::draco3(&robot_dir()).unwrap();
     let mut q = m.neutral();
     for (name, v) in &cfg.behavior.ini_joint_pos {
         q[7 + m.joint_id(name).unwrap()] = *v;
@@ -179,4 +179,10 @@ fn walking_tick_does_not_allocate() {
         n, 0,
         "walking ticks through {seen:?} allocated {n} times, first at (t, from, to) {first:?}"
     );
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
 }

@@ -129,11 +129,8 @@ impl EstimatorConfig {
         toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
     }
 
-    /// The project's configuration (`robots/draco3/estimator.toml`).
-    pub fn draco3() -> Result<Self, String> {
-        Self::load(
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../robots/draco3/estimator.toml"),
-        )
+    /// DRACO 3's configuration: `draco3/estimator.toml` of the robot directory.
+    pub fn draco3(dir: &model::RobotDir) -> Result<Self, String> {
+        Self::load(dir.estimator_toml())
     }
 }

@@ -1,5 +1,5 @@
 //! Linear Kalman filter of the floating base and the soles (the lab's successor estimator and
-//! MIT Cheetah 3's, draco3-facts.md §5 / anchors.md §5; Bloesch et al., "State estimation for
+//! MIT Cheetah 3's, docs/draco3.md "Estimator"; Bloesch et al., "State estimation for
 //! legged robots", RSS 2012, in its linear form with the orientation taken from the IMU):
 //!
 //! - state `x = [p_b, v_b, p_l, p_r]` (world, 12);

@@ -9,7 +9,7 @@ use model::{draco3, BaseKind};
 use nalgebra::UnitQuaternion;
 
 fn standing() -> (model::Model, Vec<f64>) {
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let mut q = m.neutral();
     for (j, l) in m.limits.iter().enumerate() {
         q[7 + j] = 0.5 * (l.lower + l.upper);
@@ -112,4 +112,10 @@ fn a_sole_is_found_again_where_it_lands() {
         (foot - want).norm() < 1e-3,
         "right sole {foot} vs kinematics {want}"
     );
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
 }

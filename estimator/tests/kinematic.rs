@@ -41,7 +41,7 @@ fn sample_for<'a>(
 
 #[test]
 fn recovers_base_pose_and_a_still_stance_foot() {
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let mut d = Data::new(&m);
     let mut est = KinematicEstimator::new(m.clone(), EstimatorConfig::default()).unwrap();
     let mut q = m.neutral();
@@ -97,7 +97,7 @@ fn mid_range(m: &model::Model) -> Vec<f64> {
 
 #[test]
 fn stance_switch_keeps_the_base_position_continuous() {
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let mut est = KinematicEstimator::new(m.clone(), EstimatorConfig::default()).unwrap();
     let q = mid_range(&m);
     let v = vec![0.0; m.nv];
@@ -120,7 +120,7 @@ fn stance_switch_keeps_the_base_position_continuous() {
 
 #[test]
 fn a_sole_just_landed_is_not_an_anchor_yet() {
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let mut est = KinematicEstimator::new(m.clone(), EstimatorConfig::default()).unwrap();
     let q = mid_range(&m);
     let v = vec![0.0; m.nv];
@@ -137,4 +137,10 @@ fn a_sole_just_landed_is_not_an_anchor_yet() {
         est.update(&sample_for(&m, &q, &v, [5.0, 380.0]));
     }
     assert_eq!(est.est.stance, Stance::Right);
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
 }

@@ -81,11 +81,6 @@ pub enum BusError {
 }
 
 impl BusConfig {
-    /// Path of the project's description (`robots/draco3/ethercat.toml`).
-    pub fn draco3_path() -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/draco3/ethercat.toml")
-    }
-
     /// Read a description.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, BusError> {
         let p = path.as_ref().to_path_buf();

@@ -27,8 +27,8 @@ struct Rig {
 
 impl Rig {
     fn new(arm: bool) -> Self {
-        let bus = BusConfig::load(BusConfig::draco3_path()).unwrap();
-        let model = model::draco3(model::BaseKind::Floating).unwrap();
+        let bus = BusConfig::load(robot_dir().ethercat_toml()).unwrap();
+        let model = model::draco3(&robot_dir(), model::BaseKind::Floating).unwrap();
         let br = Bridge::new(&bus, &model, 20.0).unwrap();
         let io = br.io.clone();
         let limits = br.map.limits(&model);
@@ -111,7 +111,7 @@ impl Rig {
 
 /// Every joint at `q`, or at the middle of its range (`None`).
 fn command(q: Option<f64>) -> JointCommand {
-    let model = model::draco3(model::BaseKind::Floating).unwrap();
+    let model = model::draco3(&robot_dir(), model::BaseKind::Floating).unwrap();
     let mid: Vec<f64> = model
         .limits
         .iter()
@@ -131,7 +131,7 @@ fn command(q: Option<f64>) -> JointCommand {
 fn expected(rig: &Rig, c: &JointCommand) -> Vec<f64> {
     let mut a = vec![hw_bridge::ActuatorCommand::default(); rig.br.map.len()];
     rig.br.map.actuator_commands(c, &mut a);
-    let model = model::draco3(model::BaseKind::Floating).unwrap();
+    let model = model::draco3(&robot_dir(), model::BaseKind::Floating).unwrap();
     let lim = rig.br.map.limits(&model);
     a.iter()
         .zip(&lim)
@@ -177,7 +177,7 @@ fn commands_are_clamped_or_refused_and_counted() {
     r.cycle();
     r.cycle();
     assert_eq!(r.br.gate.stats().clamped, 1);
-    let model = model::draco3(model::BaseKind::Floating).unwrap();
+    let model = model::draco3(&robot_dir(), model::BaseKind::Floating).unwrap();
     let lim = r.br.map.limits(&model);
     let mut a = vec![hw_bridge::ActuatorCommand::default(); lim.len()];
     r.br.map.actuator_commands(&far, &mut a);
@@ -277,4 +277,10 @@ fn a_board_dropping_off_the_ring_is_a_fault_and_the_others_hold_damping() {
         }
         assert!((t + D * QD).abs() < 1e-6, "actuator {a}: {t}");
     }
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
 }

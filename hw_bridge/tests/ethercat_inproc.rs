@@ -9,8 +9,8 @@ use hw_bridge::{ActuatorCommand, Board, BusConfig};
 use std::sync::{Arc, Mutex};
 
 fn setup() -> (BusConfig, BusIo, SharedRing) {
-    let bus = BusConfig::load(BusConfig::draco3_path()).unwrap();
-    let model = model::draco3(model::BaseKind::Floating).unwrap();
+    let bus = BusConfig::load(robot_dir().ethercat_toml()).unwrap();
+    let model = model::draco3(&robot_dir(), model::BaseKind::Floating).unwrap();
     let io = BusIo::new(&bus, &model.joint_names).unwrap();
     let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));
     (bus, io, ring)
@@ -196,4 +196,10 @@ fn distributed_clocks_align_every_board_to_the_reference() {
         assert_eq!(d.peek(0x09A0, 4), 1_000_000u32.to_le_bytes());
         assert_eq!(d.peek(0x0981, 1)[0] & 0x03, 0x03);
     }
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
 }

@@ -8,8 +8,8 @@ use hw_bridge::{
 use model::{BaseKind, Model};
 
 fn setup() -> (BusConfig, Model, ActuationMap) {
-    let bus = BusConfig::load(BusConfig::draco3_path()).unwrap();
-    let model = model::draco3(BaseKind::Floating).unwrap();
+    let bus = BusConfig::load(robot_dir().ethercat_toml()).unwrap();
+    let model = model::draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let map = ActuationMap::new(&bus, &model).unwrap();
     (bus, model, map)
 }
@@ -285,4 +285,10 @@ fn estop_damps_in_one_cycle_then_turns_off_and_bus_faults_damp() {
     assert_eq!(g.output(4.0, &st, &mut out), Mode::Fault);
     assert!(out.iter().all(|o| o.tau == 0.0 && o.kp == 0.0));
     assert_eq!(g.stats().faults, 1);
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
 }

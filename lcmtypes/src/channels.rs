@@ -1,4 +1,4 @@
-//! The project's LCM channels and the type each carries (DESIGN.md, "Channels").
+//! The project's LCM channels and the type each carries (docs/architecture.md, "Channels").
 
 /// Default LCM URL: multicast on the host only (ttl=0).
 pub const DEFAULT_URL: &str = "udpm://239.255.76.67:7667?ttl=0";

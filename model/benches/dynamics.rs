@@ -65,7 +65,7 @@ fn main() {
         return;
     }
     let iters = 20_000;
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let mut d = Data::new(&m);
     let mut rng = Lcg(3);
     let mut states = Vec::new();
@@ -124,7 +124,7 @@ fn main() {
         m.nv,
         m.frames.len()
     );
-    match peer(&draco3_urdf_path(), iters) {
+    match peer(&robot_dir().urdf(), iters) {
         Ok(p) => {
             println!(
                 "{:<18} {:>10} {:>14} {:>8}",
@@ -146,4 +146,10 @@ fn main() {
         "{:<18} {all_ns:>10.1}   (compute_all_terms: everything one WBC tick needs)",
         "all_terms"
     );
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> ::model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    ::model::RobotDir::new(root, ::model::RobotDirSource::SourceTree).unwrap()
 }

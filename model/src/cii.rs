@@ -3,7 +3,7 @@
 //! with `I_G` the rotational block of the composite rigid-body inertia about the CoM and `q0` a
 //! nominal pose; its range over a set of motions measures how much leg motion disturbs the
 //! robot's centroidal inertia. The test set follows Bang et al. 2023 §4.1.2
-//! (../shared/reference/anchors.md §6): one-step Cartesian swing motions solved by IK.
+//! (docs/draco3.md, "Studies"): one-step Cartesian swing motions solved by IK.
 
 use crate::centroidal::ccrba;
 use crate::data::Data;

@@ -19,6 +19,7 @@ pub mod ik;
 pub mod kinematics;
 pub mod liegroup;
 pub mod model;
+pub mod robot_dir;
 pub mod spatial;
 
 pub use all_terms::compute_all_terms;
@@ -32,14 +33,10 @@ pub use kinematics::{
 };
 pub use liegroup::{difference, integrate, log6};
 pub use model::{AxisKind, BaseKind, Body, Frame, JointLimits, Model, ModelError};
+pub use robot_dir::{RobotDir, RobotDirError, RobotDirSource};
 pub use spatial::{Force, Inertia, Motion, Se3};
 
-/// Path of the project's DRACO 3 URDF (`robots/draco3/draco3.urdf`).
-pub fn draco3_urdf_path() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/draco3/draco3.urdf")
-}
-
-/// The DRACO 3 model from the project's URDF.
-pub fn draco3(base: BaseKind) -> Result<Model, ModelError> {
-    Model::from_urdf_file(draco3_urdf_path(), base)
+/// The DRACO 3 model from the URDF of a robot directory (docs/robot-directory.md).
+pub fn draco3(dir: &RobotDir, base: BaseKind) -> Result<Model, ModelError> {
+    Model::from_urdf_file(dir.urdf(), base)
 }

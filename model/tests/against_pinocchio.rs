@@ -116,10 +116,10 @@ fn block(model: &Model, data: &mut Data, rng: &mut Rng) -> Vec<f64> {
 }
 
 fn run(base: BaseKind, seed: u64) {
-    let model = draco3(base).unwrap();
+    let model = draco3(&robot_dir(), base).unwrap();
     let mut data = Data::new(&model);
     let header = serde_json::json!({
-        "urdf": draco3_urdf_path().canonicalize().unwrap(),
+        "urdf": robot_dir().urdf().canonicalize().unwrap(),
         "floating": base == BaseKind::Floating,
         "nq": model.nq, "nv": model.nv,
         "joint_names": model.joint_names,
@@ -175,4 +175,10 @@ fn floating_base_matches_pinocchio() {
 #[test]
 fn fixed_base_matches_pinocchio() {
     run(BaseKind::Fixed, 2);
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> ::model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    ::model::RobotDir::new(root, ::model::RobotDirSource::SourceTree).unwrap()
 }

@@ -8,7 +8,7 @@ use nalgebra::{Matrix3, Vector3};
 
 #[test]
 fn cii_is_zero_at_the_nominal_pose_and_not_elsewhere() {
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let mut d = Data::new(&m);
     let q0 = nominal_pose(&m);
     let v = vec![0.0; m.nv];
@@ -39,7 +39,7 @@ fn subtracting_an_added_inertia_gives_it_back() {
 
 #[test]
 fn collocated_variant_moves_mass_to_the_knee() {
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let c = collocated_variant(&m, 2.0, Vector3::new(0.0, 0.0, -0.05));
     assert!((c.total_mass() - m.total_mass()).abs() < 1e-12);
     let thigh = m
@@ -54,7 +54,7 @@ fn collocated_variant_moves_mass_to_the_knee() {
 
 #[test]
 fn leg_ik_reaches_the_target_with_the_knee_pair_locked() {
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let mut d = Data::new(&m);
     let mut q = nominal_pose(&m);
     forward_kinematics(&m, &mut d, &q);
@@ -88,7 +88,7 @@ fn leg_ik_reaches_the_target_with_the_knee_pair_locked() {
 
 #[test]
 fn proximal_knee_has_the_smaller_cii_range() {
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let p = CiiProtocol {
         grid: 4,
         samples: 10,
@@ -107,4 +107,10 @@ fn proximal_knee_has_the_smaller_cii_range() {
         prox.range > 0.0 && prox.range < col.range,
         "{prox:?} {col:?}"
     );
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> ::model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    ::model::RobotDir::new(root, ::model::RobotDirSource::SourceTree).unwrap()
 }

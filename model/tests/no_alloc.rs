@@ -40,7 +40,7 @@ fn allocations(f: impl FnOnce()) -> usize {
 }
 
 fn check(base: BaseKind) {
-    let m = draco3(base).unwrap();
+    let m = draco3(&robot_dir(), base).unwrap();
     let mut d = Data::new(&m);
     let mut rng = Rng(7);
     let q = random_q(&m, &mut rng);
@@ -165,4 +165,10 @@ fn check(base: BaseKind) {
 fn algorithms_do_not_allocate() {
     check(BaseKind::Floating);
     check(BaseKind::Fixed);
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> ::model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    ::model::RobotDir::new(root, ::model::RobotDirSource::SourceTree).unwrap()
 }

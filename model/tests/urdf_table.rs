@@ -1,5 +1,5 @@
 //! Our DRACO 3 URDF against the numbers of the lab's controller model
-//! (../shared/reference/draco3-facts.md §1.2, §1.3, §1.5): joint order, limits, masses, frames.
+//! (docs/draco3.md, "Model"): joint order, limits, masses, frames.
 // The limits are the lab's decimal values, not multiples of pi.
 #![allow(clippy::approx_constant)]
 
@@ -38,7 +38,7 @@ const JOINTS: [(&str, f64, f64, f64, f64); 27] = [
 
 #[test]
 fn joints_in_order_with_limits() {
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     assert_eq!((m.nq, m.nv, m.njoints()), (34, 33, 27));
     for (i, (name, lo, hi, eff, vel)) in JOINTS.iter().enumerate() {
         assert_eq!(m.joint_names[i], *name, "joint {i}");
@@ -53,7 +53,7 @@ fn joints_in_order_with_limits() {
 
 #[test]
 fn total_mass_is_the_controller_models() {
-    let m = draco3(BaseKind::Floating).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     // 38.926 kg of links (facts §1.3) plus 11 frame links of 1e-9 kg
     assert!(
         (m.total_mass() - 38.925957).abs() < 1e-6,
@@ -64,7 +64,7 @@ fn total_mass_is_the_controller_models() {
 
 #[test]
 fn fixed_frames_at_their_offsets() {
-    let m = draco3(BaseKind::Fixed).unwrap();
+    let m = draco3(&robot_dir(), BaseKind::Fixed).unwrap();
     let mut d = Data::new(&m);
     forward_kinematics(&m, &mut d, &m.neutral());
     let at = |name: &str| {
@@ -117,7 +117,7 @@ fn fixed_frames_at_their_offsets() {
 
 #[test]
 fn every_massive_link_has_collision_and_visual() {
-    let robot = urdf_rs::read_file(::model::draco3_urdf_path()).unwrap();
+    let robot = urdf_rs::read_file(robot_dir().urdf()).unwrap();
     for l in &robot.links {
         if l.inertial.mass.value > 1e-6 {
             assert!(
@@ -149,4 +149,10 @@ fn every_massive_link_has_collision_and_visual() {
         size.0[0] >= 0.18 && size.0[1] >= 0.08,
         "sole smaller than the WBC contact patch"
     );
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> ::model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    ::model::RobotDir::new(root, ::model::RobotDirSource::SourceTree).unwrap()
 }

@@ -1,6 +1,6 @@
 //! The 3-D DCM planner of Englsberger, Ott and Albu-Schäffer, "Three-Dimensional Bipedal
 //! Walking Control Based on Divergent Component of Motion", IEEE T-RO 31(2), 2015, as PnC's
-//! `DCMPlanner` implements it (anchors.md §4a):
+//! `DCMPlanner` implements it (docs/draco3.md, "Studies"):
 //!
 //! - `b = √(Δz_vrp / g)`, DCM `ξ = x + b ẋ`, VRP `r = ξ − b ξ̇`;
 //! - single support: `ξ(t) = r_i + e^{(t − T_i)/b} (ξ_eos,i − r_i)` (eq. 23);
@@ -17,7 +17,7 @@ use crate::hermite::{CubicHermite, Sample3};
 use nalgebra::Vector3;
 use serde::Deserialize;
 
-/// Timing of a walk (PnC `walking:` block, draco3-facts.md §3).
+/// Timing of a walk (PnC `walking:` block, docs/draco3.md "Controller").
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct DcmConfig {

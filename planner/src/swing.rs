@@ -1,4 +1,4 @@
-//! Swing-foot trajectory (PnC `FootSE3TrajectoryManager`, draco3-facts.md §3): two quintic
+//! Swing-foot trajectory (PnC `FootSE3TrajectoryManager`, docs/draco3.md "Controller"): two quintic
 //! Hermite halves through a mid point `swing_height` above the mid-foot, with mid velocity
 //! `(p_land − p_start)/t_ss` and zero velocity and acceleration at both ends; the orientation
 //! turns about the fixed axis of `q_start⁻¹ q_land` on a minimum-jerk profile (the quaternion

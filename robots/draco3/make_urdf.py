@@ -3,13 +3,13 @@
 
 Numbers: joint placements, axes and limits, link masses, CoMs and inertia tensors are those of
 the lab's controller model (PnC HEAD `draco_rel_path.urdf`), transcribed from
-../shared/reference/draco3-facts.md §1 and the saved data. Two deliberate choices:
+docs/draco3.md "Model" and the saved data. Two deliberate choices:
 
 * the torso CoM is the measured one (-0.031658, -0.00003865, 0.12519) with mass 7.856 kg, not
-  the lateral offset the lab tuned on hardware to cancel a bias (facts §1.3);
+  the lateral offset the lab tuned on hardware to cancel a bias (docs/draco3.md);
 * geometry is our own: primitive visuals for every link, a primitive collision shape for every
-  link with mass (DESIGN.md "Stability note"), and each sole a box whose bottom face is exactly
-  the `*_foot_contact` frame (0.22 m x 0.10 m, facts §1.5).
+  link with mass (a link without one falls through the ground), and each sole a box whose
+  bottom face is exactly the `*_foot_contact` frame (0.22 m x 0.10 m, docs/draco3.md).
 
 Run `python3 robots/draco3/make_urdf.py` after editing a table; the output is committed.
 """

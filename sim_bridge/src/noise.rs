@@ -40,10 +40,9 @@ pub struct NoiseConfig {
 }
 
 impl NoiseConfig {
-    /// The project's sensor model (`robots/draco3/sensors.toml`).
-    pub fn draco3() -> Result<Self, String> {
-        let p =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/draco3/sensors.toml");
+    /// DRACO 3's sensor model: `draco3/sensors.toml` of the robot directory.
+    pub fn draco3(dir: &model::RobotDir) -> Result<Self, String> {
+        let p = dir.sensors_toml();
         let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
         toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
     }

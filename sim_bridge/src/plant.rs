@@ -53,12 +53,11 @@ pub struct PlantConfig {
 }
 
 impl PlantConfig {
-    /// DRACO 3 with the project's URDF, 1 ms steps, Bullet's solver defaults.
-    pub fn draco3() -> Self {
-        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    /// DRACO 3 and the ground of a robot directory, 1 ms steps, Bullet's solver defaults.
+    pub fn draco3(dir: &model::RobotDir) -> Self {
         PlantConfig {
-            urdf: root.join("robots/draco3/draco3.urdf"),
-            ground_urdf: root.join("robots/ground/ground.urdf"),
+            urdf: dir.urdf(),
+            ground_urdf: dir.ground_urdf(),
             dt: 0.001,
             gravity: 9.81,
             friction: 1.0,

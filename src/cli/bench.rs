@@ -81,8 +81,8 @@ fn dirs_cache() -> PathBuf {
 }
 
 fn wbc(a: WbcArgs) -> anyhow::Result<()> {
-    let model = model::draco3(model::BaseKind::Floating)?;
-    let config = ctrl::config::WbcConfig::draco3()?;
+    let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
+    let config = ctrl::config::WbcConfig::draco3(crate::robot::dir()?)?;
     let mut out = serde_json::Map::new();
     for (name, single) in [("double_support", false), ("single_support", true)] {
         let l = ctrl::bench::tick_latency(&model, &config, single, a.ticks)

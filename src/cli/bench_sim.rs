@@ -40,7 +40,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// Bullet alone: simulated over wall time, stepping the plant of `cfg` with a PD hold.
 fn bullet_alone(duration: f64, cfg: PlantConfig) -> anyhow::Result<Value> {
-    let model = model::draco3(model::BaseKind::Floating)?;
+    let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
     // the Initialize posture with the legs straightened (a squat is not statically stable)
     let (mut q0, _) = crate::nodes::sim::standing_start(&model, 0.0)?;
     let legs = 0.2;
@@ -117,12 +117,14 @@ pub fn run(a: SimBenchArgs) -> anyhow::Result<()> {
     for _ in 0..a.repeat.max(1) {
         for (k, c) in cases.iter().enumerate() {
             let r = match *c {
-                "bullet_alone" => bullet_alone(a.duration, PlantConfig::draco3())?,
+                "bullet_alone" => {
+                    bullet_alone(a.duration, PlantConfig::draco3(crate::robot::dir()?))?
+                }
                 "bullet_alone_residual_1e-4" => bullet_alone(
                     a.duration,
                     PlantConfig {
                         solver_residual_threshold: 1e-4,
-                        ..PlantConfig::draco3()
+                        ..PlantConfig::draco3(crate::robot::dir()?)
                     },
                 )?,
                 c => balance(a.duration, c == "in_process")?,
@@ -142,7 +144,7 @@ pub fn run(a: SimBenchArgs) -> anyhow::Result<()> {
         });
         if *c == "in_process" {
             // where a step's wall time goes, from the summary's `wall_s`
-            let steps = a.duration / PlantConfig::draco3().dt;
+            let steps = a.duration / PlantConfig::draco3(crate::robot::dir()?).dt;
             let parts = runs[k][0]["wall_s"]
                 .as_object()
                 .cloned()

@@ -1,16 +1,138 @@
-//! `draco cmd BEHAVIOR`: send one behaviour request on DRACO_USER_CMD (what scripts use to drive
-//! a running stack, simulated or real).
+//! `draco cmd ACTION`: send one behaviour request on DRACO_USER_CMD, or one simulator control
+//! on DRACO_SIM_CTRL (what scripts use to drive a running stack, simulated or real).
 
 use anyhow::bail;
 use lcmtypes::channels;
-use lcmtypes::draco::user_cmd_t;
+use lcmtypes::draco::{sim_ctrl_t, user_cmd_t};
+
+/// What an action sends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Target {
+    /// A behaviour request to the planner and the ctrl (`user_cmd_t` behaviour).
+    Behavior(i8),
+    /// A simulator control (`sim_ctrl_t` action).
+    Sim(i8),
+}
+
+/// Every action `draco cmd` knows: its name, what it sends, and what it does.
+const ACTIONS: &[(&str, Target, &str)] = &[
+    (
+        "initialize",
+        Target::Behavior(user_cmd_t::INITIALIZE),
+        "joint-space move to the nominal posture (on the gantry)",
+    ),
+    (
+        "stand",
+        Target::Behavior(user_cmd_t::STAND),
+        "stand up on both feet with the WBC (after initialize)",
+    ),
+    (
+        "balance",
+        Target::Behavior(user_cmd_t::BALANCE),
+        "hold the current stance",
+    ),
+    (
+        "sway",
+        Target::Behavior(user_cmd_t::SWAY),
+        "CoM sway (--axis, --amplitude, --frequency)",
+    ),
+    (
+        "squat",
+        Target::Behavior(user_cmd_t::SQUAT),
+        "base-height cycles (--amplitude, --frequency)",
+    ),
+    (
+        "one-leg",
+        Target::Behavior(user_cmd_t::ONE_LEG),
+        "stand on one leg (--side, --height, --duration)",
+    ),
+    (
+        "step",
+        Target::Behavior(user_cmd_t::STEP),
+        "step in place (--steps)",
+    ),
+    (
+        "walk",
+        Target::Behavior(user_cmd_t::WALK),
+        "walk (--steps, --step-length, --step-width, --turn, --strafe)",
+    ),
+    (
+        "stop",
+        Target::Behavior(user_cmd_t::STOP),
+        "end the motion, balance",
+    ),
+    ("damp", Target::Behavior(user_cmd_t::DAMP), "joint damping"),
+    (
+        "estop",
+        Target::Behavior(user_cmd_t::ESTOP),
+        "emergency stop: damping",
+    ),
+    (
+        "gravcomp",
+        Target::Behavior(user_cmd_t::GRAVCOMP),
+        "gravity compensation (on the gantry)",
+    ),
+    (
+        "foot-osc",
+        Target::Behavior(user_cmd_t::FOOT_OSC),
+        "foot sinusoid (on the gantry: --side, --amplitude, --frequency)",
+    ),
+    (
+        "gantry-hold",
+        Target::Sim(sim_ctrl_t::GANTRY_HOLD),
+        "simulator: the gantry holds the torso where it is",
+    ),
+    (
+        "gantry-release",
+        Target::Sim(sim_ctrl_t::GANTRY_RELEASE),
+        "simulator: release the gantry",
+    ),
+    (
+        "push",
+        Target::Sim(sim_ctrl_t::PUSH),
+        "simulator: push the torso (--force FX,FY,FZ, --push-duration)",
+    ),
+    (
+        "reset",
+        Target::Sim(sim_ctrl_t::RESET),
+        "simulator: back to the initial pose, on the gantry",
+    ),
+    (
+        "pause",
+        Target::Sim(sim_ctrl_t::PAUSE),
+        "simulator: stop stepping",
+    ),
+    (
+        "resume",
+        Target::Sim(sim_ctrl_t::RESUME),
+        "simulator: step again",
+    ),
+];
+
+fn actions_help() -> String {
+    ACTIONS
+        .iter()
+        .map(|(n, _, what)| format!("  {n:<15} {what}"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn target_of(name: &str) -> anyhow::Result<Target> {
+    let canonical = name.replace('_', "-");
+    match ACTIONS.iter().find(|(n, _, _)| *n == canonical) {
+        Some((_, t, _)) => Ok(*t),
+        None => bail!(
+            "unknown action {name}; the actions are:\n{}",
+            actions_help()
+        ),
+    }
+}
 
 #[derive(clap::Args)]
+#[command(after_help = format!("Actions:\n{}", actions_help()))]
 pub struct CmdArgs {
-    /// initialize, stand, balance, sway, squat, one-leg, step (--steps), walk (--steps,
-    /// --step-length, --step-width, --turn, --strafe), stop, damp, estop; on the gantry:
-    /// gravcomp, foot-osc (--side, --amplitude, --frequency).
-    behavior: String,
+    /// The action (see the list below).
+    action: String,
     /// Footsteps of step / walk (0: the fewest the limits allow).
     #[arg(long, default_value_t = 0)]
     steps: i32,
@@ -29,10 +151,10 @@ pub struct CmdArgs {
     /// Sway axis x,y (world).
     #[arg(long, default_value = "0,1", allow_hyphen_values = true)]
     axis: String,
-    /// Sway / squat amplitude (m).
+    /// Sway / squat / foot-osc amplitude (m).
     #[arg(long, default_value_t = 0.05)]
     amplitude: f64,
-    /// Sway / squat frequency (Hz).
+    /// Sway / squat / foot-osc frequency (Hz).
     #[arg(long, default_value_t = 0.2)]
     frequency: f64,
     /// One-leg lift height (m).
@@ -41,50 +163,45 @@ pub struct CmdArgs {
     /// One-leg hold duration (s).
     #[arg(long, default_value_t = 5.0)]
     duration: f64,
-    /// One-leg swing foot: left or right.
+    /// One-leg swing foot, foot-osc foot: left or right.
     #[arg(long, default_value = "right")]
     side: String,
+    /// Push force FX,FY,FZ (N, world frame) at the torso CoM.
+    #[arg(long, default_value = "0,40,0", allow_hyphen_values = true)]
+    force: String,
+    /// Push duration (s).
+    #[arg(long, default_value_t = 0.5)]
+    push_duration: f64,
     /// LCM URL.
     #[arg(long)]
     lcm_url: Option<String>,
 }
 
-pub fn run(a: CmdArgs) -> anyhow::Result<()> {
-    let behavior = match a.behavior.as_str() {
-        "initialize" => user_cmd_t::INITIALIZE,
-        "stand" => user_cmd_t::STAND,
-        "balance" => user_cmd_t::BALANCE,
-        "sway" => user_cmd_t::SWAY,
-        "squat" => user_cmd_t::SQUAT,
-        "one-leg" | "one_leg" => user_cmd_t::ONE_LEG,
-        "step" => user_cmd_t::STEP,
-        "walk" => user_cmd_t::WALK,
-        "stop" => user_cmd_t::STOP,
-        "damp" => user_cmd_t::DAMP,
-        "estop" => user_cmd_t::ESTOP,
-        "gravcomp" => user_cmd_t::GRAVCOMP,
-        "foot-osc" | "foot_osc" => user_cmd_t::FOOT_OSC,
-        other => bail!("unknown behavior {other} (initialize, stand, balance, sway, squat, one-leg, step, walk, stop, damp, estop, gravcomp, foot-osc)"),
-    };
-    let axis: Vec<f64> = a
-        .axis
+/// Comma-separated numbers, exactly `n` of them, all finite.
+fn numbers<const N: usize>(flag: &str, s: &str) -> anyhow::Result<[f64; N]> {
+    let v: Vec<f64> = s
         .split(',')
-        .map(|x| x.trim().parse())
-        .collect::<Result<_, _>>()?;
-    if axis.len() != 2 {
-        bail!("--axis takes x,y");
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("{flag} {s}: {e}"))?;
+    match <[f64; N]>::try_from(v) {
+        Ok(a) if a.iter().all(|x| x.is_finite()) => Ok(a),
+        _ => bail!("{flag} takes {N} finite numbers separated by commas, not {s}"),
     }
+}
+
+fn user_cmd(a: &CmdArgs, behavior: i8, now: std::time::Duration) -> anyhow::Result<user_cmd_t> {
+    let [ax, ay] = numbers::<2>("--axis", &a.axis)?;
     let side = match a.side.as_str() {
         "left" => 0,
         "right" => 1,
         s => bail!("--side is left or right, not {s}"),
     };
-    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?;
-    let msg = user_cmd_t {
+    Ok(user_cmd_t {
         utime: now.as_micros() as i64,
         cmd_id: now.as_nanos() as i64,
         behavior,
-        axis: [axis[0], axis[1], 0.0],
+        axis: [ax, ay, 0.0],
         amplitude: a.amplitude,
         frequency: a.frequency,
         height: a.height,
@@ -95,10 +212,63 @@ pub fn run(a: CmdArgs) -> anyhow::Result<()> {
         step_width: a.step_width,
         turn: a.turn,
         strafe: a.strafe,
-        note: format!("draco cmd {}", a.behavior),
+        note: format!("draco cmd {}", a.action),
+    })
+}
+
+fn sim_ctrl(a: &CmdArgs, action: i8, now: std::time::Duration) -> anyhow::Result<sim_ctrl_t> {
+    let mut m = sim_ctrl_t {
+        utime: now.as_micros() as i64,
+        action,
+        ..Default::default()
     };
+    if action == sim_ctrl_t::PUSH {
+        m.force = numbers::<3>("--force", &a.force)?;
+        if !(a.push_duration.is_finite() && a.push_duration > 0.0) {
+            bail!("--push-duration must be a positive number of seconds");
+        }
+        m.duration = a.push_duration;
+    }
+    Ok(m)
+}
+
+pub fn run(a: CmdArgs) -> anyhow::Result<()> {
+    let target = target_of(&a.action)?;
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?;
     let mut lcm = lcm::Lcm::new(a.lcm_url.as_deref()).map_err(|e| anyhow::anyhow!("{e}"))?;
-    lcm.publish(channels::USER_CMD, &msg)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok(())
+    let sent = match target {
+        Target::Behavior(b) => lcm.publish(channels::USER_CMD, &user_cmd(&a, b, now)?),
+        Target::Sim(s) => lcm.publish(channels::SIM_CTRL, &sim_ctrl(&a, s, now)?),
+    };
+    sent.map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_action_name_is_unique_and_found() {
+        for (i, (n, t, _)) in ACTIONS.iter().enumerate() {
+            assert_eq!(target_of(n).unwrap(), *t);
+            assert!(ACTIONS[..i].iter().all(|(m, _, _)| m != n), "{n} twice");
+        }
+        assert_eq!(
+            target_of("one_leg").unwrap(),
+            Target::Behavior(user_cmd_t::ONE_LEG)
+        );
+        let e = target_of("jump").unwrap_err().to_string();
+        assert!(e.contains("gantry-release") && e.contains("walk"), "{e}");
+    }
+
+    #[test]
+    fn numbers_refuse_wrong_counts_and_non_finite_values() {
+        assert_eq!(
+            numbers::<3>("--force", "1, -2,3").unwrap(),
+            [1.0, -2.0, 3.0]
+        );
+        assert!(numbers::<3>("--force", "1,2").is_err());
+        assert!(numbers::<2>("--axis", "1,nan").is_err());
+        assert!(numbers::<2>("--axis", "a,b").is_err());
+    }
 }

@@ -42,7 +42,7 @@ struct SoleGeometry {
 
 impl SoleGeometry {
     fn new(cfg: &EstimatorConfig) -> anyhow::Result<Self> {
-        let model = model::draco3(model::BaseKind::Floating)?;
+        let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         let f = |n: &str| {
             model
                 .frame_id(n)
@@ -100,13 +100,13 @@ fn report(a: &Accuracy) -> Value {
 pub fn run(a: EstEvalArgs) -> anyhow::Result<()> {
     let base = match &a.config {
         Some(p) => EstimatorConfig::load(p),
-        None => EstimatorConfig::draco3(),
+        None => EstimatorConfig::draco3(crate::robot::dir()?),
     }
     .map_err(anyhow::Error::msg)?;
     let kinds = [("kinematic", Kind::Kinematic), ("kf", Kind::Kf)];
     let mut ests = Vec::new();
     for (_, k) in kinds {
-        let m = model::draco3(model::BaseKind::Floating)?;
+        let m = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         let cfg = EstimatorConfig {
             kind: k,
             ..base.clone()

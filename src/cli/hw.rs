@@ -60,9 +60,11 @@ pub struct BusArgs {
 impl BusArgs {
     /// The bus description.
     pub fn load(&self) -> anyhow::Result<BusConfig> {
-        Ok(BusConfig::load(
-            self.bus.clone().unwrap_or_else(BusConfig::draco3_path),
-        )?)
+        let path = match &self.bus {
+            Some(p) => p.clone(),
+            None => crate::robot::dir()?.ethercat_toml(),
+        };
+        Ok(BusConfig::load(path)?)
     }
 
     /// Applies `--fifo` / `--cpu` to the calling thread.
@@ -126,7 +128,7 @@ pub struct ScanArgs {
 pub const VETH: (&str, &str) = ("draco-ecat0", "draco-ecat1");
 
 fn model_io(bus: &BusConfig) -> anyhow::Result<BusIo> {
-    let model = model::draco3(model::BaseKind::Floating)?;
+    let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
     BusIo::new(bus, &model.joint_names).map_err(anyhow::Error::msg)
 }
 
@@ -215,8 +217,8 @@ fn scan(a: ScanArgs) -> anyhow::Result<()> {
 pub fn run(c: HwCmd) -> anyhow::Result<()> {
     match c {
         HwCmd::Params { out } => {
-            let bus = BusConfig::load(BusConfig::draco3_path())?;
-            let model = model::draco3(model::BaseKind::Floating)?;
+            let bus = BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
+            let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
             std::fs::create_dir_all(&out)?;
             for (name, text) in hw_bridge::params::defaults(&bus, &model)? {
                 let p = out.join(format!("{name}.params"));
@@ -227,7 +229,10 @@ pub fn run(c: HwCmd) -> anyhow::Result<()> {
         }
         HwCmd::Scan(a) => scan(a),
         HwCmd::Serve { iface, bus } => {
-            let bus = BusConfig::load(bus.unwrap_or_else(BusConfig::draco3_path))?;
+            let bus = match bus {
+                Some(p) => BusConfig::load(p)?,
+                None => BusConfig::load(crate::robot::dir()?.ethercat_toml())?,
+            };
             let io = model_io(&bus)?;
             let stop = Arc::new(AtomicBool::new(false));
             let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));

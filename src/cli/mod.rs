@@ -9,6 +9,7 @@ pub mod hw;
 pub mod log;
 pub mod model;
 pub mod node;
+pub mod replay;
 pub mod selftest;
 pub mod sim;
 pub mod spy;

@@ -54,9 +54,12 @@ pub fn run(c: ModelCmd) -> anyhow::Result<()> {
     }
 }
 
-/// Loads `urdf` (or the project's DRACO 3 URDF).
+/// Loads `urdf` (or the robot directory's DRACO 3 URDF).
 pub fn load(urdf: Option<&PathBuf>, base: BaseKind) -> anyhow::Result<Model> {
-    let path = urdf.cloned().unwrap_or_else(model::draco3_urdf_path);
+    let path = match urdf {
+        Some(p) => p.clone(),
+        None => crate::robot::dir()?.urdf(),
+    };
     Model::from_urdf_file(&path, base).with_context(|| format!("loading {}", path.display()))
 }
 

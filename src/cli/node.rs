@@ -71,7 +71,7 @@ impl VizSinkArgs {
         );
         Ok(viz::LoggerOptions {
             frame_rate_hz: self.rate,
-            ..Default::default()
+            ..viz::LoggerOptions::draco3(crate::robot::dir()?)
         })
     }
 }
@@ -182,7 +182,10 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 noise: if a.no_noise {
                     None
                 } else {
-                    Some(sim_bridge::noise::NoiseConfig::draco3().map_err(anyhow::Error::msg)?)
+                    Some(
+                        sim_bridge::noise::NoiseConfig::draco3(crate::robot::dir()?)
+                            .map_err(anyhow::Error::msg)?,
+                    )
                 },
                 ethercat: a.ethercat,
                 solver_iterations: a.solver_iterations,

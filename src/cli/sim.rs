@@ -354,7 +354,10 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             noise: if a.no_noise {
                 None
             } else {
-                Some(sim_bridge::noise::NoiseConfig::draco3().map_err(anyhow::Error::msg)?)
+                Some(
+                    sim_bridge::noise::NoiseConfig::draco3(crate::robot::dir()?)
+                        .map_err(anyhow::Error::msg)?,
+                )
             },
             ..Default::default()
         })?;
@@ -366,7 +369,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         let logger = match &a.rrd {
             Some(p) => Some(viz::Logger::new(
                 viz::Sink::Save(p.clone()).open()?,
-                viz::LoggerOptions::default(),
+                viz::LoggerOptions::draco3(crate::robot::dir()?),
             )?),
             None => None,
         };

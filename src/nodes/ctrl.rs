@@ -63,10 +63,10 @@ pub fn request_of(c: &user_cmd_t) -> Option<Request> {
 impl CtrlNode {
     /// With the DRACO 3 model and `robots/draco3/wbc.toml` (or `config`).
     pub fn new(config: Option<&std::path::Path>) -> anyhow::Result<Self> {
-        let m = model::draco3(model::BaseKind::Floating)?;
+        let m = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         let cfg = match config {
             Some(p) => WbcConfig::load(p)?,
-            None => WbcConfig::draco3()?,
+            None => WbcConfig::draco3(crate::robot::dir()?)?,
         };
         let (nq, nv) = (m.nq, m.nv);
         Ok(CtrlNode {

@@ -61,10 +61,10 @@ impl EstimatorNode {
     /// With the DRACO 3 model and `robots/draco3/estimator.toml` (or `config`); `kind`
     /// overrides the file's choice of estimator.
     pub fn new(config: Option<&std::path::Path>, kind: Option<Kind>) -> anyhow::Result<Self> {
-        let m = model::draco3(model::BaseKind::Floating)?;
+        let m = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         let mut cfg = match config {
             Some(p) => EstimatorConfig::load(p),
-            None => EstimatorConfig::draco3(),
+            None => EstimatorConfig::draco3(crate::robot::dir()?),
         }
         .map_err(anyhow::Error::msg)?;
         if let Some(k) = kind {

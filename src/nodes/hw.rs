@@ -56,7 +56,7 @@ pub struct HwNode {
 impl HwNode {
     /// A node over a master already in OP. `arm`: torque allowed once commands arrive.
     pub fn new(master: Master, bus: &BusConfig, pacing: Pacing, arm: bool) -> anyhow::Result<Self> {
-        let model = model::draco3(model::BaseKind::Floating)?;
+        let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         let bridge = Bridge::new(bus, &model, 20.0)?;
         let n = model.njoints();
         let period = 1.0 / bus.cycle_hz;

@@ -48,10 +48,10 @@ pub struct PlannerNode {
 impl PlannerNode {
     /// With the DRACO 3 model and the walking sections of `robots/draco3/wbc.toml` (or `config`).
     pub fn new(config: Option<&std::path::Path>) -> anyhow::Result<Self> {
-        let model = model::draco3(model::BaseKind::Floating)?;
+        let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         let cfg = match config {
             Some(p) => WbcConfig::load(p)?,
-            None => WbcConfig::draco3()?,
+            None => WbcConfig::draco3(crate::robot::dir()?)?,
         };
         let f = |n: &str| {
             model

@@ -118,7 +118,7 @@ pub fn standing_start(
     model: &model::Model,
     drop_height: f64,
 ) -> anyhow::Result<(Vec<f64>, [f64; 3])> {
-    let wbc = ctrl::config::WbcConfig::draco3()?;
+    let wbc = ctrl::config::WbcConfig::draco3(crate::robot::dir()?)?;
     let mut q0 = vec![0.0; model.njoints()];
     for (name, v) in &wbc.behavior.ini_joint_pos {
         q0[model
@@ -146,14 +146,14 @@ pub fn base_for(model: &model::Model, q: &[f64], drop_height: f64) -> anyhow::Re
 impl SimNode {
     /// Loads DRACO 3 standing in its nominal posture, soles `drop_height` above the ground.
     pub fn new(opts: SimOptions) -> anyhow::Result<Self> {
-        let model = model::draco3(model::BaseKind::Floating)?;
+        let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         let noise = opts
             .noise
             .map(|c| sim_bridge::noise::SensorNoise::new(c, 0.001));
         let (q0, base) = standing_start(&model, opts.drop_height)?;
         let data = model::Data::new(&model);
         let mut plant = Plant::new(&model, {
-            let mut c = PlantConfig::draco3();
+            let mut c = PlantConfig::draco3(crate::robot::dir()?);
             if let Some(r) = opts.solver_residual {
                 c.solver_residual_threshold = r;
             }
@@ -209,7 +209,7 @@ impl SimNode {
             last_step: Instant::now(),
             q: vec![0.0; nq],
             v: vec![0.0; nv],
-            model_hash: urdf_hash(&model::draco3_urdf_path()),
+            model_hash: urdf_hash(&crate::robot::dir()?.urdf()),
             noise,
             ecat: None,
             model,
@@ -463,7 +463,7 @@ impl SimNode {
 
 impl EcatSide {
     fn open(iface: &str, model: &model::Model) -> anyhow::Result<Self> {
-        let bus = hw_bridge::BusConfig::load(hw_bridge::BusConfig::draco3_path())?;
+        let bus = hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
         let io = hw_bridge::io::BusIo::new(&bus, &model.joint_names).map_err(anyhow::Error::msg)?;
         let n = model.njoints();
         let sock = hw_bridge::transport::RawSocket::open(iface)

@@ -20,7 +20,7 @@ use std::path::PathBuf;
 /// What the logger draws and how often.
 #[derive(Debug, Clone)]
 pub struct LoggerOptions {
-    /// The robot's URDF (default `robots/draco3/draco3.urdf`).
+    /// The robot's URDF (`draco3/draco3.urdf` of the robot directory).
     pub urdf: PathBuf,
     /// Rate of the 3-D scene (robot poses, points, arrows) in robot time [Hz]; the time
     /// series are logged at the rate the messages come.
@@ -32,10 +32,11 @@ pub struct LoggerOptions {
     pub foot_half_size: [f64; 2],
 }
 
-impl Default for LoggerOptions {
-    fn default() -> Self {
+impl LoggerOptions {
+    /// DRACO 3 of a robot directory, the scene at 60 Hz, 2 s trails.
+    pub fn draco3(dir: &model::RobotDir) -> Self {
         LoggerOptions {
-            urdf: model::draco3_urdf_path(),
+            urdf: dir.urdf(),
             frame_rate_hz: 60.0,
             trail_s: 2.0,
             foot_half_size: [0.09, 0.04],

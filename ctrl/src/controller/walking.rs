@@ -1,5 +1,5 @@
 //! Walking states of the controller (PnC `ContactTransitionStart`, `ContactTransitionEnd`,
-//! `SwingControl`, draco3-facts.md §3): the DCM plan is sampled every tick for the ICP task;
+//! `SwingControl`, docs/draco3.md "Controller"): the DCM plan is sampled every tick for the ICP task;
 //! before each lift-off the swing foot's normal-force limit and task weights ramp down over
 //! `(1 − α) t_ds`; in swing the foot follows its quintic curve; at touchdown (on time, or early
 //! once half the swing is over and the sole feels `early_touchdown_force`) the foot becomes a

@@ -24,8 +24,8 @@ impl Rng {
 
 pub fn wbc() -> Wbc {
     Wbc::new(
-        draco3(BaseKind::Floating).unwrap(),
-        WbcConfig::draco3().unwrap(),
+        draco3(&robot_dir(), BaseKind::Floating).unwrap(),
+        WbcConfig::draco3(&robot_dir()).unwrap(),
     )
     .unwrap()
 }
@@ -85,4 +85,10 @@ pub fn python() -> PathBuf {
         p.display()
     );
     p
+}
+
+/// The source tree's robot directory.
+fn robot_dir() -> model::RobotDir {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
+    model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
 }
