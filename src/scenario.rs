@@ -1,6 +1,7 @@
 //! Simulation scenarios: what `draco sim` asks of the robot (through DRACO_USER_CMD and
 //! DRACO_SIM_CTRL) and the metrics it computes from DRACO_SIM_TRUTH (simulator truth only).
 
+use ctrl::controller::StateId;
 use lcmtypes::draco::{sim_ctrl_t, sim_truth_t, user_cmd_t, wbc_t};
 use serde_json::{json, Map, Value};
 
@@ -43,11 +44,65 @@ pub struct PushSpec {
 /// settle in Balance (3.5–5 s).
 pub const T_BALANCE: f64 = 5.0;
 
+/// The scenarios `draco sim --scenario` runs (each starts with Initialize on the gantry,
+/// Standup and Balance; the README's scenario table gives their summary keys).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[value(rename_all = "snake_case")]
+pub enum ScenarioKind {
+    /// 20 s of double-support balance.
+    Balance,
+    /// CoM sway 0.05 m at 0.2 Hz, 3 periods.
+    Sway,
+    /// Base-height cycles of 0.08, 0.16, 0.26 m range.
+    Squat,
+    /// CoM over the left foot, right foot up 0.10 m, hold 10 s, land, back.
+    OneLeg,
+    /// Lateral push at the torso CoM raised in 5 N levels, 2 s each, while held.
+    PushConst,
+    /// Lateral 0.1 s pushes of 2, 3, ... 20 N s, every 3 s, while survived.
+    PushImpulse,
+    /// Base fixed on the gantry, gravity compensation, right foot sinusoid 0.05 m at 1 Hz.
+    GravcompOsc,
+    /// 20 steps in place (paper §4.2.4).
+    StepInPlace,
+    /// 21 footsteps of 0.25 m: 5 m.
+    WalkForward,
+    /// 90° in place.
+    Turn,
+    /// 0.5 m to the left.
+    Strafe,
+    /// Any plan: --steps N --step-length L [--turn RAD] [--strafe M].
+    Walk,
+    /// Balance, sway, squat, one leg, a 40 N push, a 1.2 m walk.
+    Demo,
+}
+
+impl ScenarioKind {
+    /// The name on the command line and in summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            ScenarioKind::Balance => "balance",
+            ScenarioKind::Sway => "sway",
+            ScenarioKind::Squat => "squat",
+            ScenarioKind::OneLeg => "one_leg",
+            ScenarioKind::PushConst => "push_const",
+            ScenarioKind::PushImpulse => "push_impulse",
+            ScenarioKind::GravcompOsc => "gravcomp_osc",
+            ScenarioKind::StepInPlace => "step_in_place",
+            ScenarioKind::WalkForward => "walk_forward",
+            ScenarioKind::Turn => "turn",
+            ScenarioKind::Strafe => "strafe",
+            ScenarioKind::Walk => "walk",
+            ScenarioKind::Demo => "demo",
+        }
+    }
+}
+
 /// A scenario: timed actions, a duration, and its metric windows.
 #[derive(Clone, Debug)]
 pub struct Scenario {
-    /// Name.
-    pub name: String,
+    /// Which scenario.
+    pub kind: ScenarioKind,
     /// (time, action), sorted.
     pub events: Vec<(f64, Action)>,
     /// Simulated duration (s).
@@ -74,14 +129,14 @@ pub struct WalkSpec {
 }
 
 /// The walking scenarios' request: (behaviour, steps, length, turn, strafe).
-fn walk_request(name: &str, w: &WalkSpec) -> Option<user_cmd_t> {
-    let (behavior, n, len, turn, strafe) = match name {
-        "step_in_place" => (user_cmd_t::STEP, 20, 0.0, 0.0, 0.0),
+fn walk_request(kind: ScenarioKind, w: &WalkSpec) -> Option<user_cmd_t> {
+    let (behavior, n, len, turn, strafe) = match kind {
+        ScenarioKind::StepInPlace => (user_cmd_t::STEP, 20, 0.0, 0.0, 0.0),
         // 5 m in 0.25 m steps: 20 progressing steps and one squaring the feet
-        "walk_forward" => (user_cmd_t::WALK, 21, 0.25, 0.0, 0.0),
-        "turn" => (user_cmd_t::WALK, 0, 0.0, std::f64::consts::FRAC_PI_2, 0.0),
-        "strafe" => (user_cmd_t::WALK, 0, 0.0, 0.0, 0.5),
-        "walk" => (user_cmd_t::WALK, 10, 0.2, 0.0, 0.0),
+        ScenarioKind::WalkForward => (user_cmd_t::WALK, 21, 0.25, 0.0, 0.0),
+        ScenarioKind::Turn => (user_cmd_t::WALK, 0, 0.0, std::f64::consts::FRAC_PI_2, 0.0),
+        ScenarioKind::Strafe => (user_cmd_t::WALK, 0, 0.0, 0.0, 0.5),
+        ScenarioKind::Walk => (user_cmd_t::WALK, 10, 0.2, 0.0, 0.0),
         _ => return None,
     };
     let mut c = user(behavior);
@@ -118,16 +173,14 @@ fn walk_duration(c: &user_cmd_t, walk: &WalkSpec) -> anyhow::Result<f64> {
     Ok(w.t_transfer + n as f64 * (w.t_ds + w.t_ss) + w.t_ds + 4.0)
 }
 
-/// Builds scenario `name` (`balance`, `sway`, `squat`, `one_leg`, `push_const`,
-/// `push_impulse`, `gravcomp_osc`, `step_in_place`, `walk_forward`, `turn`, `strafe`, `walk`,
-/// `demo`).
+/// Builds scenario `kind`.
 pub fn build(
-    name: &str,
+    kind: ScenarioKind,
     duration: Option<f64>,
     pushes: &[PushSpec],
     walk: &WalkSpec,
 ) -> anyhow::Result<Scenario> {
-    if name == "gravcomp_osc" {
+    if kind == ScenarioKind::GravcompOsc {
         // base fixed on the gantry throughout (paper §4.1.4)
         let mut osc = user(user_cmd_t::FOOT_OSC);
         osc.side = 1;
@@ -140,7 +193,7 @@ pub fn build(
             (9.0, Action::User(user(user_cmd_t::GRAVCOMP))),
         ];
         return Ok(Scenario {
-            name: name.into(),
+            kind,
             events: ev,
             duration: duration.unwrap_or(10.0),
             drop_height: 0.15,
@@ -183,8 +236,8 @@ pub fn build(
         ev.push((t, Action::User(c)));
         t + 19.0
     };
-    let walking = walk_request(name, walk);
-    let end = match name {
+    let walking = walk_request(kind, walk);
+    let end = match kind {
         _ if walking.is_some() => {
             let c = walking.expect("walking scenario");
             let d = walk_duration(&c, walk)?;
@@ -194,14 +247,14 @@ pub fn build(
             }
             tb + d
         }
-        "balance" => tb + 20.0,
-        "sway" => sway(tb, &mut ev),
-        "squat" => squat(tb, &mut ev),
-        "one_leg" => one_leg(tb, &mut ev),
+        ScenarioKind::Balance => tb + 20.0,
+        ScenarioKind::Sway => sway(tb, &mut ev),
+        ScenarioKind::Squat => squat(tb, &mut ev),
+        ScenarioKind::OneLeg => one_leg(tb, &mut ev),
         // lateral pushes raised in 5 N levels by the driver (see PushRamp)
-        "push_const" => tb + 60.0,
-        "push_impulse" => tb + 3.0 * 20.0,
-        "demo" => {
+        ScenarioKind::PushConst => tb + 60.0,
+        ScenarioKind::PushImpulse => tb + 3.0 * 20.0,
+        ScenarioKind::Demo => {
             let t = tb + 3.0;
             let t = sway(t, &mut ev);
             let t = squat(t, &mut ev);
@@ -218,10 +271,12 @@ pub fn build(
             ev.push((t, Action::User(w)));
             t + 12.0
         }
-        other => anyhow::bail!(
-            "unknown scenario {other} (balance, sway, squat, one_leg, push_const, push_impulse, \
-             gravcomp_osc, step_in_place, walk_forward, turn, strafe, walk, demo)"
-        ),
+        ScenarioKind::GravcompOsc
+        | ScenarioKind::StepInPlace
+        | ScenarioKind::WalkForward
+        | ScenarioKind::Turn
+        | ScenarioKind::Strafe
+        | ScenarioKind::Walk => unreachable!("built above"),
     };
     for p in pushes {
         let mut s = sim(sim_ctrl_t::PUSH);
@@ -231,7 +286,7 @@ pub fn build(
     }
     ev.sort_by(|a, b| a.0.total_cmp(&b.0));
     Ok(Scenario {
-        name: name.into(),
+        kind,
         events: ev,
         duration: duration.unwrap_or(end),
         drop_height: 0.005,
@@ -352,7 +407,7 @@ pub struct Monitor {
     model: model::Model,
     data: model::Data,
     q: Vec<f64>,
-    name: String,
+    kind: ScenarioKind,
     /// Whether the robot fell (torso below 0.45 m or tilted more than 0.6 rad after release).
     pub fell: bool,
     /// Largest rolling-knee gap |q_jp - q_jd| (rad).
@@ -391,14 +446,14 @@ fn roll_pitch(q: &[f64; 4]) -> (f64, f64) {
 }
 
 impl Monitor {
-    /// For scenario `name`.
-    pub fn new(name: &str) -> anyhow::Result<Self> {
+    /// For scenario `kind`.
+    pub fn new(kind: ScenarioKind) -> anyhow::Result<Self> {
         let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         Ok(Monitor {
             data: model::Data::new(&model),
             q: model.neutral(),
             model,
-            name: name.into(),
+            kind,
             fell: false,
             knee_gap_max: 0.0,
             t: 0.0,
@@ -439,6 +494,13 @@ impl Monitor {
     }
 
     /// Latest WBC telemetry (references for tracking errors).
+    /// The controller's state of the last DRACO_WBC, if it names one.
+    fn controller_state(&self) -> Option<StateId> {
+        self.last_wbc
+            .as_ref()
+            .and_then(|w| StateId::try_from(w.state).ok())
+    }
+
     pub fn on_wbc(&mut self, w: wbc_t) {
         self.last_wbc = Some(w);
     }
@@ -461,17 +523,13 @@ impl Monitor {
         }
         let (roll, pitch) = roll_pitch(&s.base_quat);
         if self.trace && self.steps.is_multiple_of(self.trace_every) {
-            let st = self
-                .last_wbc
-                .as_ref()
-                .map(|w| w.state_name.clone())
-                .unwrap_or_default();
+            let st = format!("{:?}", self.controller_state());
             eprintln!(
                 "t {t:6.3} {st:<22} base z {:.3} rp {:+.3} {:+.3} com {:+.3} {:+.3} {:.3} Fz {:6.1} {:6.1}",
                 s.base_pos[2], roll, pitch, s.com_pos[0], s.com_pos[1], s.com_pos[2], s.lfoot_wrench[5], s.rfoot_wrench[5]
             );
         }
-        if self.name != "gravcomp_osc"
+        if self.kind != ScenarioKind::GravcompOsc
             && t > 2.6
             && (s.base_pos[2] < 0.45 || roll.abs() > 0.6 || pitch.abs() > 0.6)
         {
@@ -481,15 +539,11 @@ impl Monitor {
         if t >= T_BALANCE && self.com_at_balance.is_none() {
             self.com_at_balance = Some(s.com_pos);
         }
-        let state = self
-            .last_wbc
-            .as_ref()
-            .map(|w| w.state_name.as_str())
-            .unwrap_or("");
+        let state = self.controller_state();
         if t >= T_BALANCE {
             self.torso_rp_max = self.torso_rp_max.max(roll.abs()).max(pitch.abs());
         }
-        if state == "Sway" {
+        if state == Some(StateId::Sway) {
             self.sway_y = (
                 self.sway_y.0.min(s.com_pos[1]),
                 self.sway_y.1.max(s.com_pos[1]),
@@ -535,15 +589,15 @@ impl Monitor {
             self.walk.on_truth(s, &pose, [ox, oy], state);
         }
         if let Some(w) = &self.last_wbc {
-            if state == "Squat" {
+            if state == Some(StateId::Squat) {
                 self.base_z = (self.base_z.0.min(base_z), self.base_z.1.max(base_z));
                 let e = base_z - w.base_height_des;
                 self.z_err_sq = (self.z_err_sq.0 + e * e, self.z_err_sq.1 + 1);
             }
-            if !state.is_empty() {
+            if state.is_some() {
                 let ex = s.com_pos[0] - (w.com_des[0] + ox);
                 let ey = s.com_pos[1] - (w.com_des[1] + oy);
-                if state == "HoldFoot" && self.origin.is_some() {
+                if state == Some(StateId::HoldFoot) && self.origin.is_some() {
                     self.com_err_max = self.com_err_max.max(ex.hypot(ey));
                 }
                 if self.trace && self.steps.is_multiple_of(self.trace_every) {
@@ -555,7 +609,7 @@ impl Monitor {
                 }
             }
         }
-        if state == "FootOsc" {
+        if state == Some(StateId::FootOsc) {
             let p = model::frame_placement(
                 &self.model,
                 &self.data,
@@ -592,7 +646,7 @@ impl Monitor {
     /// The JSON summary.
     pub fn summary(&self, rtf: f64, extra: Map<String, Value>) -> Value {
         let mut m = Map::new();
-        m.insert("scenario".into(), json!(self.name));
+        m.insert("scenario".into(), json!(self.kind.name()));
         m.insert("fell".into(), json!(self.fell));
         m.insert("rtf".into(), json!(rtf));
         m.insert("sim_time_s".into(), json!(self.t));
@@ -600,7 +654,7 @@ impl Monitor {
         if let Some(c0) = self.com_at_balance {
             let d =
                 ((self.last_com[0] - c0[0]).powi(2) + (self.last_com[1] - c0[1]).powi(2)).sqrt();
-            if self.name == "balance" {
+            if self.kind == ScenarioKind::Balance {
                 m.insert("com_drift_m".into(), json!(d));
             }
         }
@@ -610,7 +664,7 @@ impl Monitor {
                 json!(((self.sway_y.1 - self.sway_y.0) / 2.0 - 0.05).abs()),
             );
         }
-        if matches!(self.name.as_str(), "sway" | "demo") {
+        if matches!(self.kind, ScenarioKind::Sway | ScenarioKind::Demo) {
             m.insert("torso_rp_max_rad".into(), json!(self.torso_rp_max));
         }
         if self.z_err_sq.1 > 0 {
@@ -620,11 +674,11 @@ impl Monitor {
                 json!((self.z_err_sq.0 / self.z_err_sq.1 as f64).sqrt()),
             );
         }
-        if matches!(self.name.as_str(), "one_leg" | "demo") {
+        if matches!(self.kind, ScenarioKind::OneLeg | ScenarioKind::Demo) {
             m.insert("lift_height_m".into(), json!(self.lift_max));
             m.insert("com_err_max_m".into(), json!(self.com_err_max));
         }
-        if self.name == "gravcomp_osc" {
+        if self.kind == ScenarioKind::GravcompOsc {
             m.insert("foot_err_max_m".into(), json!(self.foot_err_max));
         }
         self.walk.summary(&mut m);

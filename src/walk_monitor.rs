@@ -2,6 +2,7 @@
 //! pitch, footstep placement error, distance, speed, step length, turn and strafe.
 
 use crate::nodes::plan_msg::from_msg;
+use ctrl::controller::StateId;
 use lcmtypes::draco::{plan_t, sim_truth_t};
 use nalgebra::{Vector2, Vector3};
 use planner::Plan;
@@ -81,8 +82,14 @@ impl WalkMonitor {
     }
 
     /// One truth sample; `origin` maps the estimator frame into the simulator's, `state` is
-    /// the controller's state name.
-    pub fn on_truth(&mut self, s: &sim_truth_t, pose: &TruthPose, origin: [f64; 2], state: &str) {
+    /// the controller's state (from DRACO_WBC), if one was heard.
+    pub fn on_truth(
+        &mut self,
+        s: &sim_truth_t,
+        pose: &TruthPose,
+        origin: [f64; 2],
+        state: Option<StateId>,
+    ) {
         if !self.active {
             return;
         }
@@ -101,6 +108,7 @@ impl WalkMonitor {
             let (xd, _) = p.dcm(t - t0);
             self.dcm_err_max = self.dcm_err_max.max((xi - (xd.xy() + o)).norm());
             if self.trace && (s.utime / 1000) % 20 == 0 {
+                let state = format!("{state:?}");
                 eprintln!(
                     "walk t {t:.3} {state:<22} dcm {:+.4} {:+.4} plan {:+.4} {:+.4} err {:.4} rp {:+.3} {:+.3}",
                     xi.x, xi.y, xd.x + o.x, xd.y + o.y, (xi - (xd.xy() + o)).norm(), roll, pitch
@@ -109,6 +117,7 @@ impl WalkMonitor {
         }
         let fz = [s.lfoot_wrench[5], s.rfoot_wrench[5]];
         if self.trace && (s.utime / 1000) % 100 == 0 {
+            let state = format!("{state:?}");
             eprintln!(
                 "soles t {t:.2} {state:<22} L {:+.4} {:+.4} {:+.4} R {:+.4} {:+.4} {:+.4} fz {:5.0} {:5.0}",
                 pose.soles[0].x, pose.soles[0].y, pose.soles[0].z, pose.soles[1].x, pose.soles[1].y, pose.soles[1].z, fz[0], fz[1]
@@ -153,7 +162,7 @@ impl WalkMonitor {
             }
         }
         // the controller is back in Balance after at least one step (all of them, or a STOP)
-        if state == "Balance" && !self.touchdowns.is_empty() {
+        if state == Some(StateId::Balance) && !self.touchdowns.is_empty() {
             self.active = false;
             self.done = true;
             self.end = Some((t, com, yaw));

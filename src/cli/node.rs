@@ -199,20 +199,25 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 println!("sim: SubDevices on {i}");
                 std::io::stdout().flush()?;
             }
-            nodes::run_alone(&mut n as &mut dyn Node, a.url.lcm_url.as_deref(), stop)
+            nodes::run_alone(
+                "sim",
+                &mut n as &mut dyn Node,
+                a.url.lcm_url.as_deref(),
+                stop,
+            )
         }
         NodeCmd::Estimator(a) => {
             let kind = a.estimator.as_deref().map(parse_kind).transpose()?;
             let mut n = nodes::estimator::EstimatorNode::new(a.config.as_deref(), kind)?;
-            nodes::run_alone(&mut n, a.url.lcm_url.as_deref(), stop)
+            nodes::run_alone("estimator", &mut n, a.url.lcm_url.as_deref(), stop)
         }
         NodeCmd::Ctrl(a) => {
             let mut n = nodes::ctrl::CtrlNode::new(a.config.as_deref())?;
-            nodes::run_alone(&mut n, a.url.lcm_url.as_deref(), stop)
+            nodes::run_alone("ctrl", &mut n, a.url.lcm_url.as_deref(), stop)
         }
         NodeCmd::Planner(a) => {
             let mut n = nodes::planner::PlannerNode::new(a.config.as_deref())?;
-            nodes::run_alone(&mut n, a.url.lcm_url.as_deref(), stop)
+            nodes::run_alone("planner", &mut n, a.url.lcm_url.as_deref(), stop)
         }
         NodeCmd::Viz(a) => viz_node(a, stop),
         NodeCmd::Hw(a) => hw_node(a, stop),

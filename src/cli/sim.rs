@@ -16,9 +16,9 @@ use std::time::{Duration, Instant};
 
 #[derive(clap::Args)]
 pub struct SimArgs {
-    /// Scenario: balance, sway, squat, one_leg, demo.
-    #[arg(long, default_value = "balance")]
-    pub scenario: String,
+    /// The scenario (`--help` describes each).
+    #[arg(long, value_enum, default_value = "balance")]
+    pub scenario: scenario::ScenarioKind,
     /// Run every node in this process on memq:// instead of separate processes.
     #[arg(long)]
     pub in_process: bool,
@@ -314,14 +314,15 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
         strafe: a.strafe,
         stop_after: a.stop_after,
     };
-    let sc = scenario::build(&a.scenario, a.duration, &pushes, &walk)?;
+    let sc = scenario::build(a.scenario, a.duration, &pushes, &walk)?;
     let duration = sc.duration;
     let drop_height = sc.drop_height;
-    let monitor = Rc::new(RefCell::new(Monitor::new(&sc.name)?));
-    let ramp = matches!(sc.name.as_str(), "push_const" | "push_impulse").then(|| {
+    let monitor = Rc::new(RefCell::new(Monitor::new(sc.kind)?));
+    let impulse = sc.kind == scenario::ScenarioKind::PushImpulse;
+    let ramp = (impulse || sc.kind == scenario::ScenarioKind::PushConst).then(|| {
         Rc::new(RefCell::new((
             scenario::PushRamp {
-                impulse: sc.name == "push_impulse",
+                impulse,
                 ..Default::default()
             },
             None,
@@ -569,7 +570,7 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
     if a.json {
         println!("{summary}");
     } else {
-        println!("scenario {} ({} s simulated)", a.scenario, duration);
+        println!("scenario {} ({} s simulated)", a.scenario.name(), duration);
         for (k, v) in summary.as_object().unwrap() {
             println!("  {k:<20} {v}");
         }

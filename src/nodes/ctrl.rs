@@ -25,6 +25,8 @@ pub struct CtrlNode {
     out: command_t,
     wbc: wbc_t,
     last_cmd_id: i64,
+    /// Sensor samples answered with a command.
+    answered: u64,
 }
 
 /// The behaviour request a `DRACO_USER_CMD` carries.
@@ -82,6 +84,7 @@ impl CtrlNode {
             out: command_t::default(),
             wbc: wbc_t::default(),
             last_cmd_id: -1,
+            answered: 0,
         })
     }
 
@@ -124,6 +127,7 @@ impl CtrlNode {
             o.kd[j] = if wbc_on { cmd.kd[j] } else { 0.0 };
         }
         o.knee_int_force = cmd.knee_int_force;
+        self.answered += 1;
         lcm.publish(channels::COMMAND, &self.out)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         self.telemetry(s, t0.elapsed().as_secs_f64() * 1e6, lcm)
@@ -196,6 +200,14 @@ impl CtrlNode {
 }
 
 impl Node for CtrlNode {
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        vec![
+            ("samples answered", self.answered),
+            ("faults", self.ctrl.fault_count),
+            ("plans refused", self.plans_refused.0),
+        ]
+    }
+
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         self.sensors = Some(inbox(lcm, channels::SENSORS, 64)?);
         self.states = Some(inbox(lcm, channels::STATE, 64)?);

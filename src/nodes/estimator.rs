@@ -55,6 +55,8 @@ pub struct EstimatorNode {
     wbc: Option<Inbox<wbc_t>>,
     stance: StanceRequests,
     out: state_t,
+    /// States published.
+    published: u64,
 }
 
 impl EstimatorNode {
@@ -77,11 +79,16 @@ impl EstimatorNode {
             wbc: None,
             stance,
             out: state_t::default(),
+            published: 0,
         })
     }
 }
 
 impl Node for EstimatorNode {
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        vec![("states published", self.published)]
+    }
+
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         self.sensors = Some(inbox(lcm, channels::SENSORS, 64)?);
         self.wbc = Some(inbox(lcm, channels::WBC, 64)?);
@@ -128,6 +135,7 @@ impl Node for EstimatorNode {
             });
             lcm.publish(channels::STATE, &self.out)
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
+            self.published += 1;
         }
         Ok(true)
     }

@@ -22,6 +22,10 @@ pub trait Node {
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()>;
     /// Processes what arrived; returns false when the node has finished.
     fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool>;
+    /// The node's counters (name, value), printed when it stops.
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        Vec::new()
+    }
 }
 
 /// A queue a subscription handler fills and a node drains.
@@ -46,21 +50,33 @@ pub fn inbox<T: lcmtypes::Message + 'static>(
     Ok(q)
 }
 
-/// Runs one node in this process until it finishes or `stop` is set.
+/// Runs one node (`name`) in this process until it finishes or `stop` is set (SIGINT or
+/// SIGTERM, which also interrupt a waiting `lcm_handle`: that is a stop, not an error), then
+/// prints its counters.
 pub fn run_alone(
+    name: &str,
     node: &mut dyn Node,
     url: Option<&str>,
     stop: &std::sync::atomic::AtomicBool,
 ) -> anyhow::Result<()> {
+    let stopped = || stop.load(std::sync::atomic::Ordering::Relaxed);
     let mut lcm = lcm::Lcm::new(url).map_err(|e| anyhow::anyhow!("{e}"))?;
     node.attach(&mut lcm)?;
-    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
-        lcm.handle_timeout(1).map_err(|e| anyhow::anyhow!("{e}"))?;
-        lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+    while !stopped() {
+        match lcm.handle_timeout(1).and_then(|_| lcm.handle_pending()) {
+            Err(_) if stopped() => break,
+            r => r.map_err(|e| anyhow::anyhow!("{e}"))?,
+        };
         if !node.poll(&mut lcm)? {
             break;
         }
     }
+    let counters: Vec<String> = node
+        .counters()
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    eprintln!("{name}: stopped; {}", counters.join(", "));
     Ok(())
 }
 

@@ -252,6 +252,13 @@ impl PlannerNode {
 }
 
 impl Node for PlannerNode {
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        vec![
+            ("plans published", self.published),
+            ("requests refused", self.refused.0),
+        ]
+    }
+
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         self.cmds = Some(inbox(lcm, channels::USER_CMD, 16)?);
         self.states = Some(inbox(lcm, channels::STATE, 64)?);

@@ -97,7 +97,8 @@ pub struct Logger {
     q_enc: [f64; 27],
     soles_est: Option<[[f64; 3]; 2]>,
     trails: [Trail; 4],
-    wbc_state: Option<String>,
+    /// The controller state last logged: its id and name.
+    wbc_state: Option<(i32, String)>,
     bridge: Option<(i8, i32)>,
     stats: Stats,
     series: SeriesBuffer,
@@ -364,10 +365,10 @@ impl Logger {
 
     fn on_wbc(&mut self, m: &wbc_t) -> anyhow::Result<()> {
         self.set_time(m.utime, Some((Stream::Wbc, m.seq)));
-        if self.wbc_state.as_deref() != Some(m.state_name.as_str()) {
-            let from = self.wbc_state.replace(m.state_name.clone());
+        if self.wbc_state.as_ref().map(|(id, _)| *id) != Some(m.state) {
+            let from = self.wbc_state.replace((m.state, m.state_name.clone()));
             let text = match from {
-                Some(f) => format!("state {f} -> {}", m.state_name),
+                Some((_, f)) => format!("state {f} -> {}", m.state_name),
                 None => format!("state {}", m.state_name),
             };
             self.text("state", text, TextLogLevel::INFO)?;
