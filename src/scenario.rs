@@ -1,6 +1,7 @@
 //! Simulation scenarios: what `draco sim` asks of the robot (through DRACO_USER_CMD and
 //! DRACO_SIM_CTRL) and the metrics it computes from DRACO_SIM_TRUTH (simulator truth only).
 
+use crate::nodes::base_msg::{self, QuatInput};
 use ctrl::controller::StateId;
 use lcmtypes::draco::{sim_ctrl_t, sim_truth_t, user_cmd_t, wbc_t};
 use serde_json::{json, Map, Value};
@@ -550,14 +551,13 @@ impl Monitor {
             );
         }
         // torso_com_link height and the right sole, from the true configuration
-        self.q[..3].copy_from_slice(&s.base_pos);
-        self.q[3..7].copy_from_slice(&[
-            s.base_quat[1],
-            s.base_quat[2],
-            s.base_quat[3],
-            s.base_quat[0],
-        ]);
-        self.q[7..].copy_from_slice(&s.q);
+        base_msg::set_q(
+            &s.base_pos,
+            &s.base_quat,
+            &s.q,
+            QuatInput::AsSent,
+            &mut self.q,
+        );
         model::forward_kinematics(&self.model, &mut self.data, &self.q);
         let fz = |m: &Monitor, n: &str| {
             model::frame_placement(&m.model, &m.data, m.model.frame_id(n).unwrap())

@@ -58,10 +58,14 @@ impl SoleGeometry {
     }
 
     fn corners(&mut self, m: &sim_truth_t) -> [f64; 2] {
-        let b = m.base_quat;
-        self.q[..3].copy_from_slice(&m.base_pos);
-        self.q[3..7].copy_from_slice(&[b[1], b[2], b[3], b[0]]);
-        self.q[7..].copy_from_slice(&m.q);
+        use crate::nodes::base_msg::{set_q, QuatInput};
+        set_q(
+            &m.base_pos,
+            &m.base_quat,
+            &m.q,
+            QuatInput::AsSent,
+            &mut self.q,
+        );
         model::forward_kinematics(&self.model, &mut self.data, &self.q);
         self.feet.map(|f| {
             let p = model::frame_placement(&self.model, &self.data, f);

@@ -1,12 +1,13 @@
 //! `draco node ctrl`: DRACO_SENSORS + DRACO_STATE + DRACO_USER_CMD -> the controller ->
 //! DRACO_COMMAND (answering the sensor sample's seq) and DRACO_WBC telemetry.
 
+use super::base_msg::{self, QuatInput};
 use super::{inbox, Inbox, Node};
 use ctrl::config::WbcConfig;
 use ctrl::controller::{Controller, Mode, Request};
 use lcmtypes::channels;
 use lcmtypes::draco::{command_t, plan_t, sensors_t, state_t, user_cmd_t, wbc_t};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use std::collections::VecDeque;
 use std::time::Instant;
 
@@ -90,21 +91,20 @@ impl CtrlNode {
 
     fn answer(&mut self, s: &sensors_t, st: &state_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let t0 = Instant::now();
-        let r = UnitQuaternion::from_quaternion(Quaternion::new(
-            st.base_quat[0],
-            st.base_quat[1],
-            st.base_quat[2],
-            st.base_quat[3],
-        ));
-        self.q[..3].copy_from_slice(&st.base_pos);
-        let c = r.quaternion().coords;
-        self.q[3..7].copy_from_slice(c.as_slice());
-        self.q[7..].copy_from_slice(&s.q);
-        let vl = r.inverse() * Vector3::from(st.base_lin_vel);
-        let wl = r.inverse() * Vector3::from(st.base_ang_vel);
-        self.v[..3].copy_from_slice(vl.as_slice());
-        self.v[3..6].copy_from_slice(wl.as_slice());
-        self.v[6..].copy_from_slice(&s.qd);
+        let base = base_msg::WireBase {
+            position: &st.base_pos,
+            quat_wxyz: &st.base_quat,
+            lin_vel_world: &st.base_lin_vel,
+            ang_vel_world: &st.base_ang_vel,
+        };
+        let joints = (&s.q[..], &s.qd[..]);
+        base_msg::set_q_v(
+            &base,
+            joints,
+            QuatInput::Normalized,
+            &mut self.q,
+            &mut self.v,
+        );
         let t = s.utime as f64 * 1e-6;
         self.ctrl.set_foot_forces(s.foot_force_z);
         let faults = self.ctrl.fault_count;

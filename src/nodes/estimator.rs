@@ -109,8 +109,9 @@ impl Node for EstimatorNode {
             let o = &mut self.out;
             o.utime = s.utime;
             o.seq = s.seq;
-            o.base_pos.copy_from_slice(&e.q[..3]);
-            o.base_quat = [e.q[6], e.q[3], e.q[4], e.q[5]];
+            o.base_pos
+                .copy_from_slice(&e.q[super::base_msg::Q_POSITION]);
+            o.base_quat = super::base_msg::wire_quat(&e.q);
             o.base_lin_vel = e.base_lin_vel_world;
             o.base_ang_vel = e.base_ang_vel_world;
             o.com_pos = e.com;

@@ -3,6 +3,7 @@
 //! alone in its own process (`draco node NAME`) or with the others on one `memq://` bus in one
 //! thread (`draco sim --in-process`).
 
+pub mod base_msg;
 pub mod ctrl;
 pub mod estimator;
 pub mod hw;

@@ -3,6 +3,7 @@
 //! in DRACO_STATE coming back after half the swing) it replans the remaining footsteps from the
 //! measured DCM and the measured soles; after a STOP, none (the robot comes to rest there).
 
+use super::base_msg::{self, QuatInput};
 use super::plan_msg::to_msg;
 use super::{inbox, Inbox, Node};
 use ::planner::{DcmConfig, Footstep, Plan, PlanStart, SolePose, StepLimits, WalkRequest};
@@ -89,18 +90,13 @@ impl PlannerNode {
         st: &state_t,
         (q, qd): &([f64; 27], [f64; 27]),
     ) -> ([SolePose; 2], Vector3<f64>, Vector3<f64>) {
-        self.q[..3].copy_from_slice(&st.base_pos);
-        let b = st.base_quat;
-        self.q[3..7].copy_from_slice(&[b[1], b[2], b[3], b[0]]);
-        self.q[7..].copy_from_slice(q);
-        let r = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(b[0], b[1], b[2], b[3]));
-        let (vl, wl) = (
-            r.inverse() * Vector3::from(st.base_lin_vel),
-            r.inverse() * Vector3::from(st.base_ang_vel),
-        );
-        self.v[..3].copy_from_slice(vl.as_slice());
-        self.v[3..6].copy_from_slice(wl.as_slice());
-        self.v[6..].copy_from_slice(qd);
+        let base = base_msg::WireBase {
+            position: &st.base_pos,
+            quat_wxyz: &st.base_quat,
+            lin_vel_world: &st.base_lin_vel,
+            ang_vel_world: &st.base_ang_vel,
+        };
+        base_msg::set_q_v(&base, (q, qd), QuatInput::AsSent, &mut self.q, &mut self.v);
         let com = model::center_of_mass(&self.model, &mut self.data, &self.q, &self.v);
         let vcom = self.data.vcom;
         let soles = self.feet.map(|f| {

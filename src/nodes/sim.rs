@@ -6,12 +6,12 @@
 //! resets and pauses. Publishes DRACO_SIM_TRUTH every step, DRACO_BRIDGE_STATUS at 10 Hz and
 //! DRACO_ROBOT_INFO at 1 Hz.
 
+use super::base_msg::{self, QuatInput};
 use super::{inbox, utime, Inbox, Node};
 use lcmtypes::channels;
 use lcmtypes::draco::{
     bridge_status_t, command_t, robot_info_t, sensors_t, sim_ctrl_t, sim_truth_t,
 };
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use sim_bridge::firmware::SetPoint;
 use sim_bridge::{Firmware, JointMode, Plant, PlantConfig, Push};
 use std::time::{Duration, Instant};
@@ -264,20 +264,20 @@ impl SimNode {
     fn publish_truth(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let s = &self.plant.state;
         // truth, with the CoM from our model at the true state
-        let r = UnitQuaternion::from_quaternion(Quaternion::new(
-            s.base_quat[0],
-            s.base_quat[1],
-            s.base_quat[2],
-            s.base_quat[3],
-        ));
-        self.q[..3].copy_from_slice(&s.base_pos);
-        self.q[3..7].copy_from_slice(r.quaternion().coords.as_slice());
-        self.q[7..].copy_from_slice(&s.q);
-        let vl = r.inverse() * Vector3::from(s.base_lin_vel);
-        let wl = r.inverse() * Vector3::from(s.base_ang_vel);
-        self.v[..3].copy_from_slice(vl.as_slice());
-        self.v[3..6].copy_from_slice(wl.as_slice());
-        self.v[6..].copy_from_slice(&s.qd);
+        let base = base_msg::WireBase {
+            position: &s.base_pos,
+            quat_wxyz: &s.base_quat,
+            lin_vel_world: &s.base_lin_vel,
+            ang_vel_world: &s.base_ang_vel,
+        };
+        let joints = (&s.q[..], &s.qd[..]);
+        base_msg::set_q_v(
+            &base,
+            joints,
+            QuatInput::Normalized,
+            &mut self.q,
+            &mut self.v,
+        );
         let com = model::center_of_mass(&self.model, &mut self.data, &self.q, &self.v);
         let truth = sim_truth_t {
             utime: utime(s.t),
