@@ -9,7 +9,10 @@ use crate::wbc::{TaskId, Wbc};
 use model::Model;
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 
+mod refusal;
 mod walking;
+
+pub use refusal::Refused;
 
 /// Joint command mode (the values of `draco.command_t.MODE_*`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -396,8 +399,9 @@ impl Controller {
         Vector2::new(m.x, m.y)
     }
 
-    /// Handles a behaviour request at the current time.
-    pub fn request(&mut self, r: Request) {
+    /// Handles a behaviour request at the current time; a request the current state does
+    /// not admit leaves the state as it is and says why ([`Refused`]).
+    pub fn request(&mut self, r: Request) -> Result<(), Refused> {
         let standing = matches!(
             self.state,
             StateId::Balance | StateId::Sway | StateId::Squat
@@ -463,8 +467,9 @@ impl Controller {
                 self.com_to = Vector2::new(st.x, st.y);
                 self.enter(StateId::MoveComToFoot);
             }
-            _ => {}
+            _ => return Err(Refused::of(&r, self.state)),
         }
+        Ok(())
     }
 
     fn wbc_active(&self) -> bool {

@@ -30,7 +30,7 @@ fn idle_sends_no_torque_and_initialize_moves_to_the_nominal_posture() {
     for x in q[7..].iter_mut() {
         *x = 0.0;
     }
-    c.request(Request::Initialize);
+    c.request(Request::Initialize).unwrap();
     let dur = c.wbc.config.behavior.ini_joint_dur;
     let hip = c.wbc.model.joint_id("l_hip_fe").unwrap();
     let mid = c.tick(dur / 2.0, &q, &v).q_des[hip];
@@ -46,7 +46,7 @@ fn idle_sends_no_torque_and_initialize_moves_to_the_nominal_posture() {
 #[test]
 fn bad_state_sends_the_robot_to_damping() {
     let (mut c, q, v) = standing();
-    c.request(Request::Stand);
+    c.request(Request::Stand).unwrap();
     c.tick(0.0, &q, &v);
     let mut bad = q.clone();
     bad[10] = f64::NAN;
@@ -67,7 +67,7 @@ fn bad_state_sends_the_robot_to_damping() {
 #[test]
 fn standup_balance_and_one_leg_sequence() {
     let (mut c, q, v) = standing();
-    c.request(Request::Stand);
+    c.request(Request::Stand).unwrap();
     let dt = c.wbc.config.dt;
     let mut t = 0.0;
     let first = c.tick(t, &q, &v).clone();
@@ -104,7 +104,8 @@ fn standup_balance_and_one_leg_sequence() {
         swing: 1,
         height: 0.05,
         duration: 0.5,
-    });
+    })
+    .unwrap();
     step(&mut c, &mut t, 12.0);
     use StateId::*;
     assert_eq!(
@@ -144,4 +145,23 @@ fn state_ids_and_modes_round_trip_through_their_wire_values() {
     }
     assert!(Mode::try_from(3).is_err());
     assert!(Mode::try_from(-1).is_err());
+}
+
+#[test]
+fn a_request_the_state_does_not_admit_is_refused_with_what_to_do() {
+    let (mut c, q, v) = standing();
+    c.tick(0.0, &q, &v);
+    let one_leg = Request::OneLeg {
+        swing: 1,
+        height: 0.1,
+        duration: 1.0,
+    };
+    let e = c.request(one_leg).unwrap_err();
+    assert_eq!((e.request, e.state), ("one-leg", StateId::Idle));
+    assert!(e.to_string().contains("send balance first"), "{e}");
+    assert_eq!(c.state, StateId::Idle, "a refusal changes nothing");
+    let e = c.request(Request::Balance).unwrap_err();
+    assert!(e.to_string().contains("initialize, then stand"), "{e}");
+    c.request(Request::Initialize).unwrap();
+    assert_eq!(c.state, StateId::Initialize);
 }

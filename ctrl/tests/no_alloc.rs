@@ -69,7 +69,7 @@ fn standing_controller() -> (ctrl::controller::Controller, Vec<f64>, Vec<f64>) {
     q[2] = 0.7;
     let v = vec![0.0; m.nv];
     let mut c = ctrl::controller::Controller::new(m, cfg).unwrap();
-    c.request(ctrl::controller::Request::Stand);
+    c.request(ctrl::controller::Request::Stand).unwrap();
     (c, q, v)
 }
 
@@ -87,7 +87,8 @@ fn controller_tick_does_not_allocate() {
         swing: 1,
         height: 0.05,
         duration: 0.5,
-    });
+    })
+    .unwrap();
     for _ in 0..500 {
         c.tick(t, &q, &v);
         t += 0.001;

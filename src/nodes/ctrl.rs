@@ -222,7 +222,9 @@ impl Node for CtrlNode {
             if c.cmd_id != self.last_cmd_id {
                 self.last_cmd_id = c.cmd_id;
                 if let Some(r) = request_of(&c) {
-                    self.ctrl.request(r);
+                    if let Err(e) = self.ctrl.request(r) {
+                        eprintln!("ctrl: {e}");
+                    }
                 }
             }
         }
