@@ -373,8 +373,9 @@ fn compare(channel: &'static str, recorded: &[Vec<u8>], replayed: &[&[u8]]) -> C
                 .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
         };
         let mut diffs = BTreeMap::new();
-        match (json(a), json(b)) {
-            (Some(x), Some(y)) => field_diffs("", &x, &y, &mut diffs),
+        let recorded_json = json(a);
+        match (&recorded_json, json(b)) {
+            (Some(x), Some(y)) => field_diffs("", x, &y, &mut diffs),
             _ => {
                 diffs.insert("(undecodable)".to_string(), f64::NAN);
             }
@@ -385,7 +386,9 @@ fn compare(channel: &'static str, recorded: &[Vec<u8>], replayed: &[&[u8]]) -> C
         if r.first_difference.is_none() {
             r.first_difference = Some(FirstDifference {
                 index: i,
-                recorded_utime: json(a).and_then(|v| v.get("utime").and_then(|u| u.as_i64())),
+                recorded_utime: recorded_json
+                    .as_ref()
+                    .and_then(|v| v.get("utime").and_then(|u| u.as_i64())),
                 fields: diffs.keys().cloned().collect(),
             });
         }

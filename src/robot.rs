@@ -28,13 +28,13 @@ pub fn set_flag(path: Option<PathBuf>) {
 /// The places looked at, in order.
 pub fn candidates() -> Vec<Candidate> {
     let mut c = Vec::new();
+    // the flag is also exported to ENV for child processes: look at it once, as the flag
     if let Some(Some(p)) = FLAG.get() {
         c.push(Candidate {
             source: RobotDirSource::Flag,
             path: p.clone(),
         });
-    }
-    if let Some(p) = std::env::var_os(ENV).filter(|p| !p.is_empty()) {
+    } else if let Some(p) = std::env::var_os(ENV).filter(|p| !p.is_empty()) {
         c.push(Candidate {
             source: RobotDirSource::Environment,
             path: p.into(),

@@ -40,6 +40,18 @@ pub struct WireBase<'a> {
     pub ang_vel_world: &'a [f64; 3],
 }
 
+impl<'a> From<&'a lcmtypes::draco::state_t> for WireBase<'a> {
+    /// The estimated base of a `DRACO_STATE`.
+    fn from(st: &'a lcmtypes::draco::state_t) -> Self {
+        WireBase {
+            position: &st.base_pos,
+            quat_wxyz: &st.base_quat,
+            lin_vel_world: &st.base_lin_vel,
+            ang_vel_world: &st.base_ang_vel,
+        }
+    }
+}
+
 /// The base rotation of a wire quaternion (w, x, y, z), normalised.
 pub fn rotation(quat_wxyz: &[f64; 4]) -> UnitQuaternion<f64> {
     let [w, x, y, z] = *quat_wxyz;

@@ -91,16 +91,9 @@ impl CtrlNode {
 
     fn answer(&mut self, s: &sensors_t, st: &state_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let t0 = Instant::now();
-        let base = base_msg::WireBase {
-            position: &st.base_pos,
-            quat_wxyz: &st.base_quat,
-            lin_vel_world: &st.base_lin_vel,
-            ang_vel_world: &st.base_ang_vel,
-        };
-        let joints = (&s.q[..], &s.qd[..]);
         base_msg::set_q_v(
-            &base,
-            joints,
+            &st.into(),
+            (&s.q[..], &s.qd[..]),
             QuatInput::Normalized,
             &mut self.q,
             &mut self.v,

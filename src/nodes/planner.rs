@@ -90,13 +90,13 @@ impl PlannerNode {
         st: &state_t,
         (q, qd): &([f64; 27], [f64; 27]),
     ) -> ([SolePose; 2], Vector3<f64>, Vector3<f64>) {
-        let base = base_msg::WireBase {
-            position: &st.base_pos,
-            quat_wxyz: &st.base_quat,
-            lin_vel_world: &st.base_lin_vel,
-            ang_vel_world: &st.base_ang_vel,
-        };
-        base_msg::set_q_v(&base, (q, qd), QuatInput::AsSent, &mut self.q, &mut self.v);
+        base_msg::set_q_v(
+            &st.into(),
+            (q, qd),
+            QuatInput::AsSent,
+            &mut self.q,
+            &mut self.v,
+        );
         let com = model::center_of_mass(&self.model, &mut self.data, &self.q, &self.v);
         let vcom = self.data.vcom;
         let soles = self.feet.map(|f| {
