@@ -13,6 +13,11 @@ use std::process::{Child, Command, Stdio};
 
 const URL: &str = "udpm://239.255.76.67:7667?ttl=0";
 const COUNT: u64 = 10_000;
+/// What a recording or checking subscriber asks for: the same bus with a 4 MiB socket buffer
+/// (SO_RCVBUF, capped by net.core.rmem_max). With the kernel's default (about 200 kB, some
+/// hundred small datagrams) a subscriber descheduled for a few tens of milliseconds on a
+/// loaded 2-core machine overflows it; LCM's multicast setup notes advise the larger buffer.
+const SUB_URL: &str = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";
 
 fn wait_ready(child: &mut Child) -> BufReader<std::process::ChildStdout> {
     let mut r = BufReader::new(child.stdout.take().unwrap());
@@ -82,11 +87,11 @@ fn udpm_between_processes_logger_and_python() {
         .success());
 
     let log = dir.join("bus.lcmlog");
-    // The recorder asks for a larger socket buffer (SO_RCVBUF, capped by net.core.rmem_max),
-    // as one does for recording 10 kHz of traffic; same group, port and ttl=0 as everyone.
+    // The recorder and our subscriber ask for a larger socket buffer; same group, port and
+    // ttl=0 as everyone.
     let mut logger = Command::new("lcm-logger")
         .args([
-            &format!("--lcm-url={URL}&recv_buf_size=4194304"),
+            &format!("--lcm-url={SUB_URL}"),
             "--channel=TEST_.*",
             "-f",
             "-q",
@@ -101,7 +106,7 @@ fn udpm_between_processes_logger_and_python() {
             "--count",
             &COUNT.to_string(),
             "--lcm-url",
-            URL,
+            SUB_URL,
         ])
         .stdout(Stdio::piped())
         .spawn()

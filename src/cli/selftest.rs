@@ -85,13 +85,19 @@ pub fn run(c: SelftestCmd) -> anyhow::Result<()> {
                 let (next, bad, t) = (next.clone(), bad.clone(), *t);
                 lcm.subscribe_raw(&channel(t), 100_000, move |info, data| {
                     let mut n = next.borrow_mut();
-                    if data != (t.sample_bytes)(n[i]).as_slice() {
-                        bad.borrow_mut().push(format!(
-                            "{} message {} altered or out of order",
+                    let found = (n[i]..count).find(|&j| data == (t.sample_bytes)(j).as_slice());
+                    match found {
+                        Some(j) if j == n[i] => {}
+                        Some(j) => bad.borrow_mut().push(format!(
+                            "{}: messages {}..{} lost",
+                            info.channel, n[i], j
+                        )),
+                        None => bad.borrow_mut().push(format!(
+                            "{}: the message after {} altered or out of order",
                             info.channel, n[i]
-                        ));
+                        )),
                     }
-                    n[i] += 1;
+                    n[i] = found.map_or(n[i] + 1, |j| j + 1);
                     true
                 })?;
             }
@@ -107,7 +113,7 @@ pub fn run(c: SelftestCmd) -> anyhow::Result<()> {
             let bad = bad.borrow();
             anyhow::ensure!(
                 bad.is_empty(),
-                "{} bad messages, first: {}",
+                "{} losses or alterations, first: {}",
                 bad.len(),
                 bad[0]
             );
