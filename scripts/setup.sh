@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Installs what a fresh Debian 12 machine lacks for building, running and testing the stack:
 # Debian packages (LCM 1.3.1 C library, tools and Java jar, libclang for bindgen, cmake for
-# Bullet, Java for lcm-spy) and a Python venv at .venv with the test oracles.
+# Bullet, Java for lcm-spy, Eigen for the TSID peer of `draco bench wbc`) and a Python venv at
+# .venv with the test oracles.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 APT_PKGS=(liblcm-dev liblcm-bin liblcm-java libjchart2d-java libglib2.0-dev pkg-config
-          libclang-dev clang cmake default-jdk-headless iproute2 util-linux python3-venv)
+          libclang-dev clang cmake g++ libeigen3-dev default-jdk-headless iproute2 util-linux
+          python3-venv)
 missing=()
 for p in "${APT_PKGS[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then

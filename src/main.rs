@@ -54,6 +54,19 @@ enum Cmd {
     Selftest(cli::selftest::SelftestCmd),
 }
 
+/// The exit of a command with a verdict: 0 passed, 1 failed (the command said what), 2 the
+/// command itself could not run.
+fn verdict(r: anyhow::Result<bool>) -> anyhow::Result<()> {
+    match r {
+        Ok(true) => Ok(()),
+        Ok(false) => std::process::exit(1),
+        Err(e) => {
+            eprintln!("draco: {e:#}");
+            std::process::exit(2);
+        }
+    }
+}
+
 fn main() {
     // die quietly on a closed pipe (`draco model eval --json | head`), like other CLI tools
     unsafe {
@@ -71,17 +84,10 @@ fn main() {
         Cmd::Bench(c) => cli::bench::run(c),
         Cmd::Hw(c) => cli::hw::run(c),
         Cmd::Node(c) => cli::node::run(c),
-        Cmd::Sim(a) => cli::sim::run(a),
+        Cmd::Sim(a) => verdict(cli::sim::run(a)),
         Cmd::Request(a) => cli::cmd::run(a),
         Cmd::Selftest(c) => cli::selftest::run(c),
-        Cmd::Replay(a) => match cli::replay::run(a) {
-            Ok(true) => Ok(()),
-            Ok(false) => std::process::exit(1),
-            Err(e) => {
-                eprintln!("draco: {e:#}");
-                std::process::exit(2);
-            }
-        },
+        Cmd::Replay(a) => verdict(cli::replay::run(a)),
     };
     if let Err(e) = r {
         eprintln!("draco: {e:#}");

@@ -231,8 +231,7 @@ pub fn build(
     let one_leg = |t: f64, ev: &mut Vec<(f64, Action)>| {
         let mut c = user(user_cmd_t::ONE_LEG);
         c.side = 1;
-        // 2 mm above the 0.10 m the scenario asks for: the swing-foot task settles ~0.02 mm short
-        c.height = 0.102;
+        c.height = ONE_LEG_HEIGHT;
         c.duration = 10.0;
         ev.push((t, Action::User(c)));
         t + 19.0
@@ -403,6 +402,18 @@ impl PushRamp {
     }
 }
 
+/// How high `one_leg` (and `demo`) lifts the right sole above where it rested [m].
+pub const ONE_LEG_HEIGHT: f64 = 0.10;
+
+/// The swing sole's height above its rest during the one-leg hold, over the whole hold.
+#[derive(Debug, Clone, Copy)]
+struct Hold {
+    t0: f64,
+    t_last: f64,
+    z_min: f64,
+    z_max: f64,
+}
+
 /// Metrics accumulated from DRACO_SIM_TRUTH (and the WBC's references for tracking errors).
 pub struct Monitor {
     model: model::Model,
@@ -422,6 +433,9 @@ pub struct Monitor {
     base_z: (f64, f64),
     z_err_sq: (f64, usize),
     lift_max: f64,
+    hold: Option<Hold>,
+    /// Walking has begun (the one-leg metrics stop there).
+    walked: bool,
     rfoot_rest_z: Option<f64>,
     com_err_max: f64,
     last_wbc: Option<wbc_t>,
@@ -465,6 +479,8 @@ impl Monitor {
             base_z: (f64::INFINITY, f64::NEG_INFINITY),
             z_err_sq: (0.0, 0),
             lift_max: 0.0,
+            hold: None,
+            walked: false,
             rfoot_rest_z: None,
             com_err_max: 0.0,
             last_wbc: None,
@@ -597,7 +613,9 @@ impl Monitor {
             if state.is_some() {
                 let ex = s.com_pos[0] - (w.com_des[0] + ox);
                 let ey = s.com_pos[1] - (w.com_des[1] + oy);
-                if state == Some(StateId::HoldFoot) && self.origin.is_some() {
+                self.walked |= state == Some(StateId::Swing);
+                let one_leg = state.is_some_and(StateId::in_one_leg_sequence);
+                if one_leg && !self.walked && self.origin.is_some() {
                     self.com_err_max = self.com_err_max.max(ex.hypot(ey));
                 }
                 if self.trace && self.steps.is_multiple_of(self.trace_every) {
@@ -640,6 +658,17 @@ impl Monitor {
         }
         if let Some(z0) = self.rfoot_rest_z {
             self.lift_max = self.lift_max.max(rz - z0);
+            if state == Some(StateId::HoldFoot) && !self.walked {
+                let h = self.hold.get_or_insert(Hold {
+                    t0: t,
+                    t_last: t,
+                    z_min: f64::INFINITY,
+                    z_max: f64::NEG_INFINITY,
+                });
+                h.t_last = t;
+                h.z_min = h.z_min.min(rz - z0);
+                h.z_max = h.z_max.max(rz - z0);
+            }
         }
     }
 
@@ -677,6 +706,11 @@ impl Monitor {
         if matches!(self.kind, ScenarioKind::OneLeg | ScenarioKind::Demo) {
             m.insert("lift_height_m".into(), json!(self.lift_max));
             m.insert("com_err_max_m".into(), json!(self.com_err_max));
+            if let Some(h) = self.hold {
+                m.insert("hold_duration_s".into(), json!(h.t_last - h.t0));
+                m.insert("hold_height_min_m".into(), json!(h.z_min));
+                m.insert("hold_height_max_m".into(), json!(h.z_max));
+            }
         }
         if self.kind == ScenarioKind::GravcompOsc {
             m.insert("foot_err_max_m".into(), json!(self.foot_err_max));

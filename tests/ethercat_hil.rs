@@ -131,6 +131,27 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
     );
     assert!(damp.watchdog_trips >= 1);
     assert_ne!(damp.faults & bridge_status_t::FAULT_WATCHDOG, 0);
+    // the trip holds: a new ctrl's fresh commands are damped until an explicit re-arm
+    let _ctl = spawn(&["node", "ctrl"]);
+    let t_trip = damp.utime;
+    wait_for(&mut lcm, &commands, 60.0, |c| c.utime > t_trip).expect("the new ctrl never answered");
+    let resumed = |s: &bridge_status_t| s.utime > t_trip && s.mode == bridge_status_t::MODE_RUNNING;
+    assert!(
+        wait_for(&mut lcm, &status, 2.0, resumed).is_none(),
+        "the bridge resumed after a watchdog trip without a re-arm"
+    );
+    let t_new = commands.borrow().iter().map(|c| c.utime).max().unwrap();
+    let held = status
+        .borrow()
+        .iter()
+        .filter(|s| s.utime >= t_new - 200_000)
+        .last()
+        .cloned()
+        .expect("a status while the new ctrl answered");
+    assert_eq!(held.mode, bridge_status_t::MODE_DAMPING, "{held:?}");
+    assert_ne!(held.faults & bridge_status_t::FAULT_WATCHDOG, 0);
+    assert!(draco().args(["cmd", "arm"]).status().unwrap().success());
+    wait_for(&mut lcm, &status, 30.0, resumed).expect("the re-armed bridge never ran the commands");
     // e-stop from DRACO_USER_CMD: damping (flagged), then off after estop_off_after_s
     assert!(draco().args(["cmd", "estop"]).status().unwrap().success());
     let e = wait_for(&mut lcm, &status, 30.0, |s| {

@@ -42,18 +42,67 @@ fn balance_in_process() {
     );
 }
 
+/// The count a node printed for `counter` when it stopped (`NODE: stopped; NAME N, ...`).
+fn stopped_counter(stderr: &str, node: &str, counter: &str) -> u64 {
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with(&format!("{node}: stopped;")))
+        .unwrap_or_else(|| panic!("{node} printed no counters:\n{stderr}"));
+    line.split([';', ','])
+        .find_map(|part| part.trim().strip_prefix(counter)?.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{node}: no {counter:?} in {line:?}"))
+}
+
 #[test]
-fn balance_as_processes() {
-    if in_private_netns("balance_as_processes") {
+fn balance_as_processes_through_a_flood_of_forged_and_replayed_messages() {
+    if in_private_netns("balance_as_processes_through_a_flood_of_forged_and_replayed_messages") {
         return;
     }
-    let v = run(&["--scenario", "balance"]);
+    // on DRACO_SENSORS, DRACO_STATE and DRACO_COMMAND, 200 rounds a second of: an all-0xff
+    // body (seq -1, NaN), a replay from 50 messages back, a copy 1,000 seq ahead, a copy of
+    // the next seq with its time 1 s back
+    let flood = KillOnDrop(
+        draco()
+            .args([
+                "selftest",
+                "bus-flood",
+                "--rate",
+                "200",
+                "--duration-s",
+                "900",
+            ])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let out = draco()
+        .args(["sim", "--json", "--scenario", "balance"])
+        .output()
+        .unwrap();
+    drop(flood);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "draco sim failed:\n{stderr}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    println!("{v}");
     assert_standing(&v);
     assert!(
         f(&v, "com_drift_m") <= 0.005,
         "CoM drift {}",
         v["com_drift_m"]
     );
+    // every node met the flood, dropped it and counted it
+    let counted = [
+        ("estimator", "samples dropped (out of order)"),
+        ("ctrl", "samples dropped (out of order)"),
+        ("ctrl", "states dropped (out of order)"),
+        ("sim", "commands rejected"),
+    ];
+    for (node, counter) in counted {
+        let n = stopped_counter(&stderr, node, counter);
+        println!("{node}: {counter} {n}");
+        assert!(n >= 1000, "{node}: {counter} only {n}");
+    }
 }
 
 #[test]
@@ -92,11 +141,16 @@ fn squat_in_process() {
 fn one_leg_in_process() {
     let v = run(&["--scenario", "one_leg", "--in-process"]);
     assert_standing(&v);
+    // the right sole, asked for 0.10 m, stays within 5 mm of it for the whole 10 s hold
     assert!(
-        f(&v, "lift_height_m") >= 0.10,
-        "lift {}",
-        v["lift_height_m"]
+        f(&v, "hold_duration_s") >= 10.0 - 0.002,
+        "hold {} s",
+        v["hold_duration_s"]
     );
+    for k in ["hold_height_min_m", "hold_height_max_m"] {
+        assert!((f(&v, k) - 0.10).abs() <= 0.005, "{k} {}", v[k]);
+    }
+    // CoM against the WBC's reference over the whole sequence (shift, lift, hold, land, back)
     assert!(
         f(&v, "com_err_max_m") <= 0.01,
         "CoM error {}",
@@ -170,9 +224,10 @@ fn a_recording_that_cannot_be_written_fails_the_run() {
 }
 
 #[test]
-fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
+fn nan_commands_are_refused_while_the_ctrl_runs_and_killing_it_gives_damping() {
     use lcmtypes::draco::{bridge_status_t, command_t, sensors_t};
-    if in_private_netns("killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused") {
+    if in_private_netns("nan_commands_are_refused_while_the_ctrl_runs_and_killing_it_gives_damping")
+    {
         return;
     }
     // a large socket buffer: every command must be seen to find the last one
@@ -195,6 +250,24 @@ fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
         "20",
     ]);
     let running = initialize_until_running(&mut lcm, &status, &commands, "sim");
+    // while the ctrl runs: NaN commands answering the current sample are refused, counted,
+    // and the bridge keeps running the ctrl's own commands
+    for _ in 0..5 {
+        let s = sensors.borrow().last().cloned().unwrap();
+        let mut bad = command_t {
+            seq: s.seq,
+            utime: s.utime,
+            mode: command_t::MODE_JOINT_IMPEDANCE,
+            ..Default::default()
+        };
+        bad.joint_mode = [command_t::MODE_JOINT_IMPEDANCE; 27];
+        bad.tau_ff[3] = f64::NAN;
+        lcm.publish("DRACO_COMMAND", &bad).unwrap();
+        lcm.handle_timeout(50).unwrap();
+    }
+    let refused = wait_for(&mut lcm, &status, 30.0, |s| s.commands_rejected >= 1)
+        .expect("NaN command not counted");
+    assert_eq!(refused.mode, bridge_status_t::MODE_RUNNING, "{refused:?}");
     ctl.0.kill().unwrap();
     ctl.0.wait().unwrap();
     let (answered_utime, damp) = damping_after_last_command(&mut lcm, &status, &commands, &sensors);
@@ -208,22 +281,6 @@ fn killing_ctrl_puts_the_bridge_in_damping_and_nan_commands_are_refused() {
         "damping came {dt_ms} ms (sim) after the last command"
     );
     assert!(damp.lockstep_timeouts > running.lockstep_timeouts);
-    // a NaN command answering the current sample is refused
-    let seq = sensors.borrow().last().unwrap().seq;
-    let mut bad = command_t {
-        seq,
-        mode: command_t::MODE_JOINT_IMPEDANCE,
-        ..Default::default()
-    };
-    bad.joint_mode = [command_t::MODE_JOINT_IMPEDANCE; 27];
-    bad.tau_ff[3] = f64::NAN;
-    for _ in 0..5 {
-        lcm.publish("DRACO_COMMAND", &bad).unwrap();
-        lcm.handle_timeout(50).unwrap();
-    }
-    let refused = wait_for(&mut lcm, &status, 30.0, |s| s.commands_rejected >= 1)
-        .expect("NaN command not counted");
-    assert_eq!(refused.mode, bridge_status_t::MODE_DAMPING);
 }
 
 #[test]
@@ -261,4 +318,21 @@ fn push_impulse_in_process() {
         "largest impulse survived {}",
         v["impulse_max_ns"]
     );
+}
+
+#[test]
+fn a_fall_fails_the_run_and_names_itself() {
+    // 300 N s sideways at 6 s, while balancing: far beyond the 8 N s the robot survives
+    let out = draco()
+        .args(["sim", "--json", "--scenario", "balance", "--in-process"])
+        .args(["--duration", "9", "--push", "6,0,600,0,0.5"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    assert_eq!(v["fell"], true, "{v}");
+    assert_eq!(v["failed"][0], "fell", "{v}");
+    assert!(stderr.contains("scenario balance failed: fell"), "{stderr}");
 }

@@ -34,7 +34,7 @@ pub fn tick_latency(
     single_support: bool,
     ticks: usize,
 ) -> Result<Latency, String> {
-    let mut w = Wbc::new(model.clone(), config.clone())?;
+    let mut w = Wbc::new(model.clone(), config.clone()).map_err(|e| e.to_string())?;
     let m = model;
     let mut q = m.neutral();
     q[2] = 0.75;

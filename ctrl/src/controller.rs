@@ -139,6 +139,22 @@ pub enum StateId {
 }
 
 impl StateId {
+    /// Whether this state belongs to the one-leg sequence (CoM shift, unloading, lift, hold,
+    /// landing, reloading, CoM return); walking reuses the two contact transitions.
+    pub fn in_one_leg_sequence(self) -> bool {
+        use StateId::*;
+        matches!(
+            self,
+            MoveComToFoot
+                | ContactTransitionEnd
+                | LiftFoot
+                | HoldFoot
+                | LandFoot
+                | ContactTransitionStart
+                | MoveComToCenter
+        )
+    }
+
     /// Every state, in the order of their numeric ids.
     pub const ALL: [StateId; 17] = [
         StateId::Idle,
@@ -295,13 +311,13 @@ fn is_finite(x: &[f64]) -> bool {
 
 impl Controller {
     /// A controller for `model` (floating base) with `config`.
-    pub fn new(model: Model, config: WbcConfig) -> Result<Self, String> {
+    pub fn new(model: Model, config: WbcConfig) -> Result<Self, crate::wbc::UnsupportedModel> {
         let n = model.njoints();
         let mut q_nominal = vec![0.0; n];
         for (name, v) in &config.behavior.ini_joint_pos {
-            let j = model
-                .joint_id(name)
-                .ok_or_else(|| format!("ini_joint_pos: unknown joint {name}"))?;
+            let j = model.joint_id(name).ok_or_else(|| {
+                crate::wbc::UnsupportedModel::MissingJoint(format!("{name} (ini_joint_pos)"))
+            })?;
             q_nominal[j] = *v;
         }
         let c = &config;

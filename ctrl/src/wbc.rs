@@ -63,6 +63,20 @@ pub const TASK_NAMES: [&str; N_TASKS] = [
     "rhand_ori",
 ];
 
+/// A model the whole-body controller cannot run on.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum UnsupportedModel {
+    /// The model has a fixed base.
+    #[error("the WBC needs the floating-base model")]
+    FixedBase,
+    /// A frame a task or contact needs is missing.
+    #[error("the model lacks frame {0}")]
+    MissingFrame(String),
+    /// A joint the configuration names is missing.
+    #[error("the model lacks joint {0}")]
+    MissingJoint(String),
+}
+
 /// Outputs of a tick.
 #[derive(Clone, Debug)]
 pub struct WbcOutput {
@@ -131,19 +145,19 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
 
 impl Wbc {
     /// Builds the controller for `model` (floating base) with `config`.
-    pub fn new(model: Model, config: WbcConfig) -> Result<Self, String> {
+    pub fn new(model: Model, config: WbcConfig) -> Result<Self, UnsupportedModel> {
         if model.base != BaseKind::Floating {
-            return Err("the WBC needs the floating-base model".into());
+            return Err(UnsupportedModel::FixedBase);
         }
         let fid = |n: &str| {
             model
                 .frame_id(n)
-                .ok_or_else(|| format!("model lacks frame {n}"))
+                .ok_or_else(|| UnsupportedModel::MissingFrame(n.into()))
         };
         let jid = |n: &str| {
             model
                 .joint_id(n)
-                .ok_or_else(|| format!("model lacks joint {n}"))
+                .ok_or_else(|| UnsupportedModel::MissingJoint(n.into()))
         };
         let nv = model.nv;
         let c = &config;

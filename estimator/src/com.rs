@@ -1,4 +1,4 @@
-//! CoM, DCM and their filters as the lab computes them (PnC `DracoStateEstimator`, facts §5):
+//! CoM, DCM and their filters as the lab computes them (PnC `DracoStateEstimator`, docs/draco3.md, Estimator):
 //! the CoM velocity through the exponential filter, `ξ = c + ċ/ω₀` with `ω₀ = √(g/c_z)`, and
 //! the DCM rate `ξ̇ ← α Δξ/dt + (1 − α) ξ̇`.
 

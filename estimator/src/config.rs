@@ -1,6 +1,7 @@
 //! Estimator configuration (`robots/draco3/estimator.toml`).
 
 use crate::contact::ContactConfig;
+use crate::EstimatorError;
 use serde::Deserialize;
 
 /// Which estimator runs.
@@ -123,14 +124,18 @@ impl Default for EstimatorConfig {
 
 impl EstimatorConfig {
     /// Loads a TOML file.
-    pub fn load(path: impl AsRef<std::path::Path>) -> Result<Self, String> {
+    pub fn load(path: impl AsRef<std::path::Path>) -> Result<Self, EstimatorError> {
         let p = path.as_ref();
-        let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-        toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
+        let path = p.display().to_string();
+        let text = std::fs::read_to_string(p).map_err(|source| EstimatorError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        toml::from_str(&text).map_err(|source| EstimatorError::Parse { path, source })
     }
 
     /// DRACO 3's configuration: `draco3/estimator.toml` of the robot directory.
-    pub fn draco3(dir: &model::RobotDir) -> Result<Self, String> {
+    pub fn draco3(dir: &model::RobotDir) -> Result<Self, EstimatorError> {
         Self::load(dir.estimator_toml())
     }
 }

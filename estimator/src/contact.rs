@@ -1,6 +1,6 @@
 //! Contact detection: the sole force with hysteresis (the hardware's strain-gauge threshold,
 //! PnC `contact_threshold`, made two-sided so noise does not chatter), and the lab's kinematic
-//! heel/toe check (PnC `DracoStateEstimator`, facts §5: a sole corner within `contact_tol` of
+//! heel/toe check (PnC `DracoStateEstimator`, docs/draco3.md, Estimator: a sole corner within `contact_tol` of
 //! the ground), which confirms a touchdown before the force reaches the upper threshold.
 
 use nalgebra::{Matrix3, Vector3};

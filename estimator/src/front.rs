@@ -23,7 +23,7 @@ pub struct Front {
 
 impl Front {
     /// For the floating-base `model` with `cfg`.
-    pub fn new(model: Model, cfg: &EstimatorConfig) -> Result<Self, String> {
+    pub fn new(model: Model, cfg: &EstimatorConfig) -> Result<Self, crate::EstimatorError> {
         Ok(Front {
             com: ComDcm::new(
                 &model,

@@ -37,7 +37,7 @@ pub struct KalmanEstimator {
 
 impl KalmanEstimator {
     /// For the floating-base `model`.
-    pub fn new(model: Model, cfg: EstimatorConfig) -> Result<Self, String> {
+    pub fn new(model: Model, cfg: EstimatorConfig) -> Result<Self, crate::EstimatorError> {
         Ok(KalmanEstimator {
             est: Estimate::new(&model),
             front: Front::new(model, &cfg)?,

@@ -31,7 +31,7 @@ pub struct KinematicEstimator {
 
 impl KinematicEstimator {
     /// For the floating-base `model`.
-    pub fn new(model: Model, cfg: EstimatorConfig) -> Result<Self, String> {
+    pub fn new(model: Model, cfg: EstimatorConfig) -> Result<Self, crate::EstimatorError> {
         Ok(KinematicEstimator {
             est: Estimate::new(&model),
             front: Front::new(model, &cfg)?,

@@ -4,6 +4,7 @@
 //! joint encoders: `r_f = R_wb p_f(q)` and `ṙ_f = ω × r_f + R_wb J_f(q) q̇` (the base at the
 //! origin of a model configured with the base orientation).
 
+use crate::EstimatorError;
 use crate::SensorSample;
 use model::{frame_jacobian, frame_placement, Data, Model, ReferenceFrame, Se3};
 use nalgebra::{Matrix6xX, Quaternion, Rotation3, UnitQuaternion, Vector3};
@@ -31,16 +32,16 @@ pub struct LegKinematics {
 
 impl LegKinematics {
     /// For the floating-base `model` (needs `torso_imu` on the base and the two sole frames).
-    pub fn new(model: Model) -> Result<Self, String> {
+    pub fn new(model: Model) -> Result<Self, EstimatorError> {
         if model.base != model::BaseKind::Floating {
-            return Err("the estimator needs the floating-base model".into());
+            return Err(EstimatorError::FixedBase);
         }
-        let f = |n: &str| model.frame_id(n).ok_or(format!("model lacks frame {n}"));
+        let f = |n: &'static str| model.frame_id(n).ok_or(EstimatorError::MissingFrame(n));
         let imu = f("torso_imu")?;
         let feet = [f("l_foot_contact")?, f("r_foot_contact")?];
         let fr = &model.frames[imu];
         if fr.body != 0 {
-            return Err("torso_imu must be fixed to the base link".into());
+            return Err(EstimatorError::NotOnBase("torso_imu"));
         }
         let nv = model.nv;
         Ok(LegKinematics {

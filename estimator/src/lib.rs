@@ -1,7 +1,7 @@
 //! Floating-base state estimation for DRACO 3. No LCM here: the estimator node adapts it.
 //!
 //! * [`kinematic::KinematicEstimator`] — the paper's estimator (Bang et al. 2023 §3.2; PnC
-//!   `DracoStateEstimator`, facts §5): orientation and angular velocity from the IMU, base
+//!   `DracoStateEstimator`, docs/draco3.md, Estimator): orientation and angular velocity from the IMU, base
 //!   position and velocity from stance-leg kinematics with the offset update on stance switch,
 //!   CoM and DCM with the lab's filters.
 //! * [`kf::KalmanEstimator`] — a linear Kalman filter of base position, velocity and the soles
@@ -13,6 +13,7 @@
 pub mod com;
 pub mod config;
 pub mod contact;
+mod error;
 pub mod eval;
 pub mod filters;
 pub mod front;
@@ -22,6 +23,7 @@ pub mod legs;
 pub mod orientation;
 
 pub use config::{EstimatorConfig, Kind};
+pub use error::EstimatorError;
 
 /// One sensor sample, in the model's joint order.
 #[derive(Clone, Debug)]
@@ -132,7 +134,7 @@ pub enum Estimator {
 
 impl Estimator {
     /// The estimator `cfg.kind` names, for `model`.
-    pub fn new(model: model::Model, cfg: EstimatorConfig) -> Result<Self, String> {
+    pub fn new(model: model::Model, cfg: EstimatorConfig) -> Result<Self, crate::EstimatorError> {
         Ok(match cfg.kind {
             Kind::Kinematic => {
                 Estimator::Kinematic(Box::new(kinematic::KinematicEstimator::new(model, cfg)?))

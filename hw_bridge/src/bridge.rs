@@ -44,7 +44,7 @@ impl Bridge {
         let io =
             BusIo::new(bus, &model.joint_names).map_err(|e| BusError::Entry("pdo".into(), e))?;
         let map = ActuationMap::new(bus, model)?;
-        let gate = SafetyGate::new(SafetyConfig::new(bus, map.limits(model)));
+        let gate = SafetyGate::new(SafetyConfig::new(bus, &map, map.limits(model)));
         let mut k = 0;
         let actuator_of = io
             .boards

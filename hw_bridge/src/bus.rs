@@ -20,6 +20,31 @@ pub struct SubDeviceSpec {
     /// Motor-side transmission ratio (q_motor = r q_joint), for boards that take motor-side
     /// commands; absent: joint-side.
     pub motor_ratio: Option<f64>,
+    /// Largest stiffness the gate passes [N m/rad, board side]; absent: from `[gain_bounds]`.
+    pub kp_max: Option<f64>,
+    /// Largest damping the gate passes [N m s/rad, board side]; absent: from `[gain_bounds]`.
+    pub kd_max: Option<f64>,
+}
+
+/// How an actuator's gain bounds follow from its effort limit where its entry does not set
+/// them (docs/safety.md, "Gains"): kp_max = effort / `kp_full_effort_rad` (the stiffness that
+/// spends the whole effort on that position error), kd_max = effort / `kd_full_effort_rad_s`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainBounds {
+    /// Position error at which kp_max demands the full effort [rad].
+    pub kp_full_effort_rad: f64,
+    /// Velocity error at which kd_max demands the full effort [rad/s].
+    pub kd_full_effort_rad_s: f64,
+}
+
+impl Default for GainBounds {
+    fn default() -> Self {
+        GainBounds {
+            kp_full_effort_rad: 0.05,
+            kd_full_effort_rad_s: 1.0,
+        }
+    }
 }
 
 /// What a SubDevice is.
@@ -49,6 +74,9 @@ pub struct BusConfig {
     pub damping_kd: f64,
     /// After an e-stop, damping lasts this long, then the outputs are off [s].
     pub estop_off_after_s: f64,
+    /// How the gate's gain bounds follow from the effort limits.
+    #[serde(default)]
+    pub gain_bounds: GainBounds,
     /// Vendor ID the boards report (SII word 0x08, CoE 0x1018:1).
     pub vendor_id: u32,
     /// Directory of the boards' `NAME.params` files, relative to this file.

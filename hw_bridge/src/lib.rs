@@ -4,7 +4,7 @@
 //!   what each board drives, process-data layouts ([`pdo`]) and parameter addresses
 //!   ([`params`]).
 //! * [`mapping`]: model joints (27) ⇄ actuators (25), the rolling knee as one actuator of the
-//!   total knee angle (Bang et al. 2023 §2; facts §1.4) and optional motor-side transmissions
+//!   total knee angle (Bang et al. 2023 §2; docs/draco3.md, Model) and optional motor-side transmissions
 //!   (§3.4).
 //! * [`safety`]: what the bridge enforces whatever the controller sends: arming with a gain
 //!   ramp, clamps, refusal of non-finite commands, the command watchdog, e-stop and bus faults.

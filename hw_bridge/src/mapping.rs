@@ -1,6 +1,6 @@
 //! Actuation mapping: model joints (27) ⇄ actuator boards (25).
 //!
-//! The rolling knee (Bang et al. 2023 §2.1; facts §1.4) is one actuator of the total knee angle
+//! The rolling knee (Bang et al. 2023 §2.1; docs/draco3.md, Model) is one actuator of the total knee angle
 //! q_knee = q_jp + q_jd. On the way in the bridge sets q_jp = q_jd = q_knee/2 (the same for
 //! rates) and gives the measured knee torque to the distal joint as τ_jd = 2 τ_knee (the
 //! proximal joint is passive). On the way out it sends q_knee = 2 q_jd, q̇_knee = 2 q̇_jd and
@@ -205,7 +205,7 @@ impl ActuationMap {
 
     /// Each actuator's limits on its own side, from the model's (URDF) joint limits: a knee's
     /// range, speed and effort are the sums of its two joints' (so 2× each, the firmware's
-    /// values, facts §6); a transmission scales them by r (effort by 1/r).
+    /// values, docs/draco3.md, Model); a transmission scales them by r (effort by 1/r).
     pub fn limits(&self, model: &Model) -> Vec<JointLimits> {
         self.actuators
             .iter()

@@ -1,16 +1,27 @@
-//! What the bridge enforces whatever the controller sends (issue 9 §4): no torque until armed,
-//! gains ramped in on arming, every command clamped to the actuator's limits, non-finite
-//! commands refused, a watchdog on the command's age, e-stop (damping, then off) and bus faults
-//! (damping). Pure logic on actuator-side values, ticked by the bridge's cycle.
+//! What the bridge enforces whatever the controller sends (docs/safety.md): no torque until
+//! armed, gains and set points ramped in from the measured posture on arming, every command
+//! clamped to the actuator's limits (gains included), non-finite commands refused, a watchdog
+//! on the age of the sample a command answers that latches damping until an explicit re-arm,
+//! e-stop (damping, then off) and bus faults (damping). Pure logic on actuator-side values,
+//! ticked by the bridge's cycle.
 
 use crate::bus::BusConfig;
-use crate::mapping::{ActuatorCommand, ActuatorState};
+use crate::mapping::{ActuationMap, ActuatorCommand, ActuatorState};
 use model::JointLimits;
 
-/// Settings of the gate (from the bus description, limits from [`crate::ActuationMap::limits`]).
+/// Upper bounds of one actuator's impedance gains (board side).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GainLimits {
+    /// Largest stiffness [N m/rad].
+    pub kp_max: f64,
+    /// Largest damping [N m s/rad].
+    pub kd_max: f64,
+}
+
+/// Settings of the gate (from the bus description, limits from [`ActuationMap::limits`]).
 #[derive(Debug, Clone)]
 pub struct SafetyConfig {
-    /// A command older than this trips the watchdog [s].
+    /// A command answering a sample older than this trips the watchdog [s].
     pub watchdog_s: f64,
     /// Gain ramp after arming [s].
     pub gain_ramp_s: f64,
@@ -20,17 +31,39 @@ pub struct SafetyConfig {
     pub estop_off_after_s: f64,
     /// Per-actuator limits.
     pub limits: Vec<JointLimits>,
+    /// Per-actuator gain bounds.
+    pub gains: Vec<GainLimits>,
 }
 
 impl SafetyConfig {
-    /// The gate's settings for `bus` with actuator `limits`.
-    pub fn new(bus: &BusConfig, limits: Vec<JointLimits>) -> Self {
+    /// The gate's settings for `bus` with actuator `limits` (in `map`'s order): each
+    /// actuator's gain bounds are its entry's `kp_max`/`kd_max`, else follow from its effort
+    /// by the bus's `[gain_bounds]`.
+    pub fn new(bus: &BusConfig, map: &ActuationMap, limits: Vec<JointLimits>) -> Self {
+        let b = bus.gain_bounds;
+        let gains = map
+            .names()
+            .iter()
+            .zip(&limits)
+            .map(|(name, l)| {
+                let spec = bus.subdevice.iter().find(|s| &s.name == name);
+                GainLimits {
+                    kp_max: spec
+                        .and_then(|s| s.kp_max)
+                        .unwrap_or(l.effort / b.kp_full_effort_rad),
+                    kd_max: spec
+                        .and_then(|s| s.kd_max)
+                        .unwrap_or(l.effort / b.kd_full_effort_rad_s),
+                }
+            })
+            .collect();
         SafetyConfig {
             watchdog_s: bus.watchdog_ms * 1e-3,
             gain_ramp_s: bus.gain_ramp_s,
             damping_kd: bus.damping_kd,
             estop_off_after_s: bus.estop_off_after_s,
             limits,
+            gains,
         }
     }
 }
@@ -63,16 +96,29 @@ pub struct SafetyStats {
     pub faults: u64,
 }
 
+/// Whether commands may reach the actuators.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Arming {
+    /// Never armed, or after an e-stop.
+    Unarmed,
+    /// Armed at this time: commands pass, gains ramping in.
+    Armed(f64),
+    /// The watchdog tripped: damping until [`SafetyGate::arm`].
+    Tripped,
+}
+
 /// The safety gate between the controller's commands and the actuators.
 #[derive(Debug, Clone)]
 pub struct SafetyGate {
     cfg: SafetyConfig,
-    armed_at: Option<f64>,
+    arming: Arming,
     estop_at: Option<f64>,
     fault: bool,
     last: Vec<ActuatorCommand>,
     last_t: Option<f64>,
-    tripped: bool,
+    /// The measured posture the set points ramp from, taken at the first output after arming.
+    posture: Vec<f64>,
+    posture_taken: bool,
     stats: SafetyStats,
 }
 
@@ -82,12 +128,13 @@ impl SafetyGate {
         let n = cfg.limits.len();
         SafetyGate {
             cfg,
-            armed_at: None,
+            arming: Arming::Unarmed,
             estop_at: None,
             fault: false,
             last: vec![ActuatorCommand::default(); n],
             last_t: None,
-            tripped: false,
+            posture: vec![0.0; n],
+            posture_taken: false,
             stats: SafetyStats::default(),
         }
     }
@@ -97,11 +144,29 @@ impl SafetyGate {
         self.stats
     }
 
-    /// Arm at `now`: the gains ramp in over `gain_ramp_s`. Clears an e-stop or fault.
-    pub fn arm(&mut self, now: f64) {
-        self.armed_at = Some(now);
+    /// The settings.
+    pub fn config(&self) -> &SafetyConfig {
+        &self.cfg
+    }
+
+    /// Whether the outputs follow the controller (armed, no trip, e-stop or fault).
+    fn running(&self) -> bool {
+        matches!(self.arming, Arming::Armed(_)) && self.estop_at.is_none() && !self.fault
+    }
+
+    /// Arm at `now`: commands answering samples from `now` on pass, gains and set points ramp
+    /// in over `gain_ramp_s` from the measured posture. Clears a watchdog trip, e-stop or
+    /// fault. Already running: nothing changes (returns false), so a repeated request never
+    /// drops the gains.
+    pub fn arm(&mut self, now: f64) -> bool {
+        if self.running() {
+            return false;
+        }
+        self.arming = Arming::Armed(now);
+        self.posture_taken = false;
         self.estop_at = None;
         self.fault = false;
+        true
     }
 
     /// E-stop (user command or the Medulla input): damping from this cycle on, then off.
@@ -110,7 +175,7 @@ impl SafetyGate {
             self.estop_at = Some(now);
             self.stats.estops += 1;
         }
-        self.armed_at = None;
+        self.arming = Arming::Unarmed;
     }
 
     /// A lost SubDevice or a working-counter mismatch: damping until re-armed.
@@ -121,10 +186,10 @@ impl SafetyGate {
         }
     }
 
-    /// Offer a command received at `now`. Non-finite fields (or a wrong length) refuse it
-    /// whole; out-of-limit positions, velocities, torques and negative gains are clamped.
-    /// Returns whether it was accepted.
-    pub fn command(&mut self, now: f64, cmd: &[ActuatorCommand]) -> bool {
+    /// Offer a command answering the sample of time `t`. Non-finite fields (or a wrong
+    /// length) refuse it whole; out-of-limit positions, velocities, torques and gains
+    /// (negative, or above the actuator's bound) are clamped. Returns whether it was accepted.
+    pub fn command(&mut self, t: f64, cmd: &[ActuatorCommand]) -> bool {
         let finite =
             |c: &ActuatorCommand| [c.q, c.qd, c.tau, c.kp, c.kd].iter().all(|v| v.is_finite());
         if cmd.len() != self.last.len() || !cmd.iter().all(finite) {
@@ -132,7 +197,8 @@ impl SafetyGate {
             return false;
         }
         let mut clamped = false;
-        for ((o, c), l) in self.last.iter_mut().zip(cmd).zip(&self.cfg.limits) {
+        let bounds = self.cfg.limits.iter().zip(&self.cfg.gains);
+        for ((o, c), (l, g)) in self.last.iter_mut().zip(cmd).zip(bounds) {
             let mut clamp = |v: f64, lo: f64, hi: f64| {
                 let r = v.clamp(lo, hi);
                 clamped |= r != v;
@@ -142,12 +208,12 @@ impl SafetyGate {
                 q: clamp(c.q, l.lower, l.upper),
                 qd: clamp(c.qd, -l.velocity, l.velocity),
                 tau: clamp(c.tau, -l.effort, l.effort),
-                kp: clamp(c.kp, 0.0, f64::MAX),
-                kd: clamp(c.kd, 0.0, f64::MAX),
+                kp: clamp(c.kp, 0.0, g.kp_max),
+                kd: clamp(c.kd, 0.0, g.kd_max),
             };
         }
         self.stats.clamped += clamped as u64;
-        self.last_t = Some(now);
+        self.last_t = Some(t);
         true
     }
 
@@ -158,56 +224,79 @@ impl SafetyGate {
         state: &[ActuatorState],
         out: &mut [ActuatorCommand],
     ) -> Mode {
-        let damping = |out: &mut [ActuatorCommand], kd: f64| {
-            for (o, s) in out.iter_mut().zip(state) {
-                *o = ActuatorCommand {
-                    q: s.q,
-                    kd,
-                    ..Default::default()
-                };
-            }
-        };
         if let Some(t) = self.estop_at {
             if now - t < self.cfg.estop_off_after_s {
-                damping(out, self.cfg.damping_kd);
+                self.damping(state, out);
                 return Mode::Damping;
             }
             out.fill(ActuatorCommand::default());
             return Mode::Off;
         }
         if self.fault {
-            damping(out, self.cfg.damping_kd);
+            self.damping(state, out);
             return Mode::Fault;
         }
-        let Some(armed) = self.armed_at else {
-            out.fill(ActuatorCommand::default());
-            return Mode::Off;
-        };
-        let fresh = self
-            .last_t
-            .is_some_and(|t| now - t <= self.cfg.watchdog_s && t >= armed);
-        if !fresh {
-            if !self.tripped && self.last_t.is_some_and(|t| t >= armed) {
-                self.stats.watchdog_trips += 1;
-                self.tripped = true;
+        let armed = match self.arming {
+            Arming::Unarmed => {
+                out.fill(ActuatorCommand::default());
+                return Mode::Off;
             }
-            damping(out, self.cfg.damping_kd);
+            Arming::Tripped => {
+                self.damping(state, out);
+                return Mode::Damping;
+            }
+            Arming::Armed(at) => at,
+        };
+        let answered_since_armed = self.last_t.is_some_and(|t| t >= armed);
+        if !answered_since_armed {
+            // armed, waiting for the first command
+            self.damping(state, out);
             return Mode::Damping;
         }
-        self.tripped = false;
-        let ramp = if self.cfg.gain_ramp_s > 0.0 {
-            ((now - armed) / self.cfg.gain_ramp_s).clamp(0.0, 1.0)
+        if self.last_t.is_some_and(|t| now - t > self.cfg.watchdog_s) {
+            self.stats.watchdog_trips += 1;
+            self.arming = Arming::Tripped;
+            self.damping(state, out);
+            return Mode::Damping;
+        }
+        if !self.posture_taken {
+            for (p, s) in self.posture.iter_mut().zip(state) {
+                *p = s.q;
+            }
+            self.posture_taken = true;
+        }
+        self.ramp(now - armed, out);
+        Mode::Running
+    }
+
+    /// The last command ramped in, `since` s after arming: gains and feed-forward scaled by
+    /// r = since / gain_ramp_s ∈ [0, 1], the position set point moved from the posture
+    /// measured at arming, q* = q₀ + r (q_cmd − q₀), the velocity set point scaled by r.
+    fn ramp(&self, since: f64, out: &mut [ActuatorCommand]) {
+        let r = if self.cfg.gain_ramp_s > 0.0 {
+            (since / self.cfg.gain_ramp_s).clamp(0.0, 1.0)
         } else {
             1.0
         };
-        for (o, c) in out.iter_mut().zip(&self.last) {
+        for ((o, c), q0) in out.iter_mut().zip(&self.last).zip(&self.posture) {
             *o = ActuatorCommand {
-                kp: c.kp * ramp,
-                kd: c.kd * ramp,
-                tau: c.tau * ramp,
-                ..*c
+                q: q0 + r * (c.q - q0),
+                qd: r * c.qd,
+                tau: r * c.tau,
+                kp: r * c.kp,
+                kd: r * c.kd,
             };
         }
-        Mode::Running
+    }
+
+    /// Damping about the measured posture.
+    fn damping(&self, state: &[ActuatorState], out: &mut [ActuatorCommand]) {
+        for (o, s) in out.iter_mut().zip(state) {
+            *o = ActuatorCommand {
+                q: s.q,
+                kd: self.cfg.damping_kd,
+                ..Default::default()
+            };
+        }
     }
 }

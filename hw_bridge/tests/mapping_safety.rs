@@ -1,5 +1,5 @@
 //! Golden tests of the actuation mapping (both directions, knee and transmissions) against the
-//! lab's conventions and firmware limits (facts §1.4, §6), and of the safety gate.
+//! lab's conventions and firmware limits (docs/draco3.md, Model), and of the safety gate.
 
 use hw_bridge::{
     ActuationMap, ActuatorCommand, ActuatorState, BusConfig, JointCommand, JointState, Mode,
@@ -172,7 +172,7 @@ fn bad_bus_descriptions_are_refused() {
 
 fn gate() -> (SafetyGate, usize) {
     let (bus, model, map) = setup();
-    let g = SafetyGate::new(SafetyConfig::new(&bus, map.limits(&model)));
+    let g = SafetyGate::new(SafetyConfig::new(&bus, &map, map.limits(&model)));
     (g, map.len())
 }
 
@@ -291,4 +291,74 @@ fn estop_damps_in_one_cycle_then_turns_off_and_bus_faults_damp() {
 fn robot_dir() -> model::RobotDir {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
     model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
+}
+
+#[test]
+fn gains_above_the_actuators_bounds_are_clamped() {
+    let (mut g, n) = gate();
+    let bounds = g.config().gains.clone();
+    // L_Hip_IE: 44 N m of effort; bounds from ethercat.toml's [gain_bounds]
+    // (full effort at 0.05 rad and at 1 rad/s)
+    assert!(
+        (bounds[0].kp_max - 44.0 / 0.05).abs() < 1e-9,
+        "{:?}",
+        bounds[0]
+    );
+    assert!((bounds[0].kd_max - 44.0).abs() < 1e-9, "{:?}", bounds[0]);
+    let st = vec![ActuatorState::default(); n];
+    let mut out = vec![ActuatorCommand::default(); n];
+    g.arm(0.0);
+    let mut c = cmd(n, 0.0);
+    c[0].kp = 1e6;
+    c[1].kd = 1e6;
+    assert!(g.command(2.0, &c));
+    assert_eq!(g.stats().clamped, 1);
+    assert_eq!(g.output(2.0, &st, &mut out), Mode::Running);
+    assert_eq!(out[0].kp, bounds[0].kp_max);
+    assert_eq!(out[1].kd, bounds[1].kd_max);
+    assert_eq!(out[2].kp, 50.0, "a gain inside its bound passes");
+}
+
+#[test]
+fn a_watchdog_trip_holds_until_re_armed_then_ramps_from_the_measured_posture() {
+    let (mut g, n) = gate();
+    let mut st = vec![ActuatorState::default(); n];
+    let mut out = vec![ActuatorCommand::default(); n];
+    g.arm(0.0);
+    for k in 0..1500 {
+        let t = k as f64 * 1e-3;
+        assert!(g.command(t, &cmd(n, 1.0)));
+        assert_eq!(g.output(t, &st, &mut out), Mode::Running);
+    }
+    // the commands stop for 10 ms, then come back fresh
+    assert_eq!(g.output(1.510, &st, &mut out), Mode::Damping);
+    assert_eq!(g.stats().watchdog_trips, 1);
+    for k in 1511..2000 {
+        let t = k as f64 * 1e-3;
+        assert!(g.command(t, &cmd(n, 1.0)));
+        assert_eq!(g.output(t, &st, &mut out), Mode::Damping, "t {t}");
+        assert!(out.iter().all(|o| o.kp == 0.0 && o.tau == 0.0));
+    }
+    assert_eq!(g.stats().watchdog_trips, 1, "one trip, held");
+    // re-armed where the joints now are (0.3 rad); the command asks for 0.1 rad
+    for s in st.iter_mut() {
+        s.q = 0.3;
+    }
+    assert!(g.arm(2.0));
+    assert!(
+        !g.arm(2.0005),
+        "arming again changes nothing while it waits or runs"
+    );
+    assert!(g.command(2.0, &cmd(n, 1.0)));
+    assert_eq!(g.output(2.0, &st, &mut out), Mode::Running);
+    assert!(
+        (out[0].q - 0.3).abs() < 1e-12 && out[0].kp == 0.0,
+        "{:?}",
+        out[0]
+    );
+    assert!(g.command(2.5, &cmd(n, 1.0)));
+    assert_eq!(g.output(2.5, &st, &mut out), Mode::Running);
+    // half-way: q* = 0.3 + 0.5 (0.1 - 0.3), half the gains
+    assert!((out[0].q - 0.2).abs() < 1e-12 && (out[0].kp - 25.0).abs() < 1e-12);
+    assert!(!g.arm(2.6), "arming while running keeps the gains");
 }

@@ -5,7 +5,7 @@
 
 use ::model::{draco3, forward_kinematics, frame_placement, BaseKind, Data};
 
-/// (joint, lower, upper, effort, velocity) in URDF order (facts §1.2).
+/// (joint, lower, upper, effort, velocity) in URDF order (docs/draco3.md, Model).
 const JOINTS: [(&str, f64, f64, f64, f64); 27] = [
     ("neck_pitch", -0.523599, 1.309, 8.8, 76.0),
     ("l_shoulder_fe", -2.26893, 0.698132, 18.0, 47.0),
@@ -54,7 +54,7 @@ fn joints_in_order_with_limits() {
 #[test]
 fn total_mass_is_the_controller_models() {
     let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
-    // 38.926 kg of links (facts §1.3) plus 11 frame links of 1e-9 kg
+    // 38.926 kg of links (docs/draco3.md, Model) plus 11 frame links of 1e-9 kg
     assert!(
         (m.total_mass() - 38.925957).abs() < 1e-6,
         "{}",

@@ -1,5 +1,5 @@
 //! The actuators' joint-impedance firmware, emulated: `τ = τ_ff + kp (q_des - q) + kd (q̇_des - q̇)`
-//! clamped to the effort limit (Apptronik axon firmware, facts §3 hardware gains), a damping
+//! clamped to the effort limit (Apptronik axon firmware; the gains are in docs/draco3.md, Controller), a damping
 //! mode `τ = -d q̇` and an off mode.
 
 /// Per-joint mode (the values of `draco.command_t.MODE_*`).

@@ -148,7 +148,7 @@ pub struct Plant {
 }
 
 /// Torque limit of the knee actuator (Apptronik `Knee_FE.params`: 81.7 N m on the total knee
-/// angle, facts §1.4/§6).
+/// angle, docs/draco3.md, Model).
 pub const KNEE_ACTUATOR_EFFORT: f64 = 81.7;
 
 /// Effort limit per model joint as the plant enforces it. The distal knee joint carries the

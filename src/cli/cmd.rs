@@ -68,6 +68,11 @@ const ACTIONS: &[(&str, Target, &str)] = &[
         "emergency stop: damping",
     ),
     (
+        "arm",
+        Target::Behavior(user_cmd_t::ARM),
+        "hw bridge (started with --arm): re-arm after a watchdog trip, e-stop or fault",
+    ),
+    (
         "gravcomp",
         Target::Behavior(user_cmd_t::GRAVCOMP),
         "gravity compensation (on the gantry)",

@@ -5,6 +5,7 @@ pub mod bench_sim;
 pub mod cii;
 pub mod cmd;
 pub mod est_eval;
+pub mod flood;
 pub mod hw;
 pub mod log;
 pub mod model;

@@ -25,7 +25,8 @@ pub struct HwNodeArgs {
     pub url: UrlArg,
     #[command(flatten)]
     pub bus: crate::cli::hw::BusArgs,
-    /// Allow torque: the controller's commands reach the boards (gains ramped in).
+    /// Allow torque: the controller's commands reach the boards (gains ramped in); after a
+    /// watchdog trip, e-stop or fault only `draco cmd arm` resumes.
     #[arg(long)]
     pub arm: bool,
     /// Lockstep with the controller (hardware in the loop on software SubDevices): the next

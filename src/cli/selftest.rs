@@ -19,6 +19,18 @@ pub enum SelftestCmd {
         #[arg(long)]
         lcm_url: Option<String>,
     },
+    /// For DURATION s, floods the stack's stamped channels (DRACO_SENSORS, DRACO_STATE,
+    /// DRACO_COMMAND) with well-formed messages no node may act on, RATE of each kind per
+    /// channel per second: an all-0xff body (seq −1, NaN values), a replay of the message seen
+    /// 50 before, a copy 1,000 seq ahead and a copy of the next seq whose time goes back 1 s.
+    BusFlood {
+        #[arg(long, default_value_t = 100.0)]
+        rate: f64,
+        #[arg(long, default_value_t = 10.0)]
+        duration_s: f64,
+        #[arg(long)]
+        lcm_url: Option<String>,
+    },
     /// Receive COUNT samples of every type and compare each with the expected bytes.
     BusSub {
         #[arg(long, default_value_t = 10_000)]
@@ -46,6 +58,11 @@ fn channel(t: &lcmtypes::TypeInfo) -> String {
 
 pub fn run(c: SelftestCmd) -> anyhow::Result<()> {
     match c {
+        SelftestCmd::BusFlood {
+            rate,
+            duration_s,
+            lcm_url,
+        } => super::flood::run(lcm_url.as_deref(), rate, duration_s),
         SelftestCmd::BusPub {
             count,
             rate,
@@ -88,10 +105,9 @@ pub fn run(c: SelftestCmd) -> anyhow::Result<()> {
                     let found = (n[i]..count).find(|&j| data == (t.sample_bytes)(j).as_slice());
                     match found {
                         Some(j) if j == n[i] => {}
-                        Some(j) => bad.borrow_mut().push(format!(
-                            "{}: messages {}..{} lost",
-                            info.channel, n[i], j
-                        )),
+                        Some(j) => bad
+                            .borrow_mut()
+                            .push(format!("{}: messages {}..{} lost", info.channel, n[i], j)),
                         None => bad.borrow_mut().push(format!(
                             "{}: the message after {} altered or out of order",
                             info.channel, n[i]

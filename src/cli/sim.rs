@@ -8,6 +8,7 @@ use crate::scenario::{self, Action, Monitor, PushSpec};
 use anyhow::{bail, Context};
 use lcmtypes::channels;
 use lcmtypes::draco::{sim_truth_t, wbc_t};
+use serde_json::Value;
 use std::cell::RefCell;
 use std::path::PathBuf;
 use std::process::{Child, Command};
@@ -190,8 +191,13 @@ impl Driver {
         })
         .map_err(|e| anyhow::anyhow!("{e}"))?;
         let m = self.monitor.clone();
+        // the monitor takes the estimate in order, as the nodes do (docs/safety.md)
+        let mut order = nodes::admission::SeqGuard::stream();
         lcm.subscribe::<lcmtypes::draco::state_t, _>(channels::STATE, 256, move |_, st| {
-            m.borrow_mut().on_state(&st)
+            use nodes::admission::Stamped;
+            if order.admit(st.stamp()).is_ok() {
+                m.borrow_mut().on_state(&st)
+            }
         })
         .map_err(|e| anyhow::anyhow!("{e}"))?;
         let m = self.monitor.clone();
@@ -253,12 +259,57 @@ impl Driver {
     }
 }
 
-struct Children(Vec<Child>);
-impl Drop for Children {
+/// One process of the stack, by name.
+struct Proc {
+    name: &'static str,
+    child: Child,
+}
+
+/// The stack's processes (`draco sim` as processes), each known by its name. Dropping it
+/// stops them as an operator would (SIGTERM: each prints its counters), killing any that
+/// has not stopped within 3 s.
+#[derive(Default)]
+struct Stack(Vec<Proc>);
+
+impl Stack {
+    fn add(&mut self, name: &'static str, child: Child) {
+        self.0.push(Proc { name, child });
+    }
+
+    /// Whether process `main` has finished (an error if it failed, or if any other process
+    /// exited before it).
+    fn main_finished(&mut self, main: &str) -> anyhow::Result<bool> {
+        for p in &mut self.0 {
+            let Some(st) = p.child.try_wait()? else {
+                continue;
+            };
+            if p.name != main {
+                bail!("the {} node exited early: {st}", p.name);
+            }
+            anyhow::ensure!(st.success(), "the {main} node failed: {st}");
+            return Ok(true);
+        }
+        Ok(false)
+    }
+}
+
+impl Drop for Stack {
     fn drop(&mut self) {
-        for c in &mut self.0 {
-            let _ = c.kill();
-            let _ = c.wait();
+        for p in &mut self.0 {
+            if let Ok(None) = p.child.try_wait() {
+                // SAFETY: kill(2) on our own child's pid
+                unsafe {
+                    crate::c_kill(p.child.id() as i32, 15);
+                }
+            }
+        }
+        let deadline = std::time::Instant::now() + Duration::from_secs(3);
+        for p in &mut self.0 {
+            while matches!(p.child.try_wait(), Ok(None)) && std::time::Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            let _ = p.child.kill();
+            let _ = p.child.wait();
         }
     }
 }
@@ -295,7 +346,9 @@ impl Drop for VizChild {
     }
 }
 
-pub fn run(a: SimArgs) -> anyhow::Result<()> {
+/// Runs the scenario and prints its summary; `Ok(false)` when the robot fell or a check of
+/// the scenario failed (`crate::checks`), named in the summary's `failed`.
+pub fn run(a: SimArgs) -> anyhow::Result<bool> {
     let kind = a
         .estimator
         .as_deref()
@@ -458,21 +511,18 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             Some(p) => Some(VizChild::start(&exe, p, &url)?),
             None => None,
         };
-        let mut kids = Children(vec![
-            spawn(
-                &[
-                    &["node", "estimator"][..],
-                    &a.estimator
-                        .as_deref()
-                        .map(|k| vec!["--estimator", k])
-                        .unwrap_or_default()[..],
-                ]
-                .concat(),
-                false,
-            )?,
-            spawn(&["node", "ctrl"], true)?,
-            spawn(&["node", "planner"], true)?,
-        ]);
+        let mut stack = Stack::default();
+        let est_args = [
+            &["node", "estimator"][..],
+            &a.estimator
+                .as_deref()
+                .map(|k| vec!["--estimator", k])
+                .unwrap_or_default()[..],
+        ]
+        .concat();
+        stack.add("estimator", spawn(&est_args, false)?);
+        stack.add("ctrl", spawn(&["node", "ctrl"], true)?);
+        stack.add("planner", spawn(&["node", "planner"], true)?);
         std::thread::sleep(Duration::from_millis(300));
         let (d, h) = (format!("{duration}"), format!("{drop_height}"));
         let mut sim_args = vec!["node", "sim", "--duration", &d, "--drop-height", &h];
@@ -494,10 +544,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             sim_args.extend(["--ethercat", device_end]);
             let mut cmd = Command::new(&exe);
             cmd.args(&sim_args).args(["--lcm-url", &url]);
-            kids.0
-                .push(spawn_ready(cmd, "draco node sim", "sim: SubDevices")?);
+            stack.add(
+                "sim",
+                spawn_ready(cmd, "draco node sim", "sim: SubDevices")?,
+            );
         } else {
-            kids.0.push(spawn(&sim_args, false)?);
+            stack.add("sim", spawn(&sim_args, false)?);
         }
         if a.via_ethercat {
             let mut cmd = Command::new(&exe);
@@ -509,9 +561,13 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
                 "--arm",
                 "--lockstep-ms",
                 "200",
+                // the software SubDevices are a user-space process: a loaded machine can
+                // stall a frame past ethercrab's 30 ms default
+                "--pdu-timeout-ms",
+                "250",
             ])
             .args(["--lcm-url", &url]);
-            kids.0.push(spawn_ready(cmd, "draco node hw", "hw: OP")?);
+            stack.add("hw", spawn_ready(cmd, "draco node hw", "hw: OP")?);
         }
         loop {
             lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -520,22 +576,11 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             if let Some(r) = &mut recorder {
                 r.poll()?;
             }
-            if let Some(st) = kids.0[3].try_wait()? {
-                anyhow::ensure!(st.success(), "the sim node failed: {st}");
+            if stack.main_finished("sim")? {
                 break;
             }
-            let n = kids.0.len();
-            for (i, name) in ["estimator", "ctrl", "planner", "sim", "hw"]
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| *i != 3 && *i < n)
-            {
-                if let Some(st) = kids.0[i].try_wait()? {
-                    bail!("the {name} node exited early: {st}");
-                }
-            }
         }
-        drop(kids);
+        drop(stack);
         if let Some(v) = viewer.take() {
             v.finish()?;
         }
@@ -566,7 +611,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             path.display()
         );
     }
-    let summary = monitor.borrow().summary(driver.rtf(), extra);
+    let mut summary = monitor.borrow().summary(driver.rtf(), extra);
+    let passed = crate::checks::judge(a.scenario, &mut summary);
     if a.json {
         println!("{summary}");
     } else {
@@ -578,5 +624,18 @@ pub fn run(a: SimArgs) -> anyhow::Result<()> {
             println!("  log                  {}", l.display());
         }
     }
-    Ok(())
+    if !passed {
+        eprintln!(
+            "draco sim: scenario {} failed: {}",
+            a.scenario.name(),
+            summary["failed"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(Value::as_str)
+                .collect::<Vec<_>>()
+                .join("; ")
+        );
+    }
+    Ok(passed)
 }

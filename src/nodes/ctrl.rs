@@ -1,6 +1,7 @@
 //! `draco node ctrl`: DRACO_SENSORS + DRACO_STATE + DRACO_USER_CMD -> the controller ->
 //! DRACO_COMMAND (answering the sensor sample's seq) and DRACO_WBC telemetry.
 
+use super::admission::{SeqGuard, Stamped};
 use super::base_msg::{self, QuatInput};
 use super::{inbox, Inbox, Node};
 use ctrl::config::WbcConfig;
@@ -26,6 +27,9 @@ pub struct CtrlNode {
     out: command_t,
     wbc: wbc_t,
     last_cmd_id: i64,
+    /// Which DRACO_SENSORS and DRACO_STATE samples are taken (src/nodes/admission.rs).
+    sensor_order: SeqGuard,
+    state_order: SeqGuard,
     /// Sensor samples answered with a command.
     answered: u64,
 }
@@ -85,6 +89,8 @@ impl CtrlNode {
             out: command_t::default(),
             wbc: wbc_t::default(),
             last_cmd_id: -1,
+            sensor_order: SeqGuard::stream(),
+            state_order: SeqGuard::stream(),
             answered: 0,
         })
     }
@@ -198,6 +204,11 @@ impl Node for CtrlNode {
             ("samples answered", self.answered),
             ("faults", self.ctrl.fault_count),
             ("plans refused", self.plans_refused.0),
+            (
+                "samples dropped (out of order)",
+                self.sensor_order.dropped(),
+            ),
+            ("states dropped (out of order)", self.state_order.dropped()),
         ]
     }
 
@@ -233,6 +244,9 @@ impl Node for CtrlNode {
         }
         let sens = self.sensors.as_ref().expect("attached").clone();
         while let Some(s) = sens.borrow_mut().pop_front() {
+            if self.sensor_order.admit(s.stamp()).is_err() {
+                continue;
+            }
             self.pending.push_back(s);
             if self.pending.len() > 64 {
                 self.pending.pop_front();
@@ -240,6 +254,9 @@ impl Node for CtrlNode {
         }
         let states = self.states.as_ref().expect("attached").clone();
         while let Some(st) = states.borrow_mut().pop_front() {
+            if self.state_order.admit(st.stamp()).is_err() {
+                continue;
+            }
             while self.pending.front().is_some_and(|s| s.seq < st.seq) {
                 self.pending.pop_front();
             }

@@ -3,6 +3,7 @@
 //! (DRACO_WBC `stance_request`) re-anchors the kinematic estimator when it changes, if the
 //! configuration's `controller_stance` says so.
 
+use super::admission::{SeqGuard, Stamped};
 use super::{inbox, Inbox, Node};
 use estimator::{Estimator, EstimatorConfig, Kind, SensorSample};
 use lcmtypes::channels;
@@ -55,6 +56,8 @@ pub struct EstimatorNode {
     wbc: Option<Inbox<wbc_t>>,
     stance: StanceRequests,
     out: state_t,
+    /// Which DRACO_SENSORS samples are taken (src/nodes/admission.rs).
+    order: SeqGuard,
     /// States published.
     published: u64,
 }
@@ -79,6 +82,7 @@ impl EstimatorNode {
             wbc: None,
             stance,
             out: state_t::default(),
+            order: SeqGuard::stream(),
             published: 0,
         })
     }
@@ -86,7 +90,10 @@ impl EstimatorNode {
 
 impl Node for EstimatorNode {
     fn counters(&self) -> Vec<(&'static str, u64)> {
-        vec![("states published", self.published)]
+        vec![
+            ("states published", self.published),
+            ("samples dropped (out of order)", self.order.dropped()),
+        ]
     }
 
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
@@ -105,6 +112,9 @@ impl Node for EstimatorNode {
         }
         let inbox = self.sensors.as_ref().expect("attached").clone();
         while let Some(s) = inbox.borrow_mut().pop_front() {
+            if self.order.admit(s.stamp()).is_err() {
+                continue;
+            }
             let e = self.est.update(&sample_of(&s));
             let o = &mut self.out;
             o.utime = s.utime;

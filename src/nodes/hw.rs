@@ -5,6 +5,7 @@
 //! answering the last sample, with a timeout that is counted). DRACO_USER_CMD e-stop and the
 //! Medulla's e-stop input stop the robot. Publishes DRACO_BRIDGE_STATUS at 10 Hz.
 
+use super::admission::{CommandOrder, Stamped};
 use super::{inbox, utime, Inbox, Node};
 use hw_bridge::bridge::Bridge;
 use hw_bridge::master::{Master, MasterError};
@@ -50,6 +51,9 @@ pub struct HwNode {
     bad_cycles: i64,
     model_joints: Vec<String>,
     damping_kd: f64,
+    watchdog_us: i64,
+    /// Which DRACO_COMMAND messages are taken (src/nodes/admission.rs).
+    cmd_order: CommandOrder,
     lost: Option<String>,
 }
 
@@ -89,6 +93,8 @@ impl HwNode {
             bad_cycles: 0,
             model_joints: model.joint_names.clone(),
             damping_kd: bus.damping_kd,
+            watchdog_us: (bus.watchdog_ms * 1e3).round() as i64,
+            cmd_order: CommandOrder::new(),
             lost: None,
         })
     }
@@ -166,6 +172,7 @@ impl HwNode {
             foot_force_z: s.force_z,
             foot_contact: [s.force_z[0] > 30.0, s.force_z[1] > 30.0],
         };
+        self.cmd_order.sent(msg.stamp());
         lcm.publish(channels::SENSORS, &msg)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         self.status_message(lcm, now, mode, r.err())?;
@@ -198,7 +205,7 @@ impl HwNode {
         st.cycles = self.seq;
         st.mode = m;
         st.watchdog_trips = g.watchdog_trips as i64;
-        st.commands_rejected = g.refused as i64;
+        st.commands_rejected = (g.refused + self.cmd_order.dropped()) as i64;
         st.commands_clamped = g.clamped as i64;
         st.decode_failures = lcm.decode_failures() as i64;
         st.faults = (if g.faults > 0 && mode == Mode::Fault {
@@ -267,17 +274,30 @@ impl Node for HwNode {
         let now = self.now();
         let user = self.user.as_ref().expect("attached").clone();
         while let Some(u) = user.borrow_mut().pop_front() {
-            if u.behavior == user_cmd_t::ESTOP {
-                self.bridge.gate.estop(now);
+            match u.behavior {
+                user_cmd_t::ESTOP => self.bridge.gate.estop(now),
+                user_cmd_t::ARM if self.arm => {
+                    eprintln!("hw: t {now:.3} s: re-armed, gains ramp in");
+                    self.bridge.gate.arm(now);
+                }
+                user_cmd_t::ARM => {
+                    eprintln!("hw: arm refused: the bridge was started without --arm")
+                }
+                _ => {}
             }
         }
         let inbox = self.commands.as_ref().expect("attached").clone();
         while let Some(c) = inbox.borrow_mut().pop_front() {
-            if c.seq > self.seq {
-                continue; // answers a sample this bridge never sent
-            }
+            // answers a sample this bridge sent, advancing, not stale; the watchdog counts
+            // from that sample's time
+            let Ok(sample_us) = self
+                .cmd_order
+                .admit(c.stamp(), utime(now), self.watchdog_us)
+            else {
+                continue;
+            };
             self.take_command(&c);
-            if self.bridge.command(now, &self.jc) {
+            if self.bridge.command(sample_us as f64 * 1e-6, &self.jc) {
                 self.answered |= c.seq == self.seq;
             }
         }
@@ -297,5 +317,44 @@ impl Node for HwNode {
             }
         }
         Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use hw_bridge::{ActuationMap, ActuatorCommand, BusConfig, JointCommand, SafetyConfig};
+
+    /// What the controller asks of each actuator in normal running (its `[impedance]` gains)
+    /// lies inside the gate's gain bounds: the gate clamps only what is abnormal.
+    #[test]
+    fn the_controllers_gains_lie_inside_the_gates_bounds() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/robots");
+        let dir = model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap();
+        let model = model::draco3(&dir, model::BaseKind::Floating).unwrap();
+        let cfg = ctrl::config::WbcConfig::draco3(&dir).unwrap();
+        let bus = BusConfig::load(dir.ethercat_toml()).unwrap();
+        let map = ActuationMap::new(&bus, &model).unwrap();
+        let gate = SafetyConfig::new(&bus, &map, map.limits(&model));
+        let n = model.njoints();
+        let mut jc = JointCommand {
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            tau: vec![0.0; n],
+            kp: vec![0.0; n],
+            kd: vec![0.0; n],
+        };
+        for (j, name) in model.joint_names.iter().enumerate() {
+            let (kp, kd) = cfg.impedance_of(name);
+            (jc.kp[j], jc.kd[j]) = (kp, kd);
+        }
+        let mut act = vec![ActuatorCommand::default(); map.len()];
+        map.actuator_commands(&jc, &mut act);
+        for ((a, g), name) in act.iter().zip(&gate.gains).zip(map.names()) {
+            assert!(a.kp > 0.0, "{name}: no stiffness from wbc.toml");
+            assert!(
+                a.kp <= g.kp_max && a.kd <= g.kd_max,
+                "{name}: the controller's {a:?} exceeds the gate's {g:?}"
+            );
+        }
     }
 }

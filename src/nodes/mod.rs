@@ -3,6 +3,7 @@
 //! alone in its own process (`draco node NAME`) or with the others on one `memq://` bus in one
 //! thread (`draco sim --in-process`).
 
+pub mod admission;
 pub mod base_msg;
 pub mod ctrl;
 pub mod estimator;
@@ -77,7 +78,9 @@ pub fn run_alone(
         .iter()
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
-    eprintln!("{name}: stopped; {}", counters.join(", "));
+    // one write, so lines of nodes sharing a stderr pipe never interleave
+    let line = format!("{name}: stopped; {}\n", counters.join(", "));
+    let _ = std::io::Write::write_all(&mut std::io::stderr(), line.as_bytes());
     Ok(())
 }
 

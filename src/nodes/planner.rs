@@ -3,6 +3,7 @@
 //! in DRACO_STATE coming back after half the swing) it replans the remaining footsteps from the
 //! measured DCM and the measured soles; after a STOP, none (the robot comes to rest there).
 
+use super::admission::{SeqGuard, Stamped};
 use super::base_msg::{self, QuatInput};
 use super::plan_msg::to_msg;
 use super::{inbox, Inbox, Node};
@@ -33,6 +34,9 @@ pub struct PlannerNode {
     joints: Option<([f64; 27], [f64; 27])>,
     v: Vec<f64>,
     last_state: Option<state_t>,
+    /// Which DRACO_SENSORS and DRACO_STATE samples are taken (src/nodes/admission.rs).
+    sensor_order: SeqGuard,
+    state_order: SeqGuard,
     last_cmd_id: i64,
     next_id: i64,
     active: Option<Active>,
@@ -73,6 +77,8 @@ impl PlannerNode {
             joints: None,
             v: vec![0.0; nv],
             last_state: None,
+            sensor_order: SeqGuard::stream(),
+            state_order: SeqGuard::stream(),
             last_cmd_id: -1,
             next_id: 0,
             active: None,
@@ -252,6 +258,11 @@ impl Node for PlannerNode {
         vec![
             ("plans published", self.published),
             ("requests refused", self.refused.0),
+            (
+                "samples dropped (out of order)",
+                self.sensor_order.dropped(),
+            ),
+            ("states dropped (out of order)", self.state_order.dropped()),
         ]
     }
 
@@ -265,10 +276,16 @@ impl Node for PlannerNode {
     fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
         let sens = self.sensors.as_ref().expect("attached").clone();
         while let Some(s) = sens.borrow_mut().pop_front() {
+            if self.sensor_order.admit(s.stamp()).is_err() {
+                continue;
+            }
             self.joints = Some((s.q, s.qd));
         }
         let states = self.states.as_ref().expect("attached").clone();
         while let Some(st) = states.borrow_mut().pop_front() {
+            if self.state_order.admit(st.stamp()).is_err() {
+                continue;
+            }
             self.on_state(&st, lcm)?;
             self.last_state = Some(st);
         }

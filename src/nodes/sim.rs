@@ -6,6 +6,7 @@
 //! resets and pauses. Publishes DRACO_SIM_TRUTH every step, DRACO_BRIDGE_STATUS at 10 Hz and
 //! DRACO_ROBOT_INFO at 1 Hz.
 
+use super::admission::{CommandOrder, Stamped};
 use super::base_msg::{self, QuatInput};
 use super::{inbox, utime, Inbox, Node};
 use lcmtypes::channels;
@@ -82,6 +83,8 @@ pub struct SimNode {
     ctrl: Option<Inbox<sim_ctrl_t>>,
     cmd: Option<command_t>,
     cmd_time: f64,
+    /// Which DRACO_COMMAND messages are taken (src/nodes/admission.rs).
+    cmd_order: CommandOrder,
     seq: i64,
     noise: Option<sim_bridge::noise::SensorNoise>,
     waiting_since: Option<Instant>,
@@ -196,6 +199,7 @@ impl SimNode {
             ctrl: None,
             cmd: None,
             cmd_time: f64::NEG_INFINITY,
+            cmd_order: CommandOrder::new(),
             seq: 0,
             waiting_since: None,
             started: Instant::now(),
@@ -255,6 +259,7 @@ impl SimNode {
 
     fn publish_sample(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let msg = self.sample();
+        self.cmd_order.sent(msg.stamp());
         lcm.publish(channels::SENSORS, &msg)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         self.publish_truth(lcm)
@@ -550,6 +555,20 @@ impl SimNode {
 }
 
 impl Node for SimNode {
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        vec![
+            ("steps", self.seq.max(0) as u64),
+            (
+                "commands rejected",
+                self.status.commands_rejected.max(0) as u64,
+            ),
+            (
+                "lockstep timeouts",
+                self.status.lockstep_timeouts.max(0) as u64,
+            ),
+        ]
+    }
+
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         self.commands = Some(inbox(lcm, channels::COMMAND, 64)?);
         self.ctrl = Some(inbox(lcm, channels::SIM_CTRL, 64)?);
@@ -583,13 +602,15 @@ impl Node for SimNode {
                 self.status.commands_rejected += 1;
                 continue;
             }
-            if c.seq == self.seq {
-                answered = true;
-            }
-            if c.seq <= self.seq {
-                self.cmd_time = c.utime as f64 * 1e-6;
-                self.cmd = Some(c);
-            }
+            let now = utime(self.plant.state.t);
+            let watchdog = (self.opts.watchdog * 1e6).round() as i64;
+            let Ok(sample_us) = self.cmd_order.admit(c.stamp(), now, watchdog) else {
+                self.status.commands_rejected += 1;
+                continue;
+            };
+            answered |= c.seq == self.seq;
+            self.cmd_time = sample_us as f64 * 1e-6;
+            self.cmd = Some(c);
         }
         if self.paused {
             return Ok(true);

@@ -1,0 +1,168 @@
+//! A scenario's pass/fail checks on its summary (README, "Scenarios"): the robot must not
+//! fall, and each metric the scenario exists to show must lie inside its bound. `draco sim`
+//! puts every check in the summary (`checks`, `failed`) and exits 1 when one fails.
+
+use crate::scenario::{ScenarioKind, ONE_LEG_HEIGHT};
+use serde_json::{json, Map, Value};
+
+/// What a metric must satisfy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Bound {
+    /// value ≤ limit.
+    AtMost(f64),
+    /// value ≥ limit.
+    AtLeast(f64),
+    /// |value − target| ≤ tolerance.
+    Within {
+        /// The value asked for.
+        target: f64,
+        /// The largest error allowed.
+        tolerance: f64,
+    },
+}
+
+impl Bound {
+    fn holds(self, v: f64) -> bool {
+        match self {
+            Bound::AtMost(l) => v <= l,
+            Bound::AtLeast(l) => v >= l,
+            Bound::Within { target, tolerance } => (v - target).abs() <= tolerance,
+        }
+    }
+
+    fn describe(self) -> String {
+        match self {
+            Bound::AtMost(l) => format!("<= {l}"),
+            Bound::AtLeast(l) => format!(">= {l}"),
+            Bound::Within { target, tolerance } => format!("{target} ± {tolerance}"),
+        }
+    }
+}
+
+/// One check: summary key and bound.
+#[derive(Debug, Clone, Copy)]
+pub struct Check {
+    /// The summary's key.
+    pub key: &'static str,
+    /// What its value must satisfy.
+    pub bound: Bound,
+}
+
+const fn at_most(key: &'static str, l: f64) -> Check {
+    Check {
+        key,
+        bound: Bound::AtMost(l),
+    }
+}
+
+const fn at_least(key: &'static str, l: f64) -> Check {
+    Check {
+        key,
+        bound: Bound::AtLeast(l),
+    }
+}
+
+/// The rolling knee's two joints stay together in every scenario [rad].
+const KNEE_GAP: Check = at_most("knee_gap_max_rad", 0.01);
+
+/// The checks of scenario `kind` (beyond not falling).
+pub fn checks(kind: ScenarioKind) -> Vec<Check> {
+    let hold = |key| Check {
+        key,
+        bound: Bound::Within {
+            target: ONE_LEG_HEIGHT,
+            tolerance: 0.005,
+        },
+    };
+    let walking = [
+        at_most("dcm_err_max_m", 0.02),
+        at_most("torso_roll_max_rad", 0.02),
+        at_most("torso_pitch_max_rad", 0.02),
+    ];
+    let mut c = vec![KNEE_GAP];
+    match kind {
+        ScenarioKind::Balance => c.push(at_most("com_drift_m", 0.005)),
+        ScenarioKind::Sway => c.extend([
+            at_most("sway_amp_err_m", 0.005),
+            at_most("torso_rp_max_rad", 0.02),
+        ]),
+        ScenarioKind::Squat => c.extend([
+            at_least("squat_range_m", 0.25),
+            at_most("base_z_rms_err_m", 0.01),
+        ]),
+        ScenarioKind::OneLeg => c.extend([
+            at_least("hold_duration_s", 10.0 - 0.002),
+            hold("hold_height_min_m"),
+            hold("hold_height_max_m"),
+            at_most("com_err_max_m", 0.01),
+        ]),
+        ScenarioKind::GravcompOsc => c.push(at_most("foot_err_max_m", 0.002)),
+        ScenarioKind::PushConst => c.push(at_least("push_max_held_n", 50.0)),
+        ScenarioKind::PushImpulse => c.push(at_least("impulse_max_ns", 8.0)),
+        ScenarioKind::StepInPlace => {
+            c.extend(walking);
+            c.push(at_most("footstep_err_max_m", 0.005));
+        }
+        _ => {}
+    }
+    c
+}
+
+/// Evaluates `kind`'s checks on `summary` and adds `checks` (each key, value, bound, pass;
+/// a metric the run did not reach, e.g. with a shortened `--duration`, is listed as not
+/// measured) and `failed` (what failed, `fell` first). Returns whether all passed.
+pub fn judge(kind: ScenarioKind, summary: &mut Value) -> bool {
+    let mut failed = Vec::new();
+    if summary["fell"] != json!(false) {
+        failed.push("fell".to_string());
+    }
+    let mut rows = Vec::new();
+    for c in checks(kind) {
+        let mut row = Map::new();
+        row.insert("key".into(), json!(c.key));
+        row.insert("bound".into(), json!(c.bound.describe()));
+        match summary[c.key].as_f64() {
+            Some(v) => {
+                let pass = c.bound.holds(v);
+                if !pass {
+                    failed.push(format!("{} {v} (must be {})", c.key, c.bound.describe()));
+                }
+                row.insert("value".into(), json!(v));
+                row.insert("pass".into(), json!(pass));
+            }
+            None => {
+                row.insert("value".into(), Value::Null);
+                row.insert("pass".into(), json!("not measured"));
+            }
+        }
+        rows.push(Value::Object(row));
+    }
+    let ok = failed.is_empty();
+    if let Some(m) = summary.as_object_mut() {
+        m.insert("checks".into(), Value::Array(rows));
+        m.insert("failed".into(), json!(failed));
+    }
+    ok
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fall_and_a_metric_out_of_bounds_fail_a_missing_one_is_not_measured() {
+        let mut s = json!({"fell": false, "knee_gap_max_rad": 0.001, "com_drift_m": 0.002});
+        assert!(judge(ScenarioKind::Balance, &mut s));
+        assert_eq!(s["failed"], json!([]));
+        let mut s = json!({"fell": true, "knee_gap_max_rad": 0.001, "com_drift_m": 0.02});
+        assert!(!judge(ScenarioKind::Balance, &mut s));
+        assert_eq!(s["failed"][0], "fell");
+        assert!(s["failed"][1]
+            .as_str()
+            .unwrap()
+            .starts_with("com_drift_m 0.02"));
+        let mut s = json!({"fell": false, "knee_gap_max_rad": 0.001, "hold_height_min_m": 0.094});
+        assert!(!judge(ScenarioKind::OneLeg, &mut s), "6 mm short of 0.10 m");
+        assert_eq!(s["checks"][1]["pass"], "not measured", "{s}");
+    }
+}
