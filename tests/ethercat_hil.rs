@@ -144,8 +144,8 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
     let held = status
         .borrow()
         .iter()
-        .filter(|s| s.utime >= t_new - 200_000)
-        .last()
+        .rev()
+        .find(|s| s.utime >= t_new - 200_000)
         .cloned()
         .expect("a status while the new ctrl answered");
     assert_eq!(held.mode, bridge_status_t::MODE_DAMPING, "{held:?}");

@@ -277,8 +277,11 @@ impl Node for HwNode {
             match u.behavior {
                 user_cmd_t::ESTOP => self.bridge.gate.estop(now),
                 user_cmd_t::ARM if self.arm => {
-                    eprintln!("hw: t {now:.3} s: re-armed, gains ramp in");
-                    self.bridge.gate.arm(now);
+                    if self.bridge.gate.arm(now) {
+                        eprintln!("hw: t {now:.3} s: armed, gains ramp in");
+                    } else {
+                        eprintln!("hw: t {now:.3} s: already armed and running, nothing changes");
+                    }
                 }
                 user_cmd_t::ARM => {
                     eprintln!("hw: arm refused: the bridge was started without --arm")
