@@ -4,13 +4,11 @@
 //! values), a replay of a genuine message seen 50 before, a copy 1,000 seq ahead and a copy
 //! of the next seq whose time goes back 1 s.
 
-use crate::nodes::admission::{SeqGuard, Stamp, Stamped};
+use crate::nodes::admission::{Stamp, Stamped};
+use crate::nodes::{ordered_inbox, OrderedInbox};
 use lcm::Lcm;
 use lcmtypes::draco::{command_t, sensors_t, state_t};
 use lcmtypes::{channels, Message};
-use std::cell::RefCell;
-use std::collections::VecDeque;
-use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 /// How far back a replay reaches [messages].
@@ -34,28 +32,9 @@ macro_rules! restamp {
 }
 restamp!(sensors_t, state_t, command_t);
 
-/// The last genuine messages of a channel (those that pass the nodes' own admission, so the
-/// flood never replays itself), oldest first.
-type History<T> = Rc<RefCell<VecDeque<T>>>;
-
-fn history<T>(lcm: &mut Lcm, channel: &str) -> anyhow::Result<History<T>>
-where
-    T: Message + Stamped + 'static,
-{
-    let h: History<T> = Rc::default();
-    let w = h.clone();
-    let mut order = SeqGuard::stream();
-    lcm.subscribe::<T, _>(channel, 1000, move |_, m| {
-        if order.admit(m.stamp()).is_ok() {
-            let mut w = w.borrow_mut();
-            if w.len() == REPLAY_AGE {
-                w.pop_front();
-            }
-            w.push_back(m);
-        }
-    })?;
-    Ok(h)
-}
+/// The last genuine messages of a channel, oldest first: those the nodes' own admission takes
+/// (so the flood never replays itself).
+type History<T> = OrderedInbox<T>;
 
 /// One message of each kind on `channel`; returns how many were published.
 fn forge<T>(lcm: &mut Lcm, channel: &str, seen: &History<T>) -> anyhow::Result<u64>
@@ -65,7 +44,8 @@ where
     let mut ff = T::FINGERPRINT.to_be_bytes().to_vec();
     ff.resize(8 + T::FIXED_BODY_SIZE.unwrap_or(T::MIN_BODY_SIZE), 0xff);
     lcm.publish_raw(channel, &ff)?;
-    let h = seen.borrow();
+    let q = seen.queue();
+    let h = q.borrow();
     let (Some(old), Some(last)) = (h.front(), h.back()) else {
         return Ok(1);
     };
@@ -88,9 +68,9 @@ where
 pub fn run(url: Option<&str>, rate: f64, duration_s: f64) -> anyhow::Result<()> {
     anyhow::ensure!(rate > 0.0 && rate.is_finite(), "--rate must be positive");
     let mut lcm = Lcm::new(url)?;
-    let sensors = history::<sensors_t>(&mut lcm, channels::SENSORS)?;
-    let states = history::<state_t>(&mut lcm, channels::STATE)?;
-    let commands = history::<command_t>(&mut lcm, channels::COMMAND)?;
+    let sensors = ordered_inbox::<sensors_t>(&mut lcm, channels::SENSORS, REPLAY_AGE)?;
+    let states = ordered_inbox::<state_t>(&mut lcm, channels::STATE, REPLAY_AGE)?;
+    let commands = ordered_inbox::<command_t>(&mut lcm, channels::COMMAND, REPLAY_AGE)?;
     let period = Duration::from_secs_f64(1.0 / rate);
     let end = Instant::now() + Duration::from_secs_f64(duration_s);
     let mut due = Instant::now();

@@ -148,11 +148,6 @@ impl SeqGuard {
     pub fn resyncs(&self) -> u64 {
         self.resyncs
     }
-
-    /// The last sample taken.
-    pub fn last(&self) -> Option<Stamp> {
-        self.last
-    }
 }
 
 /// How many of its last samples a bridge remembers (0.064 s at 1 kHz, far beyond a watchdog).
@@ -242,7 +237,11 @@ mod tests {
         assert_eq!(g.admit(st(i64::MAX, 6000)), Err(Dropped::TooFarAhead));
         assert_eq!(g.admit(st(6, 6000)), Ok(()), "the genuine next one");
         assert_eq!(g.dropped(), 5);
-        assert_eq!(g.last(), Some(st(6, 6000)));
+        assert_eq!(
+            g.admit(st(6, 6000)),
+            Err(Dropped::NotAdvancing),
+            "6 was taken"
+        );
     }
 
     #[test]

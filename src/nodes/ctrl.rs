@@ -1,9 +1,8 @@
 //! `draco node ctrl`: DRACO_SENSORS + DRACO_STATE + DRACO_USER_CMD -> the controller ->
 //! DRACO_COMMAND (answering the sensor sample's seq) and DRACO_WBC telemetry.
 
-use super::admission::{SeqGuard, Stamped};
 use super::base_msg::{self, QuatInput};
-use super::{inbox, Inbox, Node};
+use super::{dropped, inbox, ordered_inbox, Inbox, Node, OrderedInbox};
 use ctrl::config::WbcConfig;
 use ctrl::controller::{Controller, Mode, Request};
 use lcmtypes::channels;
@@ -15,8 +14,8 @@ use std::time::Instant;
 /// The controller node.
 pub struct CtrlNode {
     ctrl: Controller,
-    sensors: Option<Inbox<sensors_t>>,
-    states: Option<Inbox<state_t>>,
+    sensors: Option<OrderedInbox<sensors_t>>,
+    states: Option<OrderedInbox<state_t>>,
     cmds: Option<Inbox<user_cmd_t>>,
     plans: Option<Inbox<plan_t>>,
     /// Plans refused as malformed, with the last reason.
@@ -27,9 +26,6 @@ pub struct CtrlNode {
     out: command_t,
     wbc: wbc_t,
     last_cmd_id: i64,
-    /// Which DRACO_SENSORS and DRACO_STATE samples are taken (src/nodes/admission.rs).
-    sensor_order: SeqGuard,
-    state_order: SeqGuard,
     /// Sensor samples answered with a command.
     answered: u64,
 }
@@ -89,8 +85,6 @@ impl CtrlNode {
             out: command_t::default(),
             wbc: wbc_t::default(),
             last_cmd_id: -1,
-            sensor_order: SeqGuard::stream(),
-            state_order: SeqGuard::stream(),
             answered: 0,
         })
     }
@@ -204,17 +198,14 @@ impl Node for CtrlNode {
             ("samples answered", self.answered),
             ("faults", self.ctrl.fault_count),
             ("plans refused", self.plans_refused.0),
-            (
-                "samples dropped (out of order)",
-                self.sensor_order.dropped(),
-            ),
-            ("states dropped (out of order)", self.state_order.dropped()),
+            ("samples dropped (out of order)", dropped(&self.sensors)),
+            ("states dropped (out of order)", dropped(&self.states)),
         ]
     }
 
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
-        self.sensors = Some(inbox(lcm, channels::SENSORS, 64)?);
-        self.states = Some(inbox(lcm, channels::STATE, 64)?);
+        self.sensors = Some(ordered_inbox(lcm, channels::SENSORS, 64)?);
+        self.states = Some(ordered_inbox(lcm, channels::STATE, 64)?);
         self.cmds = Some(inbox(lcm, channels::USER_CMD, 16)?);
         self.plans = Some(inbox(lcm, channels::PLAN, 8)?);
         Ok(())
@@ -242,21 +233,15 @@ impl Node for CtrlNode {
                 }
             }
         }
-        let sens = self.sensors.as_ref().expect("attached").clone();
+        let sens = self.sensors.as_ref().expect("attached").queue();
         while let Some(s) = sens.borrow_mut().pop_front() {
-            if self.sensor_order.admit(s.stamp()).is_err() {
-                continue;
-            }
             self.pending.push_back(s);
             if self.pending.len() > 64 {
                 self.pending.pop_front();
             }
         }
-        let states = self.states.as_ref().expect("attached").clone();
+        let states = self.states.as_ref().expect("attached").queue();
         while let Some(st) = states.borrow_mut().pop_front() {
-            if self.state_order.admit(st.stamp()).is_err() {
-                continue;
-            }
             while self.pending.front().is_some_and(|s| s.seq < st.seq) {
                 self.pending.pop_front();
             }

@@ -3,8 +3,7 @@
 //! (DRACO_WBC `stance_request`) re-anchors the kinematic estimator when it changes, if the
 //! configuration's `controller_stance` says so.
 
-use super::admission::{SeqGuard, Stamped};
-use super::{inbox, Inbox, Node};
+use super::{dropped, inbox, ordered_inbox, Inbox, Node, OrderedInbox};
 use estimator::{Estimator, EstimatorConfig, Kind, SensorSample};
 use lcmtypes::channels;
 use lcmtypes::draco::{sensors_t, state_t, wbc_t};
@@ -52,12 +51,10 @@ impl StanceRequests {
 /// The estimator node.
 pub struct EstimatorNode {
     est: Estimator,
-    sensors: Option<Inbox<sensors_t>>,
+    sensors: Option<OrderedInbox<sensors_t>>,
     wbc: Option<Inbox<wbc_t>>,
     stance: StanceRequests,
     out: state_t,
-    /// Which DRACO_SENSORS samples are taken (src/nodes/admission.rs).
-    order: SeqGuard,
     /// States published.
     published: u64,
 }
@@ -82,7 +79,6 @@ impl EstimatorNode {
             wbc: None,
             stance,
             out: state_t::default(),
-            order: SeqGuard::stream(),
             published: 0,
         })
     }
@@ -92,12 +88,12 @@ impl Node for EstimatorNode {
     fn counters(&self) -> Vec<(&'static str, u64)> {
         vec![
             ("states published", self.published),
-            ("samples dropped (out of order)", self.order.dropped()),
+            ("samples dropped (out of order)", dropped(&self.sensors)),
         ]
     }
 
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
-        self.sensors = Some(inbox(lcm, channels::SENSORS, 64)?);
+        self.sensors = Some(ordered_inbox(lcm, channels::SENSORS, 64)?);
         self.wbc = Some(inbox(lcm, channels::WBC, 64)?);
         Ok(())
     }
@@ -110,11 +106,8 @@ impl Node for EstimatorNode {
                 self.est.set_stance(st);
             }
         }
-        let inbox = self.sensors.as_ref().expect("attached").clone();
+        let inbox = self.sensors.as_ref().expect("attached").queue();
         while let Some(s) = inbox.borrow_mut().pop_front() {
-            if self.order.admit(s.stamp()).is_err() {
-                continue;
-            }
             let e = self.est.update(&sample_of(&s));
             let o = &mut self.out;
             o.utime = s.utime;

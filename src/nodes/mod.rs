@@ -39,9 +39,65 @@ pub fn inbox<T: lcmtypes::Message + 'static>(
     channel: &str,
     cap: usize,
 ) -> anyhow::Result<Inbox<T>> {
+    subscribe_into(lcm, channel, cap, |_| true)
+}
+
+/// An inbox of a stamped stream that takes only samples in order (`admission.rs`): what is
+/// out of order is dropped in the subscription, so it never reaches the node nor takes the
+/// place of a genuine sample in the bounded queue.
+pub struct OrderedInbox<T> {
+    queue: Inbox<T>,
+    dropped: Rc<std::cell::Cell<u64>>,
+}
+
+impl<T> OrderedInbox<T> {
+    /// The queue the node drains.
+    pub fn queue(&self) -> Inbox<T> {
+        self.queue.clone()
+    }
+
+    /// Samples dropped as out of order so far.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.get()
+    }
+}
+
+/// Subscribes the stamped stream `channel` into a fresh [`OrderedInbox`] (bounded by `cap`).
+pub fn ordered_inbox<T: lcmtypes::Message + admission::Stamped + 'static>(
+    lcm: &mut lcm::Lcm,
+    channel: &str,
+    cap: usize,
+) -> anyhow::Result<OrderedInbox<T>> {
+    let dropped = Rc::new(std::cell::Cell::new(0));
+    let count = dropped.clone();
+    let mut order = admission::SeqGuard::stream();
+    let queue = subscribe_into(lcm, channel, cap, move |m: &T| {
+        let taken = order.admit(m.stamp()).is_ok();
+        count.set(order.dropped());
+        taken
+    })?;
+    Ok(OrderedInbox { queue, dropped })
+}
+
+/// Samples an attached [`OrderedInbox`] dropped (0 before attaching), for a node's counters.
+pub fn dropped<T>(inbox: &Option<OrderedInbox<T>>) -> u64 {
+    inbox.as_ref().map_or(0, OrderedInbox::dropped)
+}
+
+/// The one subscription behind both inboxes: messages `admit` accepts are queued, the oldest
+/// dropped past `cap`.
+fn subscribe_into<T: lcmtypes::Message + 'static>(
+    lcm: &mut lcm::Lcm,
+    channel: &str,
+    cap: usize,
+    mut admit: impl FnMut(&T) -> bool + 'static,
+) -> anyhow::Result<Inbox<T>> {
     let q: Inbox<T> = Rc::new(RefCell::new(VecDeque::new()));
     let w = q.clone();
     lcm.subscribe::<T, _>(channel, cap, move |_, m| {
+        if !admit(&m) {
+            return;
+        }
         let mut b = w.borrow_mut();
         if b.len() >= cap {
             b.pop_front();

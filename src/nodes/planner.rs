@@ -3,10 +3,9 @@
 //! in DRACO_STATE coming back after half the swing) it replans the remaining footsteps from the
 //! measured DCM and the measured soles; after a STOP, none (the robot comes to rest there).
 
-use super::admission::{SeqGuard, Stamped};
 use super::base_msg::{self, QuatInput};
 use super::plan_msg::to_msg;
-use super::{inbox, Inbox, Node};
+use super::{dropped, inbox, ordered_inbox, Inbox, Node, OrderedInbox};
 use ::planner::{DcmConfig, Footstep, Plan, PlanStart, SolePose, StepLimits, WalkRequest};
 use ctrl::config::WbcConfig;
 use lcmtypes::channels;
@@ -29,14 +28,11 @@ pub struct PlannerNode {
     cfg: DcmConfig,
     limits: StepLimits,
     cmds: Option<Inbox<user_cmd_t>>,
-    states: Option<Inbox<state_t>>,
-    sensors: Option<Inbox<sensors_t>>,
+    states: Option<OrderedInbox<state_t>>,
+    sensors: Option<OrderedInbox<sensors_t>>,
     joints: Option<([f64; 27], [f64; 27])>,
     v: Vec<f64>,
     last_state: Option<state_t>,
-    /// Which DRACO_SENSORS and DRACO_STATE samples are taken (src/nodes/admission.rs).
-    sensor_order: SeqGuard,
-    state_order: SeqGuard,
     last_cmd_id: i64,
     next_id: i64,
     active: Option<Active>,
@@ -77,8 +73,6 @@ impl PlannerNode {
             joints: None,
             v: vec![0.0; nv],
             last_state: None,
-            sensor_order: SeqGuard::stream(),
-            state_order: SeqGuard::stream(),
             last_cmd_id: -1,
             next_id: 0,
             active: None,
@@ -258,34 +252,25 @@ impl Node for PlannerNode {
         vec![
             ("plans published", self.published),
             ("requests refused", self.refused.0),
-            (
-                "samples dropped (out of order)",
-                self.sensor_order.dropped(),
-            ),
-            ("states dropped (out of order)", self.state_order.dropped()),
+            ("samples dropped (out of order)", dropped(&self.sensors)),
+            ("states dropped (out of order)", dropped(&self.states)),
         ]
     }
 
     fn attach(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         self.cmds = Some(inbox(lcm, channels::USER_CMD, 16)?);
-        self.states = Some(inbox(lcm, channels::STATE, 64)?);
-        self.sensors = Some(inbox(lcm, channels::SENSORS, 64)?);
+        self.states = Some(ordered_inbox(lcm, channels::STATE, 64)?);
+        self.sensors = Some(ordered_inbox(lcm, channels::SENSORS, 64)?);
         Ok(())
     }
 
     fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
-        let sens = self.sensors.as_ref().expect("attached").clone();
+        let sens = self.sensors.as_ref().expect("attached").queue();
         while let Some(s) = sens.borrow_mut().pop_front() {
-            if self.sensor_order.admit(s.stamp()).is_err() {
-                continue;
-            }
             self.joints = Some((s.q, s.qd));
         }
-        let states = self.states.as_ref().expect("attached").clone();
+        let states = self.states.as_ref().expect("attached").queue();
         while let Some(st) = states.borrow_mut().pop_front() {
-            if self.state_order.admit(st.stamp()).is_err() {
-                continue;
-            }
             self.on_state(&st, lcm)?;
             self.last_state = Some(st);
         }
