@@ -185,6 +185,8 @@ pub struct WbcConfig {
     pub step_limits: planner::StepLimits,
     /// Stepping details of the controller.
     pub stepping: SteppingConfig,
+    /// Torque and joint-acceleration limits of the QP (eq. 1e, 1f).
+    pub limits: crate::limits::LimitsConfig,
 }
 
 /// How the controller executes a plan (PnC `walking:` block, docs/draco3.md "Controller").
@@ -254,6 +256,13 @@ impl WbcConfig {
         if !(l.min_width > 0.0 && l.min_width <= l.nominal_width && l.nominal_width <= l.max_width)
         {
             return bad("step_limits: need 0 < min_width <= nominal_width <= max_width");
+        }
+        let lim = &self.limits;
+        if !(lim.qdd_brake > 0.0 && lim.qdd_brake <= lim.qdd_max) {
+            return bad("limits: need 0 < qdd_brake <= qdd_max");
+        }
+        if !(lim.torque_fraction > 0.0 && lim.torque_fraction <= 1.0) {
+            return bad("limits.torque_fraction must be in (0, 1]");
         }
         let n = self.upper_body.joints.len();
         if self.upper_body.kp.len() != n || self.upper_body.kd.len() != n {

@@ -18,6 +18,9 @@ use crate::goldfarb_idnani::GoldfarbIdnani;
 use crate::task::TaskRows;
 use nalgebra::{DMatrix, DVector, Matrix6xX};
 
+mod bounded;
+pub use bounded::QpBounds;
+
 /// Maximum number of simultaneous surface contacts (two feet).
 pub const MAX_CONTACTS: usize = 2;
 /// Equality rows: 6 floating-base rows plus one per rolling knee.
@@ -156,6 +159,7 @@ pub struct Ihwbc {
     nz: Vec<usize>,
     chol: Cholesky,
     ws: Vec<Workspace>,
+    bounded: Vec<bounded::BoundedWorkspace>,
     sol: WbcSolution,
 }
 
@@ -209,6 +213,7 @@ impl Ihwbc {
             nz: Vec::with_capacity(nv),
             chol: Cholesky::new(nv),
             ws,
+            bounded: Vec::new(),
             sol: WbcSolution {
                 qdd: DVector::zeros(nv),
                 wrench: Vec::with_capacity(6 * MAX_CONTACTS),
@@ -314,9 +319,10 @@ impl Ihwbc {
                 ws.cone_b[CONE_ROWS * k + r] = ub[r];
             }
         }
+        self.update_null_space(dynamics.j_int);
         match form {
             QpForm::Full => self.solve_full(contacts, dynamics.j_int),
-            QpForm::Condensed => self.solve_condensed(contacts, dynamics.j_int),
+            QpForm::Condensed => self.solve_condensed(contacts),
         }?;
         Ok(&self.sol)
     }
@@ -408,17 +414,9 @@ impl Ihwbc {
         self.j_int_cached = j_int.clone();
     }
 
-    /// The condensed QP (docs/ihwbc.md "Condensation"), with the knee constraint eliminated first by
-    /// `q̈ = T ξ` so the cost Hessian `Tᵀ H T` stays well conditioned (the knees' internal
-    /// direction is otherwise weighted only by `λ_q̈ A`); requires `J̇_int q̇ = 0`.
-    fn solve_condensed(
-        &mut self,
-        contacts: &[ActiveContact],
-        j_int: &DMatrix<f64>,
-    ) -> Result<(), WbcError> {
-        let nc = contacts.len();
-        let nf = 6 * nc;
-        self.update_null_space(j_int);
+    /// The cost and floating-base rows in the knee null space `q̈ = T ξ` (T current):
+    /// `H_r = Tᵀ H T`, `h_r = Tᵀ h`, `E_r = S_f A T`.
+    fn reduce_cost(&mut self) {
         // H_r = Tᵀ H T, h_r = Tᵀ h, E_r = S_f A T
         matmul(&mut self.ht, false, mat(&self.h_mat), mat(&self.t_mat), 1.0);
         matmul(
@@ -436,6 +434,15 @@ impl Ihwbc {
             mat(&self.t_mat),
             1.0,
         );
+    }
+
+    /// The condensed QP (docs/ihwbc.md "Condensation"), with the knee constraint eliminated first by
+    /// `q̈ = T ξ` so the cost Hessian `Tᵀ H T` stays well conditioned (the knees' internal
+    /// direction is otherwise weighted only by `λ_q̈ A`); requires `J̇_int q̇ = 0`.
+    fn solve_condensed(&mut self, contacts: &[ActiveContact]) -> Result<(), WbcError> {
+        let nc = contacts.len();
+        let nf = 6 * nc;
+        self.reduce_cost();
         // H_r = L Lᵀ; Y = H_r⁻¹ E_rᵀ; S = E_r Y; z = H_r⁻¹ h_r; g0 = d + E_r z
         self.lr.copy_from(&self.hr);
         self.chol.factor(&mut self.lr)?;

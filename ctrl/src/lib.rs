@@ -18,6 +18,7 @@ pub mod goldfarb_idnani;
 pub mod ihwbc;
 pub mod integrator;
 pub mod internal;
+pub mod limits;
 pub mod managers;
 pub mod task;
 pub mod torque;

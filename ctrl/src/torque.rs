@@ -174,6 +174,48 @@ impl TorqueSolver {
 }
 
 impl TorqueSolver {
+    /// Eq. 9 as an affine map of the QP's variables at the state of the last
+    /// [`TorqueSolver::compute`] (docs/ihwbc.md, "Limits"): `τ = Φ_q̈ q̈ + Φ_F F + τ₀` with
+    /// `Φ_q̈ = X̄ᵀ S_nf A`, `Φ_F = -X̄ᵀ S_nf N_intᵀ J_cᵀ` and `τ₀ = X̄ᵀ S_nf N_intᵀ (b + g)`.
+    /// `phi_f` gets 6 columns per contact, in the order of `contacts`; its other columns are
+    /// left as they are.
+    pub fn affine(
+        &mut self,
+        mass: &DMatrix<f64>,
+        nle: &DVector<f64>,
+        contacts: &[&Matrix6xX<f64>],
+        phi_qdd: &mut DMatrix<f64>,
+        phi_f: &mut DMatrix<f64>,
+        tau0: &mut DVector<f64>,
+    ) {
+        let nv = self.nv;
+        // Φ_q̈ = X̄ᵀ A[6.., :]
+        matmul(
+            phi_qdd,
+            false,
+            mat(&self.xbar).transpose(),
+            mat(mass).subrows(6, nv - 6),
+            1.0,
+        );
+        // τ₀ = X̄ᵀ (N_intᵀ (b + g))[6..]
+        self.proj.gemv_tr(1.0, &self.n_int, nle, 0.0);
+        self.rhs.copy_from(&self.proj.rows(6, nv - 6));
+        tau0.gemv_tr(1.0, &self.xbar, &self.rhs, 0.0);
+        // Φ_F column of contact k, wrench axis i: -X̄ᵀ (N_intᵀ J_k[i, :]ᵀ)[6..]
+        for (k, jc) in contacts.iter().enumerate() {
+            for i in 0..6 {
+                for c in 0..nv {
+                    self.gen[c] = jc[(i, c)];
+                }
+                self.proj.gemv_tr(1.0, &self.n_int, &self.gen, 0.0);
+                self.rhs.copy_from(&self.proj.rows(6, nv - 6));
+                phi_f
+                    .column_mut(6 * k + i)
+                    .gemv_tr(-1.0, &self.xbar, &self.rhs, 0.0);
+            }
+        }
+    }
+
     /// Whether the last compute fell back to the SVD for (Λ_int, X A⁻¹ Xᵀ).
     pub fn used_svd(&self) -> (bool, bool) {
         (self.pinv_int.used_svd, self.pinv_act.used_svd)

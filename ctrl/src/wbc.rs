@@ -14,6 +14,9 @@ use crate::torque::TorqueSolver;
 use model::{compute_all_terms, frame_jacobian, BaseKind, Data, Model, ReferenceFrame};
 use nalgebra::{DMatrix, DVector, Matrix6xX, UnitQuaternion, Vector2, Vector3};
 
+mod limits;
+pub use limits::LimitActivity;
+
 /// Feet, in the order of the wrench arrays: left, right.
 pub const FEET: [&str; 2] = ["l_foot_contact", "r_foot_contact"];
 
@@ -94,6 +97,8 @@ pub struct WbcOutput {
     pub qd_des: Vec<f64>,
     /// QP interior-point iterations.
     pub qp_iterations: u32,
+    /// What the torque and acceleration limits did.
+    pub limit: LimitActivity,
 }
 
 /// The controller's tick machinery.
@@ -135,6 +140,9 @@ pub struct Wbc {
     scratch: Matrix6xX<f64>,
     joint_qdd: Vec<f64>,
     joint_q: Vec<f64>,
+    state_q: Vec<f64>,
+    state_v: Vec<f64>,
+    limits: limits::LimitRows,
     /// Outputs of the last tick.
     pub out: WbcOutput,
 }
@@ -264,6 +272,12 @@ impl Wbc {
             model.limits.iter().map(|l| l.velocity).collect(),
         );
         let j_int = rolling_knee_jacobian(&model);
+        let actuated_joints: Vec<usize> = actuated.iter().map(|a| a - model.v_offset()).collect();
+        let limit_rows = limits::LimitRows::new(&model, &actuated_joints, &c.limits);
+        let mut qp = Ihwbc::new(nv, j_int.nrows(), c.qp.lambda_qddot);
+        if c.limits.any() {
+            qp.enable_bounds(limit_rows.rows());
+        }
         Ok(Wbc {
             data: Data::new(&model),
             com,
@@ -278,13 +292,16 @@ impl Wbc {
             in_contact: [true, true],
             form: QpForm::Condensed,
             jc: [Matrix6xX::zeros(nv), Matrix6xX::zeros(nv)],
-            qp: Ihwbc::new(nv, j_int.nrows(), c.qp.lambda_qddot),
+            qp,
             torque: TorqueSolver::new(nv, actuated, j_int.nrows()),
             j_int,
             integrator,
             scratch: Matrix6xX::zeros(nv),
             joint_qdd: vec![0.0; n],
             joint_q: vec![0.0; n],
+            state_q: vec![0.0; n],
+            state_v: vec![0.0; n],
+            limits: limit_rows,
             out: WbcOutput {
                 qdd: DVector::zeros(nv),
                 wrench: [[0.0; 6]; 2],
@@ -293,6 +310,7 @@ impl Wbc {
                 q_des: vec![0.0; n],
                 qd_des: vec![0.0; n],
                 qp_iterations: 0,
+                limit: LimitActivity::default(),
             },
             model,
             config,
@@ -324,8 +342,26 @@ impl Wbc {
         &self.jc[k]
     }
 
+    /// The limits of each actuated joint the QP enforces (torque-solver order).
+    pub fn actuated_limits(&self) -> &[crate::limits::ActuatedJoint] {
+        self.limits.joints()
+    }
+
+    /// The limit rows of the last bounded solve (`G_q̈ q̈ + G_F F >= h`; docs/ihwbc.md,
+    /// "Limits"), for outside solvers.
+    pub fn limit_rows(&self) -> crate::ihwbc::QpBounds<'_> {
+        self.limits.last_rows()
+    }
+
     /// Evaluates the model and every task at `(q, v)` (no QP).
     pub fn update_tasks(&mut self, q: &[f64], v: &[f64]) {
+        let (oq, ov, n) = (
+            self.model.q_offset(),
+            self.model.v_offset(),
+            self.model.njoints(),
+        );
+        self.state_q.copy_from_slice(&q[oq..oq + n]);
+        self.state_v.copy_from_slice(&v[ov..ov + n]);
         compute_all_terms(&self.model, &mut self.data, q, v);
         let mut ctx = TaskContext {
             model: &self.model,
@@ -388,7 +424,8 @@ impl Wbc {
         Ok(&self.out)
     }
 
-    /// QP and torques for the tasks evaluated by [`Wbc::update_tasks`].
+    /// QP and torques for the tasks evaluated by [`Wbc::update_tasks`], within the torque and
+    /// acceleration limits when `[limits]` enables them.
     pub fn solve_qp(&mut self) -> Result<(), WbcError> {
         let dynamics = Dynamics {
             mass: &self.data.m,
@@ -396,32 +433,20 @@ impl Wbc {
             j_int: &self.j_int,
         };
         let rows: [&TaskRows; N_TASKS] = std::array::from_fn(|i| &self.rows[i]);
-        let (c0, c1) = (&self.contacts[0], &self.contacts[1]);
-        let w = self.config.qp.lambda_rf;
-        let all = [
-            ActiveContact {
-                contact: c0,
-                jacobian: &self.jc[0],
-                w_rf: w,
-            },
-            ActiveContact {
-                contact: c1,
-                jacobian: &self.jc[1],
-                w_rf: w,
-            },
-        ];
-        let (set, n): ([usize; 2], usize) = match self.in_contact {
-            [true, true] => ([0, 1], 2),
-            [true, false] => ([0, 0], 1),
-            [false, true] => ([1, 1], 1),
-            [false, false] => ([0, 0], 0),
-        };
-        let active: [ActiveContact; 2] = std::array::from_fn(|i| ActiveContact {
-            contact: all[set[i]].contact,
-            jacobian: all[set[i]].jacobian,
-            w_rf: all[set[i]].w_rf,
-        });
-        let sol = self.qp.solve(&dynamics, &rows, &active[..n], self.form)?;
+        let (set, n) = contact_set(self.in_contact);
+        let active = active_contacts(&self.contacts, &self.jc, self.config.qp.lambda_rf, set);
+        self.qp.solve(&dynamics, &rows, &active[..n], self.form)?;
+        self.store_solution(set, n)?;
+        if self.config.limits.any() {
+            self.enforce_limits()?;
+        }
+        Ok(())
+    }
+
+    /// The QP's last solution into `out` (q̈, wrenches per foot of `set[..n]`) and its eq. 9
+    /// torques and internal forces.
+    fn store_solution(&mut self, set: [usize; 2], n: usize) -> Result<(), WbcError> {
+        let sol = self.qp.solution();
         self.out.qdd.copy_from(&sol.qdd);
         self.out.qp_iterations = sol.iterations;
         self.out.wrench = [[0.0; 6]; 2];
@@ -440,13 +465,18 @@ impl Wbc {
             &self.out.qdd,
             &cs[..n],
         )?;
+        self.store_torques();
+        Ok(())
+    }
+
+    /// The torque solver's actuated torques and internal forces into `out`.
+    fn store_torques(&mut self) {
         let ov = self.model.v_offset();
         self.out.tau.fill(0.0);
         for (k, &a) in self.torque.actuated().iter().enumerate() {
             self.out.tau[a - ov] = self.torque.tau[k];
         }
         self.out.f_int = [self.torque.f_int[0], self.torque.f_int[1]];
-        Ok(())
     }
 
     /// eq. 9 torques for `qdd` with no contacts into `out.tau` and `out.f_int` (model terms
@@ -454,12 +484,7 @@ impl Wbc {
     pub fn joint_torques(&mut self, qdd: &DVector<f64>) -> Result<(), crate::dense::FactorError> {
         self.torque
             .compute(&self.data.m, &self.data.nle, &self.j_int, qdd, &[])?;
-        let ov = self.model.v_offset();
-        self.out.tau.fill(0.0);
-        for (k, &a) in self.torque.actuated().iter().enumerate() {
-            self.out.tau[a - ov] = self.torque.tau[k];
-        }
-        self.out.f_int = [self.torque.f_int[0], self.torque.f_int[1]];
+        self.store_torques();
         self.out.qdd.copy_from(qdd);
         Ok(())
     }
@@ -475,4 +500,28 @@ impl Wbc {
         self.out.q_des.copy_from_slice(&self.integrator.pos);
         self.out.qd_des.copy_from_slice(&self.integrator.vel);
     }
+}
+
+/// The active feet, as indices into the foot arrays, and how many: both, one, or none.
+fn contact_set(in_contact: [bool; 2]) -> ([usize; 2], usize) {
+    match in_contact {
+        [true, true] => ([0, 1], 2),
+        [true, false] => ([0, 0], 1),
+        [false, true] => ([1, 1], 1),
+        [false, false] => ([0, 0], 0),
+    }
+}
+
+/// The QP's contacts for the feet `set` (the first `n` of them are used).
+fn active_contacts<'a>(
+    contacts: &'a [SurfaceContact; 2],
+    jc: &'a [Matrix6xX<f64>; 2],
+    w_rf: [f64; 6],
+    set: [usize; 2],
+) -> [ActiveContact<'a>; 2] {
+    std::array::from_fn(|i| ActiveContact {
+        contact: &contacts[set[i]],
+        jacobian: &jc[set[i]],
+        w_rf,
+    })
 }

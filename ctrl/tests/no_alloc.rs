@@ -1,4 +1,5 @@
-//! A control tick (model terms, tasks, condensed QP, eq. 9 torques, integrator) allocates
+//! A control tick (model terms, tasks, condensed QP, the limits' bounded QP, eq. 9 torques,
+//! integrator) allocates
 //! nothing once the controller is built (per-thread counting allocator).
 
 mod common;
@@ -44,11 +45,13 @@ fn control_tick_does_not_allocate() {
         w.update(&st.0, &st.1).unwrap();
         states.push(st);
     }
+    let mut bounded = 0;
     for (s, (q, v)) in states.iter().enumerate() {
         w.in_contact = sets[s % 3];
         let before = ALLOCS.with(|c| c.get());
         w.update(q, v).unwrap();
         let n = ALLOCS.with(|c| c.get()) - before;
+        bounded += w.out.limit.bounded as usize;
         assert_eq!(
             n,
             0,
@@ -56,6 +59,8 @@ fn control_tick_does_not_allocate() {
             sets[s % 3]
         );
     }
+    // the bounded form (torque or acceleration limits binding) is part of what is counted
+    assert!(bounded > 0, "no tick exercised the limit rows");
 }
 
 /// A controller asked to stand, with the nominal posture 0.7 m up and at rest.

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{python, random_state, wbc, Rng};
+use common::{random_state, wbc, wbc_unlimited, Rng};
 use ctrl::contact::CONE_ROWS;
 use ctrl::ihwbc::QpForm;
 use nalgebra::{DMatrix, DVector};
@@ -101,7 +101,8 @@ fn condensed_and_full_forms_agree() {
 
 #[test]
 fn quadprog_agrees_with_the_full_qp() {
-    let mut w = wbc();
+    // the QP of eq. 1a–1d; tests/limits.rs has the limit rows
+    let mut w = wbc_unlimited();
     let mut rng = Rng(7);
     let mut exported = Vec::new();
     let mut ours = Vec::new();
@@ -111,14 +112,7 @@ fn quadprog_agrees_with_the_full_qp() {
         w.form = QpForm::Full;
         w.solve_qp().unwrap();
         let n = w.in_contact.iter().filter(|c| **c).count();
-        let e = w.qp().export_full(n);
-        let rm = |m: &DMatrix<f64>| {
-            (0..m.nrows())
-                .flat_map(|r| (0..m.ncols()).map(move |c| m[(r, c)]))
-                .collect::<Vec<_>>()
-        };
-        exported.push(serde_json::json!({"P": (0..e.p.nrows()).map(|r| (0..e.p.ncols()).map(|c| e.p[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
-            "q": e.q.as_slice(), "A": rm(&e.a), "b": e.b.as_slice(), "G": rm(&e.g), "h": e.h.as_slice()}));
+        exported.push(w.qp().export_full(n));
         // compare against the condensed form, the one the controller runs
         w.form = QpForm::Condensed;
         w.solve_qp().unwrap();
@@ -130,24 +124,7 @@ fn quadprog_agrees_with_the_full_qp() {
         }
         ours.push(x);
     }
-    let script =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/quadprog_check.py");
-    let mut child = std::process::Command::new(python())
-        .arg(script)
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    use std::io::Write;
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(serde_json::to_string(&exported).unwrap().as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "quadprog_check.py failed");
-    let theirs: Vec<Vec<f64>> = serde_json::from_slice(&out.stdout).unwrap();
+    let theirs = common::quadprog(&exported);
     let mut worst: f64 = 0.0;
     for (s, (a, b)) in ours.iter().zip(&theirs).enumerate() {
         let scale = 1.0 + b.iter().fold(0.0f64, |m, x| m.max(x.abs()));

@@ -10,6 +10,7 @@
 //! * Joint order is the URDF's order of revolute joints (parents before children), not
 //!   Pinocchio's (which sorts siblings by name): map by name when comparing.
 
+pub mod actuation;
 pub mod all_terms;
 pub mod centroidal;
 pub mod cii;

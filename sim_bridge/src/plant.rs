@@ -147,29 +147,7 @@ pub struct Plant {
     pub state: PlantState,
 }
 
-/// Torque limit of the knee actuator (Apptronik `Knee_FE.params`: 81.7 N m on the total knee
-/// angle, docs/draco3.md, Model).
-pub const KNEE_ACTUATOR_EFFORT: f64 = 81.7;
-
-/// Effort limit per model joint as the plant enforces it. The distal knee joint carries the
-/// whole knee actuator: with `q_knee = q_jp + q_jd` and the proximal joint passive, power
-/// balance `τ_knee q̇_knee = τ_jd q̇_jd` (rolling constraint `q̇_jp = q̇_jd`) gives
-/// `τ_jd = 2 τ_knee`, so `|τ_jd| <= 2 x 81.7 N m` (the URDF's per-joint 40.85 N m is half the
-/// actuator's limit and is not what the actuator can give the pair).
-pub fn effort_limits(model: &model::Model) -> Vec<f64> {
-    model
-        .joint_names
-        .iter()
-        .zip(&model.limits)
-        .map(|(n, l)| {
-            if n.ends_with("knee_fe_jd") {
-                2.0 * KNEE_ACTUATOR_EFFORT
-            } else {
-                l.effort
-            }
-        })
-        .collect()
-}
+pub use model::actuation::{effort_limits, KNEE_ACTUATOR_EFFORT};
 
 fn iso_to_arrays(p: &Isometry3<f64>) -> ([f64; 3], [f64; 4]) {
     let t = p.translation.vector;

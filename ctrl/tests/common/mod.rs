@@ -23,11 +23,58 @@ impl Rng {
 }
 
 pub fn wbc() -> Wbc {
-    Wbc::new(
-        draco3(&robot_dir(), BaseKind::Floating).unwrap(),
-        WbcConfig::draco3(&robot_dir()).unwrap(),
-    )
-    .unwrap()
+    wbc_with(|_| {})
+}
+
+/// The DRACO 3 WBC without its torque and acceleration limits (the QP of eq. 1a–1d).
+pub fn wbc_unlimited() -> Wbc {
+    wbc_with(|c| {
+        c.limits.torque = false;
+        c.limits.joint = false;
+    })
+}
+
+/// The DRACO 3 WBC with its configuration changed by `edit`.
+pub fn wbc_with(edit: impl FnOnce(&mut WbcConfig)) -> Wbc {
+    let mut config = WbcConfig::draco3(&robot_dir()).unwrap();
+    edit(&mut config);
+    Wbc::new(draco3(&robot_dir(), BaseKind::Floating).unwrap(), config).unwrap()
+}
+
+/// Solutions of `qps` by quadprog (PyPI; `tests/python/quadprog_check.py`), the oracle for
+/// our QP solutions.
+pub fn quadprog(qps: &[ctrl::ihwbc::ExportedQp]) -> Vec<Vec<f64>> {
+    let rows = |m: &nalgebra::DMatrix<f64>| {
+        (0..m.nrows())
+            .map(|r| (0..m.ncols()).map(|c| m[(r, c)]).collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
+    let flat = |m: &nalgebra::DMatrix<f64>| rows(m).concat();
+    let exported: Vec<_> = qps
+        .iter()
+        .map(|e| {
+            serde_json::json!({"P": rows(&e.p), "q": e.q.as_slice(), "A": flat(&e.a),
+                "b": e.b.as_slice(), "G": flat(&e.g), "h": e.h.as_slice()})
+        })
+        .collect();
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/quadprog_check.py");
+    let mut child = std::process::Command::new(python())
+        .arg(script)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write;
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(serde_json::to_string(&exported).unwrap().as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "quadprog_check.py failed");
+    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 /// A random standing state: the nominal posture perturbed (joints ±0.15 rad within limits,

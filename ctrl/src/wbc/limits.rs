@@ -1,0 +1,206 @@
+//! The torque and acceleration limits of a tick (Bang et al. 2023 eq. 1e, 1f; docs/ihwbc.md,
+//! "Limits"), enforced by certification: the condensed solution stands when it already respects
+//! every limit (a constraint the optimum satisfies does not move it); otherwise the QP is solved
+//! again in the bounded form with the limit rows.
+
+use super::{active_contacts, Wbc};
+use crate::ihwbc::{QpBounds, WbcError};
+use crate::limits::LimitsConfig;
+use crate::limits::{actuated_joints, viable_acceleration, AccelerationBounds, ActuatedJoint};
+use model::Model;
+use nalgebra::{DMatrix, DVector};
+
+/// Relative slack under which a solution counts as inside a limit.
+const CERTIFY_TOL: f64 = 1e-9;
+/// Relative distance under which a limit counts as active.
+const ACTIVE_TOL: f64 = 1e-6;
+
+/// What the limits did at the last tick.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LimitActivity {
+    /// The condensed solution broke a limit and the bounded form was solved.
+    pub bounded: bool,
+    /// The bounded form had no solution (the condensed one was kept, the actuators clamp).
+    pub infeasible: bool,
+    /// Actuators at their torque bound.
+    pub torque_active: u32,
+    /// Joints at an acceleration bound.
+    pub accel_active: u32,
+}
+
+/// Limit rows and their preallocated buffers.
+pub(super) struct LimitRows {
+    config: LimitsConfig,
+    joints: Vec<ActuatedJoint>,
+    accel: Vec<AccelerationBounds>,
+    phi_qdd: DMatrix<f64>,
+    phi_f: DMatrix<f64>,
+    tau0: DVector<f64>,
+    g_qdd: DMatrix<f64>,
+    g_f: DMatrix<f64>,
+    h: Vec<f64>,
+}
+
+impl LimitRows {
+    /// Rows for the actuated joints `joints` (model joint indices, torque-solver order).
+    pub(super) fn new(model: &Model, joints: &[usize], config: &LimitsConfig) -> Self {
+        let joints = actuated_joints(model, joints, config);
+        let na = joints.len();
+        let rows = 2 * na * (config.torque as usize + config.joint as usize);
+        let nf = 6 * crate::ihwbc::MAX_CONTACTS;
+        LimitRows {
+            config: *config,
+            accel: vec![
+                AccelerationBounds {
+                    lower: -config.qdd_max,
+                    upper: config.qdd_max
+                };
+                na
+            ],
+            joints,
+            phi_qdd: DMatrix::zeros(na, model.nv),
+            phi_f: DMatrix::zeros(na, nf),
+            tau0: DVector::zeros(na),
+            g_qdd: DMatrix::zeros(rows, model.nv),
+            g_f: DMatrix::zeros(rows, nf),
+            h: vec![0.0; rows],
+        }
+    }
+
+    /// Number of limit rows.
+    pub(super) fn rows(&self) -> usize {
+        self.h.len()
+    }
+
+    /// The limits of each actuated joint.
+    pub(super) fn joints(&self) -> &[ActuatedJoint] {
+        &self.joints
+    }
+
+    /// The rows of the last bounded solve, `G_q̈ q̈ + G_F F >= h` (F: 6 columns per active
+    /// contact, then unused columns).
+    pub(super) fn last_rows(&self) -> QpBounds<'_> {
+        QpBounds {
+            g_qdd: &self.g_qdd,
+            g_f: &self.g_f,
+            h: &self.h,
+        }
+    }
+
+    /// Viability bounds of every joint at `(q, v)` (model joint order).
+    fn update_accel(&mut self, q: &[f64], v: &[f64], dt: f64) {
+        let c = &self.config;
+        for (b, j) in self.accel.iter_mut().zip(&self.joints) {
+            *b = viable_acceleration(j, q[j.joint], v[j.joint], dt, c.qdd_max, c.qdd_brake);
+        }
+    }
+
+    /// Whether `tau` (model joint order) or `qdd` (joint part) breaks a limit.
+    fn violated(&self, tau: &[f64], qdd: &[f64]) -> bool {
+        let tol = |b: f64| CERTIFY_TOL * (1.0 + b.abs());
+        self.joints.iter().zip(&self.accel).any(|(j, a)| {
+            let t = tau[j.joint];
+            let x = qdd[j.joint];
+            (self.config.torque && t.abs() > j.tau_max + tol(j.tau_max))
+                || (self.config.joint && (x < a.lower - tol(a.lower) || x > a.upper + tol(a.upper)))
+        })
+    }
+
+    /// Fills the rows from the affine torque map (`phi_*`, `tau0`) and the acceleration bounds;
+    /// torque rows are in units of each actuator's bound.
+    fn fill(&mut self, v_offset: usize) {
+        self.g_qdd.fill(0.0);
+        self.g_f.fill(0.0);
+        let mut r = 0;
+        if self.config.torque {
+            for (k, j) in self.joints.iter().enumerate() {
+                for sign in [1.0, -1.0] {
+                    let s = sign / j.tau_max;
+                    for c in 0..self.g_qdd.ncols() {
+                        self.g_qdd[(r, c)] = s * self.phi_qdd[(k, c)];
+                    }
+                    for c in 0..self.g_f.ncols() {
+                        self.g_f[(r, c)] = s * self.phi_f[(k, c)];
+                    }
+                    // sign Φx >= -τ_max - sign τ₀
+                    self.h[r] = (-j.tau_max - sign * self.tau0[k]) / j.tau_max;
+                    r += 1;
+                }
+            }
+        }
+        if self.config.joint {
+            for (j, a) in self.joints.iter().zip(&self.accel) {
+                self.g_qdd[(r, v_offset + j.joint)] = 1.0;
+                self.h[r] = a.lower;
+                self.g_qdd[(r + 1, v_offset + j.joint)] = -1.0;
+                self.h[r + 1] = -a.upper;
+                r += 2;
+            }
+        }
+    }
+
+    /// How many limits `tau`, `qdd` (model joint order) sit on.
+    fn activity(&self, tau: &[f64], qdd: &[f64]) -> (u32, u32) {
+        let mut torque = 0;
+        let mut accel = 0;
+        for (j, a) in self.joints.iter().zip(&self.accel) {
+            if self.config.torque && tau[j.joint].abs() >= j.tau_max * (1.0 - ACTIVE_TOL) {
+                torque += 1;
+            }
+            let x = qdd[j.joint];
+            let near = |b: f64| (x - b).abs() <= ACTIVE_TOL * (1.0 + b.abs());
+            if self.config.joint && (near(a.lower) || near(a.upper)) {
+                accel += 1;
+            }
+        }
+        (torque, accel)
+    }
+}
+
+impl Wbc {
+    /// Certifies the tick's solution against the limits and re-solves in the bounded form when
+    /// one is broken (module doc).
+    pub(super) fn enforce_limits(&mut self) -> Result<(), WbcError> {
+        let ov = self.model.v_offset();
+        let nj = self.model.njoints();
+        self.limits
+            .update_accel(&self.state_q, &self.state_v, self.config.dt);
+        self.out.limit = Default::default();
+        if !self
+            .limits
+            .violated(&self.out.tau, &self.out.qdd.as_slice()[ov..ov + nj])
+        {
+            return Ok(());
+        }
+        self.out.limit.bounded = true;
+        let (set, n) = super::contact_set(self.in_contact);
+        let jcs = [&self.jc[set[0]], &self.jc[set[1]]];
+        let lim = &mut self.limits;
+        self.torque.affine(
+            &self.data.m,
+            &self.data.nle,
+            &jcs[..n],
+            &mut lim.phi_qdd,
+            &mut lim.phi_f,
+            &mut lim.tau0,
+        );
+        lim.fill(ov);
+        let active = active_contacts(&self.contacts, &self.jc, self.config.qp.lambda_rf, set);
+        let bounds = QpBounds {
+            g_qdd: &lim.g_qdd,
+            g_f: &lim.g_f,
+            h: &lim.h,
+        };
+        if self.qp.solve_bounded(&active[..n], &bounds).is_err() {
+            self.out.limit.infeasible = true;
+            return Ok(());
+        }
+        self.store_solution(set, n)?;
+        let (torque, accel) = self
+            .limits
+            .activity(&self.out.tau, &self.out.qdd.as_slice()[ov..ov + nj]);
+        self.out.limit.torque_active = torque;
+        self.out.limit.accel_active = accel;
+        Ok(())
+    }
+}

@@ -1,0 +1,237 @@
+//! The QP's torque and acceleration limits (eq. 1e, 1f; docs/ihwbc.md, "Limits") at static
+//! states whose unconstrained solution breaks them: every limit holds, the solution still
+//! satisfies the dynamics and the cones, and it equals quadprog's on the full `[q̈; F]` QP
+//! with the same rows; where no limit binds, the solution is the unconstrained one, bit for bit.
+
+mod common;
+
+use common::{quadprog, random_state, wbc_unlimited, wbc_with, Rng};
+use ctrl::ihwbc::{ExportedQp, QpForm};
+use ctrl::wbc::Wbc;
+use nalgebra::{DMatrix, DVector};
+
+const STATES: u64 = 24;
+
+fn contact_set(s: u64) -> [bool; 2] {
+    [[true, true], [true, false], [false, true]][s as usize % 3]
+}
+
+/// `|τ| / τ_max` per actuator of the last tick.
+fn torque_ratios(w: &Wbc) -> Vec<f64> {
+    w.actuated_limits()
+        .iter()
+        .map(|j| w.out.tau[j.joint].abs() / j.tau_max)
+        .collect()
+}
+
+/// The QP of the last Full solve with the limit rows appended.
+fn full_qp_with_limits(w: &mut Wbc) -> ExportedQp {
+    w.form = QpForm::Full;
+    w.solve_qp().unwrap();
+    let n = w.in_contact.iter().filter(|c| **c).count();
+    let mut e = w.qp().export_full(n);
+    let rows = w.limit_rows();
+    let (m, nv, nf) = (rows.h.len(), w.model.nv, 6 * n);
+    let mi = e.g.nrows();
+    let mut g = DMatrix::zeros(mi + m, nv + nf);
+    g.view_mut((0, 0), (mi, nv + nf)).copy_from(&e.g);
+    g.view_mut((mi, 0), (m, nv)).copy_from(rows.g_qdd);
+    g.view_mut((mi, nv), (m, nf))
+        .copy_from(&rows.g_f.columns(0, nf));
+    let mut h = DVector::zeros(mi + m);
+    h.rows_mut(0, mi).copy_from(&e.h);
+    h.rows_mut(mi, m).copy_from_slice(rows.h);
+    e.g = g;
+    e.h = h;
+    w.form = QpForm::Condensed;
+    w.solve_qp().unwrap();
+    e
+}
+
+/// `[q̈; F]` of the active feet.
+fn decision(w: &Wbc) -> Vec<f64> {
+    let mut x: Vec<f64> = w.out.qdd.iter().copied().collect();
+    for k in 0..2 {
+        if w.in_contact[k] {
+            x.extend_from_slice(&w.out.wrench[k]);
+        }
+    }
+    x
+}
+
+fn max_abs(v: &DVector<f64>) -> f64 {
+    v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
+}
+
+/// Floating-base residual of `A q̈ + b + g - J_cᵀ F`, knee residual and worst cone slack.
+fn assert_dynamics_and_cones(w: &Wbc, what: &str) {
+    let mut jtf = DVector::zeros(w.model.nv);
+    for k in 0..2 {
+        if w.in_contact[k] {
+            jtf += w.foot_jacobian(k).transpose() * DVector::from_row_slice(&w.out.wrench[k]);
+            let f = nalgebra::SVector::<f64, 6>::from_row_slice(&w.out.wrench[k]);
+            let slack = w.contacts[k].cone() * f - w.contacts[k].cone_bound();
+            assert!(slack.min() >= -1e-7, "{what}: cone slack {}", slack.min());
+        }
+    }
+    let res = &w.data.m * &w.out.qdd + &w.data.nle - jtf;
+    let fb = max_abs(&res.rows(0, 6).into_owned());
+    assert!(
+        fb < 1e-7 * (1.0 + max_abs(&w.data.nle)),
+        "{what}: floating base {fb}"
+    );
+    assert!(max_abs(&(w.j_int() * &w.out.qdd)) < 1e-8, "{what}: knee");
+}
+
+fn assert_matches(ours: &[Vec<f64>], theirs: &[Vec<f64>], what: &str) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (s, (a, b)) in ours.iter().zip(theirs).enumerate() {
+        let scale = 1.0 + b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let d = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+            / scale;
+        worst = worst.max(d);
+        assert!(d < 1e-6, "{what} {s}: ours and quadprog differ by {d:.2e}");
+    }
+    worst
+}
+
+#[test]
+fn torque_limits_below_the_unconstrained_torques_hold_and_match_quadprog() {
+    let mut free = wbc_unlimited();
+    let (mut exported, mut ours) = (Vec::new(), Vec::new());
+    for s in 0..STATES {
+        random_state(&mut free, &mut Rng(100 + s));
+        free.in_contact = contact_set(s);
+        free.solve_qp().unwrap();
+        // every actuator's bound at 80 % of the largest unconstrained ratio: at least one binds
+        let worst = free
+            .actuated_limits()
+            .iter()
+            .map(|j| free.out.tau[j.joint].abs() / (j.tau_max / free.config.limits.torque_fraction))
+            .fold(0.0, f64::max);
+        let mut w = wbc_with(|c| {
+            c.limits.joint = false;
+            c.limits.torque_fraction = 0.8 * worst;
+        });
+        random_state(&mut w, &mut Rng(100 + s));
+        w.in_contact = contact_set(s);
+        w.solve_qp().unwrap();
+        let what = format!("state {s}");
+        assert!(
+            w.out.limit.bounded && !w.out.limit.infeasible,
+            "{what}: {:?}",
+            w.out.limit
+        );
+        assert!(w.out.limit.torque_active >= 1, "{what}: {:?}", w.out.limit);
+        let r = torque_ratios(&w).into_iter().fold(0.0, f64::max);
+        assert!(r <= 1.0 + 1e-6, "{what}: |τ|/τ_max = {r}");
+        assert_dynamics_and_cones(&w, &what);
+        exported.push(full_qp_with_limits(&mut w));
+        ours.push(decision(&w));
+    }
+    let worst = assert_matches(&ours, &quadprog(&exported), "state");
+    println!("torque-limited QP vs quadprog, worst relative difference over {STATES}: {worst:.2e}");
+}
+
+/// Outward speed 1 mrad inside the limit: viable (below √(2 a_M 1 mrad) = 0.316 rad/s at
+/// a_M = 50 rad/s²), but only if the joint starts braking now.
+const V_OUT: f64 = 0.3;
+
+#[test]
+fn a_joint_pulled_past_its_limit_is_held_by_its_acceleration_bound() {
+    let mut w = wbc_with(|_| {});
+    let (mut exported, mut ours) = (Vec::new(), Vec::new());
+    for s in 0..STATES {
+        let (mut q, mut v) = random_state(&mut w, &mut Rng(200 + s));
+        w.in_contact = contact_set(s);
+        // an upper-body joint 1 mrad inside its upper limit, moving outward, its posture
+        // target beyond the limit
+        let k = s as usize % w.upper_body.joints.len();
+        let j = w.upper_body.joints[k];
+        let lim = w.model.limits[j];
+        q[w.model.q_offset() + j] = lim.upper - 1e-3;
+        v[w.model.v_offset() + j] = V_OUT;
+        w.update_tasks(&q, &v);
+        w.upper_body.q_des[k] = lim.upper + 0.5;
+        w.update_tasks(&q, &v);
+        w.solve_qp().unwrap();
+        let what = format!("state {s}, joint {}", w.model.joint_names[j]);
+        assert!(w.out.limit.bounded && !w.out.limit.infeasible, "{what}");
+        assert!(w.out.limit.accel_active >= 1, "{what}: {:?}", w.out.limit);
+        // the bound: after one step the joint can still brake at a_M before its limit
+        let (dt, a_m) = (w.config.dt, w.config.limits.qdd_brake);
+        let a = w.out.qdd[w.model.v_offset() + j];
+        let (q1, v1) = (
+            lim.upper - 1e-3 + dt * V_OUT + 0.5 * dt * dt * a,
+            V_OUT + dt * a,
+        );
+        assert!(q1 <= lim.upper, "{what}: q⁺ {q1} beyond {}", lim.upper);
+        assert!(
+            v1 <= (2.0 * a_m * (lim.upper - q1)).sqrt() + 1e-9,
+            "{what}: cannot brake from v⁺ {v1}"
+        );
+        assert_dynamics_and_cones(&w, &what);
+        exported.push(full_qp_with_limits(&mut w));
+        ours.push(decision(&w));
+    }
+    let worst = assert_matches(&ours, &quadprog(&exported), "state");
+    println!("acceleration-bounded QP vs quadprog, worst relative difference: {worst:.2e}");
+}
+
+#[test]
+fn where_no_limit_binds_the_solution_is_the_unconstrained_one_bit_for_bit() {
+    let (mut free, mut limited) = (wbc_unlimited(), wbc_with(|_| {}));
+    let mut unbounded = 0;
+    for s in 0..STATES {
+        for w in [&mut free, &mut limited] {
+            random_state(w, &mut Rng(300 + s));
+            w.in_contact = contact_set(s);
+            w.solve_qp().unwrap();
+        }
+        if !limited.out.limit.bounded {
+            unbounded += 1;
+            assert_eq!(limited.out.qdd, free.out.qdd, "state {s}");
+            assert_eq!(limited.out.tau, free.out.tau, "state {s}");
+            assert_eq!(limited.out.wrench, free.out.wrench, "state {s}");
+        }
+    }
+    // the random states are demanding: at about two in three a torque limit binds
+    assert!(
+        unbounded >= 5,
+        "only {unbounded} of {STATES} states were unbounded"
+    );
+}
+
+#[test]
+fn torque_bounds_below_gravity_give_a_falling_solution_within_them() {
+    // q̈ is free, so τ_max far below the gravity torques is feasible: the QP lets the robot
+    // sag rather than break the bounds (the tasks' errors grow; nothing is hidden)
+    let mut w = wbc_with(|c| c.limits.torque_fraction = 0.02);
+    random_state(&mut w, &mut Rng(400));
+    w.in_contact = [true, true];
+    w.solve_qp().unwrap();
+    assert!(
+        w.out.limit.bounded && !w.out.limit.infeasible,
+        "{:?}",
+        w.out.limit
+    );
+    assert!(w.out.limit.torque_active >= 10, "{:?}", w.out.limit);
+    let r = torque_ratios(&w).into_iter().fold(0.0, f64::max);
+    assert!(r <= 1.0 + 1e-6, "|τ|/τ_max = {r}");
+    assert_dynamics_and_cones(&w, "2 % of the effort limits");
+    let torso = w.model.frame_id("torso_com_link").unwrap();
+    let mut j = nalgebra::Matrix6xX::zeros(w.model.nv);
+    model::frame_jacobian(
+        &w.model,
+        &w.data,
+        torso,
+        model::ReferenceFrame::LocalWorldAligned,
+        &mut j,
+    );
+    let zdd = (j.row(2) * &w.out.qdd)[0];
+    assert!(zdd < -1.0, "the torso sags: z̈ ≈ {zdd} m/s² (without J̇ q̇)");
+}
