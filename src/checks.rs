@@ -65,6 +65,14 @@ const fn at_least(key: &'static str, l: f64) -> Check {
 /// The rolling knee's two joints stay together in every scenario [rad].
 const KNEE_GAP: Check = at_most("knee_gap_max_rad", 0.01);
 
+/// No actuator is asked for more torque than it has, and no joint leaves its range, in any
+/// scenario (measured before the plant's clamp: src/saturation.rs).
+const SATURATION: [Check; 3] = [
+    at_most("tau_ratio_max", 1.0),
+    at_most("tau_clamped_samples", 0.0),
+    at_most("q_range_samples", 0.0),
+];
+
 /// The checks of scenario `kind` (beyond not falling).
 pub fn checks(kind: ScenarioKind) -> Vec<Check> {
     let hold = |key| Check {
@@ -80,6 +88,7 @@ pub fn checks(kind: ScenarioKind) -> Vec<Check> {
         at_most("torso_pitch_max_rad", 0.02),
     ];
     let mut c = vec![KNEE_GAP];
+    c.extend(SATURATION);
     match kind {
         ScenarioKind::Balance => c.push(at_most("com_drift_m", 0.005)),
         ScenarioKind::Sway => c.extend([

@@ -8,6 +8,7 @@ pub mod cli;
 pub mod nodes;
 pub mod replay;
 pub mod robot;
+pub mod saturation;
 pub mod scenario;
 pub mod walk_monitor;
 

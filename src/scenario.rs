@@ -450,6 +450,7 @@ pub struct Monitor {
     osc_start: Option<(f64, [f64; 3])>,
     foot_err_max: f64,
     walk: crate::walk_monitor::WalkMonitor,
+    saturation: crate::saturation::Saturation,
 }
 
 fn roll_pitch(q: &[f64; 4]) -> (f64, f64) {
@@ -465,6 +466,7 @@ impl Monitor {
     pub fn new(kind: ScenarioKind) -> anyhow::Result<Self> {
         let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         Ok(Monitor {
+            saturation: crate::saturation::Saturation::new(&model),
             data: model::Data::new(&model),
             q: model.neutral(),
             model,
@@ -527,6 +529,7 @@ impl Monitor {
         let t = s.utime as f64 * 1e-6;
         self.t = t;
         self.steps += 1;
+        self.saturation.on_truth(s);
         for k in 0..2 {
             let (p, d) = (
                 self.model
@@ -716,6 +719,7 @@ impl Monitor {
             m.insert("foot_err_max_m".into(), json!(self.foot_err_max));
         }
         self.walk.summary(&mut m);
+        self.saturation.summary(&mut m);
         for (k, v) in extra {
             m.insert(k, v);
         }

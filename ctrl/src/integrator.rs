@@ -52,6 +52,11 @@ impl JointIntegrator {
         }
     }
 
+    /// The leak factors `(1 - α_p, 1 - α_v)` of one step.
+    pub fn leaks(&self) -> (f64, f64) {
+        (1.0 - self.alpha_p, 1.0 - self.alpha_v)
+    }
+
     /// Starts from the measured state.
     pub fn reset(&mut self, q: &[f64], qd: &[f64]) {
         self.pos.copy_from_slice(q);

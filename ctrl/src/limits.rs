@@ -19,8 +19,9 @@ pub struct LimitsConfig {
     pub qdd_max: f64,
     /// `a_M`: the braking acceleration the viability bounds assume (rad/s², <= `qdd_max`).
     pub qdd_brake: f64,
-    /// Fraction of each actuator's effort limit the QP may use (leaves the joint impedance
-    /// the rest of the actuator's torque).
+    /// Fraction of each actuator's effort limit the QP may use for the feed-forward torque
+    /// plus the joint impedance's predicted feedback (the rest absorbs the difference between
+    /// the estimate and what the actuator measures).
     pub torque_fraction: f64,
 }
 
@@ -111,9 +112,10 @@ pub fn viable_acceleration(
             hi = lo;
         }
     }
+    // never more than q̈_max, even to save a joint that can no longer stop in time
     AccelerationBounds {
-        lower: lo,
-        upper: hi,
+        lower: lo.clamp(-a_max, a_max),
+        upper: hi.clamp(-a_max, a_max),
     }
 }
 

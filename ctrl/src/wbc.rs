@@ -273,7 +273,8 @@ impl Wbc {
         );
         let j_int = rolling_knee_jacobian(&model);
         let actuated_joints: Vec<usize> = actuated.iter().map(|a| a - model.v_offset()).collect();
-        let limit_rows = limits::LimitRows::new(&model, &actuated_joints, &c.limits);
+        let limit_rows =
+            limits::LimitRows::new(&model, &actuated_joints, &c.limits, |n| c.impedance_of(n));
         let mut qp = Ihwbc::new(nv, j_int.nrows(), c.qp.lambda_qddot);
         if c.limits.any() {
             qp.enable_bounds(limit_rows.rows());
@@ -345,6 +346,14 @@ impl Wbc {
     /// The limits of each actuated joint the QP enforces (torque-solver order).
     pub fn actuated_limits(&self) -> &[crate::limits::ActuatedJoint] {
         self.limits.joints()
+    }
+
+    /// The actuator torques the last tick predicts, feed-forward plus joint-impedance feedback
+    /// (torque-solver order; docs/ihwbc.md, "Limits").
+    pub fn actuator_torques(&self) -> impl Iterator<Item = f64> + '_ {
+        let (ov, n) = (self.model.v_offset(), self.model.njoints());
+        self.limits
+            .actuator_torques(&self.out.tau, &self.out.qdd.as_slice()[ov..ov + n])
     }
 
     /// The limit rows of the last bounded solve (`G_q̈ q̈ + G_F F >= h`; docs/ihwbc.md,

@@ -16,11 +16,13 @@ fn contact_set(s: u64) -> [bool; 2] {
     [[true, true], [true, false], [false, true]][s as usize % 3]
 }
 
-/// `|τ| / τ_max` per actuator of the last tick.
+/// `|τ_actuator| / τ_max` per actuator of the last tick (feed-forward plus the impedance's
+/// predicted feedback).
 fn torque_ratios(w: &Wbc) -> Vec<f64> {
     w.actuated_limits()
         .iter()
-        .map(|j| w.out.tau[j.joint].abs() / j.tau_max)
+        .zip(w.actuator_torques())
+        .map(|(j, t)| t.abs() / j.tau_max)
         .collect()
 }
 
@@ -137,9 +139,9 @@ fn torque_limits_below_the_unconstrained_torques_hold_and_match_quadprog() {
     println!("torque-limited QP vs quadprog, worst relative difference over {STATES}: {worst:.2e}");
 }
 
-/// Outward speed 1 mrad inside the limit: viable (below √(2 a_M 1 mrad) = 0.316 rad/s at
-/// a_M = 50 rad/s²), but only if the joint starts braking now.
-const V_OUT: f64 = 0.3;
+/// Outward speed 1 mrad inside the limit: viable (below √(2 a_M 1 mrad) = 0.775 rad/s at
+/// `wbc.toml`'s a_M = 300 rad/s²), but only if the joint starts braking now.
+const V_OUT: f64 = 0.7;
 
 #[test]
 fn a_joint_pulled_past_its_limit_is_held_by_its_acceleration_bound() {
@@ -155,12 +157,18 @@ fn a_joint_pulled_past_its_limit_is_held_by_its_acceleration_bound() {
         let lim = w.model.limits[j];
         q[w.model.q_offset() + j] = lim.upper - 1e-3;
         v[w.model.v_offset() + j] = V_OUT;
+        let (oq, ov, nj) = (w.model.q_offset(), w.model.v_offset(), w.model.njoints());
+        w.integrator.reset(&q[oq..oq + nj], &v[ov..ov + nj]);
         w.update_tasks(&q, &v);
         w.upper_body.q_des[k] = lim.upper + 0.5;
         w.update_tasks(&q, &v);
         w.solve_qp().unwrap();
         let what = format!("state {s}, joint {}", w.model.joint_names[j]);
-        assert!(w.out.limit.bounded && !w.out.limit.infeasible, "{what}");
+        assert!(
+            w.out.limit.bounded && !w.out.limit.infeasible,
+            "{what}: {:?}",
+            w.out.limit
+        );
         assert!(w.out.limit.accel_active >= 1, "{what}: {:?}", w.out.limit);
         // the bound: after one step the joint can still brake at a_M before its limit
         let (dt, a_m) = (w.config.dt, w.config.limits.qdd_brake);

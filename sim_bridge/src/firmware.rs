@@ -1,6 +1,7 @@
 //! The actuators' joint-impedance firmware, emulated: `τ = τ_ff + kp (q_des - q) + kd (q̇_des - q̇)`
-//! clamped to the effort limit (Apptronik axon firmware; the gains are in docs/draco3.md, Controller), a damping
-//! mode `τ = -d q̇` and an off mode.
+//! (Apptronik axon firmware; the gains are in docs/draco3.md, Controller), a damping mode
+//! `τ = -d q̇` and an off mode. The effort clamp is the plant's ([`crate::Plant::set_torques`]),
+//! which records the demand before it so saturation is measured, never hidden.
 
 /// Per-joint mode (the values of `draco.command_t.MODE_*`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -16,8 +17,6 @@ pub enum JointMode {
 /// The emulated firmware for every joint.
 #[derive(Clone, Debug)]
 pub struct Firmware {
-    /// Effort limits (N m).
-    pub effort: Vec<f64>,
     /// Damping gain used in damping mode (N m s/rad).
     pub damping: Vec<f64>,
     /// Joints that carry no actuator (the proximal knee joints).
@@ -40,7 +39,8 @@ pub struct SetPoint {
 }
 
 impl Firmware {
-    /// Torque of joint `j` at measured `(q, qd)`.
+    /// Torque joint `j` asks for at measured `(q, qd)`, before the effort clamp (0 if not
+    /// finite).
     pub fn torque(&self, j: usize, mode: JointMode, sp: &SetPoint, q: f64, qd: f64) -> f64 {
         if self.passive[j] {
             return 0.0;
@@ -51,7 +51,7 @@ impl Firmware {
             JointMode::JointImpedance => sp.tau + sp.kp * (sp.q - q) + sp.kd * (sp.qd - qd),
         };
         if t.is_finite() {
-            t.clamp(-self.effort[j], self.effort[j])
+            t
         } else {
             0.0
         }

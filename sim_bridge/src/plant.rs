@@ -92,6 +92,8 @@ pub struct PlantState {
     pub qd: Vec<f64>,
     /// Applied joint torques (27).
     pub tau: Vec<f64>,
+    /// Joint torques asked for, before the effort clamp (27; 0 at passive joints).
+    pub tau_demand: Vec<f64>,
     /// torso_link origin, world (m).
     pub base_pos: [f64; 3],
     /// torso_link orientation (w, x, y, z).
@@ -313,6 +315,7 @@ impl Plant {
                 q: vec![0.0; nj],
                 qd: vec![0.0; nj],
                 tau: vec![0.0; nj],
+                tau_demand: vec![0.0; nj],
                 ..Default::default()
             },
         };
@@ -401,9 +404,10 @@ impl Plant {
             let t = if self.passive[j] || !tau[j].is_finite() {
                 0.0
             } else {
-                tau[j].clamp(-self.effort[j], self.effort[j])
+                tau[j]
             };
-            self.torques[j] = t;
+            self.state.tau_demand[j] = t;
+            self.torques[j] = t.clamp(-self.effort[j], self.effort[j]);
         }
     }
 

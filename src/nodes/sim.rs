@@ -173,7 +173,6 @@ impl SimNode {
             plant.set_gantry(true).map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         let firmware = Firmware {
-            effort: sim_bridge::plant::effort_limits(&model),
             damping: model
                 .limits
                 .iter()
@@ -295,6 +294,7 @@ impl SimNode {
             com_vel: self.data.vcom.into(),
             q: s.q.as_slice().try_into().expect("27 joints"),
             qd: s.qd.as_slice().try_into().expect("27 joints"),
+            tau_demand: s.tau_demand.as_slice().try_into().expect("27 joints"),
             lfoot_wrench: s.foot_wrench[0],
             rfoot_wrench: s.foot_wrench[1],
             push_force: s.push_force,

@@ -2,6 +2,12 @@
 //! "Limits"), enforced by certification: the condensed solution stands when it already respects
 //! every limit (a constraint the optimum satisfies does not move it); otherwise the QP is solved
 //! again in the bounded form with the limit rows.
+//!
+//! The actuator's torque is the feed-forward torque plus its joint impedance's feedback
+//! `kp (q_des - q) + kd (q̇_des - q̇)`, and the limit applies to the sum. Through the
+//! integrator's next step (`integrator.rs`) the feedback is affine in the joint's `q̈`:
+//! `f = f₀ + (kp dt² + kd dt) q̈` with `f₀` the feedback at `q̈ = 0`, so the torque row of
+//! actuator `k` is `|Φ_k x + τ₀,k + f₀,k + c_k q̈_k| <= τ_max,k`.
 
 use super::{active_contacts, Wbc};
 use crate::ihwbc::{QpBounds, WbcError};
@@ -16,12 +22,18 @@ const CERTIFY_TOL: f64 = 1e-9;
 const ACTIVE_TOL: f64 = 1e-6;
 
 /// What the limits did at the last tick.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LimitActivity {
     /// The condensed solution broke a limit and the bounded form was solved.
     pub bounded: bool,
+    /// The torque and acceleration rows together had no solution; the acceleration rows were
+    /// dropped (the actuators' torque cannot be exceeded; a joint's range can).
+    pub accel_dropped: bool,
     /// The bounded form had no solution (the condensed one was kept, the actuators clamp).
     pub infeasible: bool,
+    /// Largest predicted actuator torque (feed-forward plus impedance feedback) over its
+    /// effort limit (not scaled by `torque_fraction`).
+    pub tau_ratio_max: f64,
     /// Actuators at their torque bound.
     pub torque_active: u32,
     /// Joints at an acceleration bound.
@@ -36,6 +48,10 @@ pub(super) struct LimitRows {
     phi_qdd: DMatrix<f64>,
     phi_f: DMatrix<f64>,
     tau0: DVector<f64>,
+    /// Joint impedance gains (kp, kd) per actuated joint.
+    gains: Vec<(f64, f64)>,
+    /// Predicted feedback `f₀` and its slope `c` on q̈, per actuated joint.
+    feedback: Vec<(f64, f64)>,
     g_qdd: DMatrix<f64>,
     g_f: DMatrix<f64>,
     h: Vec<f64>,
@@ -43,8 +59,17 @@ pub(super) struct LimitRows {
 
 impl LimitRows {
     /// Rows for the actuated joints `joints` (model joint indices, torque-solver order).
-    pub(super) fn new(model: &Model, joints: &[usize], config: &LimitsConfig) -> Self {
+    pub(super) fn new(
+        model: &Model,
+        joints: &[usize],
+        config: &LimitsConfig,
+        gains: impl Fn(&str) -> (f64, f64),
+    ) -> Self {
         let joints = actuated_joints(model, joints, config);
+        let gains: Vec<_> = joints
+            .iter()
+            .map(|j| gains(&model.joint_names[j.joint]))
+            .collect();
         let na = joints.len();
         let rows = 2 * na * (config.torque as usize + config.joint as usize);
         let nf = 6 * crate::ihwbc::MAX_CONTACTS;
@@ -61,6 +86,8 @@ impl LimitRows {
             phi_qdd: DMatrix::zeros(na, model.nv),
             phi_f: DMatrix::zeros(na, nf),
             tau0: DVector::zeros(na),
+            feedback: vec![(0.0, 0.0); na],
+            gains,
             g_qdd: DMatrix::zeros(rows, model.nv),
             g_f: DMatrix::zeros(rows, nf),
             h: vec![0.0; rows],
@@ -75,6 +102,15 @@ impl LimitRows {
     /// The limits of each actuated joint.
     pub(super) fn joints(&self) -> &[ActuatedJoint] {
         &self.joints
+    }
+
+    /// Predicted actuator torques of the last tick per actuated joint (module doc).
+    pub(super) fn actuator_torques<'a>(
+        &'a self,
+        tau: &'a [f64],
+        qdd: &'a [f64],
+    ) -> impl Iterator<Item = f64> + 'a {
+        (0..self.joints.len()).map(move |k| self.actuator_torque(k, tau, qdd))
     }
 
     /// The rows of the last bounded solve, `G_q̈ q̈ + G_F F >= h` (F: 6 columns per active
@@ -95,15 +131,71 @@ impl LimitRows {
         }
     }
 
+    /// The impedance feedback `f₀ + c q̈` each actuator will add, from the integrator's set-points
+    /// `(pos, vel)` before its step, the estimate `(q, v)` and the integrator's leaks
+    /// `(1 - α_p, 1 - α_v)` (module doc).
+    fn update_feedback(
+        &mut self,
+        sp: (&[f64], &[f64]),
+        q: &[f64],
+        v: &[f64],
+        leak: (f64, f64),
+        dt: f64,
+    ) {
+        for (k, j) in self.joints.iter().enumerate() {
+            let i = j.joint;
+            let (kp, kd) = self.gains[k];
+            let vel0 = leak.1 * sp.1[i];
+            let pos0 = leak.0 * sp.0[i] + (1.0 - leak.0) * q[i] + vel0 * dt;
+            self.feedback[k] = (
+                kp * (pos0 - q[i]) + kd * (vel0 - v[i]),
+                kp * dt * dt + kd * dt,
+            );
+        }
+    }
+
     /// Whether `tau` (model joint order) or `qdd` (joint part) breaks a limit.
     fn violated(&self, tau: &[f64], qdd: &[f64]) -> bool {
         let tol = |b: f64| CERTIFY_TOL * (1.0 + b.abs());
-        self.joints.iter().zip(&self.accel).any(|(j, a)| {
-            let t = tau[j.joint];
-            let x = qdd[j.joint];
-            (self.config.torque && t.abs() > j.tau_max + tol(j.tau_max))
-                || (self.config.joint && (x < a.lower - tol(a.lower) || x > a.upper + tol(a.upper)))
-        })
+        self.joints
+            .iter()
+            .zip(&self.accel)
+            .zip(&self.feedback)
+            .any(|((j, a), f)| {
+                let t = tau[j.joint] + f.0 + f.1 * qdd[j.joint];
+                let x = qdd[j.joint];
+                (self.config.torque && t.abs() > j.tau_max + tol(j.tau_max))
+                    || (self.config.joint
+                        && (x < a.lower - tol(a.lower) || x > a.upper + tol(a.upper)))
+            })
+    }
+
+    /// Predicted actuator torque `τ + f₀ + c q̈` of actuated joint `k`.
+    fn actuator_torque(&self, k: usize, tau: &[f64], qdd: &[f64]) -> f64 {
+        let j = self.joints[k].joint;
+        let (f0, slope) = self.feedback[k];
+        tau[j] + f0 + slope * qdd[j]
+    }
+
+    /// Largest `|actuator torque| / effort limit` (module doc).
+    fn tau_ratio_max(&self, tau: &[f64], qdd: &[f64]) -> f64 {
+        let fraction = self.config.torque_fraction;
+        (0..self.joints.len())
+            .map(|k| self.actuator_torque(k, tau, qdd).abs() * fraction / self.joints[k].tau_max)
+            .fold(0.0, f64::max)
+    }
+
+    /// Turns the acceleration rows into `0 >= -1` (kept in place, never binding).
+    fn drop_accel_rows(&mut self) {
+        let first = if self.config.torque {
+            2 * self.joints.len()
+        } else {
+            0
+        };
+        for r in first..self.h.len() {
+            self.g_qdd.row_mut(r).fill(0.0);
+            self.h[r] = -1.0;
+        }
     }
 
     /// Fills the rows from the affine torque map (`phi_*`, `tau0`) and the acceleration bounds;
@@ -114,16 +206,18 @@ impl LimitRows {
         let mut r = 0;
         if self.config.torque {
             for (k, j) in self.joints.iter().enumerate() {
+                let (f0, slope) = self.feedback[k];
                 for sign in [1.0, -1.0] {
                     let s = sign / j.tau_max;
                     for c in 0..self.g_qdd.ncols() {
                         self.g_qdd[(r, c)] = s * self.phi_qdd[(k, c)];
                     }
+                    self.g_qdd[(r, v_offset + j.joint)] += s * slope;
                     for c in 0..self.g_f.ncols() {
                         self.g_f[(r, c)] = s * self.phi_f[(k, c)];
                     }
-                    // sign Φx >= -τ_max - sign τ₀
-                    self.h[r] = (-j.tau_max - sign * self.tau0[k]) / j.tau_max;
+                    // sign (Φx + c q̈) >= -τ_max - sign (τ₀ + f₀)
+                    self.h[r] = (-j.tau_max - sign * (self.tau0[k] + f0)) / j.tau_max;
                     r += 1;
                 }
             }
@@ -143,8 +237,9 @@ impl LimitRows {
     fn activity(&self, tau: &[f64], qdd: &[f64]) -> (u32, u32) {
         let mut torque = 0;
         let mut accel = 0;
-        for (j, a) in self.joints.iter().zip(&self.accel) {
-            if self.config.torque && tau[j.joint].abs() >= j.tau_max * (1.0 - ACTIVE_TOL) {
+        for ((j, a), f) in self.joints.iter().zip(&self.accel).zip(&self.feedback) {
+            let t = tau[j.joint] + f.0 + f.1 * qdd[j.joint];
+            if self.config.torque && t.abs() >= j.tau_max * (1.0 - ACTIVE_TOL) {
                 torque += 1;
             }
             let x = qdd[j.joint];
@@ -165,11 +260,18 @@ impl Wbc {
         let nj = self.model.njoints();
         self.limits
             .update_accel(&self.state_q, &self.state_v, self.config.dt);
+        let it = &self.integrator;
+        self.limits.update_feedback(
+            (&it.pos, &it.vel),
+            &self.state_q,
+            &self.state_v,
+            it.leaks(),
+            self.config.dt,
+        );
         self.out.limit = Default::default();
-        if !self
-            .limits
-            .violated(&self.out.tau, &self.out.qdd.as_slice()[ov..ov + nj])
-        {
+        let qdd = &self.out.qdd.as_slice()[ov..ov + nj];
+        self.out.limit.tau_ratio_max = self.limits.tau_ratio_max(&self.out.tau, qdd);
+        if !self.limits.violated(&self.out.tau, qdd) {
             return Ok(());
         }
         self.out.limit.bounded = true;
@@ -191,14 +293,25 @@ impl Wbc {
             g_f: &lim.g_f,
             h: &lim.h,
         };
-        if self.qp.solve_bounded(&active[..n], &bounds).is_err() {
+        let mut solved = self.qp.solve_bounded(&active[..n], &bounds).is_ok();
+        if !solved && lim.config.torque && lim.config.joint {
+            lim.drop_accel_rows();
+            self.out.limit.accel_dropped = true;
+            let bounds = QpBounds {
+                g_qdd: &lim.g_qdd,
+                g_f: &lim.g_f,
+                h: &lim.h,
+            };
+            solved = self.qp.solve_bounded(&active[..n], &bounds).is_ok();
+        }
+        if !solved {
             self.out.limit.infeasible = true;
             return Ok(());
         }
         self.store_solution(set, n)?;
-        let (torque, accel) = self
-            .limits
-            .activity(&self.out.tau, &self.out.qdd.as_slice()[ov..ov + nj]);
+        let qdd = &self.out.qdd.as_slice()[ov..ov + nj];
+        self.out.limit.tau_ratio_max = self.limits.tau_ratio_max(&self.out.tau, qdd);
+        let (torque, accel) = self.limits.activity(&self.out.tau, qdd);
         self.out.limit.torque_active = torque;
         self.out.limit.accel_active = accel;
         Ok(())

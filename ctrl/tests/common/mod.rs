@@ -100,6 +100,9 @@ pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
         q[7 + jd] = q[7 + jp];
         v[6 + jd] = v[6 + jp];
     }
+    let (oq, ov, n) = (m.q_offset(), m.v_offset(), m.njoints());
+    // the joint set-points where the joints are (no impedance feedback pending)
+    w.integrator.reset(&q[oq..oq + n], &v[ov..ov + n]);
     w.update_tasks(&q, &v);
     let d = &w.data;
     w.com.com_des = Vector2::new(d.com.x + rng.sym(0.02), d.com.y + rng.sym(0.02));
