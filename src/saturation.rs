@@ -36,6 +36,8 @@ pub struct Saturation {
     clamped_samples: u64,
     range_excess: Worst,
     range_samples: u64,
+    /// Controller ticks per `wbc_t.limit_mode`.
+    limit_modes: [u64; 4],
 }
 
 impl Saturation {
@@ -49,6 +51,17 @@ impl Saturation {
             clamped_samples: 0,
             range_excess: Worst::default(),
             range_samples: 0,
+            limit_modes: [0; 4],
+        }
+    }
+
+    /// One controller tick's `wbc_t.limit_mode` (what the QP's limits did).
+    pub fn on_limit_mode(&mut self, mode: i8) {
+        if let Some(n) = usize::try_from(mode)
+            .ok()
+            .and_then(|m| self.limit_modes.get_mut(m))
+        {
+            *n += 1;
         }
     }
 
@@ -71,7 +84,8 @@ impl Saturation {
 
     /// `tau_ratio_max` (max over joints and samples of |τ| / limit) with `tau_ratio_joint`,
     /// `tau_clamped_samples`; `q_range_excess_max_rad` with `q_range_joint`,
-    /// `q_range_samples` (samples with a joint beyond its range).
+    /// `q_range_samples` (samples with a joint beyond its range); `limit_ticks`, the
+    /// controller's ticks by what its limits did (docs/ihwbc.md, "Limits").
     pub fn summary(&self, m: &mut Map<String, Value>) {
         let name = |w: &Worst| w.joint.map(|j| self.names[j].clone());
         m.insert("tau_ratio_max".into(), json!(self.tau_ratio.value));
@@ -83,5 +97,11 @@ impl Saturation {
         );
         m.insert("q_range_joint".into(), json!(name(&self.range_excess)));
         m.insert("q_range_samples".into(), json!(self.range_samples));
+        let [within, bounded, dropped, infeasible] = self.limit_modes;
+        m.insert(
+            "limit_ticks".into(),
+            json!({"within": within, "bounded": bounded, "accel_dropped": dropped,
+                "infeasible": infeasible}),
+        );
     }
 }

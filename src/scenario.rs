@@ -521,6 +521,7 @@ impl Monitor {
     }
 
     pub fn on_wbc(&mut self, w: wbc_t) {
+        self.saturation.on_limit_mode(w.limit_mode);
         self.last_wbc = Some(w);
     }
 

@@ -2,7 +2,9 @@
 // TSID (C++ libtsid, eiquadprog-fast HQP) on our DRACO 3 URDF — CoM, torso orientation,
 // upper-body posture, 6-D contacts on both feet (single support: right foot as a swing SE3
 // task) — timed per tick (computeProblemData + solve + actuator forces) with the same state
-// perturbation as ours over TICKS ticks after 200 warm-up ticks.
+// perturbation as ours over TICKS ticks after 200 warm-up ticks. The `_limited` cases add TSID's
+// actuation-bounds task (torque bounds at 80 % of the largest actuator torque of the nominal
+// state, as ours) and its joint-bounds task (velocity and acceleration bounds) as constraints.
 // argv: MODEL.bin (Pinocchio model with free-flyer, serialized) TICKS. Prints JSON.
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/serialization/model.hpp>
@@ -10,6 +12,8 @@
 #include <tsid/formulations/inverse-dynamics-formulation-acc-force.hpp>
 #include <tsid/robots/robot-wrapper.hpp>
 #include <tsid/solvers/solver-HQP-factory.hxx>
+#include <tsid/tasks/task-actuation-bounds.hpp>
+#include <tsid/tasks/task-joint-bounds.hpp>
 #include <tsid/tasks/task-com-equality.hpp>
 #include <tsid/tasks/task-joint-posture.hpp>
 #include <tsid/tasks/task-se3-equality.hpp>
@@ -48,7 +52,10 @@ int main(int argc, char **argv) {
                          "r_elbow_fe", "r_wrist_ps", "r_wrist_pitch"};
   const int nv = model.nv;
   std::printf("{");
-  for (int single = 0; single < 2; ++single) {
+  double worst_ratio[2] = {0, 0};
+  const int cases[4][2] = {{0, 0}, {1, 0}, {0, 1}, {1, 1}};
+  for (int c_i = 0; c_i < 4; ++c_i) {
+    const int single = cases[c_i][0], limited = cases[c_i][1];
     InverseDynamicsFormulationAccForce form("tsid", robot, false);
     VectorXd v = VectorXd::Zero(nv);
     form.computeProblemData(0.0, q, v);
@@ -102,8 +109,26 @@ int main(int argc, char **argv) {
       ref.translation()[2] += 0.05;
       swing->setReference(ref);
     }
+    const int na = nv - 6;
+    tasks::TaskActuationBounds act("actuation", robot);
+    tasks::TaskJointBounds joint("joint", robot, 1e-3);
+    if (limited) {
+      const VectorXd tau_max = 0.8 * worst_ratio[single] * model.effortLimit.tail(na);
+      act.setBounds(-tau_max, tau_max);
+      form.addActuationTask(act, 1.0, 0, 0.0);
+      const VectorXd v_max = model.velocityLimit.tail(na);
+      joint.setVelocityBounds(-v_max, v_max);
+      joint.setAccelerationBounds(-1000.0 * VectorXd::Ones(na), 1000.0 * VectorXd::Ones(na));
+      form.addMotionTask(joint, 1.0, 0, 0.0);
+    }
     auto *solver = solvers::SolverHQPFactory::createNewSolver(solvers::SOLVER_HQP_EIQUADPROG_FAST, "qp");
     solver->resize(form.nVar(), form.nEq(), form.nIn());
+    if (!limited) {
+      // the largest |τ| / effort limit at the nominal state, for the limited case's bounds
+      const auto &sol = solver->solve(form.computeProblemData(0.0, q, VectorXd::Zero(nv)));
+      const VectorXd tau = form.getActuatorForces(sol);
+      worst_ratio[single] = tau.cwiseAbs().cwiseQuotient(model.effortLimit.tail(na)).maxCoeff();
+    }
     std::vector<double> times;
     VectorXd qk = q, vk(nv);
     double sink = 0;
@@ -121,8 +146,9 @@ int main(int argc, char **argv) {
       sink += tau[0];
       if (k >= 200) times.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     }
-    std::printf("%s\"%s\": {\"p50_us\": %.2f, \"p99_us\": %.2f, \"ticks\": %d, \"status\": %d}", single ? ", " : "",
-                single ? "single_support" : "double_support", pct(times, 0.5), pct(times, 0.99), ticks, status);
+    const char *names[4] = {"double_support", "single_support", "double_support_limited", "single_support_limited"};
+    std::printf("%s\"%s\": {\"p50_us\": %.2f, \"p99_us\": %.2f, \"ticks\": %d, \"status\": %d}", c_i ? ", " : "",
+                names[c_i], pct(times, 0.5), pct(times, 0.99), ticks, status);
     delete solver;
     (void)sink;
   }

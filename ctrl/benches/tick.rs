@@ -9,11 +9,11 @@ fn main() {
     cholesky_peer();
     let model = model::draco3(&robot_dir(), model::BaseKind::Floating).unwrap();
     let config = ctrl::config::WbcConfig::draco3(&robot_dir()).unwrap();
-    for (name, single) in [("double_support", false), ("single_support", true)] {
-        let l = ctrl::bench::tick_latency(&model, &config, single, 10_000).unwrap();
+    for (name, case) in ctrl::bench::CASES {
+        let l = ctrl::bench::tick_latency(&model, &config, case, 10_000).unwrap();
         println!(
-            "{name:<15} p50 {:>7.1} us  p99 {:>7.1} us  max {:>7.1} us",
-            l.p50_us, l.p99_us, l.max_us
+            "{name:<23} p50 {:>7.1} us  p99 {:>7.1} us  max {:>7.1} us  bounded {}/{}",
+            l.p50_us, l.p99_us, l.max_us, l.bounded_ticks, l.ticks
         );
     }
 }

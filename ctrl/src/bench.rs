@@ -1,9 +1,11 @@
 //! Tick-latency measurement of the WBC (used by `cargo bench -p ctrl --bench tick` and
-//! `draco bench wbc`): p50 / p99 of one full tick — model terms, tasks, condensed QP, eq. 9
-//! torques, integrator — over states that change every tick like a standing robot's.
+//! `draco bench wbc`): p50 / p99 of one full tick — model terms, tasks, condensed QP, the
+//! limits' certification (and their bounded QP where one binds), eq. 9 torques, integrator —
+//! over states that change every tick like a standing robot's.
 
 use crate::config::WbcConfig;
-use crate::wbc::{Wbc, FEET};
+use crate::ihwbc::WbcError;
+use crate::wbc::{UnsupportedModel, Wbc, FEET};
 use model::Model;
 use nalgebra::{UnitQuaternion, Vector2};
 use std::time::Instant;
@@ -19,6 +21,34 @@ pub struct Latency {
     pub max_us: f64,
     /// Ticks measured.
     pub ticks: usize,
+    /// Ticks whose condensed solution broke a limit, so the bounded QP ran.
+    pub bounded_ticks: usize,
+    /// `torque_fraction` the case ran with.
+    pub torque_fraction: f64,
+}
+
+/// One benchmark case.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Case {
+    /// Right foot lifted 5 cm (a swing task) instead of both feet in contact.
+    pub single_support: bool,
+    /// Torque bounds lowered to 80 % of the largest actuator torque of the nominal state, so
+    /// the limit rows bind every tick and the bounded QP is what is timed.
+    pub limits_binding: bool,
+}
+
+/// Why a benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The model does not suit the WBC.
+    #[error(transparent)]
+    Model(#[from] UnsupportedModel),
+    /// A tick failed.
+    #[error("a tick failed: {0}")]
+    Tick(#[from] WbcError),
+    /// The configuration names a joint or frame the model lacks.
+    #[error("the model lacks {0}")]
+    Missing(String),
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -26,20 +56,20 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[i]
 }
 
-/// Times `ticks` WBC ticks in double (`single_support = false`) or single support (right
-/// foot lifted), after 200 warm-up ticks.
-pub fn tick_latency(
+/// The WBC at the nominal standing posture with its references where the robot is.
+fn standing(
     model: &Model,
     config: &WbcConfig,
-    single_support: bool,
-    ticks: usize,
-) -> Result<Latency, String> {
-    let mut w = Wbc::new(model.clone(), config.clone()).map_err(|e| e.to_string())?;
+    single: bool,
+) -> Result<(Wbc, Vec<f64>), BenchError> {
+    let mut w = Wbc::new(model.clone(), config.clone())?;
     let m = model;
+    let missing = |n: &str| BenchError::Missing(n.to_string());
     let mut q = m.neutral();
     q[2] = 0.75;
+    let oq = m.q_offset();
     for (name, v) in &config.behavior.ini_joint_pos {
-        q[7 + m.joint_id(name).ok_or("joint")?] = *v;
+        q[oq + m.joint_id(name).ok_or_else(|| missing(name))?] = *v;
     }
     let v0 = vec![0.0; m.nv];
     w.update_tasks(&q, &v0);
@@ -47,33 +77,54 @@ pub fn tick_latency(
     w.com.com_des = Vector2::new(d.com.x, d.com.y);
     w.com.z_des = config.behavior.base_height;
     for k in 0..2 {
-        let f = m.frame_id(FEET[k]).ok_or("foot")?;
+        let f = m.frame_id(FEET[k]).ok_or_else(|| missing(FEET[k]))?;
         w.foot_pos[k].pos_des = d.o_m_f[f].translation;
         let r = nalgebra::Rotation3::from_matrix_unchecked(d.o_m_f[f].rotation);
         w.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
     }
-    w.in_contact = [true, !single_support];
-    if single_support {
+    w.in_contact = [true, !single];
+    if single {
         w.foot_pos[1].pos_des.z += 0.05;
     }
-    w.integrator.reset(&q[7..], &v0[6..]);
-    let mut v = v0.clone();
+    let (ov, n) = (m.v_offset(), m.njoints());
+    w.integrator.reset(&q[oq..oq + n], &v0[ov..ov + n]);
+    Ok((w, q))
+}
+
+/// Times `ticks` WBC ticks of `case` after 200 warm-up ticks.
+pub fn tick_latency(
+    model: &Model,
+    config: &WbcConfig,
+    case: Case,
+    ticks: usize,
+) -> Result<Latency, BenchError> {
+    let mut config = config.clone();
+    if case.limits_binding {
+        let (mut w, q) = standing(model, &config, case.single_support)?;
+        w.update(&q, &vec![0.0; model.nv])?;
+        config.limits.torque_fraction *= 0.8 * w.out.limit.tau_ratio_max;
+    }
+    let (mut w, q) = standing(model, &config, case.single_support)?;
+    let oq = model.q_offset();
+    let mut v = vec![0.0; model.nv];
+    let mut qk = q.clone();
     let mut times = Vec::with_capacity(ticks);
+    let mut bounded_ticks = 0;
     for k in 0..ticks + 200 {
         // a slow, smooth sway of every coordinate so no two ticks see the same state
         let s = (k as f64 * 0.01).sin();
-        let mut qk = q.clone();
-        for (j, x) in qk[7..].iter_mut().enumerate() {
-            *x += 0.01 * s * ((j % 5) as f64 - 2.0) / 2.0;
+        for (j, x) in qk[oq..].iter_mut().enumerate() {
+            *x = q[oq + j] + 0.01 * s * ((j % 5) as f64 - 2.0) / 2.0;
         }
         for (j, x) in v.iter_mut().enumerate() {
             *x = 0.05 * s * ((j % 7) as f64 - 3.0) / 3.0;
         }
         let t0 = Instant::now();
-        w.update(&qk, &v).map_err(|e| e.to_string())?;
+        w.update(&qk, &v)?;
         let dt = t0.elapsed().as_secs_f64() * 1e6;
         if k >= 200 {
             times.push(dt);
+            bounded_ticks += w.out.limit.bounded as usize;
         }
     }
     times.sort_by(f64::total_cmp);
@@ -82,5 +133,39 @@ pub fn tick_latency(
         p99_us: percentile(&times, 0.99),
         max_us: *times.last().unwrap_or(&0.0),
         ticks,
+        bounded_ticks,
+        torque_fraction: config.limits.torque_fraction,
     })
 }
+
+/// The benchmark's cases with their names (the keys of `draco bench wbc --json`).
+pub const CASES: [(&str, Case); 4] = [
+    (
+        "double_support",
+        Case {
+            single_support: false,
+            limits_binding: false,
+        },
+    ),
+    (
+        "single_support",
+        Case {
+            single_support: true,
+            limits_binding: false,
+        },
+    ),
+    (
+        "double_support_limited",
+        Case {
+            single_support: false,
+            limits_binding: true,
+        },
+    ),
+    (
+        "single_support_limited",
+        Case {
+            single_support: true,
+            limits_binding: true,
+        },
+    ),
+];

@@ -46,6 +46,8 @@ pub struct GoldfarbIdnani {
     active: Vec<usize>,
     /// Whether constraint `i` of `[A; G]` is active.
     is_active: Vec<bool>,
+    /// `G x` of the current iterate (the violation scan, by columns of `G`).
+    gx: Vec<f64>,
     /// Solution.
     pub x: DVector<f64>,
     /// Iterations (constraint additions and drops) of the last solve.
@@ -71,6 +73,7 @@ impl GoldfarbIdnani {
             u: Vec::with_capacity(n),
             active: Vec::with_capacity(n),
             is_active: vec![false; m],
+            gx: vec![0.0; m],
             x: DVector::zeros(n),
             iterations: 0,
         }
@@ -187,9 +190,9 @@ impl GoldfarbIdnani {
         self.l.copy_from(p);
         self.chol.factor(&mut self.l)?;
         self.j.fill_with_identity();
-        // solve Lᵀ J = I (upper triangular, column by column)
+        // solve Lᵀ J = I (upper triangular, column by column; rows below the diagonal stay 0)
         for c in 0..n {
-            for row in (0..n).rev() {
+            for row in (0..=c).rev() {
                 let mut s = if row == c { 1.0 } else { 0.0 };
                 for k in row + 1..n {
                     s -= self.l[(k, row)] * self.j[(k, c)];
@@ -224,14 +227,23 @@ impl GoldfarbIdnani {
         let max_iter = 10 * (n + me + mi) + 50;
         let scale = 1.0 + h.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         loop {
-            // most violated inequality
+            // most violated inequality; G x by columns (G is column-major), each entry the same
+            // sum in the same order as a row dot product
+            let gx = &mut self.gx[..mi];
+            gx.fill(0.0);
+            for c in 0..n {
+                let xc = self.x[c];
+                for (s, gic) in gx.iter_mut().zip(g.column(c).iter()) {
+                    *s += gic * xc;
+                }
+            }
             let mut p_sel = usize::MAX;
             let mut worst = -1e-12 * scale;
             for i in 0..mi {
                 if self.is_active[me + i] {
                     continue;
                 }
-                let s = row_dot(g, i, &self.x) - h[i];
+                let s = self.gx[i] - h[i];
                 if s < worst {
                     worst = s;
                     p_sel = i;

@@ -201,7 +201,7 @@ mod tests {
                 qn += dt * vn + 0.5 * dt * dt * an;
                 vn += dt * an;
             }
-            if qn > J.q_max + 1e-6 || qn < J.q_min - 1e-6 {
+            if !(J.q_min - 1e-6..=J.q_max + 1e-6).contains(&qn) {
                 naive_overshoots += 1;
             }
         }

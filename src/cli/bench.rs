@@ -84,12 +84,12 @@ fn wbc(a: WbcArgs) -> anyhow::Result<()> {
     let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
     let config = ctrl::config::WbcConfig::draco3(crate::robot::dir()?)?;
     let mut out = serde_json::Map::new();
-    for (name, single) in [("double_support", false), ("single_support", true)] {
-        let l = ctrl::bench::tick_latency(&model, &config, single, a.ticks)
-            .map_err(anyhow::Error::msg)?;
+    for (name, case) in ctrl::bench::CASES {
+        let l = ctrl::bench::tick_latency(&model, &config, case, a.ticks)?;
         out.insert(
             name.into(),
-            json!({"p50_us": l.p50_us, "p99_us": l.p99_us, "max_us": l.max_us, "ticks": l.ticks}),
+            json!({"p50_us": l.p50_us, "p99_us": l.p99_us, "max_us": l.max_us, "ticks": l.ticks,
+                "bounded_ticks": l.bounded_ticks, "torque_fraction": l.torque_fraction}),
         );
     }
     if !a.no_tsid {
@@ -102,10 +102,10 @@ fn wbc(a: WbcArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "WBC tick (model terms, tasks, condensed QP, eq. 9 torques, integrator), {} ticks:",
+        "WBC tick (model terms, tasks, condensed QP, limits, eq. 9 torques, integrator), {} ticks:",
         a.ticks
     );
-    for case in ["double_support", "single_support"] {
+    for (case, _) in ctrl::bench::CASES {
         let o = &out[case];
         let t = &out["tsid"][case];
         let ratio = |k: &str| {
@@ -115,9 +115,10 @@ fn wbc(a: WbcArgs) -> anyhow::Result<()> {
                 .unwrap_or("-".into())
         };
         println!(
-            "{case:<15} ours p50 {:>7.1} p99 {:>7.1} us | TSID p50 {:>7} p99 {:>7} us | ratio p50 {} p99 {}",
+            "{case:<23} ours p50 {:>7.1} p99 {:>7.1} us, bounded {:>5} | TSID p50 {:>7} p99 {:>7} us | ratio p50 {} p99 {}",
             o["p50_us"].as_f64().unwrap_or(0.0),
             o["p99_us"].as_f64().unwrap_or(0.0),
+            o["bounded_ticks"].as_u64().unwrap_or(0),
             t["p50_us"].as_f64().map_or("-".into(), |x| format!("{x:.1}")),
             t["p99_us"].as_f64().map_or("-".into(), |x| format!("{x:.1}")),
             ratio("p50_us"),

@@ -186,6 +186,16 @@ impl CtrlNode {
         }
         m.qp_status = if self.ctrl.fault.is_some() { 1 } else { 0 };
         m.qp_iterations = w.out.qp_iterations as i32;
+        let l = &w.out.limit;
+        m.limit_mode = match (l.bounded, l.accel_dropped, l.infeasible) {
+            (_, _, true) => wbc_t::LIMIT_INFEASIBLE,
+            (_, true, _) => wbc_t::LIMIT_ACCEL_DROPPED,
+            (true, _, _) => wbc_t::LIMIT_BOUNDED,
+            _ => wbc_t::LIMIT_WITHIN,
+        };
+        m.torque_limits_active = l.torque_active as i32;
+        m.accel_limits_active = l.accel_active as i32;
+        m.tau_ratio_max = l.tau_ratio_max;
         m.tick_time_us = tick_us;
         lcm.publish(channels::WBC, &self.wbc)
             .map_err(|e| anyhow::anyhow!("{e}"))

@@ -125,7 +125,24 @@ pub fn sim_summary(args: &[&str]) -> serde_json::Value {
     let v: serde_json::Value =
         serde_json::from_str(line).unwrap_or_else(|e| panic!("summary {line:?}: {e}\n{stderr}"));
     println!("{v}");
+    assert_unsaturated(&v);
     v
+}
+
+/// No actuator asked for more than its torque limit and no joint left its range, measured
+/// before the plant's clamp (src/saturation.rs), in every scenario.
+pub fn assert_unsaturated(v: &serde_json::Value) {
+    assert!(num(v, "tau_ratio_max") <= 1.0, "torque saturation: {v}");
+    assert_eq!(
+        v["tau_clamped_samples"].as_u64(),
+        Some(0),
+        "clamped torques: {v}"
+    );
+    assert_eq!(
+        v["q_range_samples"].as_u64(),
+        Some(0),
+        "joint beyond its range: {v}"
+    );
 }
 
 /// Number `k` of a summary, or a panic naming it.

@@ -394,6 +394,13 @@ impl Logger {
         self.scalars(SERIES, "foot_force/rf_z_max", &m.rf_z_max)?;
         self.scalars(SERIES, "qp/status", &[m.qp_status as f64])?;
         self.scalars(SERIES, "qp/iterations", &[m.qp_iterations as f64])?;
+        self.scalars(SERIES, "limits/mode", &[m.limit_mode as f64])?;
+        self.scalars(
+            SERIES,
+            "limits/active",
+            &[m.torque_limits_active as f64, m.accel_limits_active as f64],
+        )?;
+        self.scalars(SERIES, "limits/tau_ratio_max", &[m.tau_ratio_max])?;
         self.scalars(SERIES, "qp/solve_time_us", &[m.qp_time_us])?;
         self.scalars(SERIES, "qp/tick_time_us", &[m.tick_time_us])?;
         self.scalars(JOINTS, "tau_cmd", &m.tau_cmd)?;

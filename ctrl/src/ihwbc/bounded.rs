@@ -40,6 +40,7 @@ pub(super) struct BoundedWorkspace {
     g: DMatrix<f64>,
     h: DVector<f64>,
     scale: DVector<f64>,
+    inv_norm: Vec<f64>,
     g_xi: DMatrix<f64>,
 }
 
@@ -56,6 +57,7 @@ impl BoundedWorkspace {
             g: DMatrix::zeros(mi, n),
             h: DVector::zeros(mi),
             scale: DVector::zeros(n),
+            inv_norm: vec![0.0; mi.max(6)],
             g_xi: DMatrix::zeros(rows, n_xi),
         }
     }
@@ -77,17 +79,28 @@ impl BoundedWorkspace {
             self.a.column_mut(c).scale_mut(self.scale[c]);
             self.g.column_mut(c).scale_mut(self.scale[c]);
         }
-        normalise_rows(&mut self.a, self.b.as_mut_slice());
-        normalise_rows(&mut self.g, self.h.as_mut_slice());
+        normalise_rows(&mut self.a, self.b.as_mut_slice(), &mut self.inv_norm);
+        normalise_rows(&mut self.g, self.h.as_mut_slice(), &mut self.inv_norm);
     }
 }
 
-fn normalise_rows(m: &mut DMatrix<f64>, rhs: &mut [f64]) {
-    for r in 0..m.nrows() {
-        let norm = m.row(r).norm();
-        if norm > 0.0 {
-            m.row_mut(r).unscale_mut(norm);
-            rhs[r] /= norm;
+/// Every row of `m` (and its `rhs`) to unit norm, by column sweeps (`m` is column-major);
+/// `inv_norm` is scratch of at least `m.nrows()`.
+fn normalise_rows(m: &mut DMatrix<f64>, rhs: &mut [f64], inv_norm: &mut [f64]) {
+    let inv = &mut inv_norm[..m.nrows()];
+    inv.fill(0.0);
+    for col in m.column_iter() {
+        for (s, x) in inv.iter_mut().zip(col.iter()) {
+            *s += x * x;
+        }
+    }
+    for (s, b) in inv.iter_mut().zip(rhs.iter_mut()) {
+        *s = if *s > 0.0 { 1.0 / s.sqrt() } else { 1.0 };
+        *b *= *s;
+    }
+    for mut col in m.column_iter_mut() {
+        for (x, s) in col.iter_mut().zip(inv.iter()) {
+            *x *= s;
         }
     }
 }

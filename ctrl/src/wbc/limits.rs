@@ -201,26 +201,38 @@ impl LimitRows {
     /// Fills the rows from the affine torque map (`phi_*`, `tau0`) and the acceleration bounds;
     /// torque rows are in units of each actuator's bound.
     fn fill(&mut self, v_offset: usize) {
-        self.g_qdd.fill(0.0);
-        self.g_f.fill(0.0);
+        if !self.config.torque {
+            self.g_qdd.fill(0.0);
+            self.g_f.fill(0.0);
+        } else if self.config.joint {
+            let na = self.joints.len();
+            self.g_qdd.rows_mut(2 * na, 2 * na).fill(0.0);
+            self.g_f.rows_mut(2 * na, 2 * na).fill(0.0);
+        }
         let mut r = 0;
         if self.config.torque {
+            // rows 2k and 2k + 1: ±(Φ_k x + c_k q̈_k) / τ_max,k, written column by column
+            let na = self.joints.len();
+            let rows = |g: &mut DMatrix<f64>, phi: &DMatrix<f64>, joints: &[ActuatedJoint]| {
+                for c in 0..g.ncols() {
+                    for (k, j) in joints.iter().enumerate() {
+                        let x = phi[(k, c)] / j.tau_max;
+                        g[(2 * k, c)] = x;
+                        g[(2 * k + 1, c)] = -x;
+                    }
+                }
+            };
+            rows(&mut self.g_qdd, &self.phi_qdd, &self.joints);
+            rows(&mut self.g_f, &self.phi_f, &self.joints);
             for (k, j) in self.joints.iter().enumerate() {
                 let (f0, slope) = self.feedback[k];
-                for sign in [1.0, -1.0] {
-                    let s = sign / j.tau_max;
-                    for c in 0..self.g_qdd.ncols() {
-                        self.g_qdd[(r, c)] = s * self.phi_qdd[(k, c)];
-                    }
-                    self.g_qdd[(r, v_offset + j.joint)] += s * slope;
-                    for c in 0..self.g_f.ncols() {
-                        self.g_f[(r, c)] = s * self.phi_f[(k, c)];
-                    }
-                    // sign (Φx + c q̈) >= -τ_max - sign (τ₀ + f₀)
-                    self.h[r] = (-j.tau_max - sign * (self.tau0[k] + f0)) / j.tau_max;
-                    r += 1;
-                }
+                self.g_qdd[(2 * k, v_offset + j.joint)] += slope / j.tau_max;
+                self.g_qdd[(2 * k + 1, v_offset + j.joint)] -= slope / j.tau_max;
+                // ±(Φx + c q̈) >= -τ_max ∓ (τ₀ + f₀)
+                self.h[2 * k] = (-j.tau_max - (self.tau0[k] + f0)) / j.tau_max;
+                self.h[2 * k + 1] = (-j.tau_max + (self.tau0[k] + f0)) / j.tau_max;
             }
+            r = 2 * na;
         }
         if self.config.joint {
             for (j, a) in self.joints.iter().zip(&self.accel) {
