@@ -47,6 +47,10 @@ enum Cmd {
     /// Feed a recorded log's inputs to one node and compare what it publishes with the log
     /// (exit 0: reproduced exactly, 1: outputs differ).
     Replay(cli::replay::ReplayArgs),
+    /// Robustness campaigns: scenarios × plant perturbations × noise seeds, in shards
+    /// (exit 1 when a cell failed).
+    #[command(subcommand)]
+    Campaign(cli::campaign::CampaignCmd),
     /// Centroidal Inertia Isotropy study: DRACO 3 as built vs a collocated knee.
     Cii(cli::cii::CiiArgs),
     /// Bus self-tests used by the end-to-end tests (publisher and checking subscriber).
@@ -88,6 +92,7 @@ fn main() {
         Cmd::Request(a) => cli::cmd::run(a),
         Cmd::Selftest(c) => cli::selftest::run(c),
         Cmd::Replay(a) => verdict(cli::replay::run(a)),
+        Cmd::Campaign(c) => verdict(cli::campaign::run(c)),
     };
     if let Err(e) = r {
         eprintln!("draco: {e:#}");

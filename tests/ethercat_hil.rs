@@ -56,20 +56,17 @@ fn hil_balance_and_sway_through_ethercat() {
 
 #[test]
 fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
-    use common::{
-        collect, damping_after_last_command, initialize_until_running, wait_for, KillOnDrop,
-    };
-    use lcmtypes::draco::{bridge_status_t, command_t, sensors_t};
+    use common::{damping_after_last_command, initialize_until_running, wait_for, KillOnDrop};
+    use lcmtypes::draco::bridge_status_t;
     if in_private_netns("hil_killing_ctrl_trips_the_watchdog_and_estop_damps") {
         return;
     }
-    let mut lcm = lcm::Lcm::new(Some(
-        "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304",
-    ))
-    .unwrap();
-    let status = collect::<bridge_status_t>(&mut lcm, "DRACO_BRIDGE_STATUS");
-    let sensors = collect::<sensors_t>(&mut lcm, "DRACO_SENSORS");
-    let commands = collect::<command_t>(&mut lcm, "DRACO_COMMAND");
+    let common::BridgeWatch {
+        mut lcm,
+        status,
+        sensors,
+        commands,
+    } = common::watch_bridge();
     let (m, d) = ("draco-ecat0", "draco-ecat1");
     let ip = |a: &[&str]| {
         assert!(std::process::Command::new("ip")

@@ -225,19 +225,17 @@ fn a_recording_that_cannot_be_written_fails_the_run() {
 
 #[test]
 fn nan_commands_are_refused_while_the_ctrl_runs_and_killing_it_gives_damping() {
-    use lcmtypes::draco::{bridge_status_t, command_t, sensors_t};
+    use lcmtypes::draco::{bridge_status_t, command_t};
     if in_private_netns("nan_commands_are_refused_while_the_ctrl_runs_and_killing_it_gives_damping")
     {
         return;
     }
-    // a large socket buffer: every command must be seen to find the last one
-    let mut lcm = lcm::Lcm::new(Some(
-        "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304",
-    ))
-    .unwrap();
-    let status = collect::<bridge_status_t>(&mut lcm, "DRACO_BRIDGE_STATUS");
-    let sensors = collect::<sensors_t>(&mut lcm, "DRACO_SENSORS");
-    let commands = collect::<command_t>(&mut lcm, "DRACO_COMMAND");
+    let common::BridgeWatch {
+        mut lcm,
+        status,
+        sensors,
+        commands,
+    } = common::watch_bridge();
     let spawn = |args: &[&str]| KillOnDrop(draco().args(args).spawn().unwrap());
     let _est = spawn(&["node", "estimator"]);
     let mut ctl = spawn(&["node", "ctrl"]);
@@ -335,4 +333,159 @@ fn a_fall_fails_the_run_and_names_itself() {
     assert_eq!(v["fell"], true, "{v}");
     assert_eq!(v["failed"][0], "fell", "{v}");
     assert!(stderr.contains("scenario balance failed: fell"), "{stderr}");
+}
+
+/// The controller and estimator keep the nominal model while the plant is heavier, its torso
+/// CoM 2 cm forward, its set-points 2 ms late, its samples 1 ms late, its IMU tilted 1°, a knee
+/// encoder mis-zeroed by 0.02 rad and its joints and soles with friction: balance still holds,
+/// and the summary names the perturbed URDF the plant loaded.
+#[test]
+fn balance_holds_on_a_plant_that_is_not_the_model() {
+    let dir = scratch("perturbed-plant");
+    let log = dir.join("run.lcmlog");
+    let v = run(&[
+        "--scenario",
+        "balance",
+        "--in-process",
+        "--log",
+        log.to_str().unwrap(),
+        "--plant-mass-scale",
+        "1.1",
+        "--plant-com-offset",
+        "0.02,0,0",
+        "--actuation-delay-steps",
+        "2",
+        "--sensor-delay-steps",
+        "1",
+        "--imu-tilt",
+        "0.0175",
+        "--encoder-offset",
+        "l_knee_fe_jd=0.02",
+        "--joint-friction",
+        "2",
+        "--friction",
+        "0.6",
+        "--noise-seed",
+        "7",
+    ]);
+    assert_standing(&v);
+    assert!(
+        f(&v, "com_drift_m") <= 0.005,
+        "CoM drift {}",
+        v["com_drift_m"]
+    );
+    let urdf = v["plant"]["urdf"]
+        .as_str()
+        .expect("the perturbed URDF is named");
+    assert_eq!(std::path::Path::new(urdf), log.with_extension("plant.urdf"));
+    let plant = model::Model::from_urdf_file(urdf, model::BaseKind::Floating).unwrap();
+    let mass = |m: &model::Model| m.bodies.iter().map(|b| b.inertia.mass).sum::<f64>();
+    let nominal = model::Model::from_urdf_file(
+        common::root().join("robots/draco3/draco3.urdf"),
+        model::BaseKind::Floating,
+    )
+    .unwrap();
+    assert!((mass(&plant) / mass(&nominal) - 1.1).abs() < 1e-9);
+    assert_eq!(v["plant"]["actuation_delay_steps"], 2);
+}
+
+#[test]
+fn a_perturbation_naming_what_the_robot_lacks_is_refused() {
+    let out = draco()
+        .args([
+            "sim",
+            "--in-process",
+            "--duration",
+            "0.1",
+            "--encoder-offset",
+            "l_knee=0.1",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("no joint l_knee"), "{stderr}");
+}
+
+/// Stands the robot up off the gantry (as processes), optionally starts a walk and waits for a
+/// swing, then kills the ctrl: the bridge gives damping within the watchdog.
+fn kill_the_ctrl_off_the_gantry(walking: bool, name: &str) {
+    use ctrl::controller::StateId;
+    use lcmtypes::draco::{bridge_status_t, wbc_t};
+    if in_private_netns(name) {
+        return;
+    }
+    let common::BridgeWatch {
+        mut lcm,
+        status,
+        sensors,
+        commands,
+    } = common::watch_bridge();
+    let wbc = collect::<wbc_t>(&mut lcm, "DRACO_WBC");
+    let spawn = |args: &[&str]| KillOnDrop(draco().args(args).spawn().unwrap());
+    let _est = spawn(&["node", "estimator"]);
+    let _pln = spawn(&["node", "planner"]);
+    let mut ctl = spawn(&["node", "ctrl"]);
+    let _sim = spawn(&[
+        "node",
+        "sim",
+        "--duration",
+        "120",
+        "--lockstep-timeout-ms",
+        "20",
+    ]);
+    let init = initialize_until_running(&mut lcm, &status, &commands, "sim");
+    let request =
+        |args: &[&str]| assert!(draco().arg("cmd").args(args).status().unwrap().success());
+    let state_is = |lcm: &mut lcm::Lcm, s: StateId, secs: f64| {
+        wait_for(lcm, &wbc, secs, |w| StateId::try_from(w.state) == Ok(s))
+            .unwrap_or_else(|| panic!("the ctrl never reached {s:?}"))
+    };
+    // Initialize lasts its 2 s joint move (sim time); then stand, leave the gantry, balance
+    wait_for(&mut lcm, &wbc, 60.0, |w| w.utime > init.utime + 2_500_000).expect("the sim stopped");
+    // the scenarios' sequence: the gantry lets go 0.3 s into Standup
+    request(&["stand"]);
+    let stand = state_is(&mut lcm, StateId::Standup, 60.0);
+    wait_for(&mut lcm, &wbc, 60.0, |w| w.utime > stand.utime + 300_000).expect("the sim stopped");
+    request(&["gantry-release"]);
+    state_is(&mut lcm, StateId::Balance, 60.0);
+    // 1.5 s (sim) standing on its own feet before walking or the kill
+    let released = wbc.borrow().last().map_or(0, |w| w.utime);
+    let standing = wait_for(&mut lcm, &wbc, 60.0, |w| w.utime > released + 1_500_000)
+        .expect("the sim stopped");
+    let at = if walking {
+        request(&["walk", "--steps", "6", "--step-length", "0.1"]);
+        state_is(&mut lcm, StateId::Swing, 60.0)
+    } else {
+        standing
+    };
+    assert_ne!(StateId::try_from(at.state), Ok(StateId::Damping), "{at:?}");
+    let running = status.borrow().last().cloned().unwrap();
+    assert_eq!(running.mode, bridge_status_t::MODE_RUNNING, "{running:?}");
+    ctl.0.kill().unwrap();
+    ctl.0.wait().unwrap();
+    let (answered_utime, damp) = damping_after_last_command(&mut lcm, &status, &commands, &sensors);
+    let dt_ms = (damp.utime - answered_utime) as f64 / 1000.0;
+    println!(
+        "killed in {:?} at t = {:.3} s: damping {dt_ms:.1} ms (sim) after the last answered sample",
+        StateId::try_from(at.state),
+        at.utime as f64 * 1e-6
+    );
+    assert!(
+        dt_ms <= 10.0,
+        "damping came {dt_ms} ms (sim) after the last command"
+    );
+}
+
+#[test]
+fn killing_the_ctrl_while_the_robot_stands_gives_damping() {
+    kill_the_ctrl_off_the_gantry(
+        false,
+        "killing_the_ctrl_while_the_robot_stands_gives_damping",
+    );
+}
+
+#[test]
+fn killing_the_ctrl_mid_swing_gives_damping() {
+    kill_the_ctrl_off_the_gantry(true, "killing_the_ctrl_mid_swing_gives_damping");
 }

@@ -8,6 +8,7 @@
 
 pub mod firmware;
 pub mod noise;
+pub mod perturb;
 pub mod plant;
 
 pub use firmware::{Firmware, JointMode};

@@ -50,6 +50,9 @@ pub struct PlantConfig {
     pub solver_residual_threshold: f64,
     /// Initial base (torso_link) position (m).
     pub base_position: [f64; 3],
+    /// Coulomb friction on every actuated joint (N m): the largest torque of a zero-velocity
+    /// motor Bullet keeps on each (0: none).
+    pub joint_friction: f64,
 }
 
 impl PlantConfig {
@@ -66,6 +69,7 @@ impl PlantConfig {
             solver_iterations: 50,
             solver_residual_threshold: 1e-7,
             base_position: [0.0, 0.0, 1.0],
+            joint_friction: 0.0,
         }
     }
 }
@@ -211,15 +215,20 @@ impl Plant {
             .map(|j| j.ends_with("knee_fe_jp"))
             .collect();
         let actuated: Vec<usize> = (0..passive.len()).filter(|&j| !passive[j]).collect();
-        let actuated_bullet = actuated.iter().map(|&j| bullet_joint[j]).collect();
+        let actuated_bullet: Vec<usize> = actuated.iter().map(|&j| bullet_joint[j]).collect();
         let effort = effort_limits(model);
-        // disable the default velocity motors on every joint
+        // the default velocity motors off on every joint, or, as joint friction, held at zero
+        // velocity with at most `joint_friction` on the actuated ones
         let all: Vec<usize> = (0..n).collect();
+        let mut motor_force = vec![0.0; n];
+        for &j in &actuated_bullet {
+            motor_force[j] = cfg.joint_friction;
+        }
         b(client.set_joint_motor_control_array(
             robot,
             &all,
             ControlCommandArray::Velocities(&vec![0.0; n]),
-            Some(&vec![0.0; n]),
+            Some(&motor_force),
         ))?;
         for link in std::iter::once(None).chain((0..n).map(Some)) {
             client.change_dynamics(

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_sim;
+pub mod campaign;
 pub mod cii;
 pub mod cmd;
 pub mod est_eval;
@@ -10,6 +11,7 @@ pub mod hw;
 pub mod log;
 pub mod model;
 pub mod node;
+pub mod plant;
 pub mod replay;
 pub mod selftest;
 pub mod sim;

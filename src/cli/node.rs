@@ -124,6 +124,8 @@ pub struct SimNodeArgs {
     /// Bullet solver residual threshold (m²/s², default Bullet's 1e-7).
     #[arg(long)]
     pub solver_residual: Option<f64>,
+    #[command(flatten)]
+    pub plant: crate::cli::plant::PlantArgs,
 }
 
 #[derive(clap::Args)]
@@ -180,17 +182,12 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 duration: a.duration,
                 lockstep_timeout: std::time::Duration::from_millis(a.lockstep_timeout_ms),
                 drop_height: a.drop_height,
-                noise: if a.no_noise {
-                    None
-                } else {
-                    Some(
-                        sim_bridge::noise::NoiseConfig::draco3(crate::robot::dir()?)
-                            .map_err(anyhow::Error::msg)?,
-                    )
-                },
+                noise: a.plant.noise(a.no_noise)?,
                 ethercat: a.ethercat,
                 solver_iterations: a.solver_iterations,
                 solver_residual: a.solver_residual,
+                perturbation: a.plant.perturbation(),
+                plant_urdf: a.plant.plant_urdf.clone(),
                 ..Default::default()
             };
             let ecat = opts.ethercat.clone();

@@ -79,6 +79,9 @@ pub struct SimArgs {
     /// iterating below it. 1e-4 is faster (see `draco bench sim`) but moves touchdown timing.
     #[arg(long)]
     pub solver_residual: Option<f64>,
+    /// How the plant differs from the model the estimator and controller use.
+    #[command(flatten)]
+    pub plant: crate::cli::plant::PlantArgs,
 }
 
 /// The parts of the in-process loop.
@@ -368,6 +371,14 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
         stop_after: a.stop_after,
     };
     let sc = scenario::build(a.scenario, a.duration, &pushes, &walk)?;
+    let perturbation = a.plant.perturbation();
+    // the perturbed URDF goes beside the run's log (or into the temporary directory)
+    let plant_urdf = perturbation.changes_urdf().then(|| {
+        a.plant.plant_urdf.clone().unwrap_or_else(|| match &a.log {
+            Some(l) => l.with_extension("plant.urdf"),
+            None => std::env::temp_dir().join(format!("draco-plant-{}.urdf", std::process::id())),
+        })
+    });
     let duration = sc.duration;
     let drop_height = sc.drop_height;
     let monitor = Rc::new(RefCell::new(Monitor::new(sc.kind)?));
@@ -398,6 +409,10 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
         .transpose()?;
     let mut report = None;
     let mut extra = serde_json::Map::new();
+    extra.insert(
+        "plant".into(),
+        plant_summary(&perturbation, plant_urdf.as_deref()),
+    );
     if a.in_process {
         let mut lcm = lcm::Lcm::new(Some("memq://")).map_err(|e| anyhow::anyhow!("{e}"))?;
         let mut sim = nodes::sim::SimNode::new(nodes::sim::SimOptions {
@@ -405,14 +420,9 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
             drop_height,
             solver_iterations: a.solver_iterations,
             solver_residual: a.solver_residual,
-            noise: if a.no_noise {
-                None
-            } else {
-                Some(
-                    sim_bridge::noise::NoiseConfig::draco3(crate::robot::dir()?)
-                        .map_err(anyhow::Error::msg)?,
-                )
-            },
+            noise: a.plant.noise(a.no_noise)?,
+            perturbation: a.plant.perturbation(),
+            plant_urdf: plant_urdf.clone(),
             ..Default::default()
         })?;
         let mut est = nodes::estimator::EstimatorNode::new(None, kind)?;
@@ -537,6 +547,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
         if let Some(r) = &residual {
             sim_args.extend(["--solver-residual", r]);
         }
+        let plant_args = crate::cli::plant::PlantArgs {
+            plant_urdf: plant_urdf.clone(),
+            ..a.plant.clone()
+        }
+        .to_args();
+        sim_args.extend(plant_args.iter().map(String::as_str));
         let (master_end, device_end) = crate::cli::hw::VETH;
         if a.via_ethercat {
             hw_bridge::transport::create_veth(master_end, device_end)
@@ -638,4 +654,24 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
         );
     }
     Ok(passed)
+}
+
+/// The summary's `plant`: how the simulated robot differed from the model, and the URDF it
+/// was loaded from when its masses did.
+fn plant_summary(
+    p: &sim_bridge::perturb::Perturbation,
+    urdf: Option<&std::path::Path>,
+) -> serde_json::Value {
+    serde_json::json!({
+        "urdf": urdf.map(|u| u.display().to_string()),
+        "mass_scale": p.mass_scale,
+        "link_mass": p.link_mass,
+        "torso_com_offset_m": p.torso_com_offset,
+        "friction": p.friction,
+        "joint_friction_nm": p.joint_friction,
+        "actuation_delay_steps": p.actuation_delay_steps,
+        "sensor_delay_steps": p.sensor_delay_steps,
+        "imu_tilt_rad": p.imu_tilt,
+        "encoder_offset_rad": p.encoder_offset,
+    })
 }

@@ -10,6 +10,7 @@ pub mod estimator;
 pub mod hw;
 pub mod plan_msg;
 pub mod planner;
+pub mod plant_faults;
 pub mod recorder;
 pub mod sim;
 pub mod viz;

@@ -42,6 +42,11 @@ pub struct SimOptions {
     /// instead of DRACO_SENSORS / DRACO_COMMAND (hardware in the loop, `draco node hw`
     /// on the other end).
     pub ethercat: Option<String>,
+    /// How the plant differs from the model (sim_bridge/src/perturb.rs).
+    pub perturbation: sim_bridge::perturb::Perturbation,
+    /// Where the perturbed URDF is written when the perturbation changes masses (default: the
+    /// temporary directory).
+    pub plant_urdf: Option<std::path::PathBuf>,
 }
 
 impl Default for SimOptions {
@@ -57,6 +62,8 @@ impl Default for SimOptions {
             ethercat: None,
             solver_iterations: None,
             solver_residual: None,
+            perturbation: Default::default(),
+            plant_urdf: None,
         }
     }
 }
@@ -103,6 +110,9 @@ pub struct SimNode {
     v: Vec<f64>,
     model_hash: String,
     ecat: Option<Box<EcatSide>>,
+    faults: super::plant_faults::PlantFaults,
+    /// The URDF the plant loaded (the perturbed copy when masses differ from the model's).
+    pub plant_urdf: std::path::PathBuf,
 }
 
 /// FNV-1a 64 of the URDF the node loaded, as hex (so tools can tell models apart).
@@ -149,7 +159,20 @@ pub fn base_for(model: &model::Model, q: &[f64], drop_height: f64) -> anyhow::Re
 impl SimNode {
     /// Loads DRACO 3 standing in its nominal posture, soles `drop_height` above the ground.
     pub fn new(opts: SimOptions) -> anyhow::Result<Self> {
-        let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
+        let dir = crate::robot::dir()?;
+        let pert = &opts.perturbation;
+        let plant_urdf = if pert.changes_urdf() {
+            let out = opts.plant_urdf.clone().unwrap_or_else(|| {
+                std::env::temp_dir().join(format!("draco-plant-{}.urdf", std::process::id()))
+            });
+            pert.write_urdf(&dir.urdf(), &out)?
+        } else {
+            pert.validate(&[])?;
+            dir.urdf()
+        };
+        // the plant's own model: the truth's CoM is the perturbed robot's
+        let model = model::Model::from_urdf_file(&plant_urdf, model::BaseKind::Floating)?;
+        let faults = super::plant_faults::PlantFaults::new(pert, &model)?;
         let noise = opts
             .noise
             .map(|c| sim_bridge::noise::SensorNoise::new(c, 0.001));
@@ -163,6 +186,9 @@ impl SimNode {
             if let Some(n) = opts.solver_iterations {
                 c.solver_iterations = n;
             }
+            c.urdf = plant_urdf.clone();
+            c.friction = pert.friction.unwrap_or(c.friction);
+            c.joint_friction = pert.joint_friction;
             c
         })
         .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -212,9 +238,11 @@ impl SimNode {
             last_step: Instant::now(),
             q: vec![0.0; nq],
             v: vec![0.0; nv],
-            model_hash: urdf_hash(&crate::robot::dir()?.urdf()),
+            model_hash: urdf_hash(&dir.urdf()),
             noise,
             ecat: None,
+            faults,
+            plant_urdf,
             model,
         })
         .and_then(|mut n| {
@@ -241,6 +269,7 @@ impl SimNode {
             foot_force_z: s.foot_force_z,
             foot_contact: [false; 2],
         };
+        self.faults.mount(&mut msg);
         if let Some(n) = &mut self.noise {
             n.apply(sim_bridge::noise::Readings {
                 q: &mut msg.q,
@@ -253,7 +282,7 @@ impl SimNode {
             });
         }
         msg.foot_contact = [msg.foot_force_z[0] > th, msg.foot_force_z[1] > th];
-        msg
+        self.faults.delivered(msg)
     }
 
     fn publish_sample(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
@@ -404,10 +433,11 @@ impl SimNode {
 
     /// The emulated firmware's joint torques for the current command, into `self.tau`.
     fn torques(&mut self, damping: bool) {
+        let applied = self.faults.applied_command(&self.cmd);
         let s = &self.plant.state;
         for (j, t) in self.tau.iter_mut().enumerate() {
             *t = {
-                let (mode, sp) = match (&self.cmd, damping) {
+                let (mode, sp) = match (&applied, damping) {
                     (Some(c), false) => {
                         let mode = match c.joint_mode[j] {
                             command_t::MODE_JOINT_IMPEDANCE => JointMode::JointImpedance,

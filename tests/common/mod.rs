@@ -235,3 +235,30 @@ pub fn damping_after_last_command(
         .expect("no damping after the ctrl died");
     (answered, damp)
 }
+
+/// The channels a safety test watches, each collected from a UDP subscriber with a 4 MiB
+/// socket buffer (every command must be seen to find the last one).
+pub struct BridgeWatch {
+    /// The bus.
+    pub lcm: lcm::Lcm,
+    /// DRACO_BRIDGE_STATUS.
+    pub status: std::rc::Rc<std::cell::RefCell<Vec<lcmtypes::draco::bridge_status_t>>>,
+    /// DRACO_SENSORS.
+    pub sensors: std::rc::Rc<std::cell::RefCell<Vec<lcmtypes::draco::sensors_t>>>,
+    /// DRACO_COMMAND.
+    pub commands: std::rc::Rc<std::cell::RefCell<Vec<lcmtypes::draco::command_t>>>,
+}
+
+/// Subscribes to the bridge's status, samples and commands on the default UDP bus.
+pub fn watch_bridge() -> BridgeWatch {
+    let mut lcm = lcm::Lcm::new(Some(
+        "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304",
+    ))
+    .unwrap();
+    BridgeWatch {
+        status: collect(&mut lcm, "DRACO_BRIDGE_STATUS"),
+        sensors: collect(&mut lcm, "DRACO_SENSORS"),
+        commands: collect(&mut lcm, "DRACO_COMMAND"),
+        lcm,
+    }
+}

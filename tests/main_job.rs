@@ -1,0 +1,47 @@
+//! The README's main job, as written there: the demo scenario in process, recorded to an
+//! .lcmlog and an .rrd, then the log summarised. Every check of the demo must pass (exit 0),
+//! saturation included.
+
+mod common;
+
+use common::{assert_unsaturated, draco, scratch};
+
+#[test]
+fn the_readmes_main_job_runs_and_passes() {
+    let dir = scratch("main-job");
+    let out = draco()
+        .current_dir(&dir)
+        .args([
+            "sim",
+            "--scenario",
+            "demo",
+            "--in-process",
+            "--log",
+            "demo.lcmlog",
+        ])
+        .args(["--rrd", "demo.rrd", "--json"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "the demo failed:\n{stderr}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    assert_eq!(v["failed"], serde_json::json!([]), "{v}");
+    assert_unsaturated(&v);
+    assert!(std::fs::metadata(dir.join("demo.rrd")).unwrap().len() > 1_000_000);
+    let info = draco()
+        .current_dir(&dir)
+        .args(["log", "info", "demo.lcmlog"])
+        .output()
+        .unwrap();
+    assert!(info.status.success());
+    let info = String::from_utf8_lossy(&info.stdout);
+    for ch in [
+        "DRACO_SENSORS",
+        "DRACO_COMMAND",
+        "DRACO_WBC",
+        "DRACO_SIM_TRUTH",
+    ] {
+        assert!(info.contains(ch), "{ch} missing from the log:\n{info}");
+    }
+}
