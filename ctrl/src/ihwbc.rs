@@ -160,6 +160,8 @@ pub struct Ihwbc {
     chol: Cholesky,
     ws: Vec<Workspace>,
     bounded: Vec<bounded::BoundedWorkspace>,
+    /// `H_r`, `h_r`, `E_r` are those of the current tick (a condensed solve computed them).
+    reduced: bool,
     sol: WbcSolution,
 }
 
@@ -214,6 +216,7 @@ impl Ihwbc {
             chol: Cholesky::new(nv),
             ws,
             bounded: Vec::new(),
+            reduced: false,
             sol: WbcSolution {
                 qdd: DVector::zeros(nv),
                 wrench: Vec::with_capacity(6 * MAX_CONTACTS),
@@ -320,6 +323,7 @@ impl Ihwbc {
             }
         }
         self.update_null_space(dynamics.j_int);
+        self.reduced = false;
         match form {
             QpForm::Full => self.solve_full(contacts, dynamics.j_int),
             QpForm::Condensed => self.solve_condensed(contacts),
@@ -443,6 +447,7 @@ impl Ihwbc {
         let nc = contacts.len();
         let nf = 6 * nc;
         self.reduce_cost();
+        self.reduced = true;
         // H_r = L Lᵀ; Y = H_r⁻¹ E_rᵀ; S = E_r Y; z = H_r⁻¹ h_r; g0 = d + E_r z
         self.lr.copy_from(&self.hr);
         self.chol.factor(&mut self.lr)?;

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{quadprog, random_state, wbc_unlimited, wbc_with, Rng};
+use common::{decision, quadprog, random_state, relative_difference, wbc_unlimited, wbc_with, Rng};
 use ctrl::ihwbc::{ExportedQp, QpForm};
 use ctrl::wbc::Wbc;
 use nalgebra::{DMatrix, DVector};
@@ -50,17 +50,6 @@ fn full_qp_with_limits(w: &mut Wbc) -> ExportedQp {
     e
 }
 
-/// `[q̈; F]` of the active feet.
-fn decision(w: &Wbc) -> Vec<f64> {
-    let mut x: Vec<f64> = w.out.qdd.iter().copied().collect();
-    for k in 0..2 {
-        if w.in_contact[k] {
-            x.extend_from_slice(&w.out.wrench[k]);
-        }
-    }
-    x
-}
-
 fn max_abs(v: &DVector<f64>) -> f64 {
     v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
 }
@@ -88,13 +77,7 @@ fn assert_dynamics_and_cones(w: &Wbc, what: &str) {
 fn assert_matches(ours: &[Vec<f64>], theirs: &[Vec<f64>], what: &str) -> f64 {
     let mut worst: f64 = 0.0;
     for (s, (a, b)) in ours.iter().zip(theirs).enumerate() {
-        let scale = 1.0 + b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let d = a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
-            / scale;
+        let d = relative_difference(a, b);
         worst = worst.max(d);
         assert!(d < 1e-6, "{what} {s}: ours and quadprog differ by {d:.2e}");
     }

@@ -116,24 +116,12 @@ fn quadprog_agrees_with_the_full_qp() {
         // compare against the condensed form, the one the controller runs
         w.form = QpForm::Condensed;
         w.solve_qp().unwrap();
-        let mut x: Vec<f64> = w.out.qdd.iter().copied().collect();
-        for k in 0..2 {
-            if w.in_contact[k] {
-                x.extend_from_slice(&w.out.wrench[k]);
-            }
-        }
-        ours.push(x);
+        ours.push(common::decision(&w));
     }
     let theirs = common::quadprog(&exported);
     let mut worst: f64 = 0.0;
     for (s, (a, b)) in ours.iter().zip(&theirs).enumerate() {
-        let scale = 1.0 + b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let d = a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max)
-            / scale;
+        let d = common::relative_difference(a, b);
         worst = worst.max(d);
         assert!(
             d < 1e-5,

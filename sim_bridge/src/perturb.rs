@@ -105,6 +105,15 @@ impl Perturbation {
         Ok(())
     }
 
+    /// Where a run writes its perturbed URDF when told nowhere: beside its log `RUN.lcmlog` as
+    /// `RUN.plant.urdf`, else in the temporary directory under the process id.
+    pub fn default_urdf_path(log: Option<&Path>) -> PathBuf {
+        match log {
+            Some(l) => l.with_extension("plant.urdf"),
+            None => std::env::temp_dir().join(format!("draco-plant-{}.urdf", std::process::id())),
+        }
+    }
+
     /// Writes `urdf` with the mass changes applied to `out` (returns `out`).
     pub fn write_urdf(&self, urdf: &Path, out: &Path) -> Result<PathBuf, PerturbError> {
         let err = |path: &Path| {

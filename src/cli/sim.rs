@@ -374,9 +374,8 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
     let perturbation = a.plant.perturbation();
     // the perturbed URDF goes beside the run's log (or into the temporary directory)
     let plant_urdf = perturbation.changes_urdf().then(|| {
-        a.plant.plant_urdf.clone().unwrap_or_else(|| match &a.log {
-            Some(l) => l.with_extension("plant.urdf"),
-            None => std::env::temp_dir().join(format!("draco-plant-{}.urdf", std::process::id())),
+        a.plant.plant_urdf.clone().unwrap_or_else(|| {
+            sim_bridge::perturb::Perturbation::default_urdf_path(a.log.as_deref())
         })
     });
     let duration = sc.duration;

@@ -162,9 +162,10 @@ impl SimNode {
         let dir = crate::robot::dir()?;
         let pert = &opts.perturbation;
         let plant_urdf = if pert.changes_urdf() {
-            let out = opts.plant_urdf.clone().unwrap_or_else(|| {
-                std::env::temp_dir().join(format!("draco-plant-{}.urdf", std::process::id()))
-            });
+            let out = opts
+                .plant_urdf
+                .clone()
+                .unwrap_or_else(|| sim_bridge::perturb::Perturbation::default_urdf_path(None));
             pert.write_urdf(&dir.urdf(), &out)?
         } else {
             pert.validate(&[])?;

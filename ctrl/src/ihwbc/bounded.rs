@@ -136,7 +136,11 @@ impl Ihwbc {
             self.bound_rows(),
             "enable_bounds sized another row count"
         );
-        self.reduce_cost();
+        if !self.reduced {
+            // the tick's solve was the full form
+            self.reduce_cost();
+            self.reduced = true;
+        }
         let mi_cone = CONE_ROWS * nc;
         let ws = &mut self.ws[nc];
         let bw = &mut self.bounded[nc];

@@ -160,9 +160,9 @@ impl LimitRows {
         self.joints
             .iter()
             .zip(&self.accel)
-            .zip(&self.feedback)
-            .any(|((j, a), f)| {
-                let t = tau[j.joint] + f.0 + f.1 * qdd[j.joint];
+            .enumerate()
+            .any(|(k, (j, a))| {
+                let t = self.actuator_torque(k, tau, qdd);
                 let x = qdd[j.joint];
                 (self.config.torque && t.abs() > j.tau_max + tol(j.tau_max))
                     || (self.config.joint
@@ -249,8 +249,8 @@ impl LimitRows {
     fn activity(&self, tau: &[f64], qdd: &[f64]) -> (u32, u32) {
         let mut torque = 0;
         let mut accel = 0;
-        for ((j, a), f) in self.joints.iter().zip(&self.accel).zip(&self.feedback) {
-            let t = tau[j.joint] + f.0 + f.1 * qdd[j.joint];
+        for (k, (j, a)) in self.joints.iter().zip(&self.accel).enumerate() {
+            let t = self.actuator_torque(k, tau, qdd);
             if self.config.torque && t.abs() >= j.tau_max * (1.0 - ACTIVE_TOL) {
                 torque += 1;
             }

@@ -142,3 +142,24 @@ fn robot_dir() -> model::RobotDir {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
     model::RobotDir::new(root, model::RobotDirSource::SourceTree).unwrap()
 }
+
+/// `[q̈; F]` of the active feet: the QP's decision variables as the exported QPs order them.
+pub fn decision(w: &Wbc) -> Vec<f64> {
+    let mut x: Vec<f64> = w.out.qdd.iter().copied().collect();
+    for k in 0..2 {
+        if w.in_contact[k] {
+            x.extend_from_slice(&w.out.wrench[k]);
+        }
+    }
+    x
+}
+
+/// `max |a - b| / (1 + max |b|)`: our solution against a reference one.
+pub fn relative_difference(a: &[f64], b: &[f64]) -> f64 {
+    let scale = 1.0 + b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+        / scale
+}
