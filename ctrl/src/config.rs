@@ -97,6 +97,8 @@ pub struct QpConfig {
     pub lambda_rf: [f64; 6],
     /// Maximum normal force per foot (N).
     pub rf_z_max: f64,
+    /// The normal-force bound of a foot about to leave, or just joining, the contact set (N).
+    pub rf_z_min: f64,
     /// Friction coefficient.
     pub mu: f64,
     /// Half length of the WBC's support rectangle (m).
@@ -187,6 +189,21 @@ pub struct WbcConfig {
     pub stepping: SteppingConfig,
     /// Torque and joint-acceleration limits of the QP (eq. 1e, 1f).
     pub limits: crate::limits::LimitsConfig,
+    /// The state estimates the controller accepts.
+    pub safety: SafetyConfig,
+}
+
+/// The range of state estimates the controller acts on; outside it, it goes to damping
+/// (docs/safety.md "The controller's input check").
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SafetyConfig {
+    /// How far past its URDF position limits a joint may read (rad).
+    pub joint_margin: f64,
+    /// How many times its URDF velocity limit a joint may move.
+    pub rate_factor: f64,
+    /// How far from 1 the base quaternion's norm may be.
+    pub quaternion_tolerance: f64,
 }
 
 /// How the controller executes a plan (PnC `walking:` block, docs/draco3.md "Controller").
@@ -263,6 +280,15 @@ impl WbcConfig {
         }
         if !(lim.torque_fraction > 0.0 && lim.torque_fraction <= 1.0) {
             return bad("limits.torque_fraction must be in (0, 1]");
+        }
+        let s = &self.safety;
+        if !(s.joint_margin >= 0.0 && s.rate_factor > 0.0 && s.quaternion_tolerance > 0.0) {
+            return bad(
+                "safety: need joint_margin >= 0, rate_factor > 0, quaternion_tolerance > 0",
+            );
+        }
+        if !(self.qp.rf_z_min > 0.0 && self.qp.rf_z_min < self.qp.rf_z_max) {
+            return bad("qp.rf_z_min must be in (0, rf_z_max)");
         }
         let n = self.upper_body.joints.len();
         if self.upper_body.kp.len() != n || self.upper_body.kd.len() != n {

@@ -15,6 +15,7 @@ use model::{compute_all_terms, frame_jacobian, BaseKind, Data, Model, ReferenceF
 use nalgebra::{DMatrix, DVector, Matrix6xX, UnitQuaternion, Vector2, Vector3};
 
 mod limits;
+mod transitions;
 pub use limits::LimitActivity;
 
 /// Feet, in the order of the wrench arrays: left, right.
@@ -143,6 +144,7 @@ pub struct Wbc {
     state_q: Vec<f64>,
     state_v: Vec<f64>,
     limits: limits::LimitRows,
+    transitions: transitions::ContactTransitions,
     /// Outputs of the last tick.
     pub out: WbcOutput,
 }
@@ -303,6 +305,7 @@ impl Wbc {
             state_q: vec![0.0; n],
             state_v: vec![0.0; n],
             limits: limit_rows,
+            transitions: transitions::ContactTransitions::new(c),
             out: WbcOutput {
                 qdd: DVector::zeros(nv),
                 wrench: [[0.0; 6]; 2],
@@ -431,6 +434,14 @@ impl Wbc {
         self.solve_qp()?;
         self.finish(q);
         Ok(&self.out)
+    }
+
+    /// One tick at time `t` (s): the contact transitions sampled at `t` into the feet's
+    /// weights and force bounds ([`Wbc::add_contact`], [`Wbc::release_contact`]), then
+    /// [`Wbc::update`].
+    pub fn update_at(&mut self, t: f64, q: &[f64], v: &[f64]) -> Result<&WbcOutput, WbcError> {
+        self.apply_contact_transitions(t);
+        self.update(q, v)
     }
 
     /// QP and torques for the tasks evaluated by [`Wbc::update_tasks`], within the torque and

@@ -31,8 +31,8 @@ fn idle_sends_no_torque_and_initialize_moves_to_the_nominal_posture() {
         *x = 0.0;
     }
     c.request(Request::Initialize).unwrap();
-    let dur = c.wbc.config.behavior.ini_joint_dur;
-    let hip = c.wbc.model.joint_id("l_hip_fe").unwrap();
+    let dur = c.wbc().config.behavior.ini_joint_dur;
+    let hip = c.wbc().model.joint_id("l_hip_fe").unwrap();
     let mid = c.tick(dur / 2.0, &q, &v).q_des[hip];
     assert!(
         (mid - (-0.785 / 2.0)).abs() < 1e-9,
@@ -54,21 +54,21 @@ fn bad_state_sends_the_robot_to_damping() {
     assert_eq!(cmd.mode, Mode::Damping);
     assert!(cmd.tau_ff.iter().all(|t| *t == 0.0));
     assert_eq!(
-        (c.state, c.fault),
+        (c.state(), c.fault()),
         (StateId::Damping, Some(Fault::NonFinite))
     );
     let mut far = q.clone();
     far[7] = 10.0;
     let (mut c2, _, _) = standing();
     c2.tick(0.0, &far, &v);
-    assert_eq!(c2.fault, Some(Fault::OutOfRange));
+    assert_eq!(c2.fault(), Some(Fault::OutOfRange));
 }
 
 #[test]
 fn standup_balance_and_one_leg_sequence() {
     let (mut c, q, v) = standing();
     c.request(Request::Stand).unwrap();
-    let dt = c.wbc.config.dt;
+    let dt = c.wbc().config.dt;
     let mut t = 0.0;
     let first = c.tick(t, &q, &v).clone();
     assert_eq!(first.mode, Mode::JointImpedance);
@@ -77,28 +77,33 @@ fn standup_balance_and_one_leg_sequence() {
         "first tick is smoothed to zero torque"
     );
     for (p, _) in ctrl::internal::ROLLING_KNEES {
-        assert_eq!(first.tau_ff[c.wbc.model.joint_id(p).unwrap()], 0.0);
+        assert_eq!(first.tau_ff[c.wbc().model.joint_id(p).unwrap()], 0.0);
     }
-    let mut seen = vec![c.state];
+    let mut seen = vec![c.state()];
     let mut step = |c: &mut Controller, t: &mut f64, until: f64| {
         while *t < until {
             *t += dt;
             let cmd = c.tick(*t, &q, &v).clone();
-            assert_eq!(cmd.mode, Mode::JointImpedance, "state {:?} at {t}", c.state);
+            assert_eq!(
+                cmd.mode,
+                Mode::JointImpedance,
+                "state {:?} at {t}",
+                c.state()
+            );
             assert!(cmd.tau_ff.iter().chain(&cmd.q_des).all(|x| x.is_finite()));
-            if seen.last() != Some(&c.state) {
-                seen.push(c.state);
+            if seen.last() != Some(&c.state()) {
+                seen.push(c.state());
             }
         }
     };
     step(&mut c, &mut t, 1.5);
-    assert_eq!(c.state, StateId::Balance);
+    assert_eq!(c.state(), StateId::Balance);
     // the knee actuator carries a real load when standing
-    let jd = c.wbc.model.joint_id("l_knee_fe_jd").unwrap();
+    let jd = c.wbc().model.joint_id("l_knee_fe_jd").unwrap();
     assert!(
-        c.cmd.tau_ff[jd].abs() > 1.0,
+        c.command().tau_ff[jd].abs() > 1.0,
         "knee torque {}",
-        c.cmd.tau_ff[jd]
+        c.command().tau_ff[jd]
     );
     c.request(Request::OneLeg {
         swing: 1,
@@ -159,9 +164,9 @@ fn a_request_the_state_does_not_admit_is_refused_with_what_to_do() {
     let e = c.request(one_leg).unwrap_err();
     assert_eq!((e.request, e.state), ("one-leg", StateId::Idle));
     assert!(e.to_string().contains("send balance first"), "{e}");
-    assert_eq!(c.state, StateId::Idle, "a refusal changes nothing");
+    assert_eq!(c.state(), StateId::Idle, "a refusal changes nothing");
     let e = c.request(Request::Balance).unwrap_err();
     assert!(e.to_string().contains("initialize, then stand"), "{e}");
     c.request(Request::Initialize).unwrap();
-    assert_eq!(c.state, StateId::Initialize);
+    assert_eq!(c.state(), StateId::Initialize);
 }

@@ -105,9 +105,10 @@ fn controller_tick_does_not_allocate() {
     }
     let n = ALLOCS.with(|x| x.get()) - before;
     assert_eq!(
-        n, 0,
+        n,
+        0,
         "6000 controller ticks (through {:?}) allocated {n} times",
-        c.state
+        c.state()
     );
 }
 
@@ -133,17 +134,17 @@ fn walking_tick_does_not_allocate() {
     use ctrl::controller::StateId;
     use planner::{PlanStart, SolePose, WalkRequest};
     let (mut c, q, v) = standing_controller();
-    let (walking, limits) = (c.wbc.config.walking, c.wbc.config.step_limits);
+    let (walking, limits) = (c.wbc().config.walking, c.wbc().config.step_limits);
     let mut t = 0.0;
     for _ in 0..2600 {
         c.tick(t, &q, &v);
         t += 0.001;
     }
-    assert_eq!(c.state, StateId::Balance);
+    assert_eq!(c.state(), StateId::Balance);
     // a plan from the soles the controller sees (held still: every touchdown comes late)
-    let d = &c.wbc.data;
+    let d = &c.wbc().data;
     let sole = |k: usize| {
-        let p = d.o_m_f[c.wbc.contacts[k].frame].translation;
+        let p = d.o_m_f[c.wbc().contacts[k].frame].translation;
         SolePose::flat(p, 0.0)
     };
     let feet = [sole(0), sole(1)];
@@ -164,13 +165,13 @@ fn walking_tick_does_not_allocate() {
     let before = ALLOCS.with(|x| x.get());
     let mut first: Option<(f64, StateId, StateId)> = None;
     for _ in 0..((plan.duration() + 1.0) / 0.001) as usize {
-        let (b, s0) = (ALLOCS.with(|x| x.get()), c.state);
+        let (b, s0) = (ALLOCS.with(|x| x.get()), c.state());
         c.tick(t, &q, &v);
         if first.is_none() && ALLOCS.with(|x| x.get()) != b {
-            first = Some((t, s0, c.state));
+            first = Some((t, s0, c.state()));
         }
-        if !states.contains(&c.state) && states.len() < states.capacity() {
-            states.push(c.state);
+        if !states.contains(&c.state()) && states.len() < states.capacity() {
+            states.push(c.state());
         }
         t += 0.001;
     }
@@ -180,7 +181,7 @@ fn walking_tick_does_not_allocate() {
         seen.contains("Swing") && seen.contains("ContactTransitionEnd"),
         "{seen:?}"
     );
-    assert_eq!(c.state, StateId::Balance, "the walk ends in Balance");
+    assert_eq!(c.state(), StateId::Balance, "the walk ends in Balance");
     assert_eq!(
         n, 0,
         "walking ticks through {seen:?} allocated {n} times, first at (t, from, to) {first:?}"

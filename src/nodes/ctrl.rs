@@ -2,9 +2,10 @@
 //! DRACO_COMMAND (answering the sensor sample's seq) and DRACO_WBC telemetry.
 
 use super::base_msg::{self, QuatInput};
+use super::command_msg::write_command;
 use super::{dropped, inbox, ordered_inbox, Inbox, Node, OrderedInbox};
 use ctrl::config::WbcConfig;
-use ctrl::controller::{Controller, Mode, Request};
+use ctrl::controller::{Controller, Request};
 use lcmtypes::channels;
 use lcmtypes::draco::{command_t, plan_t, sensors_t, state_t, user_cmd_t, wbc_t};
 use nalgebra::{UnitQuaternion, Vector3};
@@ -100,26 +101,12 @@ impl CtrlNode {
         );
         let t = s.utime as f64 * 1e-6;
         self.ctrl.set_foot_forces(s.foot_force_z);
-        let faults = self.ctrl.fault_count;
+        let faults = self.ctrl.fault_count();
         self.ctrl.tick(t, &self.q, &self.v);
-        if self.ctrl.fault_count != faults {
-            eprintln!("ctrl: t {t:.3} s: fault {:?}, damping", self.ctrl.fault);
+        if self.ctrl.fault_count() != faults {
+            eprintln!("ctrl: t {t:.3} s: fault {:?}, damping", self.ctrl.fault());
         }
-        let cmd = &self.ctrl.cmd;
-        let o = &mut self.out;
-        o.utime = s.utime;
-        o.seq = s.seq;
-        o.mode = cmd.mode as i8;
-        for j in 0..27 {
-            o.joint_mode[j] = cmd.mode as i8;
-            o.q_des[j] = cmd.q_des[j];
-            o.qd_des[j] = cmd.qd_des[j];
-            o.tau_ff[j] = cmd.tau_ff[j];
-            let wbc_on = cmd.mode == Mode::JointImpedance;
-            o.kp[j] = if wbc_on { cmd.kp[j] } else { 0.0 };
-            o.kd[j] = if wbc_on { cmd.kd[j] } else { 0.0 };
-        }
-        o.knee_int_force = cmd.knee_int_force;
+        write_command(self.ctrl.command(), s.utime, s.seq, &mut self.out)?;
         self.answered += 1;
         lcm.publish(channels::COMMAND, &self.out)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -127,16 +114,16 @@ impl CtrlNode {
     }
 
     fn telemetry(&mut self, s: &sensors_t, tick_us: f64, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
-        let w = &self.ctrl.wbc;
+        let w = &self.ctrl.wbc();
         let m = &mut self.wbc;
         m.utime = s.utime;
         m.seq = s.seq;
-        if m.state != self.ctrl.state.id() as i32 || m.state_name.is_empty() {
+        if m.state != self.ctrl.state().id() as i32 || m.state_name.is_empty() {
             use std::fmt::Write;
             m.state_name.clear();
-            let _ = write!(m.state_name, "{:?}", self.ctrl.state);
+            let _ = write!(m.state_name, "{:?}", self.ctrl.state());
         }
-        m.state = self.ctrl.state.id() as i32;
+        m.state = self.ctrl.state().id() as i32;
         m.stance_request = self.ctrl.stance_request().map_or(-1, |s| s.index() as i8);
         m.com_des = [w.com.com_des.x, w.com.com_des.y, w.data.com.z];
         m.com_act = w.data.com.into();
@@ -170,7 +157,7 @@ impl CtrlNode {
             };
         }
         m.qdd.copy_from_slice(w.out.qdd.as_slice());
-        m.tau_cmd.copy_from_slice(&self.ctrl.cmd.tau_ff);
+        m.tau_cmd.copy_from_slice(&self.ctrl.command().tau_ff);
         if m.task_names.is_empty() {
             m.task_names = ctrl::wbc::TASK_NAMES
                 .iter()
@@ -184,7 +171,7 @@ impl CtrlNode {
             m.task_weights[i] = rows.w.iter().fold(0.0, |a: f64, b| a.max(*b));
             m.task_errors[i] = rows.err.norm();
         }
-        m.qp_status = if self.ctrl.fault.is_some() { 1 } else { 0 };
+        m.qp_status = if self.ctrl.fault().is_some() { 1 } else { 0 };
         m.qp_iterations = w.out.qp_iterations as i32;
         let l = &w.out.limit;
         m.limit_mode = match (l.bounded, l.accel_dropped, l.infeasible) {
@@ -206,7 +193,7 @@ impl Node for CtrlNode {
     fn counters(&self) -> Vec<(&'static str, u64)> {
         vec![
             ("samples answered", self.answered),
-            ("faults", self.ctrl.fault_count),
+            ("faults", self.ctrl.fault_count()),
             ("plans refused", self.plans_refused.0),
             ("samples dropped (out of order)", dropped(&self.sensors)),
             ("states dropped (out of order)", dropped(&self.states)),

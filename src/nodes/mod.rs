@@ -5,6 +5,7 @@
 
 pub mod admission;
 pub mod base_msg;
+pub mod command_msg;
 pub mod ctrl;
 pub mod estimator;
 pub mod hw;

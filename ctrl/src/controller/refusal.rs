@@ -15,25 +15,6 @@ pub struct Refused {
     pub hint: &'static str,
 }
 
-impl Request {
-    /// The request's name, as `draco cmd` spells it.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Request::Initialize => "initialize",
-            Request::Stand => "stand",
-            Request::Balance => "balance",
-            Request::Sway { .. } => "sway",
-            Request::Squat { .. } => "squat",
-            Request::OneLeg { .. } => "one-leg",
-            Request::Stop => "stop",
-            Request::Damp => "damp",
-            Request::EStop => "estop",
-            Request::GravComp => "gravcomp",
-            Request::FootOsc { .. } => "foot-osc",
-        }
-    }
-}
-
 impl Refused {
     /// The refusal of `r` in `state`.
     pub fn of(r: &Request, state: StateId) -> Self {

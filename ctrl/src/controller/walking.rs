@@ -1,27 +1,31 @@
-//! Walking states of the controller (PnC `ContactTransitionStart`, `ContactTransitionEnd`,
-//! `SwingControl`, docs/draco3.md "Controller"): the DCM plan is sampled every tick for the ICP task;
-//! before each lift-off the swing foot's normal-force limit and task weights ramp down over
+//! Walking (PnC `ContactTransitionStart`, `ContactTransitionEnd`, `SwingControl`,
+//! docs/draco3.md "Controller"): the DCM plan is sampled every tick for the ICP task; before
+//! each lift-off the swing foot's normal-force bound and task weights ramp down over
 //! `(1 − α) t_ds`; in swing the foot follows its quintic curve; at touchdown (on time, or early
-//! once half the swing is over and the sole feels `early_touchdown_force`) the foot becomes a
-//! contact again and ramps up over `α t_ds`.
+//! once half the swing is over and the sole feels `early_touchdown_force`) the foot rejoins the
+//! contact set and ramps up over `α t_ds`. The plan ends in Balance.
 
-use super::{Controller, StateId};
-use crate::managers::Ramp;
+use super::balance::Balance;
+use super::shared::Shared;
+use super::state_id::StateId;
+use super::{Behaviour, Transition};
+use crate::wbc::Wbc;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use planner::{Plan, Side, SolePose, SwingTrajectory};
 
-/// The walk in progress.
-pub(super) struct Walk {
-    /// Whether a plan is being walked.
-    pub active: bool,
+/// The shortest unloading before a lift-off (s), when a plan leaves less.
+const MIN_UNLOADING: f64 = 1e-3;
+
+/// The plans of a walk and what the walk reports, kept across walks in storage reserved at
+/// construction.
+pub(super) struct PlanStore {
     plan: Plan,
     t0: f64,
     /// A replan that arrived outside a double support (and its time 0), swapped in at the next
     /// touchdown.
     pending: Plan,
     pending_t0: Option<f64>,
-    /// Step of the current plan being unloaded or swung.
-    step: usize,
+    /// The swing curve of the step in progress.
     swing: Option<SwingTrajectory>,
     /// Sole normal forces (N), left and right.
     pub foot_force: [f64; 2],
@@ -39,20 +43,55 @@ fn reserved_plan() -> Plan {
     }
 }
 
-impl Walk {
+impl PlanStore {
     pub(super) fn new() -> Self {
-        Walk {
-            active: false,
+        PlanStore {
             plan: reserved_plan(),
             t0: 0.0,
             pending: reserved_plan(),
             pending_t0: None,
-            step: 0,
             swing: None,
             foot_force: [0.0; 2],
             stance: None,
         }
     }
+
+    /// The walk's first plan, time 0 at robot time `t0`.
+    pub(super) fn start(&mut self, plan: &Plan, t0: f64) {
+        self.plan.clone_from(plan);
+        self.t0 = t0;
+        self.pending_t0 = None;
+    }
+
+    /// A replan: at once in double support, else at the next touchdown.
+    pub(super) fn replan(&mut self, plan: &Plan, t0: f64, double_support: bool) {
+        if double_support {
+            self.plan.clone_from(plan);
+            self.t0 = t0;
+        } else {
+            self.pending.clone_from(plan);
+            self.pending_t0 = Some(t0);
+        }
+    }
+}
+
+/// The phases of a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Phase {
+    /// Both feet loaded, until the next unloading (or the plan's end).
+    DoubleSupport,
+    /// The swing foot unloads until its lift-off.
+    Unloading,
+    /// The swing foot follows its curve to its footstep.
+    Swing,
+}
+
+/// A walk in progress.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Walking {
+    phase: Phase,
+    /// Step of the plan being unloaded or swung.
+    step: usize,
 }
 
 fn pose_of(p: &model::Se3) -> SolePose {
@@ -64,179 +103,168 @@ fn pose_of(p: &model::Se3) -> SolePose {
     }
 }
 
-impl Controller {
-    /// Hands the controller a DCM plan whose time 0 is robot time `t0`. From Balance it starts
-    /// the walk; while walking it replaces the plan (at once in double support, else at the
-    /// next touchdown). Copies into storage reserved at construction.
-    pub fn set_plan(&mut self, plan: &Plan, t0: f64) {
-        if self.walk.active {
-            if self.state == StateId::ContactTransitionStart {
-                self.walk.plan.clone_from(plan);
-                self.walk.t0 = t0;
-            } else {
-                self.walk.pending.clone_from(plan);
-                self.walk.pending_t0 = Some(t0);
-            }
-            return;
+impl Walking {
+    /// A walk starting in double support.
+    pub fn new() -> Self {
+        Walking {
+            phase: Phase::DoubleSupport,
+            step: 0,
         }
-        if self.state != StateId::Balance || plan.segments.is_empty() {
-            return;
+    }
+
+    /// Whether both feet are loaded (a replan then applies at once).
+    pub fn in_double_support(&self) -> bool {
+        self.phase == Phase::DoubleSupport
+    }
+
+    /// The state id of the current phase.
+    pub fn id(&self) -> StateId {
+        match self.phase {
+            Phase::DoubleSupport => StateId::ContactTransitionStart,
+            Phase::Unloading => StateId::ContactTransitionEnd,
+            Phase::Swing => StateId::Swing,
         }
-        self.walk.plan.clone_from(plan);
-        self.walk.t0 = t0;
-        self.walk.active = true;
-        self.walk.pending_t0 = None;
-        self.enter(StateId::ContactTransitionStart);
     }
 
-    /// Whether a walk is in progress.
-    pub fn walking(&self) -> bool {
-        self.walk.active
+    fn to(self, phase: Phase) -> Transition {
+        Transition::To(Behaviour::Walking(Walking { phase, ..self }))
     }
 
-    /// The sole normal forces (N) the early-touchdown check reads.
-    pub fn set_foot_forces(&mut self, f: [f64; 2]) {
-        self.walk.foot_force = f;
-    }
-
-    /// The stance foot the controller wants the estimator to anchor on (set at each
-    /// unloading; `None` before the first).
-    pub fn stance_request(&self) -> Option<Side> {
-        self.walk.stance
-    }
-
-    fn sole(&self, k: usize) -> SolePose {
-        pose_of(&self.wbc.data.o_m_f[self.wbc.contacts[k].frame])
-    }
-
-    fn touchdown(&mut self, k: usize) {
-        let now = self.t;
-        let load = self.timing.alpha_ds * self.timing.t_ds;
-        self.wbc.in_contact[k] = true;
-        self.foot_f[k].ramp = Ramp::hold(1e-3);
-        self.foot_f[k].load(now, load);
-        self.foot_w[k].to_contact(now, load, now);
-        self.foot_ori_w[k].to_contact(now, load, now);
-        // hold the sole where it landed
-        let p = self.sole(k);
-        self.wbc.foot_pos[k].pos_des = p.position;
-        self.wbc.foot_pos[k].vel_des = Vector3::zeros();
-        self.wbc.foot_pos[k].acc_des = Vector3::zeros();
-        self.wbc.foot_ori[k].rot_des = p.orientation;
-        self.wbc.foot_ori[k].ang_vel_des = Vector3::zeros();
-        self.wbc.foot_ori[k].ang_acc_des = Vector3::zeros();
-        self.walk.swing = None;
-        if let Some(t0) = self.walk.pending_t0.take() {
-            std::mem::swap(&mut self.walk.plan, &mut self.walk.pending);
-            self.walk.t0 = t0;
-        }
-        self.enter(StateId::ContactTransitionStart);
-    }
-
-    /// References of the walking states at the current tick.
-    pub(super) fn walk_references(&mut self) {
-        let now = self.t;
-        let tp = now - self.walk.t0;
-        let unload = (1.0 - self.timing.alpha_ds) * self.timing.t_ds;
-        match self.state {
-            StateId::ContactTransitionStart => {
-                let next = self
-                    .walk
-                    .plan
-                    .steps
-                    .iter()
-                    .position(|s| s.t_liftoff > tp - 1e-9);
-                match next {
-                    None if tp >= self.walk.plan.duration() => {
-                        self.walk.active = false;
-                        self.com_from = self.wbc.com.com_des;
-                        self.z_from = self.wbc.com.z_des;
-                        self.enter(StateId::Balance);
-                    }
-                    Some(j) if tp >= self.walk.plan.steps[j].t_liftoff - unload => {
-                        let s = self.walk.plan.steps[j];
-                        let k = s.footstep.side.index();
-                        let left = (s.t_liftoff - tp).max(1e-3);
-                        self.foot_f[k].unload(now, left);
-                        self.foot_w[k].to_swing(now, left, now);
-                        self.foot_ori_w[k].to_swing(now, left, now);
-                        self.walk.step = j;
-                        self.walk.stance = Some(s.footstep.side.other());
-                        self.enter(StateId::ContactTransitionEnd);
-                    }
-                    _ => {}
-                }
-            }
-            StateId::ContactTransitionEnd => {
-                let s = self.walk.plan.steps[self.walk.step];
-                if tp >= s.t_liftoff {
-                    let k = s.footstep.side.index();
-                    self.wbc.in_contact[k] = false;
-                    let start = SolePose {
-                        position: self.wbc.foot_pos[k].pos_des,
-                        orientation: self.wbc.foot_ori[k].rot_des,
-                    };
-                    let mut land = s.footstep.pose;
-                    land.position.z -= self.timing.touchdown_depth;
-                    self.walk.swing = Some(SwingTrajectory::new(
-                        &start,
-                        &land,
-                        s.swing_height,
-                        s.t_touchdown - s.t_liftoff,
-                    ));
-                    self.enter(StateId::Swing);
-                }
-            }
-            StateId::Swing => {
-                let j = self.walk.step;
-                let s = self.walk.plan.steps[j];
-                let k = s.footstep.side.index();
-                let into = tp - s.t_liftoff;
-                let dur = s.t_touchdown - s.t_liftoff;
-                // touchdown once the sole feels the ground after half the swing, or when the
-                // wait past the planned touchdown runs out (at the planned time when force
-                // sensing is off)
-                let f_min = self.timing.early_touchdown_force;
-                let felt = f_min > 0.0 && self.walk.foot_force[k] > f_min;
-                let wait = if f_min > 0.0 {
-                    self.timing.late_touchdown_max
-                } else {
-                    0.0
-                };
-                let late = tp >= s.t_touchdown + wait;
-                if (felt && into > 0.5 * dur) || late {
-                    self.touchdown(k);
-                } else if let Some(c) = &self.walk.swing {
-                    let r = c.sample(into);
-                    let (fp, fo) = (&mut self.wbc.foot_pos[k], &mut self.wbc.foot_ori[k]);
-                    fp.pos_des = r.linear.pos;
-                    fp.vel_des = r.linear.vel;
-                    fp.acc_des = r.linear.acc;
-                    fo.rot_des = r.orientation;
-                    fo.ang_vel_des = r.angular_vel;
-                    fo.ang_acc_des = r.angular_acc;
-                    // late: keep lowering the sole until it feels the ground
-                    let late = into - dur;
-                    if late > 0.0 {
-                        let v = self.timing.touchdown_search_speed;
-                        fp.pos_des.z -= v * late;
-                        fp.vel_des.z = -v;
-                    }
-                }
-            }
-            _ => {}
-        }
+    /// The phase's references and the ICP task's, from the plan; the next phase once it ends.
+    pub fn step(&mut self, s: &Shared, plans: &mut PlanStore, wbc: &mut Wbc) -> Transition {
+        let next = match self.phase {
+            Phase::DoubleSupport => self.double_support(s, plans, wbc),
+            Phase::Unloading => self.unloading(s, plans, wbc),
+            Phase::Swing => self.swing(s, plans, wbc),
+        };
         // the ICP task follows the plan's CoM (its ICP is the plan's DCM)
-        let c = self.walk.plan.com(now - self.walk.t0);
-        self.wbc.com.com_des = c.pos.xy();
-        self.wbc.com.com_vel_des = c.vel.xy();
-        self.wbc.com.com_acc_des = c.acc.xy();
+        let c = plans.plan.com(s.t - plans.t0);
+        wbc.com.com_des = c.pos.xy();
+        wbc.com.com_vel_des = c.vel.xy();
+        wbc.com.com_acc_des = c.acc.xy();
         // torso heading between the feet's references
         let feet = [0, 1].map(|k| SolePose {
-            position: self.wbc.foot_pos[k].pos_des,
-            orientation: self.wbc.foot_ori[k].rot_des,
+            position: wbc.foot_pos[k].pos_des,
+            orientation: wbc.foot_ori[k].rot_des,
         });
         let yaw = planner::footstep::mid_frame(&feet[0], &feet[1]).yaw();
-        self.wbc.torso_ori.rot_des = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+        wbc.torso_ori.rot_des = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+        next
+    }
+
+    /// Waits for the next step's unloading time; Balance once the plan is over.
+    fn double_support(&mut self, s: &Shared, plans: &mut PlanStore, wbc: &mut Wbc) -> Transition {
+        let tp = s.t - plans.t0;
+        let unload = (1.0 - s.walking.alpha_ds) * s.walking.t_ds;
+        let next = plans
+            .plan
+            .steps
+            .iter()
+            .position(|st| st.t_liftoff > tp - 1e-9);
+        match next {
+            None if tp >= plans.plan.duration() => {
+                Transition::To(Behaviour::Balance(Balance::from_references(wbc)))
+            }
+            Some(j) if tp >= plans.plan.steps[j].t_liftoff - unload => {
+                let st = plans.plan.steps[j];
+                let k = st.footstep.side.index();
+                let left = (st.t_liftoff - tp).max(MIN_UNLOADING);
+                wbc.release_contact(k, s.t, left);
+                self.step = j;
+                plans.stance = Some(st.footstep.side.other());
+                self.to(Phase::Unloading)
+            }
+            _ => Transition::Stay,
+        }
+    }
+
+    /// At lift-off the foot leaves the contact set and its swing curve starts where its
+    /// references are, ending `stepping.touchdown_depth` below the footstep.
+    fn unloading(&mut self, s: &Shared, plans: &mut PlanStore, wbc: &mut Wbc) -> Transition {
+        let st = plans.plan.steps[self.step];
+        if s.t - plans.t0 < st.t_liftoff {
+            return Transition::Stay;
+        }
+        let k = st.footstep.side.index();
+        wbc.remove_contact(k);
+        let start = SolePose {
+            position: wbc.foot_pos[k].pos_des,
+            orientation: wbc.foot_ori[k].rot_des,
+        };
+        let mut land = st.footstep.pose;
+        land.position.z -= s.stepping.touchdown_depth;
+        plans.swing = Some(SwingTrajectory::new(
+            &start,
+            &land,
+            st.swing_height,
+            st.t_touchdown - st.t_liftoff,
+        ));
+        self.to(Phase::Swing)
+    }
+
+    /// The swing curve; touchdown once the sole feels the ground after half the swing, or
+    /// when the wait past the planned touchdown runs out (at the planned time when force
+    /// sensing is off). A late sole keeps descending until it feels the ground.
+    fn swing(&mut self, s: &Shared, plans: &mut PlanStore, wbc: &mut Wbc) -> Transition {
+        let tp = s.t - plans.t0;
+        let st = plans.plan.steps[self.step];
+        let k = st.footstep.side.index();
+        let into = tp - st.t_liftoff;
+        let dur = st.t_touchdown - st.t_liftoff;
+        let b = s.stepping;
+        let f_min = b.early_touchdown_force;
+        let felt = f_min > 0.0 && plans.foot_force[k] > f_min;
+        let wait = if f_min > 0.0 {
+            b.late_touchdown_max
+        } else {
+            0.0
+        };
+        if (felt && into > 0.5 * dur) || tp >= st.t_touchdown + wait {
+            return self.touchdown(k, s, plans, wbc);
+        }
+        if let Some(c) = &plans.swing {
+            let r = c.sample(into);
+            let (fp, fo) = (&mut wbc.foot_pos[k], &mut wbc.foot_ori[k]);
+            fp.pos_des = r.linear.pos;
+            fp.vel_des = r.linear.vel;
+            fp.acc_des = r.linear.acc;
+            fo.rot_des = r.orientation;
+            fo.ang_vel_des = r.angular_vel;
+            fo.ang_acc_des = r.angular_acc;
+            let late = into - dur;
+            if late > 0.0 {
+                let v = b.touchdown_search_speed;
+                fp.pos_des.z -= v * late;
+                fp.vel_des.z = -v;
+            }
+        }
+        Transition::Stay
+    }
+
+    /// Foot `k` rejoins the contact set, its references held where the sole landed; a pending
+    /// replan takes over.
+    fn touchdown(
+        &mut self,
+        k: usize,
+        s: &Shared,
+        plans: &mut PlanStore,
+        wbc: &mut Wbc,
+    ) -> Transition {
+        let load = s.walking.alpha_ds * s.walking.t_ds;
+        wbc.add_contact(k, s.t, load);
+        let p = pose_of(&wbc.data.o_m_f[wbc.contacts[k].frame]);
+        let (fp, fo) = (&mut wbc.foot_pos[k], &mut wbc.foot_ori[k]);
+        fp.pos_des = p.position;
+        fp.vel_des = Vector3::zeros();
+        fp.acc_des = Vector3::zeros();
+        fo.rot_des = p.orientation;
+        fo.ang_vel_des = Vector3::zeros();
+        fo.ang_acc_des = Vector3::zeros();
+        plans.swing = None;
+        if let Some(t0) = plans.pending_t0.take() {
+            std::mem::swap(&mut plans.plan, &mut plans.pending);
+            plans.t0 = t0;
+        }
+        self.to(Phase::DoubleSupport)
     }
 }
