@@ -3,17 +3,19 @@
 //! the scenario through DRACO_USER_CMD and DRACO_SIM_CTRL, records an `.lcmlog` (`--log`) and
 //! prints a summary computed from DRACO_SIM_TRUTH (`--json`).
 
-use crate::nodes::{self, Node};
+use crate::nodes;
 use crate::scenario::{self, Action, Monitor, PushSpec};
 use anyhow::{bail, Context};
 use lcmtypes::channels;
 use lcmtypes::draco::{sim_truth_t, wbc_t};
 use serde_json::Value;
+mod in_process;
+mod processes;
+
 use std::cell::RefCell;
 use std::path::PathBuf;
-use std::process::{Child, Command};
 use std::rc::Rc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct SimArgs {
@@ -82,72 +84,6 @@ pub struct SimArgs {
     /// How the plant differs from the model the estimator and controller use.
     #[command(flatten)]
     pub plant: crate::cli::plant::PlantArgs,
-}
-
-/// The parts of the in-process loop.
-#[derive(Clone, Copy)]
-enum Part {
-    Dispatch,
-    Estimator,
-    PlannerDriver,
-    Ctrl,
-    Recorder,
-    Sim,
-}
-
-/// Wall time of each part of the in-process loop (s).
-#[derive(Default)]
-struct WallTimes([f64; 6]);
-
-impl WallTimes {
-    /// Adds the time since `t` to `part` and restarts `t`.
-    fn lap(&mut self, t: &mut Instant, part: Part) {
-        let now = Instant::now();
-        self.0[part as usize] += (now - *t).as_secs_f64();
-        *t = now;
-    }
-
-    /// `wall_s` of the summary; `plant` is the sim node's time in the plant (Bullet's step
-    /// and the state read), the rest of `sim` is its sensor model and publishing. `recorder`
-    /// is only the check on the recorder thread: copying messages to it, and waiting when its
-    /// queue is full, count as `lcm_dispatch`.
-    fn summary(&self, plant: f64) -> serde_json::Value {
-        let w = &self.0;
-        serde_json::json!({
-            "lcm_dispatch": w[Part::Dispatch as usize],
-            "estimator": w[Part::Estimator as usize],
-            "planner_and_driver": w[Part::PlannerDriver as usize],
-            "ctrl": w[Part::Ctrl as usize],
-            "recorder": w[Part::Recorder as usize],
-            "sim_plant": plant,
-            "sim_rest": w[Part::Sim as usize] - plant,
-        })
-    }
-}
-
-/// A child node that says a line (`viz: ready`, `hw: OP…`) once it is up.
-fn spawn_ready(mut cmd: Command, what: &str, prefix: &str) -> anyhow::Result<Child> {
-    use std::io::BufRead;
-    let mut c = cmd
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .with_context(|| format!("starting {what}"))?;
-    let mut out = std::io::BufReader::new(c.stdout.take().expect("piped stdout"));
-    let mut line = String::new();
-    out.read_line(&mut line)?;
-    if !line.starts_with(prefix) {
-        let _ = c.kill();
-        let st = c.wait()?;
-        bail!("{what} did not start ({st}): {line}");
-    }
-    // keep draining its stdout so it never blocks on a full pipe
-    std::thread::spawn(move || {
-        let mut sink = String::new();
-        while out.read_line(&mut sink).is_ok_and(|n| n > 0) {
-            sink.clear();
-        }
-    });
-    Ok(c)
 }
 
 fn parse_push(s: &str) -> anyhow::Result<PushSpec> {
@@ -262,97 +198,20 @@ impl Driver {
     }
 }
 
-/// One process of the stack, by name.
-struct Proc {
-    name: &'static str,
-    child: Child,
+/// What a run of the scenario needs, made from the arguments before any node starts.
+pub(super) struct Setup {
+    duration: f64,
+    drop_height: f64,
+    /// Where the perturbed URDF goes when the plant's masses differ from the model's.
+    plant_urdf: Option<PathBuf>,
+    estimator: Option<estimator::Kind>,
+    driver: Driver,
+    monitor: Rc<RefCell<Monitor>>,
+    ramp: Option<SharedRamp>,
 }
 
-/// The stack's processes (`draco sim` as processes), each known by its name. Dropping it
-/// stops them as an operator would (SIGTERM: each prints its counters), killing any that
-/// has not stopped within 3 s.
-#[derive(Default)]
-struct Stack(Vec<Proc>);
-
-impl Stack {
-    fn add(&mut self, name: &'static str, child: Child) {
-        self.0.push(Proc { name, child });
-    }
-
-    /// Whether process `main` has finished (an error if it failed, or if any other process
-    /// exited before it).
-    fn main_finished(&mut self, main: &str) -> anyhow::Result<bool> {
-        for p in &mut self.0 {
-            let Some(st) = p.child.try_wait()? else {
-                continue;
-            };
-            if p.name != main {
-                bail!("the {} node exited early: {st}", p.name);
-            }
-            anyhow::ensure!(st.success(), "the {main} node failed: {st}");
-            return Ok(true);
-        }
-        Ok(false)
-    }
-}
-
-impl Drop for Stack {
-    fn drop(&mut self) {
-        for p in &mut self.0 {
-            if let Ok(None) = p.child.try_wait() {
-                // SAFETY: kill(2) on our own child's pid
-                unsafe {
-                    crate::c_kill(p.child.id() as i32, 15);
-                }
-            }
-        }
-        let deadline = std::time::Instant::now() + Duration::from_secs(3);
-        for p in &mut self.0 {
-            while matches!(p.child.try_wait(), Ok(None)) && std::time::Instant::now() < deadline {
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            let _ = p.child.kill();
-            let _ = p.child.wait();
-        }
-    }
-}
-
-/// The viz node as a child process: started before the other nodes, told to finish with
-/// SIGTERM (it then drains the bus and flushes its .rrd).
-struct VizChild(Child);
-
-impl VizChild {
-    fn start(exe: &std::path::Path, rrd: &std::path::Path, url: &str) -> anyhow::Result<Self> {
-        let mut cmd = Command::new(exe);
-        cmd.args(["node", "viz", "--lcm-url", url, "--save"])
-            .arg(rrd);
-        Ok(VizChild(spawn_ready(cmd, "draco node viz", "viz: ready")?))
-    }
-
-    fn finish(mut self) -> anyhow::Result<()> {
-        // SAFETY: kill(2) on our own child's pid
-        unsafe {
-            crate::c_kill(self.0.id() as i32, 15);
-        }
-        let st = self.0.wait()?;
-        anyhow::ensure!(st.success(), "the viz node failed: {st}");
-        Ok(())
-    }
-}
-
-impl Drop for VizChild {
-    fn drop(&mut self) {
-        if let Ok(None) = self.0.try_wait() {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-}
-
-/// Runs the scenario and prints its summary; `Ok(false)` when the robot fell or a check of
-/// the scenario failed (`crate::checks`), named in the summary's `failed`.
-pub fn run(a: SimArgs) -> anyhow::Result<bool> {
-    let kind = a
+fn setup(a: &SimArgs) -> anyhow::Result<Setup> {
+    let estimator = a
         .estimator
         .as_deref()
         .map(crate::cli::node::parse_kind)
@@ -371,15 +230,12 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
         stop_after: a.stop_after,
     };
     let sc = scenario::build(a.scenario, a.duration, &pushes, &walk)?;
-    let perturbation = a.plant.perturbation();
     // the perturbed URDF goes beside the run's log (or into the temporary directory)
-    let plant_urdf = perturbation.changes_urdf().then(|| {
+    let plant_urdf = a.plant.perturbation().changes_urdf().then(|| {
         a.plant.plant_urdf.clone().unwrap_or_else(|| {
             sim_bridge::perturb::Perturbation::default_urdf_path(a.log.as_deref())
         })
     });
-    let duration = sc.duration;
-    let drop_height = sc.drop_height;
     let monitor = Rc::new(RefCell::new(Monitor::new(sc.kind)?));
     let impulse = sc.kind == scenario::ScenarioKind::PushImpulse;
     let ramp = (impulse || sc.kind == scenario::ScenarioKind::PushConst).then(|| {
@@ -391,14 +247,28 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
             None,
         )))
     });
-    let mut driver = Driver {
-        scenario: sc,
-        next: 0,
-        cmd_id: 0,
-        monitor: monitor.clone(),
-        wall_start: None,
-        ramp: ramp.clone(),
-    };
+    Ok(Setup {
+        duration: sc.duration,
+        drop_height: sc.drop_height,
+        plant_urdf,
+        estimator,
+        driver: Driver {
+            scenario: sc,
+            next: 0,
+            cmd_id: 0,
+            monitor: monitor.clone(),
+            wall_start: None,
+            ramp: ramp.clone(),
+        },
+        monitor,
+        ramp,
+    })
+}
+
+/// Runs the scenario and prints its summary; `Ok(false)` when the robot fell or a check of
+/// the scenario failed (`crate::checks`), named in the summary's `failed`.
+pub fn run(a: SimArgs) -> anyhow::Result<bool> {
+    let mut s = setup(&a)?;
     let log = a
         .log
         .as_ref()
@@ -406,210 +276,17 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
             lcm::log::LogWriter::create(p).with_context(|| format!("creating {}", p.display()))
         })
         .transpose()?;
-    let mut report = None;
     let mut extra = serde_json::Map::new();
     extra.insert(
         "plant".into(),
-        plant_summary(&perturbation, plant_urdf.as_deref()),
+        plant_summary(&a.plant.perturbation(), s.plant_urdf.as_deref()),
     );
-    if a.in_process {
-        let mut lcm = lcm::Lcm::new(Some("memq://")).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let mut sim = nodes::sim::SimNode::new(nodes::sim::SimOptions {
-            duration: Some(duration),
-            drop_height,
-            solver_iterations: a.solver_iterations,
-            solver_residual: a.solver_residual,
-            noise: a.plant.noise(a.no_noise)?,
-            perturbation: a.plant.perturbation(),
-            plant_urdf: plant_urdf.clone(),
-            ..Default::default()
-        })?;
-        let mut est = nodes::estimator::EstimatorNode::new(None, kind)?;
-        let mut ctl = nodes::ctrl::CtrlNode::new(a.config.as_deref())?;
-        let mut pln = nodes::planner::PlannerNode::new(a.config.as_deref())?;
-        driver.attach(&mut lcm)?;
-        // the .lcmlog and the rerun recording are written on a thread of their own
-        let logger = match &a.rrd {
-            Some(p) => Some(viz::Logger::new(
-                viz::Sink::Save(p.clone()).open()?,
-                viz::LoggerOptions::draco3(crate::robot::dir()?),
-            )?),
-            None => None,
-        };
-        let mut recorder = nodes::recorder::Recorder::start(&mut lcm, log, logger)?;
-        est.attach(&mut lcm)?;
-        pln.attach(&mut lcm)?;
-        ctl.attach(&mut lcm)?;
-        sim.attach(&mut lcm)?;
-        // wall time per part of the loop: where the real-time factor goes
-        let mut wall = WallTimes::default();
-        loop {
-            let mut t = Instant::now();
-            lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
-            wall.lap(&mut t, Part::Dispatch);
-            est.poll(&mut lcm)?;
-            wall.lap(&mut t, Part::Estimator);
-            lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
-            wall.lap(&mut t, Part::Dispatch);
-            driver.poll(&mut lcm)?;
-            pln.poll(&mut lcm)?;
-            wall.lap(&mut t, Part::PlannerDriver);
-            lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
-            wall.lap(&mut t, Part::Dispatch);
-            ctl.poll(&mut lcm)?;
-            wall.lap(&mut t, Part::Ctrl);
-            lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
-            wall.lap(&mut t, Part::Dispatch);
-            if let Some(r) = &mut recorder {
-                r.poll()?;
-            }
-            wall.lap(&mut t, Part::Recorder);
-            let more = sim.poll(&mut lcm)?;
-            wall.lap(&mut t, Part::Sim);
-            if !more {
-                break;
-            }
-        }
-        lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
-        if let Some(r) = recorder {
-            let rep = r.finish(&mut lcm)?;
-            if let Some(v) = &rep.viz {
-                eprintln!("{}", nodes::viz::summary(v));
-            }
-            report = Some(rep);
-        }
-        extra.insert(
-            "lockstep_timeouts".into(),
-            serde_json::json!(sim.lockstep_timeouts()),
-        );
-        extra.insert("mode".into(), serde_json::json!("in-process"));
-        extra.insert("wall_s".into(), wall.summary(sim.plant_wall_s()));
-        extra.insert("plans_published".into(), serde_json::json!(pln.published));
-        extra.insert("plans_refused".into(), serde_json::json!(pln.refused.0));
-        extra.insert(
-            "ctrl_plans_refused".into(),
-            serde_json::json!(ctl.plans_refused.0),
-        );
+    let report = if a.in_process {
+        in_process::run(&a, &mut s, log, &mut extra)?
     } else {
-        let exe = std::env::current_exe()?;
-        let url = a
-            .lcm_url
-            .clone()
-            .or_else(|| std::env::var("LCM_DEFAULT_URL").ok())
-            .unwrap_or_else(|| channels::DEFAULT_URL.into());
-        // the recorder and monitor, like the viz, must not lose messages in a stall
-        let mut lcm = lcm::Lcm::new(Some(&crate::cli::node::with_receive_buffer(&url)))
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        driver.attach(&mut lcm)?;
-        let mut recorder = nodes::recorder::Recorder::start(&mut lcm, log, None)?;
-        let config: Vec<String> = a
-            .config
-            .iter()
-            .flat_map(|p| ["--config".to_string(), p.display().to_string()])
-            .collect();
-        let spawn = |args: &[&str], with_config: bool| -> anyhow::Result<Child> {
-            Command::new(&exe)
-                .args(args)
-                .args(if with_config { &config[..] } else { &[] })
-                .args(["--lcm-url", &url])
-                .spawn()
-                .with_context(|| format!("starting draco {}", args.join(" ")))
-        };
-        // the viz first, and only once it listens, so it sees every message the log does
-        let mut viewer = match &a.rrd {
-            Some(p) => Some(VizChild::start(&exe, p, &url)?),
-            None => None,
-        };
-        let mut stack = Stack::default();
-        let est_args = [
-            &["node", "estimator"][..],
-            &a.estimator
-                .as_deref()
-                .map(|k| vec!["--estimator", k])
-                .unwrap_or_default()[..],
-        ]
-        .concat();
-        stack.add("estimator", spawn(&est_args, false)?);
-        stack.add("ctrl", spawn(&["node", "ctrl"], true)?);
-        stack.add("planner", spawn(&["node", "planner"], true)?);
-        std::thread::sleep(Duration::from_millis(300));
-        let (d, h) = (format!("{duration}"), format!("{drop_height}"));
-        let mut sim_args = vec!["node", "sim", "--duration", &d, "--drop-height", &h];
-        if a.no_noise {
-            sim_args.push("--no-noise");
-        }
-        let iters = a.solver_iterations.map(|n| n.to_string());
-        if let Some(n) = &iters {
-            sim_args.extend(["--solver-iterations", n]);
-        }
-        let residual = a.solver_residual.map(|r| r.to_string());
-        if let Some(r) = &residual {
-            sim_args.extend(["--solver-residual", r]);
-        }
-        let plant_args = crate::cli::plant::PlantArgs {
-            plant_urdf: plant_urdf.clone(),
-            ..a.plant.clone()
-        }
-        .to_args();
-        sim_args.extend(plant_args.iter().map(String::as_str));
-        let (master_end, device_end) = crate::cli::hw::VETH;
-        if a.via_ethercat {
-            hw_bridge::transport::create_veth(master_end, device_end)
-                .context("--via-ethercat makes a veth pair: run as root in a network namespace")?;
-            sim_args.extend(["--ethercat", device_end]);
-            let mut cmd = Command::new(&exe);
-            cmd.args(&sim_args).args(["--lcm-url", &url]);
-            stack.add(
-                "sim",
-                spawn_ready(cmd, "draco node sim", "sim: SubDevices")?,
-            );
-        } else {
-            stack.add("sim", spawn(&sim_args, false)?);
-        }
-        if a.via_ethercat {
-            let mut cmd = Command::new(&exe);
-            cmd.args([
-                "node",
-                "hw",
-                "--iface",
-                master_end,
-                "--arm",
-                "--lockstep-ms",
-                "200",
-                // the software SubDevices are a user-space process: a loaded machine can
-                // stall a frame past ethercrab's 30 ms default
-                "--pdu-timeout-ms",
-                "250",
-            ])
-            .args(["--lcm-url", &url]);
-            stack.add("hw", spawn_ready(cmd, "draco node hw", "hw: OP")?);
-        }
-        loop {
-            lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
-            lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
-            driver.poll(&mut lcm)?;
-            if let Some(r) = &mut recorder {
-                r.poll()?;
-            }
-            if stack.main_finished("sim")? {
-                break;
-            }
-        }
-        drop(stack);
-        if let Some(v) = viewer.take() {
-            v.finish()?;
-        }
-        if let Some(r) = recorder {
-            report = Some(r.finish(&mut lcm)?);
-        }
-        let mode = if a.via_ethercat {
-            "processes via EtherCAT"
-        } else {
-            "processes"
-        };
-        extra.insert("mode".into(), serde_json::json!(mode));
-    }
-    if let Some(r) = &ramp {
+        processes::run(&a, &mut s, log, &mut extra)?
+    };
+    if let Some(r) = &s.ramp {
         let r = &r.borrow().0;
         let key = if r.impulse {
             "impulse_max_ns"
@@ -626,33 +303,38 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
             path.display()
         );
     }
-    let mut summary = monitor.borrow().summary(driver.rtf(), extra);
+    let mut summary = s.monitor.borrow().summary(s.driver.rtf(), extra);
     let passed = crate::checks::judge(a.scenario, &mut summary);
-    if a.json {
-        println!("{summary}");
-    } else {
-        println!("scenario {} ({} s simulated)", a.scenario.name(), duration);
-        for (k, v) in summary.as_object().unwrap() {
-            println!("  {k:<20} {v}");
-        }
-        if let Some(l) = &a.log {
-            println!("  log                  {}", l.display());
-        }
-    }
+    print_summary(&a, &summary, s.duration);
     if !passed {
+        let failed: Vec<&str> = summary["failed"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(Value::as_str)
+            .collect();
         eprintln!(
             "draco sim: scenario {} failed: {}",
             a.scenario.name(),
-            summary["failed"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(Value::as_str)
-                .collect::<Vec<_>>()
-                .join("; ")
+            failed.join("; ")
         );
     }
     Ok(passed)
+}
+
+/// The summary as JSON (`--json`) or one line per entry.
+fn print_summary(a: &SimArgs, summary: &Value, duration: f64) {
+    if a.json {
+        println!("{summary}");
+        return;
+    }
+    println!("scenario {} ({} s simulated)", a.scenario.name(), duration);
+    for (k, v) in summary.as_object().into_iter().flatten() {
+        println!("  {k:<20} {v}");
+    }
+    if let Some(l) = &a.log {
+        println!("  log                  {}", l.display());
+    }
 }
 
 /// The summary's `plant`: how the simulated robot differed from the model, and the URDF it
