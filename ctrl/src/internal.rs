@@ -2,19 +2,15 @@
 //! PnC `DracoRollingJointConstraint`): one row `+1` at `*_knee_fe_jp`, `-1` at `*_knee_fe_jd`
 //! per leg, and `J̇_int q̇ = 0`.
 
+use model::description::KNEES;
 use model::Model;
 use nalgebra::DMatrix;
 
-/// Names of the (proximal, distal) joint pairs tied by a rolling contact.
-pub const ROLLING_KNEES: [(&str, &str); 2] = [
-    ("l_knee_fe_jp", "l_knee_fe_jd"),
-    ("r_knee_fe_jp", "r_knee_fe_jd"),
-];
-
 /// `J_int` (2 x nv) for `model`.
 pub fn rolling_knee_jacobian(model: &Model) -> DMatrix<f64> {
-    let mut j = DMatrix::zeros(ROLLING_KNEES.len(), model.nv);
-    for (r, (p, d)) in ROLLING_KNEES.iter().enumerate() {
+    let mut j = DMatrix::zeros(KNEES.len(), model.nv);
+    for (r, knee) in KNEES.iter().enumerate() {
+        let (p, d) = (knee.proximal, knee.distal);
         let jp = model
             .joint_id(p)
             .unwrap_or_else(|| panic!("model lacks {p}"));

@@ -6,11 +6,12 @@ use crate::config::WbcConfig;
 use crate::contact::SurfaceContact;
 use crate::ihwbc::{ActiveContact, Dynamics, Ihwbc, QpForm, WbcError};
 use crate::integrator::JointIntegrator;
-use crate::internal::{rolling_knee_jacobian, ROLLING_KNEES};
+use crate::internal::rolling_knee_jacobian;
 use crate::task::{
     FrameOrientationTask, FramePositionTask, IcpTask, JointTask, Task, TaskContext, TaskRows,
 };
 use crate::torque::TorqueSolver;
+use model::description::{HANDS, KNEES, TORSO};
 use model::{compute_all_terms, frame_jacobian, BaseKind, Data, Model, ReferenceFrame};
 use nalgebra::{DMatrix, DVector, Matrix6xX, UnitQuaternion, Vector2, Vector3};
 
@@ -19,7 +20,7 @@ mod transitions;
 pub use limits::LimitActivity;
 
 /// Feet, in the order of the wrench arrays: left, right.
-pub const FEET: [&str; 2] = ["l_foot_contact", "r_foot_contact"];
+pub use model::description::FEET;
 
 /// Index of each task's rows in [`Wbc::rows`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -179,7 +180,7 @@ impl Wbc {
             rf_z_max: c.qp.rf_z_max,
         };
         let (lf, rf) = (fid(FEET[0])?, fid(FEET[1])?);
-        let (lh, rh) = (fid("l_hand_contact")?, fid("r_hand_contact")?);
+        let (lh, rh) = (fid(HANDS[0])?, fid(HANDS[1])?);
         let hpos = |f| FramePositionTask {
             frame: f,
             kp: v3(c.hand_pos.kp),
@@ -214,7 +215,7 @@ impl Wbc {
         upper_body.kp = DVector::from_vec(c.upper_body.kp.clone());
         upper_body.kd = DVector::from_vec(c.upper_body.kd.clone());
         let com = IcpTask {
-            height_frame: fid("torso_com_link")?,
+            height_frame: fid(TORSO)?,
             kp_icp: Vector2::new(c.icp.kp[0], c.icp.kp[1]),
             ki_icp: Vector2::new(c.icp.ki[0], c.icp.ki[1]),
             leak_rate: c.icp.leak_rate,
@@ -234,7 +235,7 @@ impl Wbc {
             icp_des: Vector2::zeros(),
         };
         let torso_ori = FrameOrientationTask {
-            frame: fid("torso_com_link")?,
+            frame: fid(TORSO)?,
             kp: v3(c.torso_ori.kp),
             kd: v3(c.torso_ori.kd),
             rot_des: UnitQuaternion::identity(),
@@ -259,7 +260,7 @@ impl Wbc {
                 .w
                 .copy_from_slice(&c.foot_ori.weight_contact);
         }
-        let jp_index = [jid(ROLLING_KNEES[0].0)?, jid(ROLLING_KNEES[1].0)?];
+        let jp_index = [jid(KNEES[0].proximal)?, jid(KNEES[1].proximal)?];
         let actuated: Vec<usize> = (0..model.njoints())
             .filter(|j| !jp_index.contains(j))
             .map(|j| model.v_offset() + j)

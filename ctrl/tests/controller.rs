@@ -76,7 +76,7 @@ fn standup_balance_and_one_leg_sequence() {
         first.tau_ff.iter().all(|x| x.abs() < 1e-9),
         "first tick is smoothed to zero torque"
     );
-    for (p, _) in ctrl::internal::ROLLING_KNEES {
+    for p in model::description::KNEES.map(|k| k.proximal) {
         assert_eq!(first.tau_ff[c.wbc().model.joint_id(p).unwrap()], 0.0);
     }
     let mut seen = vec![c.state()];

@@ -143,7 +143,7 @@ fn torques_reproduce_the_qp_accelerations_in_forward_dynamics() {
         w.form = QpForm::Condensed;
         w.solve_qp().unwrap();
         // passive proximal knees get no torque
-        for (p, _) in ctrl::internal::ROLLING_KNEES {
+        for p in model::description::KNEES.map(|k| k.proximal) {
             assert_eq!(w.out.tau[w.model.joint_id(p).unwrap()], 0.0);
         }
         // [A  -J_intᵀ; J_int  0] [q̈; λ] = [S_aᵀ τ + J_cᵀ F - (b + g); -J̇_int q̇ = 0]

@@ -6,6 +6,7 @@
 
 use crate::EstimatorError;
 use crate::SensorSample;
+use model::description::{FEET, IMU};
 use model::{frame_jacobian, frame_placement, Data, Model, ReferenceFrame, Se3};
 use nalgebra::{Matrix6xX, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
@@ -37,11 +38,11 @@ impl LegKinematics {
             return Err(EstimatorError::FixedBase);
         }
         let f = |n: &'static str| model.frame_id(n).ok_or(EstimatorError::MissingFrame(n));
-        let imu = f("torso_imu")?;
-        let feet = [f("l_foot_contact")?, f("r_foot_contact")?];
+        let imu = f(IMU)?;
+        let feet = [f(FEET[0])?, f(FEET[1])?];
         let fr = &model.frames[imu];
         if fr.body != 0 {
-            return Err(EstimatorError::NotOnBase("torso_imu"));
+            return Err(EstimatorError::NotOnBase(IMU));
         }
         let nv = model.nv;
         Ok(LegKinematics {

@@ -114,8 +114,7 @@ pub fn cii_study(model: &Model, protocol: &CiiProtocol) -> CiiRange {
     let mut data = Data::new(model);
     let q0 = nominal_pose(model);
     forward_kinematics(model, &mut data, &q0);
-    let lf = model.frame_id("l_foot_contact").expect("l_foot_contact");
-    let rf = model.frame_id("r_foot_contact").expect("r_foot_contact");
+    let [lf, rf] = crate::description::FEET.map(|f| model.frame_id(f).expect(f));
     let (l0, r0) = (
         frame_placement(model, &data, lf),
         frame_placement(model, &data, rf),

@@ -15,6 +15,7 @@ pub mod all_terms;
 pub mod centroidal;
 pub mod cii;
 pub mod data;
+pub mod description;
 pub mod dynamics;
 pub mod ik;
 pub mod kinematics;
@@ -26,6 +27,7 @@ pub mod spatial;
 pub use all_terms::compute_all_terms;
 pub use centroidal::{ccrba, center_of_mass, centroidal_momentum_bias, jacobian_center_of_mass};
 pub use data::Data;
+pub use description::{DescriptionError, Parts, RollingKnee};
 pub use dynamics::{crba, generalized_gravity, nonlinear_effects, rnea};
 pub use kinematics::{
     compute_joint_jacobians, forward_kinematics, forward_kinematics_vel,

@@ -156,3 +156,36 @@ fn robot_dir() -> ::model::RobotDir {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
     ::model::RobotDir::new(root, ::model::RobotDirSource::SourceTree).unwrap()
 }
+
+#[test]
+fn the_description_names_parts_of_this_urdf() {
+    use ::model::description::{DescriptionError, Parts, FEET, JOINT_COUNT, KNEES};
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
+    let p = Parts::resolve(&m).unwrap();
+    assert_eq!(JOINT_COUNT, JOINTS.len());
+    for k in 0..2 {
+        assert_eq!(m.frames[p.feet[k]].name, FEET[k]);
+        let knee = p.knees[k];
+        assert_eq!(m.joint_names[knee.proximal], KNEES[k].proximal);
+        assert_eq!(m.joint_names[knee.distal], KNEES[k].distal);
+        // the distal joint follows the proximal one down the leg (URDF order)
+        assert_eq!(knee.distal, knee.proximal + 1);
+    }
+    // a model with a joint more than the messages carry is not DRACO 3
+    let urdf = std::fs::read_to_string(robot_dir().urdf()).unwrap();
+    let extra = urdf.replacen(
+        "</robot>",
+        r#"<link name="extra_link"><inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="extra" type="revolute"><parent link="torso_link"/><child link="extra_link"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#,
+        1,
+    );
+    let m = ::model::Model::from_urdf_str(&extra, BaseKind::Floating).unwrap();
+    assert_eq!(
+        Parts::resolve(&m),
+        Err(DescriptionError::JointCount {
+            found: 28,
+            expected: 27
+        })
+    );
+}

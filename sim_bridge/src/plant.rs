@@ -1,6 +1,7 @@
 //! DRACO 3 in Bullet through rubullet: loading, the knee gear constraints, torque control,
 //! state and sensor read-out, external pushes and the gantry.
 
+use model::description::{FEET, IMU};
 use na23::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rubullet::{
     BodyId, ChangeConstraintOptions, ChangeDynamicsOptions, ConstraintId, ControlCommandArray,
@@ -137,7 +138,7 @@ pub struct Plant {
     actuated: Vec<usize>,
     actuated_bullet: Vec<usize>,
     actuated_torques: Vec<f64>,
-    knees: [(usize, usize); 2],
+    knees: [model::RollingKnee<usize>; 2],
     foot_link: [usize; 2],
     base_inertial: Isometry3<f64>,
     gantry: Option<ConstraintId>,
@@ -251,7 +252,10 @@ impl Plant {
             },
         );
         // rolling knees: gear constraint between *_knee_fe_lp and *_knee_fe_ld, ratio -1
-        let mut knees = [(0, 0); 2];
+        let mut knees = [model::RollingKnee {
+            proximal: 0,
+            distal: 0,
+        }; 2];
         for (k, side) in ["l", "r"].iter().enumerate() {
             let lp = find(&link_by_name, &format!("{side}_knee_fe_lp"))?;
             let ld = find(&link_by_name, &format!("{side}_knee_fe_ld"))?;
@@ -274,13 +278,12 @@ impl Plant {
                     ..Default::default()
                 },
             );
-            let jp = model
-                .joint_id(&format!("{side}_knee_fe_jp"))
-                .ok_or(PlantError::Model("knee".into()))?;
-            let jd = model
-                .joint_id(&format!("{side}_knee_fe_jd"))
-                .ok_or(PlantError::Model("knee".into()))?;
-            knees[k] = (jp, jd);
+            let joint = |n: &str| model.joint_id(n).ok_or(PlantError::Model(n.into()));
+            let names = model::description::KNEES[k];
+            knees[k] = model::RollingKnee {
+                proximal: joint(names.proximal)?,
+                distal: joint(names.distal)?,
+            };
         }
         let base_inertial = b(client.get_dynamics_info(robot, None))?.local_inertial_pose;
         let foot_link = [
@@ -288,6 +291,7 @@ impl Plant {
             find(&link_by_name, "r_ankle_ie_link")?,
         ];
         let nj = model.njoints();
+        let frame = |n: &str| model.frame_id(n).ok_or(PlantError::Model(n.into()));
         let mut p = Plant {
             client,
             robot,
@@ -308,17 +312,8 @@ impl Plant {
             prev_imu_vel: None,
             data: model::Data::new(model),
             q_model: model.neutral(),
-            imu_frame: model
-                .frame_id("torso_imu")
-                .ok_or(PlantError::Model("torso_imu".into()))?,
-            sole_frame: [
-                model
-                    .frame_id("l_foot_contact")
-                    .ok_or(PlantError::Model("l_foot_contact".into()))?,
-                model
-                    .frame_id("r_foot_contact")
-                    .ok_or(PlantError::Model("r_foot_contact".into()))?,
-            ],
+            imu_frame: frame(IMU)?,
+            sole_frame: [frame(FEET[0])?, frame(FEET[1])?],
             model: model.clone(),
             state: PlantState {
                 q: vec![0.0; nj],
@@ -471,7 +466,7 @@ impl Plant {
         self.state.knee_gap = self
             .knees
             .iter()
-            .map(|&(p, d)| (self.state.q[p] - self.state.q[d]).abs())
+            .map(|k| (self.state.q[k.proximal] - self.state.q[k.distal]).abs())
             .fold(0.0, f64::max);
         let inertial = b(self.client.get_base_transform(self.robot))?;
         let link = inertial * self.base_inertial.inverse();

@@ -8,6 +8,7 @@ use estimator::eval::{Accuracy, Truth};
 use estimator::{Estimator, EstimatorConfig, Kind};
 use lcmtypes::draco::{sensors_t, sim_truth_t, wbc_t};
 use lcmtypes::{channels, Message};
+use model::description::FEET;
 use serde_json::{json, Map, Value};
 
 #[derive(clap::Args)]
@@ -51,7 +52,7 @@ impl SoleGeometry {
         Ok(SoleGeometry {
             data: model::Data::new(&model),
             q: model.neutral(),
-            feet: [f("l_foot_contact")?, f("r_foot_contact")?],
+            feet: [f(FEET[0])?, f(FEET[1])?],
             sole: cfg.contact,
             model,
         })

@@ -164,14 +164,8 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         ig[(1, 1)],
         ig[(2, 2)]
     );
-    for name in [
-        "torso_com_link",
-        "torso_imu",
-        "l_foot_contact",
-        "r_foot_contact",
-        "l_hand_contact",
-        "r_hand_contact",
-    ] {
+    use model::description::{FEET, HANDS, IMU, TORSO};
+    for name in [TORSO, IMU, FEET[0], FEET[1], HANDS[0], HANDS[1]] {
         if let Some(i) = m.frame_id(name) {
             let p = d.o_m_f[i].translation;
             println!("{name:<16} {:>9.5} {:>9.5} {:>9.5} m", p.x, p.y, p.z);

@@ -10,6 +10,7 @@ use ::planner::{DcmConfig, Footstep, Plan, PlanStart, SolePose, StepLimits, Walk
 use ctrl::config::WbcConfig;
 use lcmtypes::channels;
 use lcmtypes::draco::{sensors_t, state_t, user_cmd_t};
+use model::description::FEET;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 struct Active {
@@ -63,7 +64,7 @@ impl PlannerNode {
         Ok(PlannerNode {
             data: model::Data::new(&model),
             q: model.neutral(),
-            feet: [f("l_foot_contact")?, f("r_foot_contact")?],
+            feet: [f(FEET[0])?, f(FEET[1])?],
             model,
             cfg: cfg.walking,
             limits: cfg.step_limits,

@@ -149,9 +149,10 @@ pub fn base_for(model: &model::Model, q: &[f64], drop_height: f64) -> anyhow::Re
     let mut qf = model.neutral();
     qf[7..].copy_from_slice(q);
     model::forward_kinematics(model, &mut data, &qf);
+    let foot = model::description::FEET[0];
     let sole = model
-        .frame_id("l_foot_contact")
-        .ok_or_else(|| anyhow::anyhow!("l_foot_contact"))?;
+        .frame_id(foot)
+        .ok_or_else(|| anyhow::anyhow!("the model has no frame {foot}"))?;
     let z = model::frame_placement(model, &data, sole).translation.z;
     Ok([0.0, 0.0, -z + drop_height])
 }
@@ -393,7 +394,7 @@ impl SimNode {
         while let Some(c) = inbox.borrow_mut().pop_front() {
             match c.action {
                 sim_ctrl_t::PUSH => {
-                    let point = if c.link.is_empty() || c.link == "torso_com_link" {
+                    let point = if c.link.is_empty() || c.link == model::description::TORSO {
                         [-0.031658, -0.00003865, 0.12519]
                     } else {
                         c.point

@@ -74,7 +74,7 @@ enum Stream {
     Truth = 3,
 }
 
-const SOLES: [&str; 2] = ["l_foot_contact", "r_foot_contact"];
+use model::description::FEET as SOLES;
 /// Force below which a foot is drawn unloaded [N].
 const LOADED_N: f64 = 20.0;
 /// Arrow length per newton [m/N].

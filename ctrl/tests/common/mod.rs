@@ -95,7 +95,11 @@ pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
         q[7 + j] = (q[7 + j] + rng.sym(0.15)).clamp(l.lower, l.upper);
     }
     let mut v: Vec<f64> = (0..m.nv).map(|_| rng.sym(0.3)).collect();
-    for (p, d) in ctrl::internal::ROLLING_KNEES {
+    for model::RollingKnee {
+        proximal: p,
+        distal: d,
+    } in model::description::KNEES
+    {
         let (jp, jd) = (m.joint_id(p).unwrap(), m.joint_id(d).unwrap());
         q[7 + jd] = q[7 + jp];
         v[6 + jd] = v[6 + jp];
