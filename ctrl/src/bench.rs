@@ -74,17 +74,17 @@ fn standing(
     let v0 = vec![0.0; m.nv];
     w.update_tasks(&q, &v0);
     let d = &w.data;
-    w.com.com_des = Vector2::new(d.com.x, d.com.y);
-    w.com.z_des = config.behavior.base_height;
+    w.tasks.com.com_des = Vector2::new(d.com.x, d.com.y);
+    w.tasks.com.z_des = config.behavior.base_height;
     for k in 0..2 {
         let f = m.frame_id(FEET[k]).ok_or_else(|| missing(FEET[k]))?;
-        w.foot_pos[k].pos_des = d.o_m_f[f].translation;
+        w.tasks.foot_pos[k].pos_des = d.o_m_f[f].translation;
         let r = nalgebra::Rotation3::from_matrix_unchecked(d.o_m_f[f].rotation);
-        w.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
+        w.tasks.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
     }
     w.in_contact = [true, !single];
     if single {
-        w.foot_pos[1].pos_des.z += 0.05;
+        w.tasks.foot_pos[1].pos_des.z += 0.05;
     }
     let (ov, n) = (m.v_offset(), m.njoints());
     w.integrator.reset(&q[oq..oq + n], &v0[ov..ov + n]);

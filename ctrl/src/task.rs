@@ -101,6 +101,15 @@ pub struct FramePositionTask {
     pub acc_des: Vector3<f64>,
 }
 
+impl FramePositionTask {
+    /// The reference: position, velocity and acceleration (world).
+    pub fn set_reference(&mut self, pos: Vector3<f64>, vel: Vector3<f64>, acc: Vector3<f64>) {
+        self.pos_des = pos;
+        self.vel_des = vel;
+        self.acc_des = acc;
+    }
+}
+
 impl Task for FramePositionTask {
     fn dim(&self) -> usize {
         3
@@ -135,6 +144,20 @@ pub struct FrameOrientationTask {
     pub ang_vel_des: Vector3<f64>,
     /// Desired angular acceleration (world).
     pub ang_acc_des: Vector3<f64>,
+}
+
+impl FrameOrientationTask {
+    /// The reference: orientation, angular velocity and acceleration (world).
+    pub fn set_reference(
+        &mut self,
+        rot: UnitQuaternion<f64>,
+        ang_vel: Vector3<f64>,
+        ang_acc: Vector3<f64>,
+    ) {
+        self.rot_des = rot;
+        self.ang_vel_des = ang_vel;
+        self.ang_acc_des = ang_acc;
+    }
 }
 
 impl Task for FrameOrientationTask {
@@ -251,6 +274,22 @@ pub struct IcpTask {
     pub cmp_des: Vector2<f64>,
     /// Last desired ICP.
     pub icp_des: Vector2<f64>,
+}
+
+impl IcpTask {
+    /// The CoM reference (x, y): position, velocity, acceleration.
+    pub fn set_com_reference(&mut self, pos: Vector2<f64>, vel: Vector2<f64>, acc: Vector2<f64>) {
+        self.com_des = pos;
+        self.com_vel_des = vel;
+        self.com_acc_des = acc;
+    }
+
+    /// The base-height reference, a curve sample.
+    pub fn set_height_reference(&mut self, z: crate::curves::Sample) {
+        self.z_des = z.pos;
+        self.zd_des = z.vel;
+        self.zdd_des = z.acc;
+    }
 }
 
 impl Task for IcpTask {

@@ -7,17 +7,20 @@ use crate::contact::SurfaceContact;
 use crate::ihwbc::{ActiveContact, Dynamics, Ihwbc, QpForm, WbcError};
 use crate::integrator::JointIntegrator;
 use crate::internal::rolling_knee_jacobian;
-use crate::task::{
-    FrameOrientationTask, FramePositionTask, IcpTask, JointTask, Task, TaskContext, TaskRows,
-};
+use crate::task::{TaskContext, TaskRows};
 use crate::torque::TorqueSolver;
-use model::description::{HANDS, KNEES, TORSO};
+use model::description::KNEES;
 use model::{compute_all_terms, frame_jacobian, BaseKind, Data, Model, ReferenceFrame};
-use nalgebra::{DMatrix, DVector, Matrix6xX, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix6xX};
 
 mod limits;
+mod tasks;
+mod telemetry;
 mod transitions;
+
 pub use limits::LimitActivity;
+pub use tasks::Tasks;
+pub use telemetry::WbcTelemetry;
 
 /// Feet, in the order of the wrench arrays: left, right.
 pub use model::description::FEET;
@@ -50,23 +53,53 @@ pub enum TaskId {
     RHandOri,
 }
 
+impl TaskId {
+    /// Every task, in the order of [`Wbc::rows`].
+    pub const ALL: [TaskId; 11] = [
+        TaskId::Com,
+        TaskId::TorsoOri,
+        TaskId::UpperBody,
+        TaskId::LFootPos,
+        TaskId::LFootOri,
+        TaskId::RFootPos,
+        TaskId::RFootOri,
+        TaskId::LHandPos,
+        TaskId::LHandOri,
+        TaskId::RHandPos,
+        TaskId::RHandOri,
+    ];
+
+    /// The task's name in telemetry (`draco.wbc_t.task_names`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            TaskId::Com => "com",
+            TaskId::TorsoOri => "torso_ori",
+            TaskId::UpperBody => "upper_body",
+            TaskId::LFootPos => "lfoot_pos",
+            TaskId::LFootOri => "lfoot_ori",
+            TaskId::RFootPos => "rfoot_pos",
+            TaskId::RFootOri => "rfoot_ori",
+            TaskId::LHandPos => "lhand_pos",
+            TaskId::LHandOri => "lhand_ori",
+            TaskId::RHandPos => "rhand_pos",
+            TaskId::RHandOri => "rhand_ori",
+        }
+    }
+}
+
 /// Number of tasks.
-pub const N_TASKS: usize = 11;
+pub const N_TASKS: usize = TaskId::ALL.len();
 
 /// Task names, indexed by [`TaskId`] (telemetry).
-pub const TASK_NAMES: [&str; N_TASKS] = [
-    "com",
-    "torso_ori",
-    "upper_body",
-    "lfoot_pos",
-    "lfoot_ori",
-    "rfoot_pos",
-    "rfoot_ori",
-    "lhand_pos",
-    "lhand_ori",
-    "rhand_pos",
-    "rhand_ori",
-];
+pub const TASK_NAMES: [&str; N_TASKS] = {
+    let mut names = [""; N_TASKS];
+    let mut i = 0;
+    while i < N_TASKS {
+        names[i] = TaskId::ALL[i].name();
+        i += 1;
+    }
+    names
+};
 
 /// A model the whole-body controller cannot run on.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -111,20 +144,8 @@ pub struct Wbc {
     pub data: Data,
     /// Configuration.
     pub config: WbcConfig,
-    /// CoM / ICP task.
-    pub com: IcpTask,
-    /// Torso orientation task.
-    pub torso_ori: FrameOrientationTask,
-    /// Upper-body posture task.
-    pub upper_body: JointTask,
-    /// Foot position tasks (left, right).
-    pub foot_pos: [FramePositionTask; 2],
-    /// Foot orientation tasks (left, right).
-    pub foot_ori: [FrameOrientationTask; 2],
-    /// Hand position tasks (left, right), at `*_hand_contact`.
-    pub hand_pos: [FramePositionTask; 2],
-    /// Hand orientation tasks (left, right).
-    pub hand_ori: [FrameOrientationTask; 2],
+    /// The tasks.
+    pub tasks: Tasks,
     /// Rows of each task, indexed by [`TaskId`].
     pub rows: Vec<TaskRows>,
     /// Foot contacts (left, right).
@@ -148,10 +169,6 @@ pub struct Wbc {
     transitions: transitions::ContactTransitions,
     /// Outputs of the last tick.
     pub out: WbcOutput,
-}
-
-fn v3(a: [f64; 3]) -> Vector3<f64> {
-    Vector3::from(a)
 }
 
 impl Wbc {
@@ -180,86 +197,8 @@ impl Wbc {
             rf_z_max: c.qp.rf_z_max,
         };
         let (lf, rf) = (fid(FEET[0])?, fid(FEET[1])?);
-        let (lh, rh) = (fid(HANDS[0])?, fid(HANDS[1])?);
-        let hpos = |f| FramePositionTask {
-            frame: f,
-            kp: v3(c.hand_pos.kp),
-            kd: v3(c.hand_pos.kd),
-            pos_des: Vector3::zeros(),
-            vel_des: Vector3::zeros(),
-            acc_des: Vector3::zeros(),
-        };
-        let fpos = |f| FramePositionTask {
-            frame: f,
-            kp: v3(c.foot_pos.kp),
-            kd: v3(c.foot_pos.kd),
-            pos_des: Vector3::zeros(),
-            vel_des: Vector3::zeros(),
-            acc_des: Vector3::zeros(),
-        };
-        let fori = |f, g: &crate::config::EndEffectorConfig| FrameOrientationTask {
-            frame: f,
-            kp: v3(g.kp),
-            kd: v3(g.kd),
-            rot_des: UnitQuaternion::identity(),
-            ang_vel_des: Vector3::zeros(),
-            ang_acc_des: Vector3::zeros(),
-        };
-        let ub_joints = c
-            .upper_body
-            .joints
-            .iter()
-            .map(|n| jid(n))
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut upper_body = JointTask::new(ub_joints);
-        upper_body.kp = DVector::from_vec(c.upper_body.kp.clone());
-        upper_body.kd = DVector::from_vec(c.upper_body.kd.clone());
-        let com = IcpTask {
-            height_frame: fid(TORSO)?,
-            kp_icp: Vector2::new(c.icp.kp[0], c.icp.kp[1]),
-            ki_icp: Vector2::new(c.icp.ki[0], c.icp.ki[1]),
-            leak_rate: c.icp.leak_rate,
-            integral_limit: c.icp.integral_limit,
-            kp_z: c.icp.kp[2],
-            kd_z: c.icp.kd[2],
-            com_des: Vector2::zeros(),
-            com_vel_des: Vector2::zeros(),
-            com_acc_des: Vector2::zeros(),
-            z_des: c.behavior.base_height,
-            zd_des: 0.0,
-            zdd_des: 0.0,
-            gravity: c.gravity,
-            integral: Vector2::zeros(),
-            icp: Vector2::zeros(),
-            cmp_des: Vector2::zeros(),
-            icp_des: Vector2::zeros(),
-        };
-        let torso_ori = FrameOrientationTask {
-            frame: fid(TORSO)?,
-            kp: v3(c.torso_ori.kp),
-            kd: v3(c.torso_ori.kd),
-            rot_des: UnitQuaternion::identity(),
-            ang_vel_des: Vector3::zeros(),
-            ang_acc_des: Vector3::zeros(),
-        };
-        let dims = [3, 3, upper_body.dim(), 3, 3, 3, 3, 3, 3, 3, 3];
-        let mut rows: Vec<TaskRows> = dims.iter().map(|&d| TaskRows::new(d, nv)).collect();
-        rows[TaskId::Com as usize].w.copy_from_slice(&c.icp.weight);
-        rows[TaskId::TorsoOri as usize]
-            .w
-            .copy_from_slice(&c.torso_ori.weight);
-        rows[TaskId::UpperBody as usize].w.fill(c.upper_body.weight);
-        for (p, o) in [
-            (TaskId::LFootPos, TaskId::LFootOri),
-            (TaskId::RFootPos, TaskId::RFootOri),
-        ] {
-            rows[p as usize]
-                .w
-                .copy_from_slice(&c.foot_pos.weight_contact);
-            rows[o as usize]
-                .w
-                .copy_from_slice(&c.foot_ori.weight_contact);
-        }
+        let tasks = Tasks::new(&model, c)?;
+        let rows = tasks.rows(c, nv);
         let jp_index = [jid(KNEES[0].proximal)?, jid(KNEES[1].proximal)?];
         let actuated: Vec<usize> = (0..model.njoints())
             .filter(|j| !jp_index.contains(j))
@@ -284,13 +223,7 @@ impl Wbc {
         }
         Ok(Wbc {
             data: Data::new(&model),
-            com,
-            torso_ori,
-            upper_body,
-            foot_pos: [fpos(lf), fpos(rf)],
-            foot_ori: [fori(lf, &c.foot_ori), fori(rf, &c.foot_ori)],
-            hand_pos: [hpos(lh), hpos(rh)],
-            hand_ori: [fori(lh, &c.hand_ori), fori(rh, &c.hand_ori)],
+            tasks,
             rows,
             contacts: [foot(lf), foot(rf)],
             in_contact: [true, true],
@@ -384,25 +317,10 @@ impl Wbc {
             dt: self.config.dt,
             scratch: &mut self.scratch,
         };
-        let [lp, rp] = &mut self.foot_pos;
-        let [lo, ro] = &mut self.foot_ori;
-        let [lhp, rhp] = &mut self.hand_pos;
-        let [lho, rho] = &mut self.hand_ori;
-        let tasks: [&mut dyn Task; N_TASKS] = [
-            &mut self.com,
-            &mut self.torso_ori,
-            &mut self.upper_body,
-            lp,
-            lo,
-            rp,
-            ro,
-            lhp,
-            lho,
-            rhp,
-            rho,
-        ];
-        for (t, rows) in tasks.into_iter().zip(self.rows.iter_mut()) {
-            t.update(&mut ctx, rows);
+        for id in TaskId::ALL {
+            self.tasks
+                .get_mut(id)
+                .update(&mut ctx, &mut self.rows[id as usize]);
         }
         if self.config.stepping.modified_swing_jacobian {
             // PnC `use_modified_swing_jac`: a swing foot's task acts on the leg joints only

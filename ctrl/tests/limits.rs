@@ -135,15 +135,15 @@ fn a_joint_pulled_past_its_limit_is_held_by_its_acceleration_bound() {
         w.in_contact = contact_set(s);
         // an upper-body joint 1 mrad inside its upper limit, moving outward, its posture
         // target beyond the limit
-        let k = s as usize % w.upper_body.joints.len();
-        let j = w.upper_body.joints[k];
+        let k = s as usize % w.tasks.upper_body.joints.len();
+        let j = w.tasks.upper_body.joints[k];
         let lim = w.model.limits[j];
         q[w.model.q_offset() + j] = lim.upper - 1e-3;
         v[w.model.v_offset() + j] = V_OUT;
         let (oq, ov, nj) = (w.model.q_offset(), w.model.v_offset(), w.model.njoints());
         w.integrator.reset(&q[oq..oq + nj], &v[ov..ov + nj]);
         w.update_tasks(&q, &v);
-        w.upper_body.q_des[k] = lim.upper + 0.5;
+        w.tasks.upper_body.q_des[k] = lim.upper + 0.5;
         w.update_tasks(&q, &v);
         w.solve_qp().unwrap();
         let what = format!("state {s}, joint {}", w.model.joint_names[j]);

@@ -3,12 +3,12 @@
 
 use super::base_msg::{self, QuatInput};
 use super::command_msg::write_command;
+use super::wbc_msg::write_wbc;
 use super::{dropped, inbox, ordered_inbox, Inbox, Node, OrderedInbox};
 use ctrl::config::WbcConfig;
 use ctrl::controller::{Controller, Request};
 use lcmtypes::channels;
 use lcmtypes::draco::{command_t, plan_t, sensors_t, state_t, user_cmd_t, wbc_t};
-use nalgebra::{UnitQuaternion, Vector3};
 use std::collections::VecDeque;
 use std::time::Instant;
 
@@ -114,76 +114,7 @@ impl CtrlNode {
     }
 
     fn telemetry(&mut self, s: &sensors_t, tick_us: f64, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
-        let w = &self.ctrl.wbc();
-        let m = &mut self.wbc;
-        m.utime = s.utime;
-        m.seq = s.seq;
-        if m.state != self.ctrl.state().id() as i32 || m.state_name.is_empty() {
-            use std::fmt::Write;
-            m.state_name.clear();
-            let _ = write!(m.state_name, "{:?}", self.ctrl.state());
-        }
-        m.state = self.ctrl.state().id() as i32;
-        m.stance_request = self.ctrl.stance_request().map_or(-1, |s| s.index() as i8);
-        m.com_des = [w.com.com_des.x, w.com.com_des.y, w.data.com.z];
-        m.com_act = w.data.com.into();
-        m.icp_des = [w.com.icp_des.x, w.com.icp_des.y, 0.0];
-        m.icp_act = [w.com.icp.x, w.com.icp.y, 0.0];
-        m.cmp_des = [w.com.cmp_des.x, w.com.cmp_des.y, 0.0];
-        m.base_height_des = w.com.z_des;
-        m.base_height_act = w.data.o_m_f[w.com.height_frame].translation.z;
-        let qd = w.torso_ori.rot_des.quaternion();
-        m.torso_quat_des = [qd.w, qd.i, qd.j, qd.k];
-        let ra = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
-            w.data.o_m_f[w.torso_ori.frame].rotation,
-        ));
-        let qa = ra.quaternion();
-        m.torso_quat_act = [qa.w, qa.i, qa.j, qa.k];
-        for k in 0..2 {
-            // foot-frame [f; τ] -> world [τ; f] about the sole
-            let r = w.data.o_m_f[w.contacts[k].frame].rotation;
-            let f = r * Vector3::new(w.out.wrench[k][0], w.out.wrench[k][1], w.out.wrench[k][2]);
-            let tq = r * Vector3::new(w.out.wrench[k][3], w.out.wrench[k][4], w.out.wrench[k][5]);
-            let dst = if k == 0 {
-                &mut m.lfoot_wrench
-            } else {
-                &mut m.rfoot_wrench
-            };
-            *dst = [tq.x, tq.y, tq.z, f.x, f.y, f.z];
-            m.rf_z_max[k] = if w.in_contact[k] {
-                w.contacts[k].rf_z_max
-            } else {
-                0.0
-            };
-        }
-        m.qdd.copy_from_slice(w.out.qdd.as_slice());
-        m.tau_cmd.copy_from_slice(&self.ctrl.command().tau_ff);
-        if m.task_names.is_empty() {
-            m.task_names = ctrl::wbc::TASK_NAMES
-                .iter()
-                .map(|s| s.to_string())
-                .collect();
-            m.n_tasks = m.task_names.len() as i32;
-            m.task_weights = vec![0.0; m.task_names.len()];
-            m.task_errors = vec![0.0; m.task_names.len()];
-        }
-        for (i, rows) in w.rows.iter().enumerate() {
-            m.task_weights[i] = rows.w.iter().fold(0.0, |a: f64, b| a.max(*b));
-            m.task_errors[i] = rows.err.norm();
-        }
-        m.qp_status = if self.ctrl.fault().is_some() { 1 } else { 0 };
-        m.qp_iterations = w.out.qp_iterations as i32;
-        let l = &w.out.limit;
-        m.limit_mode = match (l.bounded, l.accel_dropped, l.infeasible) {
-            (_, _, true) => wbc_t::LIMIT_INFEASIBLE,
-            (_, true, _) => wbc_t::LIMIT_ACCEL_DROPPED,
-            (true, _, _) => wbc_t::LIMIT_BOUNDED,
-            _ => wbc_t::LIMIT_WITHIN,
-        };
-        m.torque_limits_active = l.torque_active as i32;
-        m.accel_limits_active = l.accel_active as i32;
-        m.tau_ratio_max = l.tau_ratio_max;
-        m.tick_time_us = tick_us;
+        write_wbc(&self.ctrl, s.utime, s.seq, tick_us, &mut self.wbc);
         lcm.publish(channels::WBC, &self.wbc)
             .map_err(|e| anyhow::anyhow!("{e}"))
     }

@@ -15,6 +15,7 @@ pub mod plant_faults;
 pub mod recorder;
 pub mod sim;
 pub mod viz;
+pub mod wbc_msg;
 
 use std::cell::RefCell;
 use std::collections::VecDeque;

@@ -87,16 +87,16 @@ pub(super) fn set_com_move(
         min_jerk(from.x, to.x, duration, e),
         min_jerk(from.y, to.y, duration, e),
     );
-    wbc.com.com_des = Vector2::new(x.pos, y.pos);
-    wbc.com.com_vel_des = Vector2::new(x.vel, y.vel);
-    wbc.com.com_acc_des = Vector2::new(x.acc, y.acc);
+    wbc.tasks.com.set_com_reference(
+        Vector2::new(x.pos, y.pos),
+        Vector2::new(x.vel, y.vel),
+        Vector2::new(x.acc, y.acc),
+    );
 }
 
 /// The base-height reference.
 pub(super) fn set_height(wbc: &mut Wbc, z: Sample) {
-    wbc.com.z_des = z.pos;
-    wbc.com.zd_des = z.vel;
-    wbc.com.zdd_des = z.acc;
+    wbc.tasks.com.set_height_reference(z);
 }
 
 /// The point (x, y) midway between the soles.

@@ -24,15 +24,17 @@ impl Sway {
             axis: if a.norm() > 0.0 { a / a.norm() } else { a },
             amplitude,
             frequency,
-            centre: wbc.com.com_des,
+            centre: wbc.tasks.com.com_des,
         }
     }
 
     /// The CoM reference `centre + axis A sin(2πft)` with its derivatives.
     pub fn step(&mut self, s: &Shared, wbc: &mut Wbc) {
         let w = sinusoid(self.amplitude, self.frequency, s.elapsed());
-        wbc.com.com_des = self.centre + self.axis * w.pos;
-        wbc.com.com_vel_des = self.axis * w.vel;
-        wbc.com.com_acc_des = self.axis * w.acc;
+        wbc.tasks.com.set_com_reference(
+            self.centre + self.axis * w.pos,
+            self.axis * w.vel,
+            self.axis * w.acc,
+        );
     }
 }

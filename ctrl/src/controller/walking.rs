@@ -139,16 +139,16 @@ impl Walking {
         };
         // the ICP task follows the plan's CoM (its ICP is the plan's DCM)
         let c = plans.plan.com(s.t - plans.t0);
-        wbc.com.com_des = c.pos.xy();
-        wbc.com.com_vel_des = c.vel.xy();
-        wbc.com.com_acc_des = c.acc.xy();
+        wbc.tasks
+            .com
+            .set_com_reference(c.pos.xy(), c.vel.xy(), c.acc.xy());
         // torso heading between the feet's references
         let feet = [0, 1].map(|k| SolePose {
-            position: wbc.foot_pos[k].pos_des,
-            orientation: wbc.foot_ori[k].rot_des,
+            position: wbc.tasks.foot_pos[k].pos_des,
+            orientation: wbc.tasks.foot_ori[k].rot_des,
         });
         let yaw = planner::footstep::mid_frame(&feet[0], &feet[1]).yaw();
-        wbc.torso_ori.rot_des = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+        wbc.tasks.torso_ori.rot_des = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
         next
     }
 
@@ -188,8 +188,8 @@ impl Walking {
         let k = st.footstep.side.index();
         wbc.remove_contact(k);
         let start = SolePose {
-            position: wbc.foot_pos[k].pos_des,
-            orientation: wbc.foot_ori[k].rot_des,
+            position: wbc.tasks.foot_pos[k].pos_des,
+            orientation: wbc.tasks.foot_ori[k].rot_des,
         };
         let mut land = st.footstep.pose;
         land.position.z -= s.stepping.touchdown_depth;
@@ -224,13 +224,9 @@ impl Walking {
         }
         if let Some(c) = &plans.swing {
             let r = c.sample(into);
-            let (fp, fo) = (&mut wbc.foot_pos[k], &mut wbc.foot_ori[k]);
-            fp.pos_des = r.linear.pos;
-            fp.vel_des = r.linear.vel;
-            fp.acc_des = r.linear.acc;
-            fo.rot_des = r.orientation;
-            fo.ang_vel_des = r.angular_vel;
-            fo.ang_acc_des = r.angular_acc;
+            let (fp, fo) = (&mut wbc.tasks.foot_pos[k], &mut wbc.tasks.foot_ori[k]);
+            fp.set_reference(r.linear.pos, r.linear.vel, r.linear.acc);
+            fo.set_reference(r.orientation, r.angular_vel, r.angular_acc);
             let late = into - dur;
             if late > 0.0 {
                 let v = b.touchdown_search_speed;
@@ -253,13 +249,9 @@ impl Walking {
         let load = s.walking.alpha_ds * s.walking.t_ds;
         wbc.add_contact(k, s.t, load);
         let p = pose_of(&wbc.data.o_m_f[wbc.contacts[k].frame]);
-        let (fp, fo) = (&mut wbc.foot_pos[k], &mut wbc.foot_ori[k]);
-        fp.pos_des = p.position;
-        fp.vel_des = Vector3::zeros();
-        fp.acc_des = Vector3::zeros();
-        fo.rot_des = p.orientation;
-        fo.ang_vel_des = Vector3::zeros();
-        fo.ang_acc_des = Vector3::zeros();
+        let (fp, fo) = (&mut wbc.tasks.foot_pos[k], &mut wbc.tasks.foot_ori[k]);
+        fp.set_reference(p.position, Vector3::zeros(), Vector3::zeros());
+        fo.set_reference(p.orientation, Vector3::zeros(), Vector3::zeros());
         plans.swing = None;
         if let Some(t0) = plans.pending_t0.take() {
             std::mem::swap(&mut plans.plan, &mut plans.pending);

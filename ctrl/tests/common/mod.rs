@@ -109,19 +109,19 @@ pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
     w.integrator.reset(&q[oq..oq + n], &v[ov..ov + n]);
     w.update_tasks(&q, &v);
     let d = &w.data;
-    w.com.com_des = Vector2::new(d.com.x + rng.sym(0.02), d.com.y + rng.sym(0.02));
-    w.com.z_des = d.o_m_f[w.com.height_frame].translation.z + rng.sym(0.02);
-    w.torso_ori.rot_des =
+    w.tasks.com.com_des = Vector2::new(d.com.x + rng.sym(0.02), d.com.y + rng.sym(0.02));
+    w.tasks.com.z_des = d.o_m_f[w.tasks.com.height_frame].translation.z + rng.sym(0.02);
+    w.tasks.torso_ori.rot_des =
         UnitQuaternion::from_euler_angles(rng.sym(0.05), rng.sym(0.05), rng.sym(0.05));
     for k in 0..2 {
         let f = w.model.frame_id(FEET[k]).unwrap();
-        w.foot_pos[k].pos_des =
+        w.tasks.foot_pos[k].pos_des =
             d.o_m_f[f].translation + Vector3::new(rng.sym(0.005), rng.sym(0.005), rng.sym(0.005));
         let r = nalgebra::Rotation3::from_matrix_unchecked(d.o_m_f[f].rotation);
-        w.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
+        w.tasks.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
     }
-    for (k, &j) in w.upper_body.joints.clone().iter().enumerate() {
-        w.upper_body.q_des[k] = q[7 + j] + rng.sym(0.1);
+    for (k, &j) in w.tasks.upper_body.joints.clone().iter().enumerate() {
+        w.tasks.upper_body.q_des[k] = q[7 + j] + rng.sym(0.1);
     }
     w.update_tasks(&q, &v);
     (q, v)
