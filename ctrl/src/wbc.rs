@@ -171,6 +171,34 @@ pub struct Wbc {
     pub out: WbcOutput,
 }
 
+impl WbcOutput {
+    /// The output before any tick, for `nv` velocities and `n` joints.
+    fn zeros(nv: usize, n: usize) -> Self {
+        WbcOutput {
+            qdd: DVector::zeros(nv),
+            wrench: [[0.0; 6]; 2],
+            tau: vec![0.0; n],
+            f_int: [0.0; 2],
+            q_des: vec![0.0; n],
+            qd_des: vec![0.0; n],
+            qp_iterations: 0,
+            limit: LimitActivity::default(),
+        }
+    }
+}
+
+/// The joint integrator of `[integrator]` within the model's position and velocity limits.
+fn joint_integrator(model: &Model, c: &WbcConfig) -> JointIntegrator {
+    JointIntegrator::new(
+        c.dt,
+        c.integrator.vel_cutoff_hz,
+        c.integrator.pos_cutoff_hz,
+        c.integrator.max_pos_err,
+        model.limits.iter().map(|l| (l.lower, l.upper)).collect(),
+        model.limits.iter().map(|l| l.velocity).collect(),
+    )
+}
+
 impl Wbc {
     /// Builds the controller for `model` (floating base) with `config`.
     pub fn new(model: Model, config: WbcConfig) -> Result<Self, UnsupportedModel> {
@@ -205,14 +233,7 @@ impl Wbc {
             .map(|j| model.v_offset() + j)
             .collect();
         let n = model.njoints();
-        let integrator = JointIntegrator::new(
-            c.dt,
-            c.integrator.vel_cutoff_hz,
-            c.integrator.pos_cutoff_hz,
-            c.integrator.max_pos_err,
-            model.limits.iter().map(|l| (l.lower, l.upper)).collect(),
-            model.limits.iter().map(|l| l.velocity).collect(),
-        );
+        let integrator = joint_integrator(&model, c);
         let j_int = rolling_knee_jacobian(&model);
         let actuated_joints: Vec<usize> = actuated.iter().map(|a| a - model.v_offset()).collect();
         let limit_rows =
@@ -240,16 +261,7 @@ impl Wbc {
             state_v: vec![0.0; n],
             limits: limit_rows,
             transitions: transitions::ContactTransitions::new(c),
-            out: WbcOutput {
-                qdd: DVector::zeros(nv),
-                wrench: [[0.0; 6]; 2],
-                tau: vec![0.0; n],
-                f_int: [0.0; 2],
-                q_des: vec![0.0; n],
-                qd_des: vec![0.0; n],
-                qp_iterations: 0,
-                limit: LimitActivity::default(),
-            },
+            out: WbcOutput::zeros(nv, n),
             model,
             config,
         })

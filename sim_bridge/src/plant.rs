@@ -8,6 +8,7 @@ use rubullet::{
     ExternalForceFrame, JointType, LoadModelFlags, Mode, PhysicsClient,
     SetPhysicsEngineParameterOptions, UrdfOptions,
 };
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -162,53 +163,186 @@ fn iso_to_arrays(p: &Isometry3<f64>) -> ([f64; 3], [f64; 4]) {
     ([t.x, t.y, t.z], [q.w, q.i, q.j, q.k])
 }
 
+/// A Bullet physics client stepping at `cfg.dt` with `cfg`'s solver, and the ground.
+fn connect(cfg: &PlantConfig) -> Result<(PhysicsClient, BodyId), PlantError> {
+    let mut client = b(PhysicsClient::connect(Mode::Direct))?;
+    client.set_physics_engine_parameter(SetPhysicsEngineParameterOptions {
+        fixed_time_step: Some(Duration::from_secs_f64(cfg.dt)),
+        num_solver_iterations: Some(cfg.solver_iterations),
+        num_sub_steps: Some(0),
+        solver_residual_threshold: Some(cfg.solver_residual_threshold),
+        ..Default::default()
+    });
+    client.set_gravity([0.0, 0.0, -cfg.gravity]);
+    let ground = b(client.load_urdf(
+        &cfg.ground_urdf,
+        UrdfOptions {
+            use_fixed_base: true,
+            ..Default::default()
+        },
+    ))?;
+    Ok((client, ground))
+}
+
+/// The robot's URDF at `cfg.base_position`, with the URDF's inertias.
+fn load_robot(client: &mut PhysicsClient, cfg: &PlantConfig) -> Result<BodyId, PlantError> {
+    let [x, y, z] = cfg.base_position;
+    // not URDF_MERGE_FIXED_LINKS: it is faster, but the merged bodies do not move like the
+    // URDF (gravcomp_osc's foot error went from 1.0 to 10.1 mm)
+    b(client.load_urdf(
+        &cfg.urdf,
+        UrdfOptions {
+            base_transform: Isometry3::translation(x, y, z),
+            flags: LoadModelFlags::URDF_USE_INERTIA_FROM_FILE,
+            ..Default::default()
+        },
+    ))
+}
+
+/// Bullet's joint indices of the robot by joint name and by child-link name.
+struct BulletNames {
+    joints: HashMap<String, usize>,
+    links: HashMap<String, usize>,
+}
+
+impl BulletNames {
+    fn of(client: &mut PhysicsClient, robot: BodyId, n: usize) -> Self {
+        let mut names = BulletNames {
+            joints: HashMap::new(),
+            links: HashMap::new(),
+        };
+        for i in 0..n {
+            let info = client.get_joint_info(robot, i);
+            names.joints.insert(info.joint_name.clone(), i);
+            names.links.insert(info.link_name.clone(), i);
+        }
+        names
+    }
+
+    fn find(m: &HashMap<String, usize>, k: &str) -> Result<usize, PlantError> {
+        m.get(k)
+            .copied()
+            .ok_or_else(|| PlantError::Model(format!("bullet body lacks {k}")))
+    }
+
+    fn joint(&self, name: &str) -> Result<usize, PlantError> {
+        Self::find(&self.joints, name)
+    }
+
+    fn link(&self, name: &str) -> Result<usize, PlantError> {
+        Self::find(&self.links, name)
+    }
+}
+
+/// Bullet's default velocity motors off on every joint, or, as Coulomb joint friction, held
+/// at zero velocity with at most `friction` (N m) on the actuated ones.
+fn set_joint_friction(
+    client: &mut PhysicsClient,
+    robot: BodyId,
+    n: usize,
+    actuated_bullet: &[usize],
+    friction: f64,
+) -> Result<(), PlantError> {
+    let all: Vec<usize> = (0..n).collect();
+    let mut motor_force = vec![0.0; n];
+    for &j in actuated_bullet {
+        motor_force[j] = friction;
+    }
+    b(client.set_joint_motor_control_array(
+        robot,
+        &all,
+        ControlCommandArray::Velocities(&vec![0.0; n]),
+        Some(&motor_force),
+    ))
+}
+
+/// No velocity damping on any link; `friction` the lateral friction of every link and of the
+/// ground.
+fn set_contact_friction(
+    client: &mut PhysicsClient,
+    robot: BodyId,
+    ground: BodyId,
+    n: usize,
+    friction: f64,
+) {
+    for link in std::iter::once(None).chain((0..n).map(Some)) {
+        client.change_dynamics(
+            robot,
+            link,
+            ChangeDynamicsOptions {
+                linear_damping: Some(0.0),
+                angular_damping: Some(0.0),
+                lateral_friction: Some(friction),
+                ..Default::default()
+            },
+        );
+    }
+    client.change_dynamics(
+        ground,
+        None,
+        ChangeDynamicsOptions {
+            lateral_friction: Some(friction),
+            ..Default::default()
+        },
+    );
+}
+
+/// The rolling knees: a gear constraint of ratio −1 between the links `*_knee_fe_lp` and
+/// `*_knee_fe_ld`; returns the model's indices of each knee's two joints.
+fn tie_rolling_knees(
+    client: &mut PhysicsClient,
+    robot: BodyId,
+    names: &BulletNames,
+    cfg: &PlantConfig,
+    model: &model::Model,
+) -> Result<[model::RollingKnee<usize>; 2], PlantError> {
+    let mut knees = [model::RollingKnee {
+        proximal: 0,
+        distal: 0,
+    }; 2];
+    for (k, side) in ["l", "r"].iter().enumerate() {
+        let lp = names.link(&format!("{side}_knee_fe_lp"))?;
+        let ld = names.link(&format!("{side}_knee_fe_ld"))?;
+        let c = b(client.create_constraint(
+            robot,
+            lp,
+            robot,
+            ld,
+            JointType::Gear,
+            [0.0, 1.0, 0.0],
+            Isometry3::identity(),
+            Isometry3::identity(),
+        ))?;
+        client.change_constraint(
+            c,
+            ChangeConstraintOptions {
+                gear_ratio: Some(-1.0),
+                max_force: Some(cfg.gear_max_force),
+                erp: Some(cfg.gear_erp),
+                ..Default::default()
+            },
+        );
+        let joint = |n: &str| model.joint_id(n).ok_or(PlantError::Model(n.into()));
+        let names = model::description::KNEES[k];
+        knees[k] = model::RollingKnee {
+            proximal: joint(names.proximal)?,
+            distal: joint(names.distal)?,
+        };
+    }
+    Ok(knees)
+}
+
 impl Plant {
     /// Loads the robot (joint names from `model`) and the ground.
     pub fn new(model: &model::Model, cfg: PlantConfig) -> Result<Self, PlantError> {
-        let mut client = b(PhysicsClient::connect(Mode::Direct))?;
-        client.set_physics_engine_parameter(SetPhysicsEngineParameterOptions {
-            fixed_time_step: Some(Duration::from_secs_f64(cfg.dt)),
-            num_solver_iterations: Some(cfg.solver_iterations),
-            num_sub_steps: Some(0),
-            solver_residual_threshold: Some(cfg.solver_residual_threshold),
-            ..Default::default()
-        });
-        client.set_gravity([0.0, 0.0, -cfg.gravity]);
-        let ground = b(client.load_urdf(
-            &cfg.ground_urdf,
-            UrdfOptions {
-                use_fixed_base: true,
-                ..Default::default()
-            },
-        ))?;
-        let [x, y, z] = cfg.base_position;
-        // not URDF_MERGE_FIXED_LINKS: it is faster, but the merged bodies do not move like the
-        // URDF (gravcomp_osc's foot error went from 1.0 to 10.1 mm)
-        let robot = b(client.load_urdf(
-            &cfg.urdf,
-            UrdfOptions {
-                base_transform: Isometry3::translation(x, y, z),
-                flags: LoadModelFlags::URDF_USE_INERTIA_FROM_FILE,
-                ..Default::default()
-            },
-        ))?;
+        let (mut client, ground) = connect(&cfg)?;
+        let robot = load_robot(&mut client, &cfg)?;
         let n = client.get_num_joints(robot);
-        let mut by_name = std::collections::HashMap::new();
-        let mut link_by_name = std::collections::HashMap::new();
-        for i in 0..n {
-            let info = client.get_joint_info(robot, i);
-            by_name.insert(info.joint_name.clone(), i);
-            link_by_name.insert(info.link_name.clone(), i);
-        }
-        let find = |m: &std::collections::HashMap<String, usize>, k: &str| {
-            m.get(k)
-                .copied()
-                .ok_or_else(|| PlantError::Model(format!("bullet body lacks {k}")))
-        };
+        let names = BulletNames::of(&mut client, robot, n);
         let bullet_joint = model
             .joint_names
             .iter()
-            .map(|j| find(&by_name, j))
+            .map(|j| names.joint(j))
             .collect::<Result<Vec<_>, _>>()?;
         let passive: Vec<bool> = model
             .joint_names
@@ -218,77 +352,13 @@ impl Plant {
         let actuated: Vec<usize> = (0..passive.len()).filter(|&j| !passive[j]).collect();
         let actuated_bullet: Vec<usize> = actuated.iter().map(|&j| bullet_joint[j]).collect();
         let effort = effort_limits(model);
-        // the default velocity motors off on every joint, or, as joint friction, held at zero
-        // velocity with at most `joint_friction` on the actuated ones
-        let all: Vec<usize> = (0..n).collect();
-        let mut motor_force = vec![0.0; n];
-        for &j in &actuated_bullet {
-            motor_force[j] = cfg.joint_friction;
-        }
-        b(client.set_joint_motor_control_array(
-            robot,
-            &all,
-            ControlCommandArray::Velocities(&vec![0.0; n]),
-            Some(&motor_force),
-        ))?;
-        for link in std::iter::once(None).chain((0..n).map(Some)) {
-            client.change_dynamics(
-                robot,
-                link,
-                ChangeDynamicsOptions {
-                    linear_damping: Some(0.0),
-                    angular_damping: Some(0.0),
-                    lateral_friction: Some(cfg.friction),
-                    ..Default::default()
-                },
-            );
-        }
-        client.change_dynamics(
-            ground,
-            None,
-            ChangeDynamicsOptions {
-                lateral_friction: Some(cfg.friction),
-                ..Default::default()
-            },
-        );
-        // rolling knees: gear constraint between *_knee_fe_lp and *_knee_fe_ld, ratio -1
-        let mut knees = [model::RollingKnee {
-            proximal: 0,
-            distal: 0,
-        }; 2];
-        for (k, side) in ["l", "r"].iter().enumerate() {
-            let lp = find(&link_by_name, &format!("{side}_knee_fe_lp"))?;
-            let ld = find(&link_by_name, &format!("{side}_knee_fe_ld"))?;
-            let c = b(client.create_constraint(
-                robot,
-                lp,
-                robot,
-                ld,
-                JointType::Gear,
-                [0.0, 1.0, 0.0],
-                Isometry3::identity(),
-                Isometry3::identity(),
-            ))?;
-            client.change_constraint(
-                c,
-                ChangeConstraintOptions {
-                    gear_ratio: Some(-1.0),
-                    max_force: Some(cfg.gear_max_force),
-                    erp: Some(cfg.gear_erp),
-                    ..Default::default()
-                },
-            );
-            let joint = |n: &str| model.joint_id(n).ok_or(PlantError::Model(n.into()));
-            let names = model::description::KNEES[k];
-            knees[k] = model::RollingKnee {
-                proximal: joint(names.proximal)?,
-                distal: joint(names.distal)?,
-            };
-        }
+        set_joint_friction(&mut client, robot, n, &actuated_bullet, cfg.joint_friction)?;
+        set_contact_friction(&mut client, robot, ground, n, cfg.friction);
+        let knees = tie_rolling_knees(&mut client, robot, &names, &cfg, model)?;
         let base_inertial = b(client.get_dynamics_info(robot, None))?.local_inertial_pose;
         let foot_link = [
-            find(&link_by_name, "l_ankle_ie_link")?,
-            find(&link_by_name, "r_ankle_ie_link")?,
+            names.link("l_ankle_ie_link")?,
+            names.link("r_ankle_ie_link")?,
         ];
         let nj = model.njoints();
         let frame = |n: &str| model.frame_id(n).ok_or(PlantError::Model(n.into()));
