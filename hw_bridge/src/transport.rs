@@ -189,6 +189,17 @@ impl Drop for RawSocket {
     }
 }
 
+/// Length of an Ethernet header (destination, source, EtherType).
+const ETHERNET_HEADER: usize = 14;
+
+/// Whether `frame` is one for the SubDevices to answer: a whole Ethernet header, sent by the
+/// MainDevice. A SubDevice that passes a frame on sets the locally administered bit (0x02) of
+/// the first source-address byte, as a real ESC does and as `ring.rs` does on every reply, so
+/// a frame the ring has already answered, echoed back on the link, is not one.
+pub fn is_main_device_frame(frame: &[u8]) -> bool {
+    frame.len() >= ETHERNET_HEADER && frame[6] & 0x02 == 0
+}
+
 /// Answers EtherCAT frames arriving on `iface` from the ring, in a thread, until `stop`.
 /// Frames the ring has already answered (locally administered source MAC) are ignored.
 pub fn spawn_on_interface(
@@ -208,10 +219,10 @@ pub fn spawn_on_interface(
                     Ok(None) => continue,
                     Err(_) => break,
                 };
-                if n < 14 || buf[6] & 0x02 != 0 {
+                let f = &mut buf[..n];
+                if !is_main_device_frame(f) {
                     continue;
                 }
-                let f = &mut buf[..n];
                 if ring.lock().unwrap().process(f, &mut *firmware) {
                     let _ = sock.send(f);
                 }
@@ -246,4 +257,19 @@ pub fn create_veth(a: &str, b: &str) -> std::io::Result<()> {
     }
     run(&["link", "set", a, "up"])?;
     run(&["link", "set", b, "up"])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_main_device_frame;
+
+    #[test]
+    fn only_whole_frames_from_the_main_device_are_answered() {
+        let mut f = [0u8; 60];
+        f[6] = 0x10; // ethercrab's source address starts 10:10:...
+        assert!(is_main_device_frame(&f));
+        f[6] |= 0x02; // passed on by a SubDevice
+        assert!(!is_main_device_frame(&f));
+        assert!(!is_main_device_frame(&[0u8; 13]), "a runt frame");
+    }
 }

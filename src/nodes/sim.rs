@@ -14,8 +14,15 @@ use lcmtypes::draco::{
     bridge_status_t, command_t, robot_info_t, sensors_t, sim_ctrl_t, sim_truth_t,
 };
 use sim_bridge::firmware::SetPoint;
-use sim_bridge::{Firmware, JointMode, Plant, PlantConfig, Push};
+use sim_bridge::{Firmware, JointMode, Plant, Push};
 use std::time::{Duration, Instant};
+
+mod ethercat;
+mod start;
+
+use ethercat::EcatSide;
+use start::urdf_hash;
+pub use start::{base_for, standing_start};
 
 /// Options of the sim node.
 #[derive(Clone, Debug)]
@@ -68,17 +75,6 @@ impl Default for SimOptions {
     }
 }
 
-/// The EtherCAT side of the sim node: the software bus on a raw socket, and the boards'
-/// firmware between the plant and the process data.
-struct EcatSide {
-    sock: hw_bridge::transport::RawSocket,
-    ring: hw_bridge::ring::Ring,
-    boards: hw_bridge::softbus::BoardSide,
-    joints: hw_bridge::JointState,
-    tau: Vec<f64>,
-    frame: Vec<u8>,
-}
-
 /// The sim node.
 pub struct SimNode {
     plant: Plant,
@@ -115,103 +111,23 @@ pub struct SimNode {
     pub plant_urdf: std::path::PathBuf,
 }
 
-/// FNV-1a 64 of the URDF the node loaded, as hex (so tools can tell models apart).
-fn urdf_hash(path: &std::path::Path) -> String {
-    let bytes = std::fs::read(path).unwrap_or_default();
-    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3)
-    });
-    format!("fnv1a64:{h:016x}")
-}
-
-/// The start of every scenario: the Initialize posture (`ini_joint_pos` of wbc.toml) with the
-/// torso upright and the soles `drop_height` above the ground; returns the joint positions
-/// (model order) and the torso_link position.
-pub fn standing_start(
-    model: &model::Model,
-    drop_height: f64,
-) -> anyhow::Result<(Vec<f64>, [f64; 3])> {
-    let wbc = ctrl::config::WbcConfig::draco3(crate::robot::dir()?)?;
-    let mut q0 = vec![0.0; model.njoints()];
-    for (name, v) in &wbc.behavior.ini_joint_pos {
-        q0[model
-            .joint_id(name)
-            .ok_or_else(|| anyhow::anyhow!("joint {name}"))?] = *v;
-    }
-    let base = base_for(model, &q0, drop_height)?;
-    Ok((q0, base))
-}
-
-/// The torso_link position that puts the soles of an upright robot with joint positions `q`
-/// `drop_height` above the ground.
-pub fn base_for(model: &model::Model, q: &[f64], drop_height: f64) -> anyhow::Result<[f64; 3]> {
-    let mut data = model::Data::new(model);
-    let mut qf = model.neutral();
-    qf[7..].copy_from_slice(q);
-    model::forward_kinematics(model, &mut data, &qf);
-    let foot = model::description::FEET[0];
-    let sole = model
-        .frame_id(foot)
-        .ok_or_else(|| anyhow::anyhow!("the model has no frame {foot}"))?;
-    let z = model::frame_placement(model, &data, sole).translation.z;
-    Ok([0.0, 0.0, -z + drop_height])
-}
-
 impl SimNode {
     /// Loads DRACO 3 standing in its nominal posture, soles `drop_height` above the ground.
     pub fn new(opts: SimOptions) -> anyhow::Result<Self> {
         let dir = crate::robot::dir()?;
-        let pert = &opts.perturbation;
-        let plant_urdf = if pert.changes_urdf() {
-            let out = opts
-                .plant_urdf
-                .clone()
-                .unwrap_or_else(|| sim_bridge::perturb::Perturbation::default_urdf_path(None));
-            pert.write_urdf(&dir.urdf(), &out)?
-        } else {
-            pert.validate(&[])?;
-            dir.urdf()
-        };
-        // the plant's own model: the truth's CoM is the perturbed robot's
-        let model = model::Model::from_urdf_file(&plant_urdf, model::BaseKind::Floating)?;
-        let faults = super::plant_faults::PlantFaults::new(pert, &model)?;
+        let start::Loaded {
+            plant,
+            model,
+            urdf: plant_urdf,
+            q0,
+            base,
+        } = start::load_plant(&opts)?;
+        let faults = super::plant_faults::PlantFaults::new(&opts.perturbation, &model)?;
         let noise = opts
             .noise
             .map(|c| sim_bridge::noise::SensorNoise::new(c, 0.001));
-        let (q0, base) = standing_start(&model, opts.drop_height)?;
         let data = model::Data::new(&model);
-        let mut plant = Plant::new(&model, {
-            let mut c = PlantConfig::draco3(crate::robot::dir()?);
-            if let Some(r) = opts.solver_residual {
-                c.solver_residual_threshold = r;
-            }
-            if let Some(n) = opts.solver_iterations {
-                c.solver_iterations = n;
-            }
-            c.urdf = plant_urdf.clone();
-            c.friction = pert.friction.unwrap_or(c.friction);
-            c.joint_friction = pert.joint_friction;
-            c
-        })
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-        plant
-            .reset(base, [1.0, 0.0, 0.0, 0.0], &q0)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        if opts.gantry {
-            plant.set_gantry(true).map_err(|e| anyhow::anyhow!("{e}"))?;
-        }
-        let firmware = Firmware {
-            damping: model
-                .limits
-                .iter()
-                .map(|l| 0.5 * l.effort / l.velocity)
-                .collect(),
-            passive: model
-                .joint_names
-                .iter()
-                .map(|n| n.ends_with("knee_fe_jp"))
-                .collect(),
-        };
+        let firmware = start::firmware_of(&model);
         let status = bridge_status_t {
             bridge: "sim".into(),
             ..Default::default()
@@ -494,94 +410,6 @@ impl SimNode {
         self.publish_sample(lcm)?;
         self.periodic(lcm, damping)?;
         self.last_step = Instant::now();
-        Ok(())
-    }
-}
-
-impl EcatSide {
-    fn open(iface: &str, model: &model::Model) -> anyhow::Result<Self> {
-        let bus = hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
-        let io = hw_bridge::io::BusIo::new(&bus, &model.joint_names).map_err(anyhow::Error::msg)?;
-        let n = model.njoints();
-        let sock = hw_bridge::transport::RawSocket::open(iface)
-            .map_err(|e| anyhow::anyhow!("EtherCAT interface {iface}: {e} (needs CAP_NET_RAW)"))?;
-        sock.set_timeout(Duration::from_millis(1))?;
-        Ok(EcatSide {
-            sock,
-            ring: hw_bridge::softbus::ring(&bus, &io),
-            boards: hw_bridge::softbus::BoardSide::new(&bus, model).map_err(anyhow::Error::msg)?,
-            joints: hw_bridge::JointState {
-                q: vec![0.0; n],
-                qd: vec![0.0; n],
-                tau: vec![0.0; n],
-            },
-            tau: vec![0.0; n],
-            frame: vec![0u8; 2048],
-        })
-    }
-}
-
-impl SimNode {
-    /// Serves the frames that arrived: each process-data frame applies the boards' torques,
-    /// steps the plant once (unless paused) and reports the new state.
-    fn poll_ethercat(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
-        let mut e = self.ecat.take().expect("EtherCAT side");
-        let r = self.serve_frames(&mut e, lcm);
-        self.ecat = Some(e);
-        r
-    }
-
-    fn serve_frames(&mut self, e: &mut EcatSide, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
-        for _ in 0..8 {
-            let Some(n) = e.sock.recv(&mut e.frame)? else {
-                return Ok(());
-            };
-            if n < 14 || e.frame[6] & 0x02 != 0 {
-                continue;
-            }
-            let mut stepped = Ok(false);
-            let EcatSide {
-                ring,
-                boards,
-                joints,
-                tau,
-                frame,
-                ..
-            } = e;
-            let ok = ring.process(&mut frame[..n], &mut |ring| {
-                let s = &self.plant.state;
-                joints.q.copy_from_slice(&s.q);
-                joints.qd.copy_from_slice(&s.qd);
-                joints.tau.copy_from_slice(&s.tau);
-                boards.torques(ring, joints, tau);
-                if !self.paused {
-                    self.plant.set_torques(tau);
-                    stepped = self.step_plant().map(|_| true);
-                }
-                let m = self.sample();
-                joints.q.copy_from_slice(&m.q);
-                joints.qd.copy_from_slice(&m.qd);
-                joints.tau.copy_from_slice(&m.tau);
-                let sens = hw_bridge::io::SensillumInputs {
-                    status_word: 1,
-                    force_z: m.foot_force_z,
-                    imu_quat: m.imu_quat,
-                    imu_gyro: m.imu_gyro,
-                    imu_accel: m.imu_accel,
-                };
-                boards.fill_inputs(ring, joints, &sens);
-            });
-            if ok {
-                e.sock.send(&e.frame[..n])?;
-            }
-            if stepped.map_err(|e| anyhow::anyhow!("{e}"))? {
-                self.seq += 1;
-                self.publish_truth(lcm)?;
-                if self.seq % 1000 == 0 {
-                    self.periodic(lcm, false)?;
-                }
-            }
-        }
         Ok(())
     }
 }

@@ -1,0 +1,105 @@
+//! The sim node's EtherCAT side (`draco node sim --ethercat IF`): the robot's boards as
+//! software SubDevices on a raw socket. Each process-data frame from the MainDevice applies the
+//! boards' torques through their firmware, steps the plant once and reports the new state.
+
+use super::SimNode;
+use std::time::Duration;
+
+/// The EtherCAT side of the sim node: the software bus on a raw socket, and the boards'
+/// firmware between the plant and the process data.
+pub(super) struct EcatSide {
+    sock: hw_bridge::transport::RawSocket,
+    ring: hw_bridge::ring::Ring,
+    boards: hw_bridge::softbus::BoardSide,
+    joints: hw_bridge::JointState,
+    tau: Vec<f64>,
+    frame: Vec<u8>,
+}
+
+impl EcatSide {
+    pub(super) fn open(iface: &str, model: &model::Model) -> anyhow::Result<Self> {
+        let bus = hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
+        let io = hw_bridge::io::BusIo::new(&bus, &model.joint_names).map_err(anyhow::Error::msg)?;
+        let n = model.njoints();
+        let sock = hw_bridge::transport::RawSocket::open(iface)
+            .map_err(|e| anyhow::anyhow!("EtherCAT interface {iface}: {e} (needs CAP_NET_RAW)"))?;
+        sock.set_timeout(Duration::from_millis(1))?;
+        Ok(EcatSide {
+            sock,
+            ring: hw_bridge::softbus::ring(&bus, &io),
+            boards: hw_bridge::softbus::BoardSide::new(&bus, model).map_err(anyhow::Error::msg)?,
+            joints: hw_bridge::JointState {
+                q: vec![0.0; n],
+                qd: vec![0.0; n],
+                tau: vec![0.0; n],
+            },
+            tau: vec![0.0; n],
+            frame: vec![0u8; 2048],
+        })
+    }
+}
+
+impl SimNode {
+    /// Serves the frames that arrived: each process-data frame applies the boards' torques,
+    /// steps the plant once (unless paused) and reports the new state.
+    pub(super) fn poll_ethercat(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let mut e = self.ecat.take().expect("EtherCAT side");
+        let r = self.serve_frames(&mut e, lcm);
+        self.ecat = Some(e);
+        r
+    }
+
+    fn serve_frames(&mut self, e: &mut EcatSide, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        for _ in 0..8 {
+            let Some(n) = e.sock.recv(&mut e.frame)? else {
+                return Ok(());
+            };
+            if !hw_bridge::transport::is_main_device_frame(&e.frame[..n]) {
+                continue;
+            }
+            let mut stepped = Ok(false);
+            let EcatSide {
+                ring,
+                boards,
+                joints,
+                tau,
+                frame,
+                ..
+            } = e;
+            let ok = ring.process(&mut frame[..n], &mut |ring| {
+                let s = &self.plant.state;
+                joints.q.copy_from_slice(&s.q);
+                joints.qd.copy_from_slice(&s.qd);
+                joints.tau.copy_from_slice(&s.tau);
+                boards.torques(ring, joints, tau);
+                if !self.paused {
+                    self.plant.set_torques(tau);
+                    stepped = self.step_plant().map(|_| true);
+                }
+                let m = self.sample();
+                joints.q.copy_from_slice(&m.q);
+                joints.qd.copy_from_slice(&m.qd);
+                joints.tau.copy_from_slice(&m.tau);
+                let sens = hw_bridge::io::SensillumInputs {
+                    status_word: 1,
+                    force_z: m.foot_force_z,
+                    imu_quat: m.imu_quat,
+                    imu_gyro: m.imu_gyro,
+                    imu_accel: m.imu_accel,
+                };
+                boards.fill_inputs(ring, joints, &sens);
+            });
+            if ok {
+                e.sock.send(&e.frame[..n])?;
+            }
+            if stepped.map_err(|e| anyhow::anyhow!("{e}"))? {
+                self.seq += 1;
+                self.publish_truth(lcm)?;
+                if self.seq % 1000 == 0 {
+                    self.periodic(lcm, false)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,121 @@
+//! Where a simulated run starts: the robot in its nominal posture above the ground, and the
+//! URDF the plant loads.
+
+use super::SimOptions;
+use sim_bridge::{Firmware, Plant, PlantConfig};
+
+/// FNV-1a 64 of the URDF the node loaded, as hex (so tools can tell models apart).
+pub(super) fn urdf_hash(path: &std::path::Path) -> String {
+    let bytes = std::fs::read(path).unwrap_or_default();
+    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3)
+    });
+    format!("fnv1a64:{h:016x}")
+}
+
+/// The start of every scenario: the Initialize posture (`ini_joint_pos` of wbc.toml) with the
+/// torso upright and the soles `drop_height` above the ground; returns the joint positions
+/// (model order) and the torso_link position.
+pub fn standing_start(
+    model: &model::Model,
+    drop_height: f64,
+) -> anyhow::Result<(Vec<f64>, [f64; 3])> {
+    let wbc = ctrl::config::WbcConfig::draco3(crate::robot::dir()?)?;
+    let mut q0 = vec![0.0; model.njoints()];
+    for (name, v) in &wbc.behavior.ini_joint_pos {
+        q0[model
+            .joint_id(name)
+            .ok_or_else(|| anyhow::anyhow!("joint {name}"))?] = *v;
+    }
+    let base = base_for(model, &q0, drop_height)?;
+    Ok((q0, base))
+}
+
+/// The torso_link position that puts the soles of an upright robot with joint positions `q`
+/// `drop_height` above the ground.
+pub fn base_for(model: &model::Model, q: &[f64], drop_height: f64) -> anyhow::Result<[f64; 3]> {
+    let mut data = model::Data::new(model);
+    let mut qf = model.neutral();
+    qf[7..].copy_from_slice(q);
+    model::forward_kinematics(model, &mut data, &qf);
+    let foot = model::description::FEET[0];
+    let sole = model
+        .frame_id(foot)
+        .ok_or_else(|| anyhow::anyhow!("the model has no frame {foot}"))?;
+    let z = model::frame_placement(model, &data, sole).translation.z;
+    Ok([0.0, 0.0, -z + drop_height])
+}
+
+/// The plant a run loads, and where it starts.
+pub(super) struct Loaded {
+    /// The plant, reset to the start and (with `opts.gantry`) on the gantry.
+    pub plant: Plant,
+    /// The plant's own model: the truth's CoM is the perturbed robot's.
+    pub model: model::Model,
+    /// The URDF it loaded (the perturbed copy when masses differ from the model's).
+    pub urdf: std::path::PathBuf,
+    /// The starting joint positions (model order).
+    pub q0: Vec<f64>,
+    /// The starting torso_link position.
+    pub base: [f64; 3],
+}
+
+/// Loads the plant of `opts`: the robot directory's URDF, or its perturbed copy, in Bullet
+/// with the options' solver, friction and joint friction, at the standing start.
+pub(super) fn load_plant(opts: &SimOptions) -> anyhow::Result<Loaded> {
+    let dir = crate::robot::dir()?;
+    let pert = &opts.perturbation;
+    let urdf = if pert.changes_urdf() {
+        let out = opts
+            .plant_urdf
+            .clone()
+            .unwrap_or_else(|| sim_bridge::perturb::Perturbation::default_urdf_path(None));
+        pert.write_urdf(&dir.urdf(), &out)?
+    } else {
+        pert.validate(&[])?;
+        dir.urdf()
+    };
+    let model = model::Model::from_urdf_file(&urdf, model::BaseKind::Floating)?;
+    let (q0, base) = standing_start(&model, opts.drop_height)?;
+    let mut c = PlantConfig::draco3(dir);
+    if let Some(r) = opts.solver_residual {
+        c.solver_residual_threshold = r;
+    }
+    if let Some(n) = opts.solver_iterations {
+        c.solver_iterations = n;
+    }
+    c.urdf = urdf.clone();
+    c.friction = pert.friction.unwrap_or(c.friction);
+    c.joint_friction = pert.joint_friction;
+    let mut plant = Plant::new(&model, c).map_err(|e| anyhow::anyhow!("{e}"))?;
+    plant
+        .reset(base, [1.0, 0.0, 0.0, 0.0], &q0)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    if opts.gantry {
+        plant.set_gantry(true).map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    Ok(Loaded {
+        plant,
+        model,
+        urdf,
+        q0,
+        base,
+    })
+}
+
+/// The emulated joint firmware: damping `0.5 effort / velocity` per joint, the proximal knee
+/// joints passive.
+pub(super) fn firmware_of(model: &model::Model) -> Firmware {
+    Firmware {
+        damping: model
+            .limits
+            .iter()
+            .map(|l| 0.5 * l.effort / l.velocity)
+            .collect(),
+        passive: model
+            .joint_names
+            .iter()
+            .map(|n| n.ends_with("knee_fe_jp"))
+            .collect(),
+    }
+}
