@@ -110,19 +110,30 @@ impl DenseQp {
             ),
             (n, n, (me, n), me, (mi, n), mi)
         );
-        // Our own scaling each solve (clarabel's equilibration is frozen at set-up when data are
-        // updated): x = D y with D = diag(P)^-1/2, every constraint row of [A_eq D; G D] to unit
-        // norm. Solving in y and mapping back gives the same minimiser.
+        self.scale(p, a_eq, g);
+        self.load(p, q, a_eq, b_eq, g, h);
+        self.set_up_or_update();
+        let s = self.solver.as_mut().expect("solver set up");
+        s.solve();
+        self.iterations = s.info.iterations;
+        for c in 0..n {
+            self.x[c] = s.solution.x[c] * self.dscale[c];
+        }
+        match s.solution.status {
+            SolverStatus::Solved => QpStatus::Solved,
+            SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
+            _ => QpStatus::Failed,
+        }
+    }
+
+    /// Our own scaling each solve (clarabel's equilibration is frozen at set-up when data are
+    /// updated): x = D y with D = diag(P)^-1/2, every constraint row of [A_eq D; G D] to unit
+    /// norm. Solving in y and mapping back gives the same minimiser.
+    fn scale(&mut self, p: &DMatrix<f64>, a_eq: &DMatrix<f64>, g: &DMatrix<f64>) {
+        let (n, me, mi) = (self.n, self.m_eq, self.m_in);
         for c in 0..n {
             let pc = p[(c, c)];
             self.dscale[c] = if pc > 0.0 { 1.0 / pc.sqrt() } else { 1.0 };
-        }
-        let mut k = 0;
-        for c in 0..n {
-            for r in 0..=c {
-                self.p_vals[k] = p[(r, c)] * self.dscale[r] * self.dscale[c];
-                k += 1;
-            }
         }
         for r in 0..me {
             let nrm = (0..n)
@@ -138,7 +149,27 @@ impl DenseQp {
                 .sqrt();
             self.rscale[me + r] = if nrm > 0.0 { 1.0 / nrm } else { 1.0 };
         }
-        // clarabel: A x + s = b, s in {0}^me x R+^mi  <=>  A_eq x = b_eq, -G x + s = -h
+    }
+
+    /// The scaled problem in clarabel's form: A x + s = b, s in {0}^me x R+^mi, i.e.
+    /// A_eq x = b_eq and -G x + s = -h.
+    fn load(
+        &mut self,
+        p: &DMatrix<f64>,
+        q: &[f64],
+        a_eq: &DMatrix<f64>,
+        b_eq: &[f64],
+        g: &DMatrix<f64>,
+        h: &[f64],
+    ) {
+        let (n, me, mi) = (self.n, self.m_eq, self.m_in);
+        let mut k = 0;
+        for c in 0..n {
+            for r in 0..=c {
+                self.p_vals[k] = p[(r, c)] * self.dscale[r] * self.dscale[c];
+                k += 1;
+            }
+        }
         let mut k = 0;
         for c in 0..n {
             for r in 0..me {
@@ -159,6 +190,11 @@ impl DenseQp {
         for r in 0..mi {
             self.b[me + r] = -h[r] * self.rscale[me + r];
         }
+    }
+
+    /// The solver built on the first solve, its data updated on the next ones.
+    fn set_up_or_update(&mut self) {
+        let (n, me, mi) = (self.n, self.m_eq, self.m_in);
         match &mut self.solver {
             None => {
                 let pm = dense_csc(n, n, true, &self.p_vals);
@@ -181,17 +217,6 @@ impl DenseQp {
                 s.update_A(&self.a_vals).expect("A update");
                 s.update_b(&self.b).expect("b update");
             }
-        }
-        let s = self.solver.as_mut().expect("solver set up");
-        s.solve();
-        self.iterations = s.info.iterations;
-        for c in 0..n {
-            self.x[c] = s.solution.x[c] * self.dscale[c];
-        }
-        match s.solution.status {
-            SolverStatus::Solved => QpStatus::Solved,
-            SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
-            _ => QpStatus::Failed,
         }
     }
 }

@@ -186,7 +186,20 @@ impl GoldfarbIdnani {
         let n = self.n;
         let (me, mi) = (a.nrows(), g.nrows());
         assert!(me + mi <= self.is_active.len() && p.nrows() == n && q.len() == n);
-        // P = L Lᵀ; J = L⁻ᵀ; x = -P⁻¹ q
+        self.unconstrained(p, q, me + mi)?;
+        self.equalities(a, b, g)?;
+        let max_iter = 10 * (n + me + mi) + 50;
+        let scale = 1.0 + h.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        while let Some(p_sel) = self.most_violated(g, h, me, scale) {
+            self.enforce(a, g, h, p_sel, max_iter)?;
+        }
+        Ok(())
+    }
+
+    /// The unconstrained minimum `x = -P⁻¹ q`, with `P = L Lᵀ`, `J = L⁻ᵀ` and no constraint
+    /// active (of `m` in all).
+    fn unconstrained(&mut self, p: &DMatrix<f64>, q: &[f64], m: usize) -> Result<(), GiError> {
+        let n = self.n;
         self.l.copy_from(p);
         self.chol.factor(&mut self.l)?;
         self.j.fill_with_identity();
@@ -206,10 +219,15 @@ impl GoldfarbIdnani {
         self.r.fill(0.0);
         self.active.clear();
         self.u.clear();
-        self.is_active[..me + mi].fill(false);
+        self.is_active[..m].fill(false);
         self.iterations = 0;
-        // equalities: full steps, duals of either sign
-        for i in 0..me {
+        Ok(())
+    }
+
+    /// The equalities `A x = b`, added one by one with full steps (duals of either sign).
+    fn equalities(&mut self, a: &DMatrix<f64>, b: &[f64], g: &DMatrix<f64>) -> Result<(), GiError> {
+        let n = self.n;
+        for i in 0..a.nrows() {
             self.directions(a, g, i);
             let zn: f64 = (0..n).map(|c| self.z[c] * a[(i, c)]).sum();
             if zn.abs() < 1e-14 {
@@ -224,81 +242,99 @@ impl GoldfarbIdnani {
             }
             self.add(i, t)?;
         }
-        let max_iter = 10 * (n + me + mi) + 50;
-        let scale = 1.0 + h.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        Ok(())
+    }
+
+    /// The most violated inactive inequality of `G x <= h`, if one is violated by more than
+    /// `1e-12 scale`. `G x` is formed by columns (G is column-major), each entry the same sum in
+    /// the same order as a row dot product.
+    fn most_violated(
+        &mut self,
+        g: &DMatrix<f64>,
+        h: &[f64],
+        me: usize,
+        scale: f64,
+    ) -> Option<usize> {
+        let mi = g.nrows();
+        let gx = &mut self.gx[..mi];
+        gx.fill(0.0);
+        for c in 0..self.n {
+            let xc = self.x[c];
+            for (s, gic) in gx.iter_mut().zip(g.column(c).iter()) {
+                *s += gic * xc;
+            }
+        }
+        let mut p_sel = None;
+        let mut worst = -1e-12 * scale;
+        for i in 0..mi {
+            if self.is_active[me + i] {
+                continue;
+            }
+            let s = self.gx[i] - h[i];
+            if s < worst {
+                worst = s;
+                p_sel = Some(i);
+            }
+        }
+        p_sel
+    }
+
+    /// Steps until inequality `p_sel` is active: partial steps drop the active inequality
+    /// whose dual reaches 0 first, a full step adds `p_sel`.
+    fn enforce(
+        &mut self,
+        a: &DMatrix<f64>,
+        g: &DMatrix<f64>,
+        h: &[f64],
+        p_sel: usize,
+        max_iter: usize,
+    ) -> Result<(), GiError> {
+        let (n, me) = (self.n, a.nrows());
+        let ip = me + p_sel;
+        let mut u_plus = 0.0;
         loop {
-            // most violated inequality; G x by columns (G is column-major), each entry the same
-            // sum in the same order as a row dot product
-            let gx = &mut self.gx[..mi];
-            gx.fill(0.0);
-            for c in 0..n {
-                let xc = self.x[c];
-                for (s, gic) in gx.iter_mut().zip(g.column(c).iter()) {
-                    *s += gic * xc;
-                }
+            self.iterations += 1;
+            if self.iterations > max_iter {
+                return Err(GiError::IterationLimit);
             }
-            let mut p_sel = usize::MAX;
-            let mut worst = -1e-12 * scale;
-            for i in 0..mi {
-                if self.is_active[me + i] {
-                    continue;
-                }
-                let s = self.gx[i] - h[i];
-                if s < worst {
-                    worst = s;
-                    p_sel = i;
-                }
-            }
-            if p_sel == usize::MAX {
-                return Ok(());
-            }
-            let ip = me + p_sel;
-            let mut u_plus = 0.0;
-            loop {
-                self.iterations += 1;
-                if self.iterations > max_iter {
-                    return Err(GiError::IterationLimit);
-                }
-                self.directions(a, g, ip);
-                // partial step: largest step keeping the inequality duals >= 0
-                let mut t1 = f64::INFINITY;
-                let mut k_drop = usize::MAX;
-                for k in 0..self.active.len() {
-                    if self.active[k] >= me && self.rv[k] > 0.0 {
-                        let t = self.u[k] / self.rv[k];
-                        if t < t1 {
-                            t1 = t;
-                            k_drop = k;
-                        }
+            self.directions(a, g, ip);
+            // partial step: largest step keeping the inequality duals >= 0
+            let mut t1 = f64::INFINITY;
+            let mut k_drop = usize::MAX;
+            for k in 0..self.active.len() {
+                if self.active[k] >= me && self.rv[k] > 0.0 {
+                    let t = self.u[k] / self.rv[k];
+                    if t < t1 {
+                        t1 = t;
+                        k_drop = k;
                     }
                 }
-                let zn: f64 = (0..n).map(|c| self.z[c] * g[(p_sel, c)]).sum();
-                let sp = row_dot(g, p_sel, &self.x) - h[p_sel];
-                let t2 = if self.z.amax() > 1e-14 && zn > 0.0 {
-                    -sp / zn
-                } else {
-                    f64::INFINITY
-                };
-                let t = t1.min(t2);
-                if t.is_infinite() {
-                    return Err(GiError::Infeasible);
-                }
-                for k in 0..self.active.len() {
-                    self.u[k] -= t * self.rv[k];
-                }
-                u_plus += t;
-                if t2.is_finite() {
-                    for c in 0..n {
-                        self.x[c] += t * self.z[c];
-                    }
-                }
-                if t2 <= t1 {
-                    // full step: p becomes active (d = Jᵀ n_p is still current)
-                    self.add(ip, u_plus)?;
-                    break;
-                }
-                self.drop_at(k_drop);
             }
+            let zn: f64 = (0..n).map(|c| self.z[c] * g[(p_sel, c)]).sum();
+            let sp = row_dot(g, p_sel, &self.x) - h[p_sel];
+            let t2 = if self.z.amax() > 1e-14 && zn > 0.0 {
+                -sp / zn
+            } else {
+                f64::INFINITY
+            };
+            let t = t1.min(t2);
+            if t.is_infinite() {
+                return Err(GiError::Infeasible);
+            }
+            for k in 0..self.active.len() {
+                self.u[k] -= t * self.rv[k];
+            }
+            u_plus += t;
+            if t2.is_finite() {
+                for c in 0..n {
+                    self.x[c] += t * self.z[c];
+                }
+            }
+            if t2 <= t1 {
+                // full step: p becomes active (d = Jᵀ n_p is still current)
+                return self.add(ip, u_plus);
+            }
+            self.drop_at(k_drop);
         }
     }
 }
