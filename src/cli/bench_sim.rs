@@ -169,13 +169,19 @@ pub fn run(a: SimBenchArgs) -> anyhow::Result<()> {
     }
     if a.json {
         println!("{out}");
-        return Ok(());
+    } else {
+        print_table(&a, &cases, &out);
     }
+    Ok(())
+}
+
+/// The benchmark's result as a table, one line per case.
+fn print_table(a: &SimBenchArgs, cases: &[&str], out: &Value) {
     println!(
         "real-time factor, {} s of balance, 1 ms steps, lockstep; median of {} runs:",
         a.duration, a.repeat
     );
-    for c in &cases {
+    for c in cases {
         let o = &out[*c];
         let label = match *c {
             "bullet_alone" => "Bullet alone (the peer)",
@@ -204,5 +210,4 @@ pub fn run(a: SimBenchArgs) -> anyhow::Result<()> {
             println!("    per step, us: {}", list.join(", "));
         }
     }
-    Ok(())
 }

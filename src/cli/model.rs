@@ -77,15 +77,11 @@ fn vec3(v: &nalgebra::Vector3<f64>) -> Value {
     json!([v.x, v.y, v.z])
 }
 
-fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    let base = if a.fixed_base {
-        BaseKind::Fixed
-    } else {
-        BaseKind::Floating
-    };
-    let m = load(a.urdf.as_ref(), base)?;
-    let q = a.q.unwrap_or_else(|| m.neutral());
-    let v = a.v.unwrap_or_else(|| vec![0.0; m.nv]);
+/// The state of `draco model eval`: `--q`, `--v` (default neutral, at rest), checked against
+/// the model.
+fn eval_state(a: &EvalArgs, m: &Model, base: BaseKind) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
+    let q = a.q.clone().unwrap_or_else(|| m.neutral());
+    let v = a.v.clone().unwrap_or_else(|| vec![0.0; m.nv]);
     if q.len() != m.nq {
         bail!("--q has {} values; this model needs nq = {}", q.len(), m.nq);
     }
@@ -103,8 +99,29 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
             );
         }
     }
+    Ok((q, v))
+}
+
+fn eval(a: EvalArgs) -> anyhow::Result<()> {
+    let base = if a.fixed_base {
+        BaseKind::Fixed
+    } else {
+        BaseKind::Floating
+    };
+    let m = load(a.urdf.as_ref(), base)?;
+    let (q, v) = eval_state(&a, &m, base)?;
     let mut d = Data::new(&m);
     compute_all_terms(&m, &mut d, &q, &v);
+    if a.json {
+        println!("{}", eval_json(&m, &d));
+    } else {
+        print_eval(&m, &d, base);
+    }
+    Ok(())
+}
+
+/// Every term of `draco model eval --json`.
+fn eval_json(m: &Model, d: &Data) -> Value {
     let mut j = nalgebra::Matrix6xX::zeros(m.nv);
     let mut frames = serde_json::Map::new();
     for (i, f) in m.frames.iter().enumerate() {
@@ -121,7 +138,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
             }),
         );
     }
-    let out = json!({
+    json!({
         "nq": m.nq, "nv": m.nv,
         "joint_names": m.joint_names,
         "M": rows(&d.m),
@@ -136,11 +153,11 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         "I_G": rows(&d.ig.rotational),
         "mass": m.total_mass(),
         "frames": frames,
-    });
-    if a.json {
-        println!("{out}");
-        return Ok(());
-    }
+    })
+}
+
+/// The summary of `draco model eval`.
+fn print_eval(m: &Model, d: &Data, base: BaseKind) {
     println!(
         "{} ({:?} base): nq = {}, nv = {}, mass {:.4} kg",
         m.name,
@@ -172,7 +189,6 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
         }
     }
     println!("(--json prints M, nle, g, J_com, A_G and every frame's Jacobian)");
-    Ok(())
 }
 
 fn info(a: InfoArgs) -> anyhow::Result<()> {
