@@ -125,8 +125,8 @@ fn eval_json(m: &Model, d: &Data) -> Value {
     let mut j = nalgebra::Matrix6xX::zeros(m.nv);
     let mut frames = serde_json::Map::new();
     for (i, f) in m.frames.iter().enumerate() {
-        frame_jacobian(&m, &d, i, ReferenceFrame::LocalWorldAligned, &mut j);
-        let acc = frame_classical_acceleration(&m, &d, i, ReferenceFrame::LocalWorldAligned);
+        frame_jacobian(m, d, i, ReferenceFrame::LocalWorldAligned, &mut j);
+        let acc = frame_classical_acceleration(m, d, i, ReferenceFrame::LocalWorldAligned);
         let p = d.o_m_f[i];
         frames.insert(
             f.name.clone(),
