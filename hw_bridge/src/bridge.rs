@@ -41,8 +41,7 @@ pub struct Bridge {
 impl Bridge {
     /// The bridge for `bus` on `model`, unarmed.
     pub fn new(bus: &BusConfig, model: &Model, current_limit: f64) -> Result<Self, BusError> {
-        let io =
-            BusIo::new(bus, &model.joint_names).map_err(|e| BusError::Entry("pdo".into(), e))?;
+        let io = BusIo::new(bus, &model.joint_names)?;
         let map = ActuationMap::new(bus, model)?;
         let gate = SafetyGate::new(SafetyConfig::new(bus, &map, map.limits(model)));
         let mut k = 0;

@@ -106,6 +106,24 @@ pub enum BusError {
     /// A SubDevice entry is inconsistent.
     #[error("SubDevice {0}: {1}")]
     Entry(String, String),
+    /// A board kind's process-data layout lacks a field the bridge reads or writes.
+    #[error("[pdo.{kind}] lacks the field {field}")]
+    MissingField {
+        /// Board kind (`actuator`, `medulla`, `sensillum`).
+        kind: &'static str,
+        /// The field.
+        field: String,
+    },
+    /// A parameter file has a line that cannot be used.
+    #[error("{file}:{line}: {what}")]
+    Params {
+        /// The file.
+        file: String,
+        /// Its line (from 1; 0 when the file could not be read).
+        line: usize,
+        /// What is wrong.
+        what: String,
+    },
 }
 
 impl BusConfig {
@@ -131,10 +149,7 @@ impl BusConfig {
         let dir = self.source.parent().unwrap_or(Path::new(".")).join(d);
         self.subdevice
             .iter()
-            .map(|s| {
-                crate::params::ParamSet::load(&dir, &s.name, &self.param)
-                    .map_err(|e| BusError::Entry(s.name.clone(), e))
-            })
+            .map(|s| crate::params::ParamSet::load(&dir, &s.name, &self.param))
             .collect()
     }
 

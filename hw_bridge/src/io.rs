@@ -78,8 +78,8 @@ pub struct BusIo {
 
 impl BusIo {
     /// Resolves `bus`'s layouts for a model with `joint_names`.
-    pub fn new(bus: &BusConfig, joint_names: &[String]) -> Result<Self, String> {
-        let boards = bus.boards(joint_names).map_err(|e| e.to_string())?;
+    pub fn new(bus: &BusConfig, joint_names: &[String]) -> Result<Self, crate::bus::BusError> {
+        let boards = bus.boards(joint_names)?;
         let (a, m, s) = (
             Pdo::from(&bus.pdo.actuator),
             Pdo::from(&bus.pdo.medulla),

@@ -2,6 +2,7 @@
 //! object-dictionary addresses (`[[param]]` in the bus description). The bring-up downloads
 //! them by SDO in PRE-OP (ETG1000.6 §5.6.2.2, expedited download).
 
+use crate::bus::BusError;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -54,14 +55,18 @@ impl ParamSet {
 
     /// Parses `text` (named `origin` in errors) against `table`. Unknown keys, malformed lines
     /// and values that do not fit their type are errors naming the line.
-    pub fn parse(text: &str, origin: &str, table: &[ParamSpec]) -> Result<Self, String> {
+    pub fn parse(text: &str, origin: &str, table: &[ParamSpec]) -> Result<Self, BusError> {
         let mut entries = Vec::new();
         for (n, line) in text.lines().enumerate() {
             let line = line.split('#').next().unwrap_or("").trim();
             if line.is_empty() {
                 continue;
             }
-            let err = |m: &str| format!("{origin}:{}: {m}", n + 1);
+            let err = |m: &str| BusError::Params {
+                file: origin.into(),
+                line: n + 1,
+                what: m.into(),
+            };
             let (k, v) = line
                 .split_once('=')
                 .ok_or_else(|| err("expected key=value"))?;
@@ -98,12 +103,12 @@ impl ParamSet {
     }
 
     /// Reads `dir/NAME.params`; a missing file gives `None`.
-    pub fn load(dir: &Path, name: &str, table: &[ParamSpec]) -> Result<Option<Self>, String> {
+    pub fn load(dir: &Path, name: &str, table: &[ParamSpec]) -> Result<Option<Self>, BusError> {
         let p = dir.join(format!("{name}.params"));
         match std::fs::read_to_string(&p) {
             Ok(t) => Self::parse(&t, &p.display().to_string(), table).map(Some),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(format!("{}: {e}", p.display())),
+            Err(e) => Err(BusError::Io(p, e)),
         }
     }
 }

@@ -3,6 +3,7 @@
 //! little-endian). Read from the `[pdo.*]` tables of the bus description, so a user can match
 //! the real firmware's mapping without touching code.
 
+use crate::bus::BusError;
 use serde::Deserialize;
 
 /// Wire type of one process-data entry.
@@ -117,9 +118,11 @@ impl Layout {
     }
 
     /// Entry `name`'s index, or an error naming the board kind.
-    fn require(&self, kind: &str, name: &str) -> Result<usize, String> {
-        self.find(name)
-            .ok_or_else(|| format!("[pdo.{kind}] lacks the field {name}"))
+    fn require(&self, kind: &'static str, name: &str) -> Result<usize, BusError> {
+        self.find(name).ok_or_else(|| BusError::MissingField {
+            kind,
+            field: name.into(),
+        })
     }
 }
 
@@ -211,7 +214,7 @@ pub struct ActuatorFields {
 
 impl ActuatorFields {
     /// Resolves the names once (so the cycle does no string search).
-    pub fn resolve(p: &Pdo) -> Result<Self, String> {
+    pub fn resolve(p: &Pdo) -> Result<Self, BusError> {
         let (o, i) = (&p.outputs, &p.inputs);
         let k = "actuator";
         Ok(ActuatorFields {
@@ -249,7 +252,7 @@ pub struct MedullaFields {
 
 impl MedullaFields {
     /// Resolves the names once.
-    pub fn resolve(p: &Pdo) -> Result<Self, String> {
+    pub fn resolve(p: &Pdo) -> Result<Self, BusError> {
         let k = "medulla";
         Ok(MedullaFields {
             control_word: p.outputs.require(k, "control_word")?,
@@ -279,7 +282,7 @@ pub struct SensillumFields {
 
 impl SensillumFields {
     /// Resolves the names once.
-    pub fn resolve(p: &Pdo) -> Result<Self, String> {
+    pub fn resolve(p: &Pdo) -> Result<Self, BusError> {
         let k = "sensillum";
         let i = &p.inputs;
         let r = |n: &str| i.require(k, n);

@@ -143,9 +143,9 @@ pub struct BoardSide {
 
 impl BoardSide {
     /// The boards of `bus` on `model`.
-    pub fn new(bus: &BusConfig, model: &model::Model) -> Result<Self, String> {
+    pub fn new(bus: &BusConfig, model: &model::Model) -> Result<Self, crate::bus::BusError> {
         let io = BusIo::new(bus, &model.joint_names)?;
-        let map = crate::mapping::ActuationMap::new(bus, model).map_err(|e| e.to_string())?;
+        let map = crate::mapping::ActuationMap::new(bus, model)?;
         let n = map.len();
         Ok(BoardSide {
             limits: map.limits(model),

@@ -31,7 +31,24 @@ impl Lcg {
     }
 }
 
-fn peer(urdf: &Path, iters: usize) -> Result<serde_json::Value, String> {
+/// Why the Pinocchio peer gave no timing.
+#[derive(Debug, thiserror::Error)]
+enum PeerError {
+    /// It could not be started.
+    #[error("running {0}: {1}")]
+    Spawn(PathBuf, std::io::Error),
+    /// Its build script failed.
+    #[error("build_pin_timing.sh failed")]
+    Build,
+    /// It failed, saying this on stderr.
+    #[error("the peer failed: {0}")]
+    Run(String),
+    /// Its output is not the JSON it prints.
+    #[error("the peer's output: {0}")]
+    Output(serde_json::Error),
+}
+
+fn peer(urdf: &Path, iters: usize) -> Result<serde_json::Value, PeerError> {
     let here = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench");
     let exe = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pin_timing");
     let src_time = std::fs::metadata(here.join("pin_timing.cpp"))
@@ -44,20 +61,22 @@ fn peer(urdf: &Path, iters: usize) -> Result<serde_json::Value, String> {
             .arg(&exe)
             .arg(urdf)
             .status()
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| PeerError::Spawn(here.join("build_pin_timing.sh"), e))?;
         if !st.success() {
-            return Err("build_pin_timing.sh failed".into());
+            return Err(PeerError::Build);
         }
     }
     let out = Command::new(&exe)
         .arg(exe.with_extension("model.bin"))
         .arg(iters.to_string())
         .output()
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| PeerError::Spawn(exe.clone(), e))?;
     if !out.status.success() {
-        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+        return Err(PeerError::Run(
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        ));
     }
-    serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())
+    serde_json::from_slice(&out.stdout).map_err(PeerError::Output)
 }
 
 fn main() {

@@ -41,11 +41,35 @@ pub struct NoiseConfig {
 
 impl NoiseConfig {
     /// DRACO 3's sensor model: `draco3/sensors.toml` of the robot directory.
-    pub fn draco3(dir: &model::RobotDir) -> Result<Self, String> {
-        let p = dir.sensors_toml();
-        let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-        toml::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
+    pub fn draco3(dir: &model::RobotDir) -> Result<Self, NoiseConfigError> {
+        let path = dir.sensors_toml();
+        let text = std::fs::read_to_string(&path).map_err(|source| NoiseConfigError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        toml::from_str(&text).map_err(|source| NoiseConfigError::Parse { path, source })
     }
+}
+
+/// The sensor model's file cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum NoiseConfigError {
+    /// It could not be read.
+    #[error("reading {path}: {source}")]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// It is not valid TOML for the sensor model.
+    #[error("parsing {path}: {source}")]
+    Parse {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Cause.
+        source: toml::de::Error,
+    },
 }
 
 /// SplitMix64 with Box–Muller normals (Steele et al., "Fast splittable pseudorandom number

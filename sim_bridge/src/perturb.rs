@@ -159,23 +159,39 @@ fn scale_inertial(i: &mut urdf_rs::Inertial, s: f64) {
     }
 }
 
+/// A command-line value of a perturbation that does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{text:?}: expected {expected}")]
+pub struct ValueError {
+    /// What was given.
+    pub text: String,
+    /// The form expected.
+    pub expected: &'static str,
+}
+
 /// Parses `NAME=VALUE` (the repeatable `--plant-link-mass` and `--encoder-offset`).
-pub fn parse_named(s: &str) -> Result<(String, f64), String> {
-    let (name, v) = s
-        .split_once('=')
-        .ok_or_else(|| format!("{s:?}: expected NAME=VALUE"))?;
-    let v: f64 = v.parse().map_err(|e| format!("{s:?}: {e}"))?;
+pub fn parse_named(s: &str) -> Result<(String, f64), ValueError> {
+    let bad = || ValueError {
+        text: s.into(),
+        expected: "NAME=VALUE, VALUE a number",
+    };
+    let (name, v) = s.split_once('=').ok_or_else(bad)?;
+    let v: f64 = v.trim().parse().map_err(|_| bad())?;
     Ok((name.to_string(), v))
 }
 
 /// Parses `X,Y,Z` (metres).
-pub fn parse_xyz(s: &str) -> Result<[f64; 3], String> {
+pub fn parse_xyz(s: &str) -> Result<[f64; 3], ValueError> {
+    let bad = || ValueError {
+        text: s.into(),
+        expected: "X,Y,Z, three numbers",
+    };
     let v: Vec<f64> = s
         .split(',')
         .map(|x| x.trim().parse::<f64>())
         .collect::<Result<_, _>>()
-        .map_err(|e| format!("{s:?}: {e}"))?;
-    v.try_into().map_err(|_| format!("{s:?}: expected X,Y,Z"))
+        .map_err(|_| bad())?;
+    v.try_into().map_err(|_| bad())
 }
 
 #[cfg(test)]

@@ -68,14 +68,20 @@ pub struct Shard {
     pub count: usize,
 }
 
-fn parse_shard(s: &str) -> Result<Shard, String> {
-    let (i, n) = s.split_once('/').ok_or("expected I/N")?;
+/// A `--shard` value that names no slice.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--shard {0:?}: expected I/N with 1 <= I <= N")]
+pub struct ShardError(String);
+
+fn parse_shard(s: &str) -> Result<Shard, ShardError> {
+    let bad = || ShardError(s.into());
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
     let (index, count): (usize, usize) = (
-        i.parse().map_err(|e| format!("{i:?}: {e}"))?,
-        n.parse().map_err(|e| format!("{n:?}: {e}"))?,
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
     );
     if index == 0 || index > count {
-        return Err(format!("shard {index}/{count}: need 1 <= I <= N"));
+        return Err(bad());
     }
     Ok(Shard { index, count })
 }

@@ -116,10 +116,7 @@ pub fn run(a: EstEvalArgs) -> anyhow::Result<()> {
             kind: k,
             ..base.clone()
         };
-        ests.push((
-            Estimator::new(m, cfg).map_err(anyhow::Error::msg)?,
-            Accuracy::default(),
-        ));
+        ests.push((Estimator::new(m, cfg)?, Accuracy::default()));
     }
     let mut geo = SoleGeometry::new(&base)?;
     let reader = lcm::log::LogReader::open(&a.log)

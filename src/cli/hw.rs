@@ -129,7 +129,7 @@ pub const VETH: (&str, &str) = ("draco-ecat0", "draco-ecat1");
 
 fn model_io(bus: &BusConfig) -> anyhow::Result<BusIo> {
     let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
-    BusIo::new(bus, &model.joint_names).map_err(anyhow::Error::msg)
+    Ok(BusIo::new(bus, &model.joint_names)?)
 }
 
 fn scan(a: ScanArgs) -> anyhow::Result<()> {

@@ -70,8 +70,7 @@ impl PlantArgs {
         if no_noise {
             return Ok(None);
         }
-        let mut c = sim_bridge::noise::NoiseConfig::draco3(crate::robot::dir()?)
-            .map_err(anyhow::Error::msg)?;
+        let mut c = sim_bridge::noise::NoiseConfig::draco3(crate::robot::dir()?)?;
         if let Some(s) = self.noise_seed {
             c.seed = s;
         }

@@ -20,7 +20,7 @@ pub struct CtrlNode {
     cmds: Option<Inbox<user_cmd_t>>,
     plans: Option<Inbox<plan_t>>,
     /// Plans refused as malformed, with the last reason.
-    pub plans_refused: (u64, String),
+    pub plans_refused: super::Refusals<super::plan_msg::PlanMsgError>,
     pending: VecDeque<sensors_t>,
     q: Vec<f64>,
     v: Vec<f64>,
@@ -74,12 +74,12 @@ impl CtrlNode {
         };
         let (nq, nv) = (m.nq, m.nv);
         Ok(CtrlNode {
-            ctrl: Controller::new(m, cfg).map_err(anyhow::Error::msg)?,
+            ctrl: Controller::new(m, cfg)?,
             sensors: None,
             states: None,
             cmds: None,
             plans: None,
-            plans_refused: (0, String::new()),
+            plans_refused: Default::default(),
             pending: VecDeque::new(),
             q: vec![0.0; nq],
             v: vec![0.0; nv],
@@ -125,7 +125,7 @@ impl Node for CtrlNode {
         vec![
             ("samples answered", self.answered),
             ("faults", self.ctrl.fault_count()),
-            ("plans refused", self.plans_refused.0),
+            ("plans refused", self.plans_refused.count),
             ("samples dropped (out of order)", dropped(&self.sensors)),
             ("states dropped (out of order)", dropped(&self.states)),
         ]
@@ -157,7 +157,7 @@ impl Node for CtrlNode {
                 Ok((plan, t0)) => self.ctrl.set_plan(&plan, t0),
                 Err(e) => {
                     eprintln!("ctrl: plan {} refused: {e}", p.plan_id);
-                    self.plans_refused = (self.plans_refused.0 + 1, e);
+                    self.plans_refused.record(e);
                 }
             }
         }

@@ -74,7 +74,7 @@ impl EstimatorNode {
         }
         let stance = StanceRequests::new(cfg.controller_stance);
         Ok(EstimatorNode {
-            est: Estimator::new(m, cfg).map_err(anyhow::Error::msg)?,
+            est: Estimator::new(m, cfg)?,
             sensors: None,
             wbc: None,
             stance,

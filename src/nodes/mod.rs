@@ -143,6 +143,32 @@ pub fn run_alone(
     Ok(())
 }
 
+/// Requests or messages a node refused: how many, and why the last one was.
+#[derive(Clone, Debug)]
+pub struct Refusals<E> {
+    /// How many.
+    pub count: u64,
+    /// The last one's reason.
+    pub last: Option<E>,
+}
+
+impl<E> Default for Refusals<E> {
+    fn default() -> Self {
+        Refusals {
+            count: 0,
+            last: None,
+        }
+    }
+}
+
+impl<E> Refusals<E> {
+    /// One more, for `why`.
+    pub fn record(&mut self, why: E) {
+        self.count += 1;
+        self.last = Some(why);
+    }
+}
+
 /// Microseconds from seconds.
 pub fn utime(t: f64) -> i64 {
     (t * 1e6).round() as i64

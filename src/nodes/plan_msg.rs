@@ -60,14 +60,65 @@ pub fn to_msg(plan: &Plan, t0: f64, id: i64, utime: i64) -> plan_t {
     }
 }
 
+/// Why a DRACO_PLAN is refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanMsgError {
+    /// The header's numbers are unusable.
+    #[error("omega, t0 or com_start not finite and positive")]
+    Header,
+    /// The plan has no DCM segment.
+    #[error("no segments")]
+    NoSegments,
+    /// A segment's kind is none of `dcm_segment_t`'s.
+    #[error("segment {segment}: unknown kind {kind}")]
+    SegmentKind {
+        /// Index.
+        segment: usize,
+        /// The kind received.
+        kind: i8,
+    },
+    /// A segment has a non-finite value or a negative duration.
+    #[error("segment {0}: non-finite value or negative duration")]
+    SegmentValues(usize),
+    /// A segment does not start where the previous one ended.
+    #[error("segment {segment} starts at {start} s, not {expected} s")]
+    SegmentGap {
+        /// Index.
+        segment: usize,
+        /// Its start (s).
+        start: f64,
+        /// The previous segment's end (s).
+        expected: f64,
+    },
+    /// A footstep has a non-finite value or an empty swing.
+    #[error("footstep {0}: non-finite value or empty swing")]
+    FootstepValues(usize),
+    /// A footstep's side is none of `footstep_t`'s.
+    #[error("footstep {footstep}: unknown side {side}")]
+    FootstepSide {
+        /// Index.
+        footstep: usize,
+        /// The side received.
+        side: i8,
+    },
+    /// A footstep's orientation is not a unit quaternion.
+    #[error("footstep {footstep}: quaternion norm {norm}")]
+    FootstepQuaternion {
+        /// Index.
+        footstep: usize,
+        /// Its norm.
+        norm: f64,
+    },
+}
+
 /// The plan in a message and its robot time 0, or why it is refused.
-pub fn from_msg(m: &plan_t) -> Result<(Plan, f64), String> {
+pub fn from_msg(m: &plan_t) -> Result<(Plan, f64), PlanMsgError> {
     let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
     if !(m.omega.is_finite() && m.omega > 0.0 && m.t0.is_finite() && finite(&m.com_start)) {
-        return Err("omega, t0 or com_start not finite and positive".into());
+        return Err(PlanMsgError::Header);
     }
     if m.segments.is_empty() {
-        return Err("no segments".into());
+        return Err(PlanMsgError::NoSegments);
     }
     let mut segments = Vec::with_capacity(m.segments.len());
     let mut t = 0.0;
@@ -76,7 +127,7 @@ pub fn from_msg(m: &plan_t) -> Result<(Plan, f64), String> {
             dcm_segment_t::EXPONENTIAL => SegmentKind::Exponential,
             dcm_segment_t::CUBIC => SegmentKind::Cubic,
             dcm_segment_t::HOLD => SegmentKind::Hold,
-            k => return Err(format!("segment {i}: unknown kind {k}")),
+            kind => return Err(PlanMsgError::SegmentKind { segment: i, kind }),
         };
         let nums = [
             &s.vrp[..],
@@ -87,12 +138,14 @@ pub fn from_msg(m: &plan_t) -> Result<(Plan, f64), String> {
             &[s.t_start, s.duration],
         ];
         if !nums.iter().all(|x| finite(x)) || s.duration < 0.0 {
-            return Err(format!(
-                "segment {i}: non-finite value or negative duration"
-            ));
+            return Err(PlanMsgError::SegmentValues(i));
         }
         if (s.t_start - t).abs() > 1e-6 {
-            return Err(format!("segment {i} starts at {} s, not {t} s", s.t_start));
+            return Err(PlanMsgError::SegmentGap {
+                segment: i,
+                start: s.t_start,
+                expected: t,
+            });
         }
         t = s.t_start + s.duration;
         segments.push(Segment {
@@ -110,16 +163,19 @@ pub fn from_msg(m: &plan_t) -> Result<(Plan, f64), String> {
     for (i, f) in m.footsteps.iter().enumerate() {
         let nums = [f.t_liftoff, f.t_touchdown, f.swing_height];
         if !finite(&f.pos) || !finite(&f.quat) || !finite(&nums) || f.t_touchdown <= f.t_liftoff {
-            return Err(format!("footstep {i}: non-finite value or empty swing"));
+            return Err(PlanMsgError::FootstepValues(i));
         }
         let side = match f.side {
             footstep_t::LEFT => Side::Left,
             footstep_t::RIGHT => Side::Right,
-            s => return Err(format!("footstep {i}: unknown side {s}")),
+            side => return Err(PlanMsgError::FootstepSide { footstep: i, side }),
         };
         let q = Quaternion::new(f.quat[0], f.quat[1], f.quat[2], f.quat[3]);
         if (q.norm() - 1.0).abs() > 1e-3 {
-            return Err(format!("footstep {i}: quaternion norm {}", q.norm()));
+            return Err(PlanMsgError::FootstepQuaternion {
+                footstep: i,
+                norm: q.norm(),
+            });
         }
         steps.push(PlannedStep {
             footstep: Footstep {
@@ -230,7 +286,7 @@ mod tests {
         m.n_segments = 0;
         cases.push((m, "no segments"));
         for (m, why) in cases {
-            let e = from_msg(&m).unwrap_err();
+            let e = from_msg(&m).unwrap_err().to_string();
             assert!(e.contains(why), "{e:?} should mention {why:?}");
         }
     }

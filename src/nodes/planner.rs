@@ -20,6 +20,20 @@ struct Active {
     remaining: Vec<Footstep>,
 }
 
+/// Why the planner refused a walk request.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum Refusal {
+    /// A walk is in progress (send stop first).
+    #[error("a walk is in progress")]
+    Walking,
+    /// No state estimate or joint reading has arrived.
+    #[error("no DRACO_STATE / DRACO_SENSORS yet")]
+    NoState,
+    /// The footsteps cannot be planned within the step limits.
+    #[error("{0}")]
+    Footsteps(::planner::FootstepError),
+}
+
 /// The planner node.
 pub struct PlannerNode {
     model: model::Model,
@@ -42,7 +56,7 @@ pub struct PlannerNode {
     /// Footsteps of the walk's first plan.
     walk_len: usize,
     /// Requests refused (limits, missing state), with the last reason.
-    pub refused: (u64, String),
+    pub refused: super::Refusals<Refusal>,
     /// Plans published.
     pub published: u64,
 }
@@ -79,7 +93,7 @@ impl PlannerNode {
             active: None,
             stopping: false,
             walk_len: 0,
-            refused: (0, String::new()),
+            refused: Default::default(),
             published: 0,
         })
     }
@@ -112,9 +126,9 @@ impl PlannerNode {
         (soles, com, vcom)
     }
 
-    fn refuse(&mut self, why: String) {
+    fn refuse(&mut self, why: Refusal) {
         eprintln!("planner: request refused: {why}");
-        self.refused = (self.refused.0 + 1, why);
+        self.refused.record(why);
     }
 
     /// Plans `steps` from the state `st` with a first double support of `transfer` seconds.
@@ -170,11 +184,11 @@ impl PlannerNode {
             _ => return Ok(()),
         };
         if self.active.is_some() {
-            self.refuse("a walk is in progress".into());
+            self.refuse(Refusal::Walking);
             return Ok(());
         }
         let (Some(st), Some(j)) = (self.last_state.clone(), self.joints) else {
-            self.refuse("no DRACO_STATE / DRACO_SENSORS yet".into());
+            self.refuse(Refusal::NoState);
             return Ok(());
         };
         let k = self.kinematics(&st, &j);
@@ -186,7 +200,7 @@ impl PlannerNode {
                 self.make_plan(&st, k, steps, Vector3::zeros(), transfer, lcm)
             }
             Err(e) => {
-                self.refuse(e.to_string());
+                self.refuse(Refusal::Footsteps(e));
                 Ok(())
             }
         }
@@ -252,7 +266,7 @@ impl Node for PlannerNode {
     fn counters(&self) -> Vec<(&'static str, u64)> {
         vec![
             ("plans published", self.published),
-            ("requests refused", self.refused.0),
+            ("requests refused", self.refused.count),
             ("samples dropped (out of order)", dropped(&self.sensors)),
             ("states dropped (out of order)", dropped(&self.states)),
         ]

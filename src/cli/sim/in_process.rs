@@ -157,7 +157,10 @@ pub(super) fn run(
     put("mode", serde_json::json!("in-process"));
     put("wall_s", wall.summary(sim.plant_wall_s()));
     put("plans_published", serde_json::json!(pln.published));
-    put("plans_refused", serde_json::json!(pln.refused.0));
-    put("ctrl_plans_refused", serde_json::json!(ctl.plans_refused.0));
+    put("plans_refused", serde_json::json!(pln.refused.count));
+    put(
+        "ctrl_plans_refused",
+        serde_json::json!(ctl.plans_refused.count),
+    );
     Ok(report)
 }

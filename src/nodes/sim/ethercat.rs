@@ -19,7 +19,7 @@ pub(super) struct EcatSide {
 impl EcatSide {
     pub(super) fn open(iface: &str, model: &model::Model) -> anyhow::Result<Self> {
         let bus = hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
-        let io = hw_bridge::io::BusIo::new(&bus, &model.joint_names).map_err(anyhow::Error::msg)?;
+        let io = hw_bridge::io::BusIo::new(&bus, &model.joint_names)?;
         let n = model.njoints();
         let sock = hw_bridge::transport::RawSocket::open(iface)
             .map_err(|e| anyhow::anyhow!("EtherCAT interface {iface}: {e} (needs CAP_NET_RAW)"))?;
@@ -27,7 +27,7 @@ impl EcatSide {
         Ok(EcatSide {
             sock,
             ring: hw_bridge::softbus::ring(&bus, &io),
-            boards: hw_bridge::softbus::BoardSide::new(&bus, model).map_err(anyhow::Error::msg)?,
+            boards: hw_bridge::softbus::BoardSide::new(&bus, model)?,
             joints: hw_bridge::JointState {
                 q: vec![0.0; n],
                 qd: vec![0.0; n],
