@@ -42,15 +42,17 @@ enum LoopSlot {
     Sim,
 }
 
-/// The slot of the node that publishes `channel` in `draco sim --in-process`.
-fn publisher_slot(channel: &str) -> LoopSlot {
-    match channel {
+/// The slot of the node that publishes `channel` in `draco sim --in-process`; none for
+/// DRACO_REPLY, which two nodes publish and none reads, so it marks no place in the loop.
+fn publisher_slot(channel: &str) -> Option<LoopSlot> {
+    Some(match channel {
         channels::STATE => LoopSlot::Estimator,
         channels::USER_CMD | channels::SIM_CTRL => LoopSlot::Driver,
         channels::PLAN => LoopSlot::Planner,
         channels::COMMAND | channels::WBC => LoopSlot::Ctrl,
+        channels::REPLY => return None,
         _ => LoopSlot::Sim,
-    }
+    })
 }
 
 impl ReplayTarget {
@@ -304,7 +306,9 @@ pub fn replay(
     };
     for ev in reader {
         events += 1;
-        let slot = publisher_slot(&ev.channel);
+        let Some(slot) = publisher_slot(&ev.channel) else {
+            continue;
+        };
         let new_iteration = prev.is_some_and(|p| p > slot);
         let crossed = prev.is_some_and(|p| p < target.poll_slot());
         if slot >= target.poll_slot() && (crossed || new_iteration) {
@@ -476,7 +480,8 @@ mod tests {
         assert!(publisher_slot(channels::STATE) < publisher_slot(channels::USER_CMD));
         assert!(publisher_slot(channels::PLAN) < publisher_slot(channels::COMMAND));
         assert!(publisher_slot(channels::COMMAND) < publisher_slot(channels::SENSORS));
-        assert_eq!(publisher_slot(channels::WBC), LoopSlot::Ctrl);
+        assert_eq!(publisher_slot(channels::WBC), Some(LoopSlot::Ctrl));
+        assert_eq!(publisher_slot(channels::REPLY), None);
     }
 
     #[test]

@@ -13,6 +13,7 @@ pub const SIM_TRUTH: &str = "DRACO_SIM_TRUTH";
 pub const SIM_CTRL: &str = "DRACO_SIM_CTRL";
 pub const BRIDGE_STATUS: &str = "DRACO_BRIDGE_STATUS";
 pub const ROBOT_INFO: &str = "DRACO_ROBOT_INFO";
+pub const REPLY: &str = "DRACO_REPLY";
 
 /// A channel, its message type, who sends it and how often.
 #[derive(Clone, Copy, Debug)]
@@ -60,6 +61,12 @@ pub const CHANNELS: &[Channel] = &[
         type_name: "draco.wbc_t",
         flow: "ctrl -> viz",
         rate: "1 kHz",
+    },
+    Channel {
+        name: REPLY,
+        type_name: "draco.reply_t",
+        flow: "ctrl, planner -> CLI, scripts",
+        rate: "one per request",
     },
     Channel {
         name: SIM_TRUTH,

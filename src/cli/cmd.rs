@@ -1,9 +1,13 @@
 //! `draco cmd ACTION`: send one behaviour request on DRACO_USER_CMD, or one simulator control
-//! on DRACO_SIM_CTRL (what scripts use to drive a running stack, simulated or real).
+//! on DRACO_SIM_CTRL (what scripts use to drive a running stack, simulated or real). A behaviour
+//! request waits for the answer of the node that takes it (DRACO_REPLY): a refusal says why and
+//! what to send first, and exits non-zero, as does no answer.
 
 use anyhow::bail;
 use lcmtypes::channels;
-use lcmtypes::draco::{sim_ctrl_t, user_cmd_t};
+use lcmtypes::draco::{reply_t, sim_ctrl_t, user_cmd_t};
+use std::cell::RefCell;
+use std::rc::Rc;
 
 /// What an action sends.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -180,6 +184,60 @@ pub struct CmdArgs {
     /// LCM URL.
     #[arg(long)]
     lcm_url: Option<String>,
+    /// How long a behaviour request waits for its answer on DRACO_REPLY (s); 0: not at all.
+    #[arg(long, default_value_t = 1.0)]
+    wait: f64,
+}
+
+/// The node that answers a behaviour request on DRACO_REPLY (the hw bridge answers none).
+fn answering_node(behavior: i8) -> Option<&'static str> {
+    match behavior {
+        user_cmd_t::STEP | user_cmd_t::WALK => Some("planner"),
+        user_cmd_t::ARM => None,
+        _ => Some("ctrl"),
+    }
+}
+
+/// Waits up to `secs` for `node`'s answer to request `cmd_id`, printing every answer to it;
+/// an error when the node refused it or did not answer.
+fn await_reply(
+    lcm: &mut lcm::Lcm,
+    replies: &Rc<RefCell<Vec<reply_t>>>,
+    cmd_id: i64,
+    node: &str,
+    secs: f64,
+) -> anyhow::Result<()> {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs_f64(secs);
+    let mut printed = 0;
+    while std::time::Instant::now() < deadline {
+        lcm.handle_timeout(10).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let answers: Vec<reply_t> = replies
+            .borrow()
+            .iter()
+            .filter(|r| r.cmd_id == cmd_id)
+            .cloned()
+            .collect();
+        for r in &answers[printed..] {
+            let state = if r.state.is_empty() {
+                String::new()
+            } else {
+                format!("; state {}", r.state)
+            };
+            if r.accepted {
+                println!("{}: {} accepted{state}", r.node, r.request);
+            } else {
+                eprintln!("{}: {}", r.node, r.reason);
+            }
+        }
+        printed = answers.len();
+        if let Some(r) = answers.iter().find(|r| r.node == node) {
+            if !r.accepted {
+                bail!("the {node} refused {}: {}", r.request, r.reason);
+            }
+            return Ok(());
+        }
+    }
+    bail!("no answer from the {node} within {secs} s: is `draco node {node}` running on this bus?")
 }
 
 /// Comma-separated numbers, exactly `n` of them, all finite.
@@ -241,11 +299,26 @@ pub fn run(a: CmdArgs) -> anyhow::Result<()> {
     let target = target_of(&a.action)?;
     let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?;
     let mut lcm = lcm::Lcm::new(a.lcm_url.as_deref()).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let sent = match target {
-        Target::Behavior(b) => lcm.publish(channels::USER_CMD, &user_cmd(&a, b, now)?),
-        Target::Sim(s) => lcm.publish(channels::SIM_CTRL, &sim_ctrl(&a, s, now)?),
+    let b = match target {
+        Target::Sim(s) => {
+            return lcm
+                .publish(channels::SIM_CTRL, &sim_ctrl(&a, s, now)?)
+                .map_err(|e| anyhow::anyhow!("{e}"));
+        }
+        Target::Behavior(b) => b,
     };
-    sent.map_err(|e| anyhow::anyhow!("{e}"))
+    let msg = user_cmd(&a, b, now)?;
+    // listening before the request goes out, so no answer is missed
+    let replies: Rc<RefCell<Vec<reply_t>>> = Rc::default();
+    let sink = replies.clone();
+    lcm.subscribe::<reply_t, _>(channels::REPLY, 16, move |_, r| sink.borrow_mut().push(r))
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    lcm.publish(channels::USER_CMD, &msg)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    match answering_node(b) {
+        Some(node) if a.wait > 0.0 => await_reply(&mut lcm, &replies, msg.cmd_id, node, a.wait),
+        _ => Ok(()),
+    }
 }
 
 #[cfg(test)]

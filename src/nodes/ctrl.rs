@@ -145,9 +145,14 @@ impl Node for CtrlNode {
             if c.cmd_id != self.last_cmd_id {
                 self.last_cmd_id = c.cmd_id;
                 if let Some(r) = request_of(&c) {
-                    if let Err(e) = self.ctrl.request(r) {
+                    let outcome = self.ctrl.request(r);
+                    if let Err(e) = &outcome {
                         eprintln!("ctrl: {e}");
                     }
+                    let reply =
+                        super::reply_msg::ctrl_reply(&c, &r, &outcome, &self.ctrl, self.out.utime);
+                    lcm.publish(channels::REPLY, &reply)
+                        .map_err(|e| anyhow::anyhow!("{e}"))?;
                 }
             }
         }

@@ -13,6 +13,7 @@ pub mod plan_msg;
 pub mod planner;
 pub mod plant_faults;
 pub mod recorder;
+pub mod reply_msg;
 pub mod sim;
 pub mod viz;
 pub mod wbc_msg;

@@ -169,6 +169,25 @@ impl PlannerNode {
         Ok(())
     }
 
+    /// Answers `c` on DRACO_REPLY if it was one of the planner's requests (step, walk, stop):
+    /// refused if a refusal was recorded since there were `refused_before`.
+    fn reply(&self, c: &user_cmd_t, refused_before: u64, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let request = match c.behavior {
+            user_cmd_t::STEP => "step",
+            user_cmd_t::WALK => "walk",
+            user_cmd_t::STOP => "stop",
+            _ => return Ok(()),
+        };
+        let refusal = (self.refused.count != refused_before)
+            .then_some(self.refused.last.as_ref())
+            .flatten()
+            .map(|r| r as &dyn std::fmt::Display);
+        let utime = self.last_state.as_ref().map_or(0, |s| s.utime);
+        let reply = super::reply_msg::planner_reply(c, request, refusal, utime);
+        lcm.publish(channels::REPLY, &reply)
+            .map_err(|e| anyhow::anyhow!("{e}"))
+    }
+
     fn on_cmd(&mut self, c: &user_cmd_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let req = match c.behavior {
             user_cmd_t::STEP => WalkRequest::in_place(c.n_steps.max(0) as usize),
@@ -293,7 +312,9 @@ impl Node for PlannerNode {
         while let Some(c) = cmds.borrow_mut().pop_front() {
             if c.cmd_id != self.last_cmd_id {
                 self.last_cmd_id = c.cmd_id;
+                let refused = self.refused.count;
                 self.on_cmd(&c, lcm)?;
+                self.reply(&c, refused, lcm)?;
             }
         }
         Ok(true)
