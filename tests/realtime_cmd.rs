@@ -83,7 +83,11 @@ fn a_realtime_stack_driven_by_draco_cmd_alone_stays_up() {
         .filter(|s| s.utime > released)
         .cloned()
         .collect();
-    assert!(after.len() > 5000, "{} truth samples after the release", after.len());
+    assert!(
+        after.len() > 5000,
+        "{} truth samples after the release",
+        after.len()
+    );
     let fell = after.iter().find(|s| {
         let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
             s.base_quat[0],
@@ -94,7 +98,11 @@ fn a_realtime_stack_driven_by_draco_cmd_alone_stays_up() {
         let (roll, pitch, _) = q.euler_angles();
         s.base_pos[2] < 0.45 || roll.abs() > 0.6 || pitch.abs() > 0.6
     });
-    assert!(fell.is_none(), "the robot fell at t = {:?}", fell.map(|s| s.utime));
+    assert!(
+        fell.is_none(),
+        "the robot fell at t = {:?}",
+        fell.map(|s| s.utime)
+    );
     let damped = wbc
         .borrow()
         .iter()

@@ -113,7 +113,6 @@ pub enum PlanMsgError {
 
 /// The plan in a message and its robot time 0, or why it is refused.
 pub fn from_msg(m: &plan_t) -> Result<(Plan, f64), PlanMsgError> {
-    let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
     if !(m.omega.is_finite() && m.omega > 0.0 && m.t0.is_finite() && finite(&m.com_start)) {
         return Err(PlanMsgError::Header);
     }
@@ -123,73 +122,16 @@ pub fn from_msg(m: &plan_t) -> Result<(Plan, f64), PlanMsgError> {
     let mut segments = Vec::with_capacity(m.segments.len());
     let mut t = 0.0;
     for (i, s) in m.segments.iter().enumerate() {
-        let kind = match s.kind {
-            dcm_segment_t::EXPONENTIAL => SegmentKind::Exponential,
-            dcm_segment_t::CUBIC => SegmentKind::Cubic,
-            dcm_segment_t::HOLD => SegmentKind::Hold,
-            kind => return Err(PlanMsgError::SegmentKind { segment: i, kind }),
-        };
-        let nums = [
-            &s.vrp[..],
-            &s.dcm_start,
-            &s.dcm_end,
-            &s.dcm_vel_start,
-            &s.dcm_vel_end,
-            &[s.t_start, s.duration],
-        ];
-        if !nums.iter().all(|x| finite(x)) || s.duration < 0.0 {
-            return Err(PlanMsgError::SegmentValues(i));
-        }
-        if (s.t_start - t).abs() > 1e-6 {
-            return Err(PlanMsgError::SegmentGap {
-                segment: i,
-                start: s.t_start,
-                expected: t,
-            });
-        }
-        t = s.t_start + s.duration;
-        segments.push(Segment {
-            kind,
-            t_start: s.t_start,
-            duration: s.duration,
-            vrp: v3(&s.vrp),
-            dcm_start: v3(&s.dcm_start),
-            dcm_end: v3(&s.dcm_end),
-            dcm_vel_start: v3(&s.dcm_vel_start),
-            dcm_vel_end: v3(&s.dcm_vel_end),
-        });
+        let seg = segment_of(i, s, t)?;
+        t = seg.t_start + seg.duration;
+        segments.push(seg);
     }
-    let mut steps = Vec::with_capacity(m.footsteps.len());
-    for (i, f) in m.footsteps.iter().enumerate() {
-        let nums = [f.t_liftoff, f.t_touchdown, f.swing_height];
-        if !finite(&f.pos) || !finite(&f.quat) || !finite(&nums) || f.t_touchdown <= f.t_liftoff {
-            return Err(PlanMsgError::FootstepValues(i));
-        }
-        let side = match f.side {
-            footstep_t::LEFT => Side::Left,
-            footstep_t::RIGHT => Side::Right,
-            side => return Err(PlanMsgError::FootstepSide { footstep: i, side }),
-        };
-        let q = Quaternion::new(f.quat[0], f.quat[1], f.quat[2], f.quat[3]);
-        if (q.norm() - 1.0).abs() > 1e-3 {
-            return Err(PlanMsgError::FootstepQuaternion {
-                footstep: i,
-                norm: q.norm(),
-            });
-        }
-        steps.push(PlannedStep {
-            footstep: Footstep {
-                pose: SolePose {
-                    position: v3(&f.pos),
-                    orientation: UnitQuaternion::from_quaternion(q),
-                },
-                side,
-            },
-            t_liftoff: f.t_liftoff,
-            t_touchdown: f.t_touchdown,
-            swing_height: f.swing_height,
-        });
-    }
+    let steps = m
+        .footsteps
+        .iter()
+        .enumerate()
+        .map(|(i, f)| step_of(i, f))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut p = Plan {
         b: 1.0 / m.omega,
         segments,
@@ -198,6 +140,80 @@ pub fn from_msg(m: &plan_t) -> Result<(Plan, f64), PlanMsgError> {
     };
     p.propagate_com(v3(&m.com_start));
     Ok((p, m.t0))
+}
+
+fn finite(xs: &[f64]) -> bool {
+    xs.iter().all(|x| x.is_finite())
+}
+
+/// Segment `i`, which must start at `t` (where the previous one ended).
+fn segment_of(i: usize, s: &dcm_segment_t, t: f64) -> Result<Segment, PlanMsgError> {
+    let kind = match s.kind {
+        dcm_segment_t::EXPONENTIAL => SegmentKind::Exponential,
+        dcm_segment_t::CUBIC => SegmentKind::Cubic,
+        dcm_segment_t::HOLD => SegmentKind::Hold,
+        kind => return Err(PlanMsgError::SegmentKind { segment: i, kind }),
+    };
+    let nums = [
+        &s.vrp[..],
+        &s.dcm_start,
+        &s.dcm_end,
+        &s.dcm_vel_start,
+        &s.dcm_vel_end,
+        &[s.t_start, s.duration],
+    ];
+    if !nums.iter().all(|x| finite(x)) || s.duration < 0.0 {
+        return Err(PlanMsgError::SegmentValues(i));
+    }
+    if (s.t_start - t).abs() > 1e-6 {
+        return Err(PlanMsgError::SegmentGap {
+            segment: i,
+            start: s.t_start,
+            expected: t,
+        });
+    }
+    Ok(Segment {
+        kind,
+        t_start: s.t_start,
+        duration: s.duration,
+        vrp: v3(&s.vrp),
+        dcm_start: v3(&s.dcm_start),
+        dcm_end: v3(&s.dcm_end),
+        dcm_vel_start: v3(&s.dcm_vel_start),
+        dcm_vel_end: v3(&s.dcm_vel_end),
+    })
+}
+
+/// Footstep `i`.
+fn step_of(i: usize, f: &footstep_t) -> Result<PlannedStep, PlanMsgError> {
+    let nums = [f.t_liftoff, f.t_touchdown, f.swing_height];
+    if !finite(&f.pos) || !finite(&f.quat) || !finite(&nums) || f.t_touchdown <= f.t_liftoff {
+        return Err(PlanMsgError::FootstepValues(i));
+    }
+    let side = match f.side {
+        footstep_t::LEFT => Side::Left,
+        footstep_t::RIGHT => Side::Right,
+        side => return Err(PlanMsgError::FootstepSide { footstep: i, side }),
+    };
+    let q = Quaternion::new(f.quat[0], f.quat[1], f.quat[2], f.quat[3]);
+    if (q.norm() - 1.0).abs() > 1e-3 {
+        return Err(PlanMsgError::FootstepQuaternion {
+            footstep: i,
+            norm: q.norm(),
+        });
+    }
+    Ok(PlannedStep {
+        footstep: Footstep {
+            pose: SolePose {
+                position: v3(&f.pos),
+                orientation: UnitQuaternion::from_quaternion(q),
+            },
+            side,
+        },
+        t_liftoff: f.t_liftoff,
+        t_touchdown: f.t_touchdown,
+        swing_height: f.swing_height,
+    })
 }
 
 #[cfg(test)]
