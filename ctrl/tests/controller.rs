@@ -106,7 +106,7 @@ fn standup_balance_and_one_leg_sequence() {
         c.command().tau_ff[jd]
     );
     c.request(Request::OneLeg {
-        swing: 1,
+        swing: model::description::Side::Right,
         height: 0.05,
         duration: 0.5,
     })
@@ -157,7 +157,7 @@ fn a_request_the_state_does_not_admit_is_refused_with_what_to_do() {
     let (mut c, q, v) = standing();
     c.tick(0.0, &q, &v);
     let one_leg = Request::OneLeg {
-        swing: 1,
+        swing: model::description::Side::Right,
         height: 0.1,
         duration: 1.0,
     };

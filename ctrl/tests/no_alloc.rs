@@ -89,7 +89,7 @@ fn controller_tick_does_not_allocate() {
         t += 0.001;
     }
     c.request(Request::OneLeg {
-        swing: 1,
+        swing: model::description::Side::Right,
         height: 0.05,
         duration: 0.5,
     })

@@ -14,7 +14,7 @@
 
 use crate::config::{EstimatorConfig, KfConfig};
 use crate::front::Front;
-use crate::{Estimate, SensorSample, Stance};
+use crate::{Estimate, SensorSample, Side};
 use model::Model;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -132,11 +132,7 @@ impl KalmanEstimator {
         }
         let cur = self.est.stance as usize;
         if !contact[cur] && contact[1 - cur] {
-            self.est.stance = if cur == 0 {
-                Stance::Right
-            } else {
-                Stance::Left
-            };
+            self.est.stance = if cur == 0 { Side::Right } else { Side::Left };
         }
         let p_b = self.x.fixed_rows::<3>(0).into_owned();
         let v_b = self.x.fixed_rows::<3>(3).into_owned();

@@ -13,7 +13,7 @@
 
 use crate::config::EstimatorConfig;
 use crate::front::Front;
-use crate::{Estimate, SensorSample, Stance};
+use crate::{Estimate, SensorSample, Side};
 use model::Model;
 use nalgebra::Vector3;
 
@@ -24,7 +24,7 @@ pub struct KinematicEstimator {
     cfg: EstimatorConfig,
     offset: Vector3<f64>,
     started: bool,
-    pending_stance: Option<Stance>,
+    pending_stance: Option<Side>,
     /// Latest estimate.
     pub est: Estimate,
 }
@@ -43,7 +43,7 @@ impl KinematicEstimator {
     }
 
     /// Chooses the anchoring foot (the controller or the contact logic calls this).
-    pub fn set_stance(&mut self, stance: Stance) {
+    pub fn set_stance(&mut self, stance: Side) {
         self.pending_stance = Some(stance);
     }
 
@@ -64,11 +64,7 @@ impl KinematicEstimator {
         } else if want != cur {
             self.offset += soles[want].translation - soles[cur].translation;
         }
-        self.est.stance = if want == 0 {
-            Stance::Left
-        } else {
-            Stance::Right
-        };
+        self.est.stance = if want == 0 { Side::Left } else { Side::Right };
         let p_b = self.offset - soles[want].translation;
         let v_b = -self.front.legs.sole_velocity(want);
         self.front.finish(&mut self.est, p_b, v_b, s.qd);

@@ -45,13 +45,7 @@ pub struct SensorSample<'a> {
 }
 
 /// Which foot anchors the kinematics.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Stance {
-    /// Left sole.
-    Left = 0,
-    /// Right sole.
-    Right = 1,
-}
+pub use model::description::Side;
 
 /// The estimate, in Pinocchio's free-flyer convention plus the world-frame quantities the
 /// controller and planner read.
@@ -74,7 +68,7 @@ pub struct Estimate {
     /// Filtered DCM rate (m/s).
     pub dcm_vel: [f64; 3],
     /// Anchoring stance foot.
-    pub stance: Stance,
+    pub stance: Side,
     /// Load-bearing soles: the force with hysteresis (left, right).
     pub contact: [bool; 2],
     /// Soles touching the ground: loaded, or a heel/toe on the ground by kinematics.
@@ -95,7 +89,7 @@ impl Estimate {
             com_vel: [0.0; 3],
             dcm: [0.0; 3],
             dcm_vel: [0.0; 3],
-            stance: Stance::Left,
+            stance: Side::Left,
             contact: [false; 2],
             touching: [false; 2],
             kinematic_touch: [false; 2],
@@ -154,7 +148,7 @@ impl Estimator {
     /// Anchors on `stance` from the next update (the controller's request at each unloading,
     /// PnC `ContactTransitionStart::getNextState`). The Kalman filter anchors on every loaded
     /// sole and only reports it.
-    pub fn set_stance(&mut self, stance: Stance) {
+    pub fn set_stance(&mut self, stance: Side) {
         match self {
             Estimator::Kinematic(e) => e.set_stance(stance),
             Estimator::Kf(e) => e.est.stance = stance,

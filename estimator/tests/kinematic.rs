@@ -7,7 +7,7 @@
 
 use estimator::kinematic::KinematicEstimator;
 use estimator::EstimatorConfig;
-use estimator::{SensorSample, Stance};
+use estimator::{SensorSample, Side};
 use model::{
     draco3, forward_kinematics_vel, frame_placement, frame_velocity, BaseKind, Data, ReferenceFrame,
 };
@@ -82,7 +82,7 @@ fn recovers_base_pose_and_a_still_stance_foot() {
         "stance sole moves at {}",
         vf.linear.norm()
     );
-    assert_eq!(e.stance, Stance::Left);
+    assert_eq!(e.stance, Side::Left);
 }
 
 /// The base 0.8 m up, every joint at the middle of its range.
@@ -111,7 +111,7 @@ fn stance_switch_keeps_the_base_position_continuous() {
     }
     // the left sole unloads: the estimator anchors on the right one at once
     let after = est.update(&sample_for(&m, &q, &v, [5.0, 380.0])).clone();
-    assert_eq!(after.stance, Stance::Right);
+    assert_eq!(after.stance, Side::Right);
     for k in 0..3 {
         assert!((after.q[k] - before[k]).abs() < 1e-12, "jump on axis {k}");
     }
@@ -131,12 +131,12 @@ fn a_sole_just_landed_is_not_an_anchor_yet() {
     for _ in 0..10 {
         est.update(&sample_for(&m, &q, &v, [5.0, 380.0]));
     }
-    assert_eq!(est.est.stance, Stance::Left);
+    assert_eq!(est.est.stance, Side::Left);
     // once the right sole has carried the load for the settle time, it takes over
     for _ in 0..30 {
         est.update(&sample_for(&m, &q, &v, [5.0, 380.0]));
     }
-    assert_eq!(est.est.stance, Stance::Right);
+    assert_eq!(est.est.stance, Side::Right);
 }
 
 /// The source tree's robot directory.

@@ -9,6 +9,51 @@ use crate::Model;
 /// `draco.command_t`).
 pub const JOINT_COUNT: usize = 27;
 
+/// Left or right: a foot, a hand, a knee. Every two-element array of the stack is indexed by
+/// it, left first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Side {
+    /// Left (index 0).
+    Left = 0,
+    /// Right (index 1).
+    Right = 1,
+}
+
+impl Side {
+    /// Both, in array order.
+    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
+
+    /// The other side.
+    pub fn other(self) -> Side {
+        match self {
+            Side::Left => Side::Right,
+            Side::Right => Side::Left,
+        }
+    }
+
+    /// Index 0 (left) or 1 (right).
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// From an index (0 left, anything else right).
+    pub fn from_index(i: usize) -> Side {
+        if i == 0 {
+            Side::Left
+        } else {
+            Side::Right
+        }
+    }
+
+    /// +1 on the left, −1 on the right: the lateral sign of a foot in the frame between the feet.
+    pub fn sign(self) -> f64 {
+        match self {
+            Side::Left => 1.0,
+            Side::Right => -1.0,
+        }
+    }
+}
+
 /// The sole frames, left and right (the order of every two-foot array of the stack).
 pub const FEET: [&str; 2] = ["l_foot_contact", "r_foot_contact"];
 

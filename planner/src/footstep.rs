@@ -6,43 +6,8 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Deserialize;
 
-/// Which foot.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Side {
-    /// Left foot (index 0).
-    Left = 0,
-    /// Right foot (index 1).
-    Right = 1,
-}
-
-impl Side {
-    /// The other foot.
-    pub fn other(self) -> Side {
-        match self {
-            Side::Left => Side::Right,
-            Side::Right => Side::Left,
-        }
-    }
-    /// Index 0 (left) or 1 (right).
-    pub fn index(self) -> usize {
-        self as usize
-    }
-    /// From an index (0 left, anything else right).
-    pub fn from_index(i: usize) -> Side {
-        if i == 0 {
-            Side::Left
-        } else {
-            Side::Right
-        }
-    }
-    /// +1 for the left foot, −1 for the right: the lateral sign of the foot in the mid frame.
-    pub fn sign(self) -> f64 {
-        match self {
-            Side::Left => 1.0,
-            Side::Right => -1.0,
-        }
-    }
-}
+/// Which foot (DRACO 3's one left/right, `model::description::Side`).
+pub use model::description::Side;
 
 /// Pose of a sole frame (`*_foot_contact`) in the world.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -9,6 +9,7 @@ use ctrl::config::WbcConfig;
 use ctrl::controller::{Controller, Request};
 use lcmtypes::channels;
 use lcmtypes::draco::{command_t, plan_t, sensors_t, state_t, user_cmd_t, wbc_t};
+use model::description::Side;
 use std::collections::VecDeque;
 use std::time::Instant;
 
@@ -47,7 +48,7 @@ pub fn request_of(c: &user_cmd_t) -> Option<Request> {
             frequency: c.frequency,
         },
         user_cmd_t::ONE_LEG => Request::OneLeg {
-            swing: c.side.clamp(0, 1) as usize,
+            swing: Side::from_index(c.side.clamp(0, 1) as usize),
             height: c.height,
             duration: c.duration,
         },
@@ -56,7 +57,7 @@ pub fn request_of(c: &user_cmd_t) -> Option<Request> {
         user_cmd_t::ESTOP => Request::EStop,
         user_cmd_t::GRAVCOMP => Request::GravComp,
         user_cmd_t::FOOT_OSC => Request::FootOsc {
-            foot: c.side.clamp(0, 1) as usize,
+            foot: Side::from_index(c.side.clamp(0, 1) as usize),
             amplitude: c.amplitude,
             frequency: c.frequency,
         },

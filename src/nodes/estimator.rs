@@ -37,12 +37,12 @@ impl StanceRequests {
     }
 
     /// The stance to set for the request in `w`, if it is a new one.
-    pub fn on_wbc(&mut self, w: &wbc_t) -> Option<estimator::Stance> {
+    pub fn on_wbc(&mut self, w: &wbc_t) -> Option<estimator::Side> {
         let changed = w.stance_request != self.last;
         self.last = w.stance_request;
         match w.stance_request {
-            0 if changed && self.enabled => Some(estimator::Stance::Left),
-            1 if changed && self.enabled => Some(estimator::Stance::Right),
+            0 if changed && self.enabled => Some(estimator::Side::Left),
+            1 if changed && self.enabled => Some(estimator::Side::Right),
             _ => None,
         }
     }
@@ -121,7 +121,7 @@ impl Node for EstimatorNode {
             o.com_vel = e.com_vel;
             o.dcm = e.dcm;
             o.dcm_vel = e.dcm_vel;
-            o.stance_foot = if e.stance == estimator::Stance::Left {
+            o.stance_foot = if e.stance == estimator::Side::Left {
                 state_t::STANCE_LEFT
             } else {
                 state_t::STANCE_RIGHT

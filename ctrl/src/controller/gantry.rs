@@ -8,6 +8,7 @@ use crate::curves::{min_jerk, sinusoid, Sample};
 use crate::dense::FactorError;
 use crate::fixed_base::FixedBase;
 use crate::wbc::Wbc;
+use model::description::Side;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 /// The fixed-base solver and the state it is given.
@@ -61,14 +62,14 @@ pub(super) struct FootOsc {
 }
 
 impl FootOsc {
-    /// An oscillation of foot `foot` (0 left, 1 right) with amplitude `A` (m) at `f` (Hz),
-    /// tracked with the vertical gains of `foot_pos`.
-    pub fn new(wbc: &Wbc, foot: usize, amplitude: f64, frequency: f64) -> Self {
+    /// An oscillation of foot `foot` with amplitude `A` (m) at `f` (Hz), tracked with the
+    /// vertical gains of `foot_pos`.
+    pub fn new(wbc: &Wbc, foot: Side, amplitude: f64, frequency: f64) -> Self {
         let gains = &wbc.config.foot_pos;
         FootOsc {
             kp: gains.kp[2],
             kd: gains.kd[2],
-            foot: foot.min(1),
+            foot: foot.index(),
             amplitude,
             frequency,
             start_position: Vector3::zeros(),

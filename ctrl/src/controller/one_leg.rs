@@ -9,6 +9,7 @@ use super::state_id::StateId;
 use super::{Behaviour, Transition};
 use crate::curves::min_jerk;
 use crate::wbc::Wbc;
+use model::description::Side;
 use nalgebra::{Vector2, Vector3};
 
 /// The phases, in order.
@@ -43,10 +44,10 @@ pub(super) struct OneLeg {
 }
 
 impl OneLeg {
-    /// Lift foot `swing` (0 left, 1 right) by `height` for `hold` seconds, starting from the
-    /// WBC's CoM reference towards the stance sole.
-    pub fn new(wbc: &Wbc, swing: usize, height: f64, hold: f64) -> Self {
-        let swing = swing.min(1);
+    /// Lift foot `swing` by `height` for `hold` seconds, starting from the WBC's CoM reference
+    /// towards the stance sole.
+    pub fn new(wbc: &Wbc, swing: Side, height: f64, hold: f64) -> Self {
+        let swing = swing.index();
         let stance = wbc.data.o_m_f[wbc.contacts[1 - swing].frame].translation;
         OneLeg {
             swing,

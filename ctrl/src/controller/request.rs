@@ -1,5 +1,7 @@
 //! Behaviour requests, as `DRACO_USER_CMD` carries them (docs/architecture.md "Channels").
 
+use model::description::Side;
+
 /// A behaviour request (from `DRACO_USER_CMD`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Request {
@@ -25,11 +27,11 @@ pub enum Request {
         /// Frequency (Hz).
         frequency: f64,
     },
-    /// Balance on one leg: move the CoM over the stance foot, lift `swing` (0 left, 1 right)
+    /// Balance on one leg: move the CoM over the stance foot, lift `swing`
     /// by `height`, hold `duration`, land and come back.
     OneLeg {
-        /// Swing foot (0 left, 1 right).
-        swing: usize,
+        /// Swing foot.
+        swing: Side,
         /// Lift height (m).
         height: f64,
         /// Hold duration (s).
@@ -43,11 +45,11 @@ pub enum Request {
     EStop,
     /// Base fixed (on the gantry): gravity compensation.
     GravComp,
-    /// Base fixed: foot `foot` (0 left, 1 right) tracks `z0 + amplitude sin(2π frequency t)`,
+    /// Base fixed: foot `foot` tracks `z0 + amplitude sin(2π frequency t)`,
     /// the amplitude faded in over the first period (minimum-jerk envelope).
     FootOsc {
         /// Foot (0 left, 1 right).
-        foot: usize,
+        foot: Side,
         /// Amplitude (m).
         amplitude: f64,
         /// Frequency (Hz).
