@@ -1,6 +1,6 @@
 //! The README's main job, as written there: the demo scenario in process, recorded to an
 //! .lcmlog and an .rrd, then the log summarised. Every check of the demo must pass (exit 0),
-//! saturation included.
+//! saturation included, and the log is stamped with the simulation's clock.
 
 mod common;
 
@@ -44,4 +44,16 @@ fn the_readmes_main_job_runs_and_passes() {
     ] {
         assert!(info.contains(ch), "{ch} missing from the log:\n{info}");
     }
+    // stamped with the simulation's clock, whatever the run's real-time factor: the 1 kHz
+    // streams play back at 1 kHz
+    let rtf = v["rtf"].as_f64().unwrap();
+    let json = draco()
+        .current_dir(&dir)
+        .args(["log", "info", "demo.lcmlog", "--json"])
+        .output()
+        .unwrap();
+    let j: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(j["clock"], "simulated", "{j}");
+    let hz = j["channels"]["DRACO_SENSORS"]["rate_hz"].as_f64().unwrap();
+    assert!((hz - 1000.0).abs() < 1.0, "DRACO_SENSORS at {hz} Hz in a run at RTF {rtf}");
 }

@@ -129,12 +129,46 @@ struct ChannelStats {
     types: BTreeMap<String, u64>,
 }
 
+/// The clock a log's events are stamped with, told by DRACO_SENSORS: stamps a constant offset
+/// from the samples' own time are the simulation's clock (a simulated run, `draco sim`);
+/// anything else is when a logger received them.
+#[derive(Default)]
+struct ClockEvidence {
+    /// Smallest and largest `timestamp - utime` over the sensor samples (µs).
+    offsets: Option<(i64, i64)>,
+}
+
+impl ClockEvidence {
+    fn add(&mut self, ev: &lcm::log::LogEvent) {
+        use lcmtypes::Message;
+        if ev.channel != lcmtypes::channels::SENSORS {
+            return;
+        }
+        if let Ok(s) = lcmtypes::draco::sensors_t::decode(&ev.data) {
+            let d = ev.timestamp - s.utime;
+            let (lo, hi) = self.offsets.get_or_insert((d, d));
+            (*lo, *hi) = ((*lo).min(d), (*hi).max(d));
+        }
+    }
+
+    fn clock(&self) -> &'static str {
+        match self.offsets {
+            None => "unknown (no DRACO_SENSORS)",
+            Some((lo, hi)) if hi - lo <= 1 => "simulated",
+            Some(_) => "received",
+        }
+    }
+}
+
 /// Summarise a log: each message is decoded as the type its channel carries (or, on other
-/// channels, the type its fingerprint names); failures are counted, not fatal.
+/// channels, the type its fingerprint names); failures are counted, not fatal. Says which
+/// clock stamps its events.
 pub fn info(file: PathBuf, json: bool) -> anyhow::Result<()> {
     let reader = LogReader::open(&file).with_context(|| format!("open {}", file.display()))?;
     let mut stats: BTreeMap<String, ChannelStats> = BTreeMap::new();
+    let mut clock = ClockEvidence::default();
     for ev in reader {
+        clock.add(&ev);
         let s = stats.entry(ev.channel.clone()).or_default();
         if s.count == 0 {
             s.first = ev.timestamp;
@@ -182,10 +216,13 @@ pub fn info(file: PathBuf, json: bool) -> anyhow::Result<()> {
         }
         println!(
             "{}",
-            serde_json::to_string_pretty(&serde_json::json!({"file": file, "channels": m}))?
+            serde_json::to_string_pretty(
+                &serde_json::json!({"file": file, "clock": clock.clock(), "channels": m})
+            )?
         );
     } else {
         println!("{}", file.display());
+        println!("clock: {}", clock.clock());
         println!(
             "{:<24} {:>9} {:>10} {:>8} {:>8}  types",
             "channel", "count", "rate [Hz]", "bytes", "failed"

@@ -2,8 +2,48 @@
 //! bus message in bus order through a bounded queue. The loop that dispatches the bus only
 //! copies each message into a recycled buffer; when the recorder falls behind, the queue
 //! fills and the loop waits for it, so a recording never loses a message to speed.
+//!
+//! A simulated run's events are stamped with the simulation's clock ([`Stamps::Simulated`]),
+//! as a logger on a real-time bus would see them, so that playing the log back at speed 1 is
+//! real time whatever the run's real-time factor was.
 
+use lcmtypes::draco::sensors_t;
+use lcmtypes::Message;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+
+/// How a recording stamps its events.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stamps {
+    /// When the bus delivered each message (lcm-logger's stamps).
+    Received,
+    /// The simulation's clock: the wall time of the first message plus the simulated time of
+    /// the latest DRACO_SENSORS sample (its `utime`).
+    Simulated,
+}
+
+/// The stamp of each event, in bus order.
+struct Clock {
+    stamps: Stamps,
+    /// Wall time of the first message (µs).
+    t0: Option<i64>,
+    /// Simulated time of the latest sensor sample (µs).
+    sim_utime: i64,
+}
+
+impl Clock {
+    fn stamp(&mut self, m: &Msg) -> i64 {
+        let t0 = *self.t0.get_or_insert(m.recv_utime);
+        if self.stamps == Stamps::Received {
+            return m.recv_utime;
+        }
+        if m.channel == lcmtypes::channels::SENSORS {
+            if let Ok(s) = sensors_t::decode(&m.data) {
+                self.sim_utime = s.utime;
+            }
+        }
+        t0 + self.sim_utime
+    }
+}
 
 /// Messages queued between the bus and the recorder thread (about 0.5 s of the 1 kHz
 /// streams; beyond that the bus waits).
@@ -28,6 +68,7 @@ pub struct RecordReport {
 
 /// The thread side: the sinks and the counts.
 struct Sinks {
+    clock: Clock,
     log: Option<lcm::log::LogWriter>,
     viz: Option<viz::Logger>,
     report: RecordReport,
@@ -37,8 +78,9 @@ impl Sinks {
     /// Records every message until the bus side hangs up; a rerun error ends it at once.
     fn run(mut self, rx: Receiver<Msg>, free: SyncSender<Msg>) -> anyhow::Result<RecordReport> {
         for m in rx {
+            let stamp = self.clock.stamp(&m);
             if let Some(w) = &mut self.log {
-                if let Err(e) = w.write(m.recv_utime, &m.channel, &m.data) {
+                if let Err(e) = w.write(stamp, &m.channel, &m.data) {
                     let er = &mut self.report.log_errors;
                     er.0 += 1;
                     er.1.get_or_insert_with(|| e.to_string());
@@ -66,12 +108,14 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Starts a recorder writing `log` (an `.lcmlog`) and/or logging to `viz` (a rerun
-    /// recording) every message on `lcm` from now on; `None` when there is nothing to record.
+    /// Starts a recorder writing `log` (an `.lcmlog`, its events stamped by `stamps`) and/or
+    /// logging to `viz` (a rerun recording) every message on `lcm` from now on; `None` when
+    /// there is nothing to record.
     pub fn start(
         lcm: &mut lcm::Lcm,
         log: Option<lcm::log::LogWriter>,
         viz: Option<viz::Logger>,
+        stamps: Stamps,
     ) -> anyhow::Result<Option<Recorder>> {
         if log.is_none() && viz.is_none() {
             return Ok(None);
@@ -79,6 +123,11 @@ impl Recorder {
         let (tx, rx) = sync_channel::<Msg>(QUEUE);
         let (free_tx, free) = sync_channel::<Msg>(QUEUE);
         let sinks = Sinks {
+            clock: Clock {
+                stamps,
+                t0: None,
+                sim_utime: 0,
+            },
             log,
             viz,
             report: RecordReport::default(),

@@ -3,6 +3,7 @@
 //! sim; docs/architecture.md "Lockstep and real time"), with the wall time of each part.
 
 use super::{Setup, SimArgs};
+use crate::nodes::recorder::Stamps;
 use crate::nodes::{self, Node};
 use std::time::Instant;
 
@@ -131,7 +132,7 @@ pub(super) fn run(
         )?),
         None => None,
     };
-    let mut recorder = nodes::recorder::Recorder::start(&mut lcm, log, logger)?;
+    let mut recorder = nodes::recorder::Recorder::start(&mut lcm, log, logger, Stamps::Simulated)?;
     stack.estimator.attach(&mut lcm)?;
     stack.planner.attach(&mut lcm)?;
     stack.ctrl.attach(&mut lcm)?;

@@ -5,6 +5,7 @@
 
 use super::{Setup, SimArgs};
 use crate::nodes;
+use crate::nodes::recorder::Stamps;
 use anyhow::{bail, Context};
 use lcmtypes::channels;
 use std::path::Path;
@@ -236,7 +237,7 @@ pub(super) fn run(
     let mut lcm = lcm::Lcm::new(Some(&crate::cli::node::with_receive_buffer(&url)))
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     s.driver.attach(&mut lcm)?;
-    let mut recorder = nodes::recorder::Recorder::start(&mut lcm, log, None)?;
+    let mut recorder = nodes::recorder::Recorder::start(&mut lcm, log, None, Stamps::Simulated)?;
     let launcher = Launcher {
         exe: std::env::current_exe()?,
         url,
