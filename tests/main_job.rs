@@ -55,5 +55,8 @@ fn the_readmes_main_job_runs_and_passes() {
     let j: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
     assert_eq!(j["clock"], "simulated", "{j}");
     let hz = j["channels"]["DRACO_SENSORS"]["rate_hz"].as_f64().unwrap();
-    assert!((hz - 1000.0).abs() < 1.0, "DRACO_SENSORS at {hz} Hz in a run at RTF {rtf}");
+    assert!(
+        (hz - 1000.0).abs() < 1.0,
+        "DRACO_SENSORS at {hz} Hz in a run at RTF {rtf}"
+    );
 }

@@ -24,6 +24,10 @@ use ethercat::EcatSide;
 use start::urdf_hash;
 pub use start::{base_for, standing_start};
 
+/// The sole force above which a sensor sample flags its foot in contact (N): well above the
+/// sensors' noise, well below a loaded sole's share of the robot's weight.
+const FOOT_CONTACT_N: f64 = 30.0;
+
 /// Options of the sim node.
 #[derive(Clone, Debug)]
 pub struct SimOptions {
@@ -79,6 +83,8 @@ impl Default for SimOptions {
 pub struct SimNode {
     plant: Plant,
     model: model::Model,
+    /// The model's `torso_com_link` frame, where a push with no link applies.
+    torso_com: usize,
     data: model::Data,
     firmware: Firmware,
     opts: SimOptions,
@@ -161,6 +167,7 @@ impl SimNode {
             ecat: None,
             faults,
             plant_urdf,
+            torso_com: model::Parts::resolve(&model)?.torso,
             model,
         })
         .and_then(|mut n| {
@@ -174,7 +181,7 @@ impl SimNode {
     /// The sensor sample of the current state (noise applied when configured).
     fn sample(&mut self) -> sensors_t {
         let s = &self.plant.state;
-        let th = 30.0;
+        let th = FOOT_CONTACT_N;
         let mut msg = sensors_t {
             utime: utime(s.t),
             seq: self.seq,
@@ -311,7 +318,11 @@ impl SimNode {
             match c.action {
                 sim_ctrl_t::PUSH => {
                     let point = if c.link.is_empty() || c.link == model::description::TORSO {
-                        [-0.031658, -0.00003865, 0.12519]
+                        // torso_com_link on the torso, where the model puts the torso's CoM
+                        self.model.frames[self.torso_com]
+                            .placement
+                            .translation
+                            .into()
                     } else {
                         c.point
                     };
