@@ -50,10 +50,8 @@ fn bullet_alone(duration: f64, cfg: PlantConfig) -> anyhow::Result<Value> {
         }
     }
     let base = crate::nodes::sim::base_for(&model, &q0, 0.0)?;
-    let mut plant = Plant::new(&model, cfg).map_err(|e| anyhow::anyhow!("{e}"))?;
-    plant
-        .reset(base, [1.0, 0.0, 0.0, 0.0], &q0)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut plant = Plant::new(&model, cfg)?;
+    plant.reset(base, [1.0, 0.0, 0.0, 0.0], &q0)?;
     // a joint PD hold; the plant clamps to the effort limits and leaves the passive knee
     // joints free, as the firmware would
     let (kp, kd) = (1000.0, 20.0);
@@ -67,7 +65,7 @@ fn bullet_alone(duration: f64, cfg: PlantConfig) -> anyhow::Result<Value> {
         }
         plant.set_torques(&tau);
         let t0 = Instant::now();
-        gap_max = gap_max.max(plant.step().map_err(|e| anyhow::anyhow!("{e}"))?.knee_gap);
+        gap_max = gap_max.max(plant.step()?.knee_gap);
         t_step += t0.elapsed().as_secs_f64();
     }
     let wall = start.elapsed().as_secs_f64();

@@ -210,7 +210,7 @@ fn await_reply(
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs_f64(secs);
     let mut printed = 0;
     while std::time::Instant::now() < deadline {
-        lcm.handle_timeout(10).map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.handle_timeout(10)?;
         let answers: Vec<reply_t> = replies
             .borrow()
             .iter()
@@ -298,12 +298,10 @@ fn sim_ctrl(a: &CmdArgs, action: i8, now: std::time::Duration) -> anyhow::Result
 pub fn run(a: CmdArgs) -> anyhow::Result<()> {
     let target = target_of(&a.action)?;
     let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?;
-    let mut lcm = lcm::Lcm::new(a.lcm_url.as_deref()).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut lcm = lcm::Lcm::new(a.lcm_url.as_deref())?;
     let b = match target {
         Target::Sim(s) => {
-            return lcm
-                .publish(channels::SIM_CTRL, &sim_ctrl(&a, s, now)?)
-                .map_err(|e| anyhow::anyhow!("{e}"));
+            return Ok(lcm.publish(channels::SIM_CTRL, &sim_ctrl(&a, s, now)?)?);
         }
         Target::Behavior(b) => b,
     };
@@ -311,10 +309,8 @@ pub fn run(a: CmdArgs) -> anyhow::Result<()> {
     // listening before the request goes out, so no answer is missed
     let replies: Rc<RefCell<Vec<reply_t>>> = Rc::default();
     let sink = replies.clone();
-    lcm.subscribe::<reply_t, _>(channels::REPLY, 16, move |_, r| sink.borrow_mut().push(r))
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    lcm.publish(channels::USER_CMD, &msg)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    lcm.subscribe::<reply_t, _>(channels::REPLY, 16, move |_, r| sink.borrow_mut().push(r))?;
+    lcm.publish(channels::USER_CMD, &msg)?;
     match answering_node(b) {
         Some(node) if a.wait > 0.0 => await_reply(&mut lcm, &replies, msg.cmd_id, node, a.wait),
         _ => Ok(()),

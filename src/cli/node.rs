@@ -233,7 +233,7 @@ fn hw_node(a: HwNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     };
     let n = master.names().len();
     let mut node = nodes::hw::HwNode::new(master, &bus, pacing, a.arm)?;
-    let mut lcm = lcm::Lcm::new(a.url.lcm_url.as_deref()).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut lcm = lcm::Lcm::new(a.url.lcm_url.as_deref())?;
     a.bus.realtime()?;
     node.attach(&mut lcm)?;
     println!(
@@ -245,7 +245,7 @@ fn hw_node(a: HwNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
         match lcm.handle_timeout(wait).and_then(|_| lcm.handle_pending()) {
             Err(_) if stop.load(std::sync::atomic::Ordering::Relaxed) => break,
-            r => r.map_err(|e| anyhow::anyhow!("{e}"))?,
+            r => r?,
         };
         node.poll(&mut lcm)?;
     }
@@ -267,7 +267,7 @@ fn viz_node(a: VizNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
             .or_else(|| std::env::var("LCM_DEFAULT_URL").ok())
             .unwrap_or_else(|| lcmtypes::channels::DEFAULT_URL.to_string()),
     );
-    let mut lcm = lcm::Lcm::new(Some(&url)).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut lcm = lcm::Lcm::new(Some(&url))?;
     n.attach(&mut lcm)?;
     println!("viz: ready");
     std::io::stdout().flush()?;
@@ -278,16 +278,13 @@ fn viz_node(a: VizNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         // the stop signal interrupts a waiting lcm_handle: that is not an error
         match lcm.handle_timeout(50).and_then(|_| lcm.handle_pending()) {
             Err(_) if stopped() => break,
-            r => r.map_err(|e| anyhow::anyhow!("{e}"))?,
+            r => r?,
         };
         n.poll(&mut lcm)?;
     }
     // what is already on the socket still counts
-    while lcm
-        .handle_timeout(100)
-        .map_err(|e| anyhow::anyhow!("{e}"))?
-    {
-        lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+    while lcm.handle_timeout(100)? {
+        lcm.handle_pending()?;
     }
     n.poll(&mut lcm)?;
     let wall = t0.elapsed().as_secs_f64();

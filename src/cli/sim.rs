@@ -127,8 +127,7 @@ impl Driver {
                     r.1 = Some(f);
                 }
             }
-        })
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        })?;
         let m = self.monitor.clone();
         // the monitor takes the estimate in order, as the nodes do (docs/safety.md)
         let mut order = nodes::admission::SeqGuard::stream();
@@ -137,16 +136,13 @@ impl Driver {
             if order.admit(st.stamp()).is_ok() {
                 m.borrow_mut().on_state(&st)
             }
-        })
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        })?;
         let m = self.monitor.clone();
         lcm.subscribe::<lcmtypes::draco::plan_t, _>(channels::PLAN, 16, move |_, p| {
             m.borrow_mut().on_plan(&p)
-        })
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        })?;
         let m = self.monitor.clone();
-        lcm.subscribe::<wbc_t, _>(channels::WBC, 256, move |_, w| m.borrow_mut().on_wbc(w))
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.subscribe::<wbc_t, _>(channels::WBC, 256, move |_, w| m.borrow_mut().on_wbc(w))?;
         Ok(())
     }
 
@@ -162,8 +158,7 @@ impl Driver {
                     duration: r.borrow().0.push_duration(),
                     ..Default::default()
                 };
-                lcm.publish(channels::SIM_CTRL, &c)
-                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+                lcm.publish(channels::SIM_CTRL, &c)?;
             }
         }
         if self.wall_start.is_none() && t > 0.0 {
@@ -176,14 +171,12 @@ impl Driver {
                     self.cmd_id += 1;
                     c.cmd_id = self.cmd_id;
                     c.utime = nodes::utime(t);
-                    lcm.publish(channels::USER_CMD, &c)
-                        .map_err(|e| anyhow::anyhow!("{e}"))?;
+                    lcm.publish(channels::USER_CMD, &c)?;
                 }
                 Action::Sim(c) => {
                     let mut c = c.clone();
                     c.utime = nodes::utime(t);
-                    lcm.publish(channels::SIM_CTRL, &c)
-                        .map_err(|e| anyhow::anyhow!("{e}"))?;
+                    lcm.publish(channels::SIM_CTRL, &c)?;
                 }
             }
             self.next += 1;

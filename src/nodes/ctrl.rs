@@ -109,15 +109,13 @@ impl CtrlNode {
         }
         write_command(self.ctrl.command(), s.utime, s.seq, &mut self.out)?;
         self.answered += 1;
-        lcm.publish(channels::COMMAND, &self.out)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.publish(channels::COMMAND, &self.out)?;
         self.telemetry(s, t0.elapsed().as_secs_f64() * 1e6, lcm)
     }
 
     fn telemetry(&mut self, s: &sensors_t, tick_us: f64, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         write_wbc(&self.ctrl, s.utime, s.seq, tick_us, &mut self.wbc);
-        lcm.publish(channels::WBC, &self.wbc)
-            .map_err(|e| anyhow::anyhow!("{e}"))
+        Ok(lcm.publish(channels::WBC, &self.wbc)?)
     }
 }
 
@@ -152,8 +150,7 @@ impl Node for CtrlNode {
                     }
                     let reply =
                         super::reply_msg::ctrl_reply(&c, &r, &outcome, &self.ctrl, self.out.utime);
-                    lcm.publish(channels::REPLY, &reply)
-                        .map_err(|e| anyhow::anyhow!("{e}"))?;
+                    lcm.publish(channels::REPLY, &reply)?;
                 }
             }
         }

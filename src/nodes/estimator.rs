@@ -137,8 +137,7 @@ impl Node for EstimatorNode {
                     0.0
                 }
             });
-            lcm.publish(channels::STATE, &self.out)
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            lcm.publish(channels::STATE, &self.out)?;
             self.published += 1;
         }
         Ok(true)

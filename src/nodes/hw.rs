@@ -173,8 +173,7 @@ impl HwNode {
             foot_contact: [s.force_z[0] > 30.0, s.force_z[1] > 30.0],
         };
         self.cmd_order.sent(msg.stamp());
-        lcm.publish(channels::SENSORS, &msg)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.publish(channels::SENSORS, &msg)?;
         self.status_message(lcm, now, mode, r.err())?;
         self.answered = false;
         self.waiting_since = Instant::now();
@@ -237,8 +236,7 @@ impl HwNode {
         (st.loop_p50_us, st.loop_p99_us, st.loop_max_us) = (p.p50, p.p99, p.max);
         self.exchange.clear();
         self.wake.clear();
-        lcm.publish(channels::BRIDGE_STATUS, &self.status)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.publish(channels::BRIDGE_STATUS, &self.status)?;
         if self.seq % 1000 == 0 {
             let info = robot_info_t {
                 utime: self.status.utime,
@@ -247,8 +245,7 @@ impl HwNode {
                 joint_names: self.model_joints.clone(),
                 ..Default::default()
             };
-            lcm.publish(channels::ROBOT_INFO, &info)
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            lcm.publish(channels::ROBOT_INFO, &info)?;
         }
         Ok(())
     }

@@ -122,12 +122,12 @@ pub fn run_alone(
     stop: &std::sync::atomic::AtomicBool,
 ) -> anyhow::Result<()> {
     let stopped = || stop.load(std::sync::atomic::Ordering::Relaxed);
-    let mut lcm = lcm::Lcm::new(url).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut lcm = lcm::Lcm::new(url)?;
     node.attach(&mut lcm)?;
     while !stopped() {
         match lcm.handle_timeout(1).and_then(|_| lcm.handle_pending()) {
             Err(_) if stopped() => break,
-            r => r.map_err(|e| anyhow::anyhow!("{e}"))?,
+            r => r?,
         };
         if !node.poll(&mut lcm)? {
             break;

@@ -158,8 +158,7 @@ impl PlannerNode {
         let t0 = st.utime as f64 * 1e-6;
         let msg = to_msg(&plan, t0, self.next_id, st.utime);
         self.next_id += 1;
-        lcm.publish(channels::PLAN, &msg)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.publish(channels::PLAN, &msg)?;
         self.published += 1;
         self.active = Some(Active {
             plan,
@@ -184,8 +183,7 @@ impl PlannerNode {
             .map(|r| r as &dyn std::fmt::Display);
         let utime = self.last_state.as_ref().map_or(0, |s| s.utime);
         let reply = super::reply_msg::planner_reply(c, request, refusal, utime);
-        lcm.publish(channels::REPLY, &reply)
-            .map_err(|e| anyhow::anyhow!("{e}"))
+        Ok(lcm.publish(channels::REPLY, &reply)?)
     }
 
     fn on_cmd(&mut self, c: &user_cmd_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {

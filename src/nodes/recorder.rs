@@ -135,19 +135,17 @@ impl Recorder {
         let thread = std::thread::Builder::new()
             .name("recorder".into())
             .spawn(move || sinks.run(rx, free_tx))?;
-        let sub = lcm
-            .subscribe_raw(".*", 1024, move |info, data| {
-                let mut m = free.try_recv().unwrap_or_default();
-                m.recv_utime = info.recv_utime;
-                m.channel.clear();
-                m.channel.push_str(info.channel);
-                m.data.clear();
-                m.data.extend_from_slice(data);
-                // a send fails only once the thread has ended on an error: poll() reports it
-                let _ = tx.send(m);
-                true
-            })
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let sub = lcm.subscribe_raw(".*", 1024, move |info, data| {
+            let mut m = free.try_recv().unwrap_or_default();
+            m.recv_utime = info.recv_utime;
+            m.channel.clear();
+            m.channel.push_str(info.channel);
+            m.data.clear();
+            m.data.extend_from_slice(data);
+            // a send fails only once the thread has ended on an error: poll() reports it
+            let _ = tx.send(m);
+            true
+        })?;
         Ok(Some(Recorder {
             sub,
             thread: Some(thread),

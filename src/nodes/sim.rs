@@ -213,8 +213,7 @@ impl SimNode {
     fn publish_sample(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let msg = self.sample();
         self.cmd_order.sent(msg.stamp());
-        lcm.publish(channels::SENSORS, &msg)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.publish(channels::SENSORS, &msg)?;
         self.publish_truth(lcm)
     }
 
@@ -253,8 +252,7 @@ impl SimNode {
             rfoot_wrench: s.foot_wrench[1],
             push_force: s.push_force,
         };
-        lcm.publish(channels::SIM_TRUTH, &truth)
-            .map_err(|e| anyhow::anyhow!("{e}"))
+        Ok(lcm.publish(channels::SIM_TRUTH, &truth)?)
     }
 
     fn periodic(&mut self, lcm: &mut lcm::Lcm, damping: bool) -> anyhow::Result<()> {
@@ -293,8 +291,7 @@ impl SimNode {
             }
             t.clear();
             self.loop_times = t;
-            lcm.publish(channels::BRIDGE_STATUS, &self.status)
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            lcm.publish(channels::BRIDGE_STATUS, &self.status)?;
         }
         if k % 1000 == 0 {
             let info = robot_info_t {
@@ -306,8 +303,7 @@ impl SimNode {
                 n_frames: self.model.frames.len() as i32,
                 frame_names: self.model.frames.iter().map(|f| f.name.clone()).collect(),
             };
-            lcm.publish(channels::ROBOT_INFO, &info)
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            lcm.publish(channels::ROBOT_INFO, &info)?;
         }
         Ok(())
     }
@@ -332,25 +328,13 @@ impl SimNode {
                         remaining: c.duration,
                     });
                 }
-                sim_ctrl_t::GANTRY_HOLD => self
-                    .plant
-                    .set_gantry(true)
-                    .map_err(|e| anyhow::anyhow!("{e}"))?,
-                sim_ctrl_t::GANTRY_RELEASE => self
-                    .plant
-                    .set_gantry(false)
-                    .map_err(|e| anyhow::anyhow!("{e}"))?,
+                sim_ctrl_t::GANTRY_HOLD => self.plant.set_gantry(true)?,
+                sim_ctrl_t::GANTRY_RELEASE => self.plant.set_gantry(false)?,
                 sim_ctrl_t::RESET => {
-                    self.plant
-                        .set_gantry(false)
-                        .map_err(|e| anyhow::anyhow!("{e}"))?;
+                    self.plant.set_gantry(false)?;
                     let (q0, base) = self.initial.clone();
-                    self.plant
-                        .reset(base, [1.0, 0.0, 0.0, 0.0], &q0)
-                        .map_err(|e| anyhow::anyhow!("{e}"))?;
-                    self.plant
-                        .set_gantry(true)
-                        .map_err(|e| anyhow::anyhow!("{e}"))?;
+                    self.plant.reset(base, [1.0, 0.0, 0.0, 0.0], &q0)?;
+                    self.plant.set_gantry(true)?;
                 }
                 sim_ctrl_t::PAUSE => self.paused = true,
                 sim_ctrl_t::RESUME => self.paused = false,
@@ -416,7 +400,7 @@ impl SimNode {
     fn step(&mut self, damping: bool, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         self.torques(damping);
         self.plant.set_torques(&self.tau);
-        self.step_plant().map_err(|e| anyhow::anyhow!("{e}"))?;
+        self.step_plant()?;
         self.seq += 1;
         self.publish_sample(lcm)?;
         self.periodic(lcm, damping)?;

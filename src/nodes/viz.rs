@@ -63,8 +63,7 @@ impl Node for VizNode {
                 error.borrow_mut().get_or_insert(e);
             }
             true
-        })
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        })?;
         Ok(())
     }
 

@@ -85,8 +85,7 @@ impl InProcessStack {
         recorder: &mut Option<nodes::recorder::Recorder>,
         wall: &mut WallTimes,
     ) -> anyhow::Result<bool> {
-        let dispatch =
-            |lcm: &mut lcm::Lcm| lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"));
+        let dispatch = |lcm: &mut lcm::Lcm| lcm.handle_pending();
         let mut t = Instant::now();
         dispatch(lcm)?;
         wall.lap(&mut t, Part::Dispatch);
@@ -121,7 +120,7 @@ pub(super) fn run(
     log: Option<lcm::log::LogWriter>,
     extra: &mut serde_json::Map<String, serde_json::Value>,
 ) -> anyhow::Result<Option<nodes::recorder::RecordReport>> {
-    let mut lcm = lcm::Lcm::new(Some("memq://")).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut lcm = lcm::Lcm::new(Some("memq://"))?;
     let mut stack = InProcessStack::new(a, s)?;
     s.driver.attach(&mut lcm)?;
     // the .lcmlog and the rerun recording are written on a thread of their own
@@ -140,7 +139,7 @@ pub(super) fn run(
     // wall time per part of the loop: where the real-time factor goes
     let mut wall = WallTimes::default();
     while stack.step(&mut lcm, &mut s.driver, &mut recorder, &mut wall)? {}
-    lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+    lcm.handle_pending()?;
     let mut report = None;
     if let Some(r) = recorder {
         let rep = r.finish(&mut lcm)?;

@@ -234,8 +234,7 @@ pub(super) fn run(
         .or_else(|| std::env::var("LCM_DEFAULT_URL").ok())
         .unwrap_or_else(|| channels::DEFAULT_URL.into());
     // the recorder and monitor, like the viz, must not lose messages in a stall
-    let mut lcm = lcm::Lcm::new(Some(&crate::cli::node::with_receive_buffer(&url)))
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut lcm = lcm::Lcm::new(Some(&crate::cli::node::with_receive_buffer(&url)))?;
     s.driver.attach(&mut lcm)?;
     let mut recorder = nodes::recorder::Recorder::start(&mut lcm, log, None, Stamps::Simulated)?;
     let launcher = Launcher {
@@ -254,8 +253,8 @@ pub(super) fn run(
     };
     let mut stack = start_stack(a, s, &launcher)?;
     loop {
-        lcm.handle_timeout(5).map_err(|e| anyhow::anyhow!("{e}"))?;
-        lcm.handle_pending().map_err(|e| anyhow::anyhow!("{e}"))?;
+        lcm.handle_timeout(5)?;
+        lcm.handle_pending()?;
         s.driver.poll(&mut lcm)?;
         if let Some(r) = &mut recorder {
             r.poll()?;

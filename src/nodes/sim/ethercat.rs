@@ -92,7 +92,7 @@ impl SimNode {
             if ok {
                 e.sock.send(&e.frame[..n])?;
             }
-            if stepped.map_err(|e| anyhow::anyhow!("{e}"))? {
+            if stepped? {
                 self.seq += 1;
                 self.publish_truth(lcm)?;
                 if self.seq % 1000 == 0 {

@@ -87,12 +87,10 @@ pub(super) fn load_plant(opts: &SimOptions) -> anyhow::Result<Loaded> {
     c.urdf = urdf.clone();
     c.friction = pert.friction.unwrap_or(c.friction);
     c.joint_friction = pert.joint_friction;
-    let mut plant = Plant::new(&model, c).map_err(|e| anyhow::anyhow!("{e}"))?;
-    plant
-        .reset(base, [1.0, 0.0, 0.0, 0.0], &q0)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut plant = Plant::new(&model, c)?;
+    plant.reset(base, [1.0, 0.0, 0.0, 0.0], &q0)?;
     if opts.gantry {
-        plant.set_gantry(true).map_err(|e| anyhow::anyhow!("{e}"))?;
+        plant.set_gantry(true)?;
     }
     Ok(Loaded {
         plant,
