@@ -68,9 +68,11 @@ fn standing(
     let mut q = m.neutral();
     q[2] = 0.75;
     let oq = m.q_offset();
-    for (name, v) in &config.behavior.ini_joint_pos {
-        q[oq + m.joint_id(name).ok_or_else(|| missing(name))?] = *v;
-    }
+    let posture = config
+        .behavior
+        .nominal_posture(m)
+        .map_err(|e| BenchError::Missing(e.to_string()))?;
+    q[oq..].copy_from_slice(&posture);
     let v0 = vec![0.0; m.nv];
     w.update_tasks(&q, &v0);
     let d = &w.data;

@@ -74,13 +74,10 @@ impl Controller {
     /// A controller for `model` (floating base) with `config`.
     pub fn new(model: Model, config: WbcConfig) -> Result<Self, crate::wbc::UnsupportedModel> {
         let n = model.njoints();
-        let mut q_nominal = vec![0.0; n];
-        for (name, v) in &config.behavior.ini_joint_pos {
-            let j = model.joint_id(name).ok_or_else(|| {
-                crate::wbc::UnsupportedModel::MissingJoint(format!("{name} (ini_joint_pos)"))
-            })?;
-            q_nominal[j] = *v;
-        }
+        let q_nominal = config
+            .behavior
+            .nominal_posture(&model)
+            .map_err(|e| crate::wbc::UnsupportedModel::MissingJoint(e.to_string()))?;
         let (kp, kd): (Vec<f64>, Vec<f64>) = model
             .joint_names
             .iter()

@@ -10,9 +10,8 @@ fn standing() -> (Controller, Vec<f64>, Vec<f64>) {
     let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let c = WbcConfig::draco3(&robot_dir()).unwrap();
     let mut q = m.neutral();
-    for (name, v) in &c.behavior.ini_joint_pos {
-        q[7 + m.joint_id(name).unwrap()] = *v;
-    }
+    let oq = m.q_offset();
+    q[oq..].copy_from_slice(&c.behavior.nominal_posture(&m).unwrap());
     // put the soles on the ground (z = 0)
     let mut d = model::Data::new(&m);
     model::forward_kinematics(&m, &mut d, &q);

@@ -68,9 +68,8 @@ fn standing_controller() -> (ctrl::controller::Controller, Vec<f64>, Vec<f64>) {
     let m = model::draco3(&robot_dir(), model::BaseKind::Floating).unwrap();
     let cfg = ctrl::config::WbcConfig::draco3(&robot_dir()).unwrap();
     let mut q = m.neutral();
-    for (name, v) in &cfg.behavior.ini_joint_pos {
-        q[7 + m.joint_id(name).unwrap()] = *v;
-    }
+    let oq = m.q_offset();
+    q[oq..].copy_from_slice(&cfg.behavior.nominal_posture(&m).unwrap());
     q[2] = 0.7;
     let v = vec![0.0; m.nv];
     let mut c = ctrl::controller::Controller::new(m, cfg).unwrap();

@@ -87,9 +87,8 @@ pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
     let rot = UnitQuaternion::from_euler_angles(rng.sym(0.1), rng.sym(0.1), rng.sym(0.5));
     let c = rot.quaternion().coords;
     q[3..7].copy_from_slice(c.as_slice());
-    for (name, val) in &w.config.behavior.ini_joint_pos {
-        q[7 + m.joint_id(name).unwrap()] = *val;
-    }
+    let oq = m.q_offset();
+    q[oq..].copy_from_slice(&w.config.behavior.nominal_posture(m).unwrap());
     for j in 0..m.njoints() {
         let l = m.limits[j];
         q[7 + j] = (q[7 + j] + rng.sym(0.15)).clamp(l.lower, l.upper);

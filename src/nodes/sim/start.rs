@@ -21,12 +21,7 @@ pub fn standing_start(
     drop_height: f64,
 ) -> anyhow::Result<(Vec<f64>, [f64; 3])> {
     let wbc = ctrl::config::WbcConfig::draco3(crate::robot::dir()?)?;
-    let mut q0 = vec![0.0; model.njoints()];
-    for (name, v) in &wbc.behavior.ini_joint_pos {
-        q0[model
-            .joint_id(name)
-            .ok_or_else(|| anyhow::anyhow!("joint {name}"))?] = *v;
-    }
+    let q0 = wbc.behavior.nominal_posture(model)?;
     let base = base_for(model, &q0, drop_height)?;
     Ok((q0, base))
 }
