@@ -34,7 +34,7 @@ pub use kinematics::{
     frame_classical_acceleration, frame_jacobian, frame_placement, frame_velocity,
     update_frame_placements, ReferenceFrame,
 };
-pub use liegroup::{difference, integrate, log6};
+pub use liegroup::{difference, integrate, log6, set_free_flyer_pose};
 pub use model::{AxisKind, BaseKind, Body, Frame, JointLimits, Model, ModelError};
 pub use robot_dir::{RobotDir, RobotDirError, RobotDirSource};
 pub use spatial::{Force, Inertia, Motion, Se3};

@@ -39,6 +39,15 @@ fn quat(q: &[f64]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(q[6], q[3], q[4], q[5]))
 }
 
+/// Writes a free-flyer's pose into the first 7 entries of `q`: the position, then the
+/// orientation given as `[w, x, y, z]` (the LCM messages' and Bullet's order) stored in
+/// Pinocchio's `x y z w` order, as given (not normalised).
+pub fn set_free_flyer_pose(q: &mut [f64], position: &[f64; 3], quat_wxyz: &[f64; 4]) {
+    q[..3].copy_from_slice(position);
+    let [w, x, y, z] = *quat_wxyz;
+    q[3..7].copy_from_slice(&[x, y, z, w]);
+}
+
 /// `out = q ⊕ v dt`: base by the SE(3) exponential of the body twist, joints by addition.
 pub fn integrate(model: &Model, q: &[f64], v: &[f64], dt: f64, out: &mut [f64]) {
     assert_eq!(

@@ -549,9 +549,11 @@ impl Plant {
         self.state.base_ang_vel = [w.x, w.y, w.z];
         // the IMU and the soles from our model's kinematics at the true state (the same URDF),
         // instead of three link-state queries to Bullet per step
-        self.q_model[..3].copy_from_slice(&self.state.base_pos);
-        let bq = self.state.base_quat;
-        self.q_model[3..7].copy_from_slice(&[bq[1], bq[2], bq[3], bq[0]]);
+        model::set_free_flyer_pose(
+            &mut self.q_model,
+            &self.state.base_pos,
+            &self.state.base_quat,
+        );
         self.q_model[7..].copy_from_slice(&self.state.q);
         model::forward_kinematics(&self.model, &mut self.data, &self.q_model);
         let imu = model::frame_placement(&self.model, &self.data, self.imu_frame);

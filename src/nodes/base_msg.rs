@@ -60,15 +60,12 @@ pub fn rotation(quat_wxyz: &[f64; 4]) -> UnitQuaternion<f64> {
 
 /// Writes the base part of `q` from a wire position and quaternion.
 pub fn set_base_q(position: &[f64; 3], quat_wxyz: &[f64; 4], input: QuatInput, q: &mut [f64]) {
-    q[Q_POSITION].copy_from_slice(position);
     match input {
         QuatInput::Normalized => {
+            q[Q_POSITION].copy_from_slice(position);
             q[Q_QUATERNION].copy_from_slice(rotation(quat_wxyz).quaternion().coords.as_slice())
         }
-        QuatInput::AsSent => {
-            let [w, x, y, z] = *quat_wxyz;
-            q[Q_QUATERNION].copy_from_slice(&[x, y, z, w]);
-        }
+        QuatInput::AsSent => model::set_free_flyer_pose(q, position, quat_wxyz),
     }
 }
 

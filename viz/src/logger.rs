@@ -272,8 +272,7 @@ impl Logger {
 
     /// Sole origins for a base pose and joint angles (forward kinematics on our model).
     fn soles(&mut self, pos: &[f64; 3], quat_wxyz: &[f64; 4], q: &[f64]) -> [[f64; 3]; 2] {
-        self.qfull[..3].copy_from_slice(pos);
-        self.qfull[3..7].copy_from_slice(&[quat_wxyz[1], quat_wxyz[2], quat_wxyz[3], quat_wxyz[0]]);
+        model::set_free_flyer_pose(&mut self.qfull, pos, quat_wxyz);
         self.qfull[7..].copy_from_slice(q);
         model::forward_kinematics(&self.model, &mut self.data, &self.qfull);
         model::update_frame_placements(&self.model, &mut self.data);
