@@ -80,6 +80,7 @@ fn reencode(name: &str, bytes: &[u8]) -> Vec<u8> {
         sim_ctrl_t,
         bridge_status_t,
         robot_info_t,
+        reply_t,
         example_t,
         example_list_t,
         node_t,
