@@ -71,7 +71,7 @@ fn standing(
     let posture = config
         .behavior
         .nominal_posture(m)
-        .map_err(|e| BenchError::Missing(e.to_string()))?;
+        .map_err(|e| BenchError::Missing(e.joint))?;
     q[oq..].copy_from_slice(&posture);
     let v0 = vec![0.0; m.nv];
     w.update_tasks(&q, &v0);

@@ -27,14 +27,16 @@ pub enum ConfigError {
     /// A value is out of range.
     #[error("invalid configuration: {0}")]
     Invalid(String),
-    /// A key names a joint the model does not have.
-    #[error("{key}: the model has no joint {joint}")]
-    UnknownJoint {
-        /// The key.
-        key: &'static str,
-        /// The joint it names.
-        joint: String,
-    },
+}
+
+/// A configuration key names a joint the model does not have.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{key}: the model has no joint {joint}")]
+pub struct UnknownJoint {
+    /// The key.
+    pub key: &'static str,
+    /// The joint it names.
+    pub joint: String,
 }
 
 /// PD gains with a QP weight, per axis.
@@ -154,15 +156,13 @@ pub struct BehaviorConfig {
 impl BehaviorConfig {
     /// The nominal posture (`ini_joint_pos`, the other joints at 0) in `model`'s joint order:
     /// where Initialize moves the robot and where every simulated run starts.
-    pub fn nominal_posture(&self, model: &model::Model) -> Result<Vec<f64>, ConfigError> {
+    pub fn nominal_posture(&self, model: &model::Model) -> Result<Vec<f64>, UnknownJoint> {
         let mut q = vec![0.0; model.njoints()];
         for (name, v) in &self.ini_joint_pos {
-            let j = model
-                .joint_id(name)
-                .ok_or_else(|| ConfigError::UnknownJoint {
-                    key: "behavior.ini_joint_pos",
-                    joint: name.clone(),
-                })?;
+            let j = model.joint_id(name).ok_or_else(|| UnknownJoint {
+                key: "behavior.ini_joint_pos",
+                joint: name.clone(),
+            })?;
             q[j] = *v;
         }
         Ok(q)

@@ -74,10 +74,9 @@ impl Controller {
     /// A controller for `model` (floating base) with `config`.
     pub fn new(model: Model, config: WbcConfig) -> Result<Self, crate::wbc::UnsupportedModel> {
         let n = model.njoints();
-        let q_nominal = config
-            .behavior
-            .nominal_posture(&model)
-            .map_err(|e| crate::wbc::UnsupportedModel::MissingJoint(e.to_string()))?;
+        let q_nominal = config.behavior.nominal_posture(&model).map_err(|e| {
+            crate::wbc::UnsupportedModel::MissingJoint(format!("{} ({})", e.joint, e.key))
+        })?;
         let (kp, kd): (Vec<f64>, Vec<f64>) = model
             .joint_names
             .iter()

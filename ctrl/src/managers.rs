@@ -113,6 +113,12 @@ impl ForceManager {
             duration,
         };
     }
+    /// Ramps the bound up to `max` from `min` (a contact that has just joined the set), from
+    /// `t` over `duration`.
+    pub fn reload(&mut self, t: f64, duration: f64) {
+        self.ramp = Ramp::hold(self.min);
+        self.load(t, duration);
+    }
     /// Ramps the bound down to `min`.
     pub fn unload(&mut self, t: f64, duration: f64) {
         self.ramp = Ramp {

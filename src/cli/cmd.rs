@@ -225,7 +225,8 @@ fn await_reply(
             };
             if r.accepted {
                 println!("{}: {} accepted{state}", r.node, r.request);
-            } else {
+            } else if r.node != node {
+                // the awaited node's refusal is the command's error, said once below
                 eprintln!("{}: {}", r.node, r.reason);
             }
         }

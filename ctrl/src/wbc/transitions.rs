@@ -45,8 +45,7 @@ impl Wbc {
     pub fn reset_contacts(&mut self, t: f64, duration: f64) {
         let s = &mut self.transitions;
         for k in 0..2 {
-            s.normal_force[k].ramp = Ramp::hold(s.normal_force[k].min);
-            s.normal_force[k].load(t, duration);
+            s.normal_force[k].reload(t, duration);
             s.position_weight[k].ramp = Ramp::hold(1.0);
             s.orientation_weight[k].ramp = Ramp::hold(1.0);
         }
@@ -58,8 +57,7 @@ impl Wbc {
     pub fn add_contact(&mut self, k: usize, t: f64, duration: f64) {
         self.in_contact[k] = true;
         let s = &mut self.transitions;
-        s.normal_force[k].ramp = Ramp::hold(s.normal_force[k].min);
-        s.normal_force[k].load(t, duration);
+        s.normal_force[k].reload(t, duration);
         s.position_weight[k].to_contact(t, duration, t);
         s.orientation_weight[k].to_contact(t, duration, t);
     }
