@@ -115,6 +115,25 @@ impl WalkMonitor {
                 );
             }
         }
+        self.track_soles(s, pose, t, com, state);
+        self.settle_touchdowns(pose, t, o);
+        // the controller is back in Balance after at least one step (all of them, or a STOP)
+        if state == Some(StateId::Balance) && !self.touchdowns.is_empty() {
+            self.active = false;
+            self.done = true;
+            self.end = Some((t, com, yaw));
+        }
+    }
+
+    /// Lift-offs and touchdowns of each sole in the truth sample `s` at time `t`.
+    fn track_soles(
+        &mut self,
+        s: &sim_truth_t,
+        pose: &TruthPose,
+        t: f64,
+        com: Vector3<f64>,
+        state: Option<StateId>,
+    ) {
         let fz = [s.lfoot_wrench[5], s.rfoot_wrench[5]];
         if self.trace && (s.utime / 1000) % 100 == 0 {
             let state = format!("{state:?}");
@@ -141,6 +160,11 @@ impl WalkMonitor {
                 });
             }
         }
+    }
+
+    /// Records each landed sole's position once it has settled, and its error to the plan's
+    /// target (`o` maps the estimator frame into the simulator's).
+    fn settle_touchdowns(&mut self, pose: &TruthPose, t: f64, o: Vector2<f64>) {
         // the landed sole's position once it has settled (0.1 s after touchdown)
         let n_done = self.touchdowns.iter().filter(|d| d.xy.is_some()).count();
         if let Some(d) = self.touchdowns.get_mut(n_done) {
@@ -160,12 +184,6 @@ impl WalkMonitor {
                     }
                 }
             }
-        }
-        // the controller is back in Balance after at least one step (all of them, or a STOP)
-        if state == Some(StateId::Balance) && !self.touchdowns.is_empty() {
-            self.active = false;
-            self.done = true;
-            self.end = Some((t, com, yaw));
         }
     }
 

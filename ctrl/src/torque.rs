@@ -98,7 +98,43 @@ impl TorqueSolver {
         qdd: &DVector<f64>,
         contacts: &[(&Matrix6xX<f64>, &[f64])],
     ) -> Result<(), FactorError> {
+        self.internal_projection(mass, j_int)?;
+        self.actuation_inverse()?;
         let nv = self.nv;
+        // gen = b + g - J_cᵀ F; proj = A q̈ + N_intᵀ gen
+        self.gen.copy_from(nle);
+        for (j, f) in contacts {
+            for c in 0..nv {
+                let mut s = 0.0;
+                for i in 0..6 {
+                    s += j[(i, c)] * f[i];
+                }
+                self.gen[c] -= s;
+            }
+        }
+        self.proj.gemv(1.0, mass, qdd, 0.0);
+        self.proj.gemv_tr(1.0, &self.n_int, &self.gen, 1.0);
+        for c in 6..nv {
+            self.rhs[c - 6] = self.proj[c];
+        }
+        self.tau.gemv_tr(1.0, &self.xbar, &self.rhs, 0.0);
+        // f_int = J̄ᵀ (gen - S_aᵀ τ)
+        for (k, &a) in self.actuated.iter().enumerate() {
+            self.gen[a] -= self.tau[k];
+        }
+        self.f_int.gemv_tr(1.0, &self.jbar, &self.gen, 0.0);
+        Ok(())
+    }
+}
+
+impl TorqueSolver {
+    /// `A⁻¹`, `Λ_int = (J_int A⁻¹ J_intᵀ)⁺`, `J̄_int = A⁻¹ J_intᵀ Λ_int` and
+    /// `N_int = I - J̄_int J_int` (eq. 9's internal-constraint projection).
+    fn internal_projection(
+        &mut self,
+        mass: &DMatrix<f64>,
+        j_int: &DMatrix<f64>,
+    ) -> Result<(), FactorError> {
         // A⁻¹
         self.l.copy_from(mass);
         self.chol.factor(&mut self.l)?;
@@ -126,6 +162,13 @@ impl TorqueSolver {
         );
         self.n_int.fill_with_identity();
         matmul(&mut self.n_int, true, mat(&self.jbar), mat(j_int), -1.0);
+        Ok(())
+    }
+
+    /// `X = S_a N_int` without the floating columns and `X̄ = A⁻¹_trc Xᵀ (X A⁻¹_trc Xᵀ)⁺`,
+    /// from the `A⁻¹` and `N_int` of [`TorqueSolver::internal_projection`].
+    fn actuation_inverse(&mut self) -> Result<(), FactorError> {
+        let nv = self.nv;
         // X = (S_a N_int) without the floating columns; A⁻¹_trc
         for (r, &a) in self.actuated.iter().enumerate() {
             for c in 6..nv {
@@ -147,28 +190,6 @@ impl TorqueSolver {
             mat(&self.xaxt_pinv),
             1.0,
         );
-        // gen = b + g - J_cᵀ F; proj = A q̈ + N_intᵀ gen
-        self.gen.copy_from(nle);
-        for (j, f) in contacts {
-            for c in 0..nv {
-                let mut s = 0.0;
-                for i in 0..6 {
-                    s += j[(i, c)] * f[i];
-                }
-                self.gen[c] -= s;
-            }
-        }
-        self.proj.gemv(1.0, mass, qdd, 0.0);
-        self.proj.gemv_tr(1.0, &self.n_int, &self.gen, 1.0);
-        for c in 6..nv {
-            self.rhs[c - 6] = self.proj[c];
-        }
-        self.tau.gemv_tr(1.0, &self.xbar, &self.rhs, 0.0);
-        // f_int = J̄ᵀ (gen - S_aᵀ τ)
-        for (k, &a) in self.actuated.iter().enumerate() {
-            self.gen[a] -= self.tau[k];
-        }
-        self.f_int.gemv_tr(1.0, &self.jbar, &self.gen, 0.0);
         Ok(())
     }
 }

@@ -6,6 +6,7 @@
 
 pub mod channels;
 pub mod codec;
+pub mod introspect;
 
 pub use codec::{DecodeError, EncodeError, Introspect, JsonValue, Message, TypeInfo};
 

@@ -18,118 +18,132 @@ enum Target {
     Sim(i8),
 }
 
-/// Every action `draco cmd` knows: its name, what it sends, and what it does.
-const ACTIONS: &[(&str, Target, &str)] = &[
-    (
-        "initialize",
-        Target::Behavior(user_cmd_t::INITIALIZE),
-        "joint-space move to the nominal posture (on the gantry)",
-    ),
-    (
-        "stand",
-        Target::Behavior(user_cmd_t::STAND),
-        "stand up on both feet with the WBC (after initialize)",
-    ),
-    (
-        "balance",
-        Target::Behavior(user_cmd_t::BALANCE),
-        "hold the current stance",
-    ),
-    (
-        "sway",
-        Target::Behavior(user_cmd_t::SWAY),
-        "CoM sway (--axis, --amplitude, --frequency)",
-    ),
-    (
-        "squat",
-        Target::Behavior(user_cmd_t::SQUAT),
-        "base-height cycles (--amplitude, --frequency)",
-    ),
-    (
-        "one-leg",
-        Target::Behavior(user_cmd_t::ONE_LEG),
-        "stand on one leg (--side, --height, --duration)",
-    ),
-    (
-        "step",
-        Target::Behavior(user_cmd_t::STEP),
-        "step in place (--steps)",
-    ),
-    (
-        "walk",
-        Target::Behavior(user_cmd_t::WALK),
-        "walk (--steps, --step-length, --step-width, --turn, --strafe)",
-    ),
-    (
-        "stop",
-        Target::Behavior(user_cmd_t::STOP),
-        "end the motion, balance",
-    ),
-    ("damp", Target::Behavior(user_cmd_t::DAMP), "joint damping"),
-    (
-        "estop",
-        Target::Behavior(user_cmd_t::ESTOP),
-        "emergency stop: damping",
-    ),
-    (
-        "arm",
-        Target::Behavior(user_cmd_t::ARM),
-        "hw bridge (started with --arm): re-arm after a watchdog trip, e-stop or fault",
-    ),
-    (
-        "gravcomp",
-        Target::Behavior(user_cmd_t::GRAVCOMP),
-        "gravity compensation (on the gantry)",
-    ),
-    (
-        "foot-osc",
-        Target::Behavior(user_cmd_t::FOOT_OSC),
-        "foot sinusoid (on the gantry: --side, --amplitude, --frequency)",
-    ),
-    (
-        "gantry-hold",
-        Target::Sim(sim_ctrl_t::GANTRY_HOLD),
-        "simulator: the gantry holds the torso where it is",
-    ),
-    (
-        "gantry-release",
-        Target::Sim(sim_ctrl_t::GANTRY_RELEASE),
-        "simulator: release the gantry",
-    ),
-    (
-        "push",
-        Target::Sim(sim_ctrl_t::PUSH),
-        "simulator: push the torso (--force FX,FY,FZ, --push-duration)",
-    ),
-    (
-        "reset",
-        Target::Sim(sim_ctrl_t::RESET),
-        "simulator: back to the initial pose, on the gantry",
-    ),
-    (
-        "pause",
-        Target::Sim(sim_ctrl_t::PAUSE),
-        "simulator: stop stepping",
-    ),
-    (
-        "resume",
-        Target::Sim(sim_ctrl_t::RESUME),
-        "simulator: step again",
-    ),
+/// One action of `draco cmd`.
+struct Action {
+    /// Its name on the command line.
+    name: &'static str,
+    /// What it sends.
+    target: Target,
+    /// What it does, for the help.
+    what: &'static str,
+}
+
+/// Every action `draco cmd` knows.
+const ACTIONS: &[Action] = &[
+    Action {
+        name: "initialize",
+        target: Target::Behavior(user_cmd_t::INITIALIZE),
+        what: "joint-space move to the nominal posture (on the gantry)",
+    },
+    Action {
+        name: "stand",
+        target: Target::Behavior(user_cmd_t::STAND),
+        what: "stand up on both feet with the WBC (after initialize)",
+    },
+    Action {
+        name: "balance",
+        target: Target::Behavior(user_cmd_t::BALANCE),
+        what: "hold the current stance",
+    },
+    Action {
+        name: "sway",
+        target: Target::Behavior(user_cmd_t::SWAY),
+        what: "CoM sway (--axis, --amplitude, --frequency)",
+    },
+    Action {
+        name: "squat",
+        target: Target::Behavior(user_cmd_t::SQUAT),
+        what: "base-height cycles (--amplitude, --frequency)",
+    },
+    Action {
+        name: "one-leg",
+        target: Target::Behavior(user_cmd_t::ONE_LEG),
+        what: "stand on one leg (--side, --height, --duration)",
+    },
+    Action {
+        name: "step",
+        target: Target::Behavior(user_cmd_t::STEP),
+        what: "step in place (--steps)",
+    },
+    Action {
+        name: "walk",
+        target: Target::Behavior(user_cmd_t::WALK),
+        what: "walk (--steps, --step-length, --step-width, --turn, --strafe)",
+    },
+    Action {
+        name: "stop",
+        target: Target::Behavior(user_cmd_t::STOP),
+        what: "end the motion, balance",
+    },
+    Action {
+        name: "damp",
+        target: Target::Behavior(user_cmd_t::DAMP),
+        what: "joint damping",
+    },
+    Action {
+        name: "estop",
+        target: Target::Behavior(user_cmd_t::ESTOP),
+        what: "emergency stop: damping",
+    },
+    Action {
+        name: "arm",
+        target: Target::Behavior(user_cmd_t::ARM),
+        what: "hw bridge (started with --arm): re-arm after a watchdog trip, e-stop or fault",
+    },
+    Action {
+        name: "gravcomp",
+        target: Target::Behavior(user_cmd_t::GRAVCOMP),
+        what: "gravity compensation (on the gantry)",
+    },
+    Action {
+        name: "foot-osc",
+        target: Target::Behavior(user_cmd_t::FOOT_OSC),
+        what: "foot sinusoid (on the gantry: --side, --amplitude, --frequency)",
+    },
+    Action {
+        name: "gantry-hold",
+        target: Target::Sim(sim_ctrl_t::GANTRY_HOLD),
+        what: "simulator: the gantry holds the torso where it is",
+    },
+    Action {
+        name: "gantry-release",
+        target: Target::Sim(sim_ctrl_t::GANTRY_RELEASE),
+        what: "simulator: release the gantry",
+    },
+    Action {
+        name: "push",
+        target: Target::Sim(sim_ctrl_t::PUSH),
+        what: "simulator: push the torso (--force FX,FY,FZ, --push-duration)",
+    },
+    Action {
+        name: "reset",
+        target: Target::Sim(sim_ctrl_t::RESET),
+        what: "simulator: back to the initial pose, on the gantry",
+    },
+    Action {
+        name: "pause",
+        target: Target::Sim(sim_ctrl_t::PAUSE),
+        what: "simulator: stop stepping",
+    },
+    Action {
+        name: "resume",
+        target: Target::Sim(sim_ctrl_t::RESUME),
+        what: "simulator: step again",
+    },
 ];
 
 fn actions_help() -> String {
     ACTIONS
         .iter()
-        .map(|(n, _, what)| format!("  {n:<15} {what}"))
+        .map(|a| format!("  {:<15} {}", a.name, a.what))
         .collect::<Vec<_>>()
         .join("\n")
 }
 
 fn target_of(name: &str) -> anyhow::Result<Target> {
     let canonical = name.replace('_', "-");
-    match ACTIONS.iter().find(|(n, _, _)| *n == canonical) {
-        Some((_, t, _)) => Ok(*t),
+    match ACTIONS.iter().find(|a| a.name == canonical) {
+        Some(a) => Ok(a.target),
         None => bail!(
             "unknown action {name}; the actions are:\n{}",
             actions_help()
@@ -324,9 +338,10 @@ mod tests {
 
     #[test]
     fn every_action_name_is_unique_and_found() {
-        for (i, (n, t, _)) in ACTIONS.iter().enumerate() {
-            assert_eq!(target_of(n).unwrap(), *t);
-            assert!(ACTIONS[..i].iter().all(|(m, _, _)| m != n), "{n} twice");
+        for (i, a) in ACTIONS.iter().enumerate() {
+            assert_eq!(target_of(a.name).unwrap(), a.target);
+            let twice = ACTIONS[..i].iter().any(|b| b.name == a.name);
+            assert!(!twice, "{} twice", a.name);
         }
         assert_eq!(
             target_of("one_leg").unwrap(),

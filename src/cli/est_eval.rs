@@ -101,89 +101,129 @@ fn report(a: &Accuracy) -> Value {
     })
 }
 
-/// Runs `draco est-eval`.
-pub fn run(a: EstEvalArgs) -> anyhow::Result<()> {
-    let base = match &a.config {
-        Some(p) => EstimatorConfig::load(p),
-        None => EstimatorConfig::draco3(crate::robot::dir()?),
-    }
-    .map_err(anyhow::Error::msg)?;
-    let kinds = [("kinematic", Kind::Kinematic), ("kf", Kind::Kf)];
-    let mut ests = Vec::new();
-    for (_, k) in kinds {
-        let m = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
-        let cfg = EstimatorConfig {
-            kind: k,
-            ..base.clone()
-        };
-        ests.push((Estimator::new(m, cfg)?, Accuracy::default()));
-    }
-    let mut geo = SoleGeometry::new(&base)?;
+/// One estimator under evaluation and its score so far.
+struct Candidate {
+    name: &'static str,
+    estimator: Estimator,
+    accuracy: Accuracy,
+}
+
+/// What the replay of a log read.
+#[derive(Default)]
+struct Tally {
+    sensors: u64,
+    truths: u64,
+    /// Messages of the three channels that did not decode.
+    undecodable: u64,
+    /// Truth samples that followed their own sensor sample.
+    paired: u64,
+}
+
+/// The kinematic estimator and the Kalman filter, each built from `base`.
+fn candidates(base: &EstimatorConfig) -> anyhow::Result<Vec<Candidate>> {
+    [("kinematic", Kind::Kinematic), ("kf", Kind::Kf)]
+        .into_iter()
+        .map(|(name, kind)| {
+            let m = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
+            let cfg = EstimatorConfig {
+                kind,
+                ..base.clone()
+            };
+            Ok(Candidate {
+                name,
+                estimator: Estimator::new(m, cfg)?,
+                accuracy: Accuracy::default(),
+            })
+        })
+        .collect()
+}
+
+/// Feeds the log's samples (and the controller's stance choices) to every candidate and scores
+/// each against the truth that follows its sample.
+fn replay(
+    a: &EstEvalArgs,
+    base: &EstimatorConfig,
+    cands: &mut [Candidate],
+) -> anyhow::Result<Tally> {
+    let mut geo = SoleGeometry::new(base)?;
     let reader = lcm::log::LogReader::open(&a.log)
         .with_context(|| format!("opening {}", a.log.display()))?;
     // seq of the last sensor sample: the bridge publishes a step's truth right after it
     let mut last_seq: Option<i64> = None;
-    let (mut n_sensors, mut n_truth, mut bad, mut paired) = (0u64, 0u64, 0u64, 0u64);
+    let mut n = Tally::default();
     let mut stance = StanceRequests::new(base.controller_stance);
     for ev in reader {
         if ev.channel == channels::WBC {
             // the controller's stance choice, applied as the estimator node does
             if let Some(st) = wbc_t::decode(&ev.data).ok().and_then(|w| stance.on_wbc(&w)) {
-                for (e, _) in ests.iter_mut() {
-                    e.set_stance(st);
-                }
+                cands.iter_mut().for_each(|c| c.estimator.set_stance(st));
             }
         } else if ev.channel == channels::SENSORS {
             let Ok(s) = sensors_t::decode(&ev.data) else {
-                bad += 1;
+                n.undecodable += 1;
                 continue;
             };
-            n_sensors += 1;
+            n.sensors += 1;
             let sample = sample_of(&s);
-            for (e, _) in ests.iter_mut() {
-                e.update(&sample);
+            for c in cands.iter_mut() {
+                c.estimator.update(&sample);
             }
             last_seq = Some(s.seq);
         } else if ev.channel == channels::SIM_TRUTH {
             let Ok(m) = sim_truth_t::decode(&ev.data) else {
-                bad += 1;
+                n.undecodable += 1;
                 continue;
             };
-            n_truth += 1;
+            n.truths += 1;
             if last_seq == Some(m.seq) {
-                paired += 1;
+                n.paired += 1;
                 let tr = truth_of(&m, &mut geo);
                 if tr.t >= a.from {
-                    for (e, acc) in ests.iter_mut() {
-                        acc.add(e.estimate(), &tr, a.truth_force, a.truth_ground_tol);
+                    for c in cands.iter_mut() {
+                        let est = c.estimator.estimate();
+                        c.accuracy.add(est, &tr, a.truth_force, a.truth_ground_tol);
                     }
                 }
             }
         }
     }
+    Ok(n)
+}
+
+/// Runs `draco est-eval`.
+pub fn run(a: EstEvalArgs) -> anyhow::Result<()> {
+    let base = match &a.config {
+        Some(p) => EstimatorConfig::load(p),
+        None => EstimatorConfig::draco3(crate::robot::dir()?),
+    }?;
+    let mut cands = candidates(&base)?;
+    let n = replay(&a, &base, &mut cands)?;
     anyhow::ensure!(
-        paired > 0,
-        "{} has {n_sensors} DRACO_SENSORS and {n_truth} DRACO_SIM_TRUTH messages and none of the samples pairs with its truth; record a run with draco sim --log",
-        a.log.display()
+        n.paired > 0,
+        "{} has {} DRACO_SENSORS and {} DRACO_SIM_TRUTH messages and none of the samples pairs with its truth; record a run with draco sim --log",
+        a.log.display(),
+        n.sensors,
+        n.truths
     );
+    let distance = cands[0].accuracy.distance_m;
     let mut out = Map::new();
-    for ((name, _), (_, acc)) in kinds.iter().zip(&ests) {
-        out.insert(name.to_string(), report(acc));
+    for c in &cands {
+        out.insert(c.name.to_string(), report(&c.accuracy));
     }
-    out.insert("distance_m".into(), json!(ests[0].1.distance_m));
-    out.insert("undecodable".into(), json!(bad));
+    out.insert("distance_m".into(), json!(distance));
+    out.insert("undecodable".into(), json!(n.undecodable));
     let v = Value::Object(out);
     if a.json {
         println!("{v}");
-    } else {
-        println!("{} ({} sensor samples)", a.log.display(), n_sensors);
-        for (name, _) in kinds {
-            println!("  {name}");
-            for (k, x) in v[name].as_object().expect("object") {
-                println!("    {k:<26} {x}");
-            }
-        }
-        println!("  distance walked            {:.3} m", ests[0].1.distance_m);
+        return Ok(());
     }
+    println!("{} ({} sensor samples)", a.log.display(), n.sensors);
+    for c in &cands {
+        println!("  {}", c.name);
+        for (k, x) in v[c.name].as_object().expect("object") {
+            println!("    {k:<26} {x}");
+        }
+    }
+    println!("  distance walked            {distance:.3} m");
     Ok(())
 }

@@ -56,6 +56,7 @@ fn channel(t: &lcmtypes::TypeInfo) -> String {
     )
 }
 
+/// Runs `draco selftest`.
 pub fn run(c: SelftestCmd) -> anyhow::Result<()> {
     match c {
         SelftestCmd::BusFlood {
@@ -67,75 +68,83 @@ pub fn run(c: SelftestCmd) -> anyhow::Result<()> {
             count,
             rate,
             lcm_url,
-        } => {
-            let mut lcm = Lcm::new(lcm_url.as_deref())?;
-            let types = project_types();
-            let chans: Vec<String> = types.iter().map(|t| channel(t)).collect();
-            let start = Instant::now();
-            let mut sent = 0u64;
-            for seed in 0..count {
-                for (t, ch) in types.iter().zip(&chans) {
-                    lcm.publish_raw(ch, &(t.sample_bytes)(seed))?;
-                    sent += 1;
-                    let due = start + Duration::from_secs_f64(sent as f64 / rate);
-                    if let Some(d) = due.checked_duration_since(Instant::now()) {
-                        std::thread::sleep(d);
-                    }
-                }
-            }
-            println!(
-                "published {sent} messages in {:.2} s",
-                start.elapsed().as_secs_f64()
-            );
-            Ok(())
-        }
+        } => bus_pub(lcm_url.as_deref(), count, rate),
         SelftestCmd::BusSub {
             count,
             timeout_s,
             lcm_url,
-        } => {
-            let mut lcm = Lcm::new(lcm_url.as_deref())?;
-            let types = project_types();
-            let next: Rc<RefCell<Vec<u64>>> = Rc::new(RefCell::new(vec![0; types.len()]));
-            let bad: Rc<RefCell<Vec<String>>> = Rc::default();
-            for (i, t) in types.iter().enumerate() {
-                let (next, bad, t) = (next.clone(), bad.clone(), *t);
-                lcm.subscribe_raw(&channel(t), 100_000, move |info, data| {
-                    let mut n = next.borrow_mut();
-                    let found = (n[i]..count).find(|&j| data == (t.sample_bytes)(j).as_slice());
-                    match found {
-                        Some(j) if j == n[i] => {}
-                        Some(j) => bad
-                            .borrow_mut()
-                            .push(format!("{}: messages {}..{} lost", info.channel, n[i], j)),
-                        None => bad.borrow_mut().push(format!(
-                            "{}: the message after {} altered or out of order",
-                            info.channel, n[i]
-                        )),
-                    }
-                    n[i] = found.map_or(n[i] + 1, |j| j + 1);
-                    true
-                })?;
+        } => bus_sub(lcm_url.as_deref(), count, timeout_s),
+    }
+}
+
+/// `bus-pub`: `count` seeded samples of every project type, each on its own channel, paced at
+/// `rate` messages per second.
+fn bus_pub(url: Option<&str>, count: u64, rate: f64) -> anyhow::Result<()> {
+    let mut lcm = Lcm::new(url)?;
+    let types = project_types();
+    let chans: Vec<String> = types.iter().map(|t| channel(t)).collect();
+    let start = Instant::now();
+    let mut sent = 0u64;
+    for seed in 0..count {
+        for (t, ch) in types.iter().zip(&chans) {
+            lcm.publish_raw(ch, &(t.sample_bytes)(seed))?;
+            sent += 1;
+            let due = start + Duration::from_secs_f64(sent as f64 / rate);
+            if let Some(d) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(d);
             }
-            println!("READY");
-            let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
-            while next.borrow().iter().any(|&n| n < count) && Instant::now() < deadline {
-                lcm.handle_timeout(100)?;
-            }
-            let n = next.borrow();
-            for (t, k) in types.iter().zip(n.iter()) {
-                println!("{} {k}", channel(t));
-            }
-            let bad = bad.borrow();
-            anyhow::ensure!(
-                bad.is_empty(),
-                "{} losses or alterations, first: {}",
-                bad.len(),
-                bad[0]
-            );
-            anyhow::ensure!(n.iter().all(|&k| k == count), "messages lost");
-            println!("OK {} messages", n.iter().sum::<u64>());
-            Ok(())
         }
     }
+    println!(
+        "published {sent} messages in {:.2} s",
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// `bus-sub`: receives what `bus-pub` sends and checks that every message arrives, in order
+/// and unaltered, within `timeout_s`.
+fn bus_sub(url: Option<&str>, count: u64, timeout_s: f64) -> anyhow::Result<()> {
+    let mut lcm = Lcm::new(url)?;
+    let types = project_types();
+    let next: Rc<RefCell<Vec<u64>>> = Rc::new(RefCell::new(vec![0; types.len()]));
+    let bad: Rc<RefCell<Vec<String>>> = Rc::default();
+    for (i, t) in types.iter().enumerate() {
+        let (next, bad, t) = (next.clone(), bad.clone(), *t);
+        lcm.subscribe_raw(&channel(t), 100_000, move |info, data| {
+            let mut n = next.borrow_mut();
+            let found = (n[i]..count).find(|&j| data == (t.sample_bytes)(j).as_slice());
+            match found {
+                Some(j) if j == n[i] => {}
+                Some(j) => bad
+                    .borrow_mut()
+                    .push(format!("{}: messages {}..{} lost", info.channel, n[i], j)),
+                None => bad.borrow_mut().push(format!(
+                    "{}: the message after {} altered or out of order",
+                    info.channel, n[i]
+                )),
+            }
+            n[i] = found.map_or(n[i] + 1, |j| j + 1);
+            true
+        })?;
+    }
+    println!("READY");
+    let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
+    while next.borrow().iter().any(|&n| n < count) && Instant::now() < deadline {
+        lcm.handle_timeout(100)?;
+    }
+    let n = next.borrow();
+    for (t, k) in types.iter().zip(n.iter()) {
+        println!("{} {k}", channel(t));
+    }
+    let bad = bad.borrow();
+    anyhow::ensure!(
+        bad.is_empty(),
+        "{} losses or alterations, first: {}",
+        bad.len(),
+        bad[0]
+    );
+    anyhow::ensure!(n.iter().all(|&k| k == count), "messages lost");
+    println!("OK {} messages", n.iter().sum::<u64>());
+    Ok(())
 }

@@ -82,6 +82,45 @@ impl BoundedWorkspace {
         normalise_rows(&mut self.a, self.b.as_mut_slice(), &mut self.inv_norm);
         normalise_rows(&mut self.g, self.h.as_mut_slice(), &mut self.inv_norm);
     }
+
+    /// `G = [0, U; G_q̈ T, G_F]`, `h = [u; h_b]`: the wrench cones `U F >= u` of the `nf / 6`
+    /// contacts, then the limit rows of `bounds` with `q̈ = T ξ` substituted.
+    fn set_inequalities(
+        &mut self,
+        cone: &DMatrix<f64>,
+        cone_b: &DVector<f64>,
+        t_mat: &DMatrix<f64>,
+        bounds: &QpBounds,
+        nf: usize,
+    ) {
+        let mi_cone = CONE_ROWS * nf / 6;
+        let n_xi = t_mat.ncols();
+        let rows = bounds.h.len();
+        self.g.fill(0.0);
+        self.g.view_mut((0, n_xi), (mi_cone, nf)).copy_from(cone);
+        self.h.rows_mut(0, mi_cone).copy_from(cone_b);
+        matmul(&mut self.g_xi, false, mat(bounds.g_qdd), mat(t_mat), 1.0);
+        self.g
+            .view_mut((mi_cone, 0), (rows, n_xi))
+            .copy_from(&self.g_xi);
+        self.g
+            .view_mut((mi_cone, n_xi), (rows, nf))
+            .copy_from(&bounds.g_f.columns(0, nf));
+        self.h.rows_mut(mi_cone, rows).copy_from_slice(bounds.h);
+    }
+
+    /// The solver's scaled minimiser back in the QP's units, `x = D y`: `ξ` into `xi` and the
+    /// wrenches into `wrench`.
+    fn unscale(&self, xi: &mut DVector<f64>, wrench: &mut Vec<f64>) {
+        let n_xi = xi.len();
+        for c in 0..n_xi {
+            xi[c] = self.scale[c] * self.gi.x[c];
+        }
+        wrench.clear();
+        for c in n_xi..self.scale.len() {
+            wrench.push(self.scale[c] * self.gi.x[c]);
+        }
+    }
 }
 
 /// Every row of `m` (and its `rhs`) to unit norm, by column sweeps (`m` is column-major);
@@ -141,7 +180,6 @@ impl Ihwbc {
             self.reduce_cost();
             self.reduced = true;
         }
-        let mi_cone = CONE_ROWS * nc;
         let ws = &mut self.ws[nc];
         let bw = &mut self.bounded[nc];
         // P = blkdiag(H_r, W_F), q = [h_r; 0]
@@ -163,21 +201,7 @@ impl Ihwbc {
         }
         bw.b.copy_from(&self.d_vec.rows(0, 6));
         // G = [0, U; G_q̈ T, G_F], h = [u; h_b]
-        bw.g.fill(0.0);
-        bw.g.view_mut((0, n_xi), (mi_cone, nf)).copy_from(&ws.cone);
-        bw.h.rows_mut(0, mi_cone).copy_from(&ws.cone_b);
-        matmul(
-            &mut bw.g_xi,
-            false,
-            mat(bounds.g_qdd),
-            mat(&self.t_mat),
-            1.0,
-        );
-        bw.g.view_mut((mi_cone, 0), (rows, n_xi))
-            .copy_from(&bw.g_xi);
-        bw.g.view_mut((mi_cone, n_xi), (rows, nf))
-            .copy_from(&bounds.g_f.columns(0, nf));
-        bw.h.rows_mut(mi_cone, rows).copy_from_slice(bounds.h);
+        bw.set_inequalities(&ws.cone, &ws.cone_b, &self.t_mat, bounds, nf);
         bw.equilibrate();
         let solved = bw.gi.solve(
             &bw.p,
@@ -194,14 +218,8 @@ impl Ihwbc {
         }
         self.sol.status = QpStatus::Solved;
         // x = D y; q̈ = T ξ
-        for c in 0..n_xi {
-            self.xi[c] = bw.scale[c] * bw.gi.x[c];
-        }
+        bw.unscale(&mut self.xi, &mut self.sol.wrench);
         self.sol.qdd.gemv(1.0, &self.t_mat, &self.xi, 0.0);
-        self.sol.wrench.clear();
-        for c in 0..nf {
-            self.sol.wrench.push(bw.scale[n_xi + c] * bw.gi.x[n_xi + c]);
-        }
         self.sol.n_contacts = nc;
         Ok(&self.sol)
     }
