@@ -75,21 +75,26 @@ fn standing(
     q[oq..].copy_from_slice(&posture);
     let v0 = vec![0.0; m.nv];
     w.update_tasks(&q, &v0);
-    let d = &w.data;
-    w.tasks.com.com_des = Vector2::new(d.com.x, d.com.y);
-    w.tasks.com.z_des = config.behavior.base_height;
-    for k in 0..2 {
-        let f = m.frame_id(FEET[k]).ok_or_else(|| missing(FEET[k]))?;
-        w.tasks.foot_pos[k].pos_des = d.o_m_f[f].translation;
-        let r = nalgebra::Rotation3::from_matrix_unchecked(d.o_m_f[f].rotation);
-        w.tasks.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
+    let d = w.data();
+    let com = Vector2::new(d.com.x, d.com.y);
+    let soles = FEET
+        .iter()
+        .map(|n| m.frame_id(n).map(|f| d.o_m_f[f]).ok_or_else(|| missing(n)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let t = w.tasks_mut();
+    t.com.com_des = com;
+    t.com.z_des = config.behavior.base_height;
+    for (k, sole) in soles.iter().enumerate() {
+        t.foot_pos[k].pos_des = sole.translation;
+        let r = nalgebra::Rotation3::from_matrix_unchecked(sole.rotation);
+        t.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
     }
-    w.in_contact = [true, !single];
     if single {
-        w.tasks.foot_pos[1].pos_des.z += 0.05;
+        w.remove_contact(1);
+        w.tasks_mut().foot_pos[1].pos_des.z += 0.05;
     }
     let (ov, n) = (m.v_offset(), m.njoints());
-    w.integrator.reset(&q[oq..oq + n], &v0[ov..ov + n]);
+    w.reset_integrator(&q[oq..oq + n], &v0[ov..ov + n]);
     Ok((w, q))
 }
 
@@ -104,7 +109,7 @@ pub fn tick_latency(
     if case.limits_binding {
         let (mut w, q) = standing(model, &config, case.single_support)?;
         w.update(&q, &vec![0.0; model.nv])?;
-        config.limits.torque_fraction *= 0.8 * w.out.limit.tau_ratio_max;
+        config.limits.torque_fraction *= 0.8 * w.output().limit.tau_ratio_max;
     }
     let (mut w, q) = standing(model, &config, case.single_support)?;
     let oq = model.q_offset();
@@ -126,7 +131,7 @@ pub fn tick_latency(
         let dt = t0.elapsed().as_secs_f64() * 1e6;
         if k >= 200 {
             times.push(dt);
-            bounded_ticks += w.out.limit.bounded as usize;
+            bounded_ticks += w.output().limit.bounded as usize;
         }
     }
     times.sort_by(f64::total_cmp);

@@ -191,7 +191,7 @@ impl Controller {
 
     /// Whether `(q, v)` is a state the controller acts on (`[safety]`).
     fn check(&self, q: &[f64], v: &[f64]) -> Option<Fault> {
-        let m = &self.wbc.model;
+        let m = self.wbc.model();
         if q.len() != m.nq || v.len() != m.nv || !is_finite(q) || !is_finite(v) {
             return Some(Fault::NonFinite);
         }
@@ -223,7 +223,7 @@ impl Controller {
                 self.go_damping(f);
             }
         }
-        let m = &self.wbc.model;
+        let m = self.wbc.model();
         if q.len() == m.nq {
             let measured = &q[m.q_offset()..m.q_offset() + m.njoints()];
             for (qj, &x) in self.shared.qj.iter_mut().zip(measured) {
@@ -277,7 +277,7 @@ impl Controller {
             _ => return,
         };
         match solved {
-            Ok(()) => s.torque_output(&wbc.out),
+            Ok(()) => s.torque_output(wbc.output()),
             Err(_) => self.go_damping(Fault::Wbc),
         }
     }
@@ -315,6 +315,6 @@ impl Controller {
             self.shared.cmd.passive(Mode::Damping, &self.shared.qj);
             return;
         }
-        self.shared.blend_whole_body_output(&self.wbc.out);
+        self.shared.blend_whole_body_output(self.wbc.output());
     }
 }

@@ -32,7 +32,7 @@ pub struct FixedBase {
 impl FixedBase {
     /// Buffers for `wbc`'s model.
     pub fn new(wbc: &Wbc) -> Self {
-        let nv = wbc.model.nv;
+        let nv = wbc.model().nv;
         let nj = nv - 6;
         // null space of the knee constraint over the joints: one column per free joint, the
         // distal knee joint following its proximal one
@@ -75,20 +75,21 @@ impl FixedBase {
         }
     }
 
-    /// Gravity (and Coriolis) compensation torques into `wbc.out.tau`.
+    /// Gravity (and Coriolis) compensation torques into `wbc.output().tau`.
     pub fn gravity_compensation(
         &mut self,
         wbc: &mut Wbc,
         q: &[f64],
         v: &[f64],
     ) -> Result<(), crate::dense::FactorError> {
-        model::compute_all_terms(&wbc.model, &mut wbc.data, q, v);
+        let (m, d) = wbc.model_and_data();
+        model::compute_all_terms(m, d, q, v);
         self.qdd.fill(0.0);
         wbc.joint_torques(&self.qdd)
     }
 
     /// Foot `frame` to `pos_des` (with velocity and acceleration feed-forward) and `rot_des`,
-    /// gains `kp`, `kd`; the other joints hold `q_hold`. Torques into `wbc.out.tau`.
+    /// gains `kp`, `kd`; the other joints hold `q_hold`. Torques into `wbc.output().tau`.
     #[allow(clippy::too_many_arguments)]
     pub fn foot_tracking(
         &mut self,
@@ -102,10 +103,10 @@ impl FixedBase {
         kd: f64,
         q_hold: &[f64],
     ) -> Result<(), crate::dense::FactorError> {
-        let (m, nv) = (&wbc.model, wbc.model.nv);
-        let nj = nv - 6;
-        model::compute_all_terms(m, &mut wbc.data, q, v);
-        let d = &wbc.data;
+        let (m, d) = wbc.model_and_data();
+        let nj = m.nv - 6;
+        model::compute_all_terms(m, d, q, v);
+        let d = &*d;
         let j = &mut self.jac;
         frame_jacobian(m, d, frame, ReferenceFrame::LocalWorldAligned, j);
         let a = frame_classical_acceleration(m, d, frame, ReferenceFrame::LocalWorldAligned);

@@ -25,7 +25,7 @@ pub use telemetry::WbcTelemetry;
 /// Feet, in the order of the wrench arrays: left, right.
 pub use model::description::FEET;
 
-/// Index of each task's rows in [`Wbc::rows`].
+/// Index of each task in the WBC's task table (its rows, weight and telemetry slot).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(usize)]
 pub enum TaskId {
@@ -54,7 +54,7 @@ pub enum TaskId {
 }
 
 impl TaskId {
-    /// Every task, in the order of [`Wbc::rows`].
+    /// Every task, in the order of the task table.
     pub const ALL: [TaskId; 11] = [
         TaskId::Com,
         TaskId::TorsoOri,
@@ -136,30 +136,34 @@ pub struct WbcOutput {
     pub limit: LimitActivity,
 }
 
-/// The controller's tick machinery.
+/// The controller's tick machinery: the tasks, the foot contacts and the IHWBC QP over them, the
+/// torque solver and the joint integrator (docs/ihwbc.md). Behaviours drive it through its
+/// methods: task references through [`Wbc::tasks_mut`], weights through [`Wbc::set_weight`],
+/// the contact set through the transitions (`add_contact`, `release_contact`, ...); what a
+/// tick computed is [`Wbc::output`] and [`Wbc::telemetry`].
 pub struct Wbc {
     /// Robot model (floating base).
-    pub model: Model,
+    model: Model,
     /// Model workspace.
-    pub data: Data,
+    data: Data,
     /// Configuration.
-    pub config: WbcConfig,
+    config: WbcConfig,
     /// The tasks.
-    pub tasks: Tasks,
+    tasks: Tasks,
     /// Rows of each task, indexed by [`TaskId`].
-    pub rows: Vec<TaskRows>,
+    rows: Vec<TaskRows>,
     /// Foot contacts (left, right).
-    pub contacts: [SurfaceContact; 2],
+    contacts: [SurfaceContact; 2],
     /// Whether each foot is in the QP's contact set.
-    pub in_contact: [bool; 2],
+    in_contact: [bool; 2],
     /// QP form used by `update`.
-    pub form: QpForm,
+    form: QpForm,
     jc: [Matrix6xX<f64>; 2],
     j_int: DMatrix<f64>,
     qp: Ihwbc,
     torque: TorqueSolver,
     /// Joint integrator.
-    pub integrator: JointIntegrator,
+    integrator: JointIntegrator,
     scratch: Matrix6xX<f64>,
     joint_qdd: Vec<f64>,
     joint_q: Vec<f64>,
@@ -168,7 +172,7 @@ pub struct Wbc {
     limits: limits::LimitRows,
     transitions: transitions::ContactTransitions,
     /// Outputs of the last tick.
-    pub out: WbcOutput,
+    out: WbcOutput,
 }
 
 impl WbcOutput {
@@ -265,6 +269,108 @@ impl Wbc {
             model,
             config,
         })
+    }
+
+    /// The robot model (floating base).
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The model workspace at the last update: frame placements, CoM, Jacobians.
+    pub fn data(&self) -> &Data {
+        &self.data
+    }
+
+    /// The configuration it was built with.
+    pub fn config(&self) -> &WbcConfig {
+        &self.config
+    }
+
+    /// The tasks (their references, gains and last errors).
+    pub fn tasks(&self) -> &Tasks {
+        &self.tasks
+    }
+
+    /// The tasks, to set references from a curve sample (each task's `set_*` and `*_des`).
+    pub fn tasks_mut(&mut self) -> &mut Tasks {
+        &mut self.tasks
+    }
+
+    /// The diagonal weight `W_t` of `task` (its first row; the rows of a task share it unless
+    /// the configuration weights axes apart).
+    pub fn weight(&self, task: TaskId) -> &DVector<f64> {
+        &self.rows[task as usize].w
+    }
+
+    /// Sets every row of `task`'s weight `W_t` to `w` (from the next solve on). The feet's
+    /// weights follow their contact transitions, which set them again at each
+    /// [`Wbc::update_at`].
+    pub fn set_weight(&mut self, task: TaskId, w: f64) {
+        self.rows[task as usize].w.fill(w);
+    }
+
+    /// `‖J_t q̈ + J̇_t q̇ - ẍ_t,des‖`: how far the last solution's q̈ is from `task`'s commanded
+    /// acceleration (the task's term of eq. 1a before its weight).
+    pub fn task_residual(&self, task: TaskId) -> f64 {
+        let r = &self.rows[task as usize];
+        let mut sum = 0.0;
+        for i in 0..r.j.nrows() {
+            let jq: f64 =
+                r.j.row(i)
+                    .iter()
+                    .zip(self.out.qdd.iter())
+                    .map(|(a, b)| a * b)
+                    .sum();
+            let e = jq + r.jdqd[i] - r.acc[i];
+            sum += e * e;
+        }
+        sum.sqrt()
+    }
+
+    /// The frame of foot `side`'s contact (0 left, 1 right).
+    pub fn contact_frame(&self, side: usize) -> usize {
+        self.contacts[side].frame
+    }
+
+    /// The contact surface of foot `side`: frame, sole size, friction, normal-force bound.
+    pub fn contact(&self, side: usize) -> &SurfaceContact {
+        &self.contacts[side]
+    }
+
+    /// Whether each foot (left, right) is in the QP's contact set.
+    pub fn in_contact(&self) -> [bool; 2] {
+        self.in_contact
+    }
+
+    /// The QP form `update` solves.
+    pub fn form(&self) -> QpForm {
+        self.form
+    }
+
+    /// Chooses the QP form `update` solves (condensed or full; the same minimiser).
+    pub fn set_form(&mut self, form: QpForm) {
+        self.form = form;
+    }
+
+    /// The joint integrator (q̈ to position and velocity set-points).
+    pub fn integrator(&self) -> &JointIntegrator {
+        &self.integrator
+    }
+
+    /// Restarts the joint integrator at the measured joint positions and velocities.
+    pub fn reset_integrator(&mut self, q: &[f64], qd: &[f64]) {
+        self.integrator.reset(q, qd);
+    }
+
+    /// The model and its workspace, for the fixed-base solvers of the gantry behaviours, which
+    /// evaluate the model at their own state.
+    pub(crate) fn model_and_data(&mut self) -> (&Model, &mut Data) {
+        (&self.model, &mut self.data)
+    }
+
+    /// The outputs of the last tick.
+    pub fn output(&self) -> &WbcOutput {
+        &self.out
     }
 
     /// Internal-constraint Jacobian.

@@ -30,8 +30,8 @@ fn idle_sends_no_torque_and_initialize_moves_to_the_nominal_posture() {
         *x = 0.0;
     }
     c.request(Request::Initialize).unwrap();
-    let dur = c.wbc().config.behavior.ini_joint_dur;
-    let hip = c.wbc().model.joint_id("l_hip_fe").unwrap();
+    let dur = c.wbc().config().behavior.ini_joint_dur;
+    let hip = c.wbc().model().joint_id("l_hip_fe").unwrap();
     let mid = c.tick(dur / 2.0, &q, &v).q_des[hip];
     assert!(
         (mid - (-0.785 / 2.0)).abs() < 1e-9,
@@ -67,7 +67,7 @@ fn bad_state_sends_the_robot_to_damping() {
 fn standup_balance_and_one_leg_sequence() {
     let (mut c, q, v) = standing();
     c.request(Request::Stand).unwrap();
-    let dt = c.wbc().config.dt;
+    let dt = c.wbc().config().dt;
     let mut t = 0.0;
     let first = c.tick(t, &q, &v).clone();
     assert_eq!(first.mode, Mode::JointImpedance);
@@ -76,7 +76,7 @@ fn standup_balance_and_one_leg_sequence() {
         "first tick is smoothed to zero torque"
     );
     for p in model::description::KNEES.map(|k| k.proximal) {
-        assert_eq!(first.tau_ff[c.wbc().model.joint_id(p).unwrap()], 0.0);
+        assert_eq!(first.tau_ff[c.wbc().model().joint_id(p).unwrap()], 0.0);
     }
     let mut seen = vec![c.state()];
     let mut step = |c: &mut Controller, t: &mut f64, until: f64| {
@@ -98,7 +98,7 @@ fn standup_balance_and_one_leg_sequence() {
     step(&mut c, &mut t, 1.5);
     assert_eq!(c.state(), StateId::Balance);
     // the knee actuator carries a real load when standing
-    let jd = c.wbc().model.joint_id("l_knee_fe_jd").unwrap();
+    let jd = c.wbc().model().joint_id("l_knee_fe_jd").unwrap();
     assert!(
         c.command().tau_ff[jd].abs() > 1.0,
         "knee torque {}",

@@ -28,12 +28,12 @@ fn torque_ratios(w: &Wbc) -> Vec<f64> {
 
 /// The QP of the last Full solve with the limit rows appended.
 fn full_qp_with_limits(w: &mut Wbc) -> ExportedQp {
-    w.form = QpForm::Full;
+    w.set_form(QpForm::Full);
     w.solve_qp().unwrap();
-    let n = w.in_contact.iter().filter(|c| **c).count();
+    let n = w.in_contact().iter().filter(|c| **c).count();
     let mut e = w.qp().export_full(n);
     let rows = w.limit_rows();
-    let (m, nv, nf) = (rows.h.len(), w.model.nv, 6 * n);
+    let (m, nv, nf) = (rows.h.len(), w.model().nv, 6 * n);
     let mi = e.g.nrows();
     let mut g = DMatrix::zeros(mi + m, nv + nf);
     g.view_mut((0, 0), (mi, nv + nf)).copy_from(&e.g);
@@ -45,7 +45,7 @@ fn full_qp_with_limits(w: &mut Wbc) -> ExportedQp {
     h.rows_mut(mi, m).copy_from_slice(rows.h);
     e.g = g;
     e.h = h;
-    w.form = QpForm::Condensed;
+    w.set_form(QpForm::Condensed);
     w.solve_qp().unwrap();
     e
 }
@@ -56,22 +56,25 @@ fn max_abs(v: &DVector<f64>) -> f64 {
 
 /// Floating-base residual of `A q̈ + b + g - J_cᵀ F`, knee residual and worst cone slack.
 fn assert_dynamics_and_cones(w: &Wbc, what: &str) {
-    let mut jtf = DVector::zeros(w.model.nv);
+    let mut jtf = DVector::zeros(w.model().nv);
     for k in 0..2 {
-        if w.in_contact[k] {
-            jtf += w.foot_jacobian(k).transpose() * DVector::from_row_slice(&w.out.wrench[k]);
-            let f = nalgebra::SVector::<f64, 6>::from_row_slice(&w.out.wrench[k]);
-            let slack = w.contacts[k].cone() * f - w.contacts[k].cone_bound();
+        if w.in_contact()[k] {
+            jtf += w.foot_jacobian(k).transpose() * DVector::from_row_slice(&w.output().wrench[k]);
+            let f = nalgebra::SVector::<f64, 6>::from_row_slice(&w.output().wrench[k]);
+            let slack = w.contact(k).cone() * f - w.contact(k).cone_bound();
             assert!(slack.min() >= -1e-7, "{what}: cone slack {}", slack.min());
         }
     }
-    let res = &w.data.m * &w.out.qdd + &w.data.nle - jtf;
+    let res = &w.data().m * &w.output().qdd + &w.data().nle - jtf;
     let fb = max_abs(&res.rows(0, 6).into_owned());
     assert!(
-        fb < 1e-7 * (1.0 + max_abs(&w.data.nle)),
+        fb < 1e-7 * (1.0 + max_abs(&w.data().nle)),
         "{what}: floating base {fb}"
     );
-    assert!(max_abs(&(w.j_int() * &w.out.qdd)) < 1e-8, "{what}: knee");
+    assert!(
+        max_abs(&(w.j_int() * &w.output().qdd)) < 1e-8,
+        "{what}: knee"
+    );
 }
 
 fn assert_matches(ours: &[Vec<f64>], theirs: &[Vec<f64>], what: &str) -> f64 {
@@ -90,28 +93,35 @@ fn torque_limits_below_the_unconstrained_torques_hold_and_match_quadprog() {
     let (mut exported, mut ours) = (Vec::new(), Vec::new());
     for s in 0..STATES {
         random_state(&mut free, &mut Rng(100 + s));
-        free.in_contact = contact_set(s);
+        free.set_contact_set(contact_set(s));
         free.solve_qp().unwrap();
         // every actuator's bound at 80 % of the largest unconstrained ratio: at least one binds
         let worst = free
             .actuated_limits()
             .iter()
-            .map(|j| free.out.tau[j.joint].abs() / (j.tau_max / free.config.limits.torque_fraction))
+            .map(|j| {
+                free.output().tau[j.joint].abs()
+                    / (j.tau_max / free.config().limits.torque_fraction)
+            })
             .fold(0.0, f64::max);
         let mut w = wbc_with(|c| {
             c.limits.joint = false;
             c.limits.torque_fraction = 0.8 * worst;
         });
         random_state(&mut w, &mut Rng(100 + s));
-        w.in_contact = contact_set(s);
+        w.set_contact_set(contact_set(s));
         w.solve_qp().unwrap();
         let what = format!("state {s}");
         assert!(
-            w.out.limit.bounded && !w.out.limit.infeasible,
+            w.output().limit.bounded && !w.output().limit.infeasible,
             "{what}: {:?}",
-            w.out.limit
+            w.output().limit
         );
-        assert!(w.out.limit.torque_active >= 1, "{what}: {:?}", w.out.limit);
+        assert!(
+            w.output().limit.torque_active >= 1,
+            "{what}: {:?}",
+            w.output().limit
+        );
         let r = torque_ratios(&w).into_iter().fold(0.0, f64::max);
         assert!(r <= 1.0 + 1e-6, "{what}: |τ|/τ_max = {r}");
         assert_dynamics_and_cones(&w, &what);
@@ -132,30 +142,38 @@ fn a_joint_pulled_past_its_limit_is_held_by_its_acceleration_bound() {
     let (mut exported, mut ours) = (Vec::new(), Vec::new());
     for s in 0..STATES {
         let (mut q, mut v) = random_state(&mut w, &mut Rng(200 + s));
-        w.in_contact = contact_set(s);
+        w.set_contact_set(contact_set(s));
         // an upper-body joint 1 mrad inside its upper limit, moving outward, its posture
         // target beyond the limit
-        let k = s as usize % w.tasks.upper_body.joints.len();
-        let j = w.tasks.upper_body.joints[k];
-        let lim = w.model.limits[j];
-        q[w.model.q_offset() + j] = lim.upper - 1e-3;
-        v[w.model.v_offset() + j] = V_OUT;
-        let (oq, ov, nj) = (w.model.q_offset(), w.model.v_offset(), w.model.njoints());
-        w.integrator.reset(&q[oq..oq + nj], &v[ov..ov + nj]);
+        let k = s as usize % w.tasks().upper_body.joints.len();
+        let j = w.tasks().upper_body.joints[k];
+        let lim = w.model().limits[j];
+        q[w.model().q_offset() + j] = lim.upper - 1e-3;
+        v[w.model().v_offset() + j] = V_OUT;
+        let (oq, ov, nj) = (
+            w.model().q_offset(),
+            w.model().v_offset(),
+            w.model().njoints(),
+        );
+        w.reset_integrator(&q[oq..oq + nj], &v[ov..ov + nj]);
         w.update_tasks(&q, &v);
-        w.tasks.upper_body.q_des[k] = lim.upper + 0.5;
+        w.tasks_mut().upper_body.q_des[k] = lim.upper + 0.5;
         w.update_tasks(&q, &v);
         w.solve_qp().unwrap();
-        let what = format!("state {s}, joint {}", w.model.joint_names[j]);
+        let what = format!("state {s}, joint {}", w.model().joint_names[j]);
         assert!(
-            w.out.limit.bounded && !w.out.limit.infeasible,
+            w.output().limit.bounded && !w.output().limit.infeasible,
             "{what}: {:?}",
-            w.out.limit
+            w.output().limit
         );
-        assert!(w.out.limit.accel_active >= 1, "{what}: {:?}", w.out.limit);
+        assert!(
+            w.output().limit.accel_active >= 1,
+            "{what}: {:?}",
+            w.output().limit
+        );
         // the bound: after one step the joint can still brake at a_M before its limit
-        let (dt, a_m) = (w.config.dt, w.config.limits.qdd_brake);
-        let a = w.out.qdd[w.model.v_offset() + j];
+        let (dt, a_m) = (w.config().dt, w.config().limits.qdd_brake);
+        let a = w.output().qdd[w.model().v_offset() + j];
         let (q1, v1) = (
             lim.upper - 1e-3 + dt * V_OUT + 0.5 * dt * dt * a,
             V_OUT + dt * a,
@@ -180,14 +198,14 @@ fn where_no_limit_binds_the_solution_is_the_unconstrained_one_bit_for_bit() {
     for s in 0..STATES {
         for w in [&mut free, &mut limited] {
             random_state(w, &mut Rng(300 + s));
-            w.in_contact = contact_set(s);
+            w.set_contact_set(contact_set(s));
             w.solve_qp().unwrap();
         }
-        if !limited.out.limit.bounded {
+        if !limited.output().limit.bounded {
             unbounded += 1;
-            assert_eq!(limited.out.qdd, free.out.qdd, "state {s}");
-            assert_eq!(limited.out.tau, free.out.tau, "state {s}");
-            assert_eq!(limited.out.wrench, free.out.wrench, "state {s}");
+            assert_eq!(limited.output().qdd, free.output().qdd, "state {s}");
+            assert_eq!(limited.output().tau, free.output().tau, "state {s}");
+            assert_eq!(limited.output().wrench, free.output().wrench, "state {s}");
         }
     }
     // the random states are demanding: at about two in three a torque limit binds
@@ -203,26 +221,30 @@ fn torque_bounds_below_gravity_give_a_falling_solution_within_them() {
     // sag rather than break the bounds (the tasks' errors grow; nothing is hidden)
     let mut w = wbc_with(|c| c.limits.torque_fraction = 0.02);
     random_state(&mut w, &mut Rng(400));
-    w.in_contact = [true, true];
+    w.set_contact_set([true, true]);
     w.solve_qp().unwrap();
     assert!(
-        w.out.limit.bounded && !w.out.limit.infeasible,
+        w.output().limit.bounded && !w.output().limit.infeasible,
         "{:?}",
-        w.out.limit
+        w.output().limit
     );
-    assert!(w.out.limit.torque_active >= 10, "{:?}", w.out.limit);
+    assert!(
+        w.output().limit.torque_active >= 10,
+        "{:?}",
+        w.output().limit
+    );
     let r = torque_ratios(&w).into_iter().fold(0.0, f64::max);
     assert!(r <= 1.0 + 1e-6, "|τ|/τ_max = {r}");
     assert_dynamics_and_cones(&w, "2 % of the effort limits");
-    let torso = w.model.frame_id("torso_com_link").unwrap();
-    let mut j = nalgebra::Matrix6xX::zeros(w.model.nv);
+    let torso = w.model().frame_id("torso_com_link").unwrap();
+    let mut j = nalgebra::Matrix6xX::zeros(w.model().nv);
     model::frame_jacobian(
-        &w.model,
-        &w.data,
+        w.model(),
+        w.data(),
         torso,
         model::ReferenceFrame::LocalWorldAligned,
         &mut j,
     );
-    let zdd = (j.row(2) * &w.out.qdd)[0];
+    let zdd = (j.row(2) * &w.output().qdd)[0];
     assert!(zdd < -1.0, "the torso sags: z̈ ≈ {zdd} m/s² (without J̇ q̇)");
 }

@@ -34,24 +34,24 @@ static A: Counting = Counting;
 #[test]
 fn control_tick_does_not_allocate() {
     let mut w = wbc();
-    w.form = QpForm::Condensed;
+    w.set_form(QpForm::Condensed);
     let mut rng = Rng(3);
     let sets = [[true, true], [true, false], [false, true]];
     // warm-up: each contact set's solver is set up on first use
     let mut states = Vec::new();
     for s in 0..6 {
         let st = random_state(&mut w, &mut rng);
-        w.in_contact = sets[s % 3];
+        w.set_contact_set(sets[s % 3]);
         w.update(&st.0, &st.1).unwrap();
         states.push(st);
     }
     let mut bounded = 0;
     for (s, (q, v)) in states.iter().enumerate() {
-        w.in_contact = sets[s % 3];
+        w.set_contact_set(sets[s % 3]);
         let before = ALLOCS.with(|c| c.get());
         w.update(q, v).unwrap();
         let n = ALLOCS.with(|c| c.get()) - before;
-        bounded += w.out.limit.bounded as usize;
+        bounded += w.output().limit.bounded as usize;
         assert_eq!(
             n,
             0,
@@ -133,7 +133,7 @@ fn walking_tick_does_not_allocate() {
     use ctrl::controller::StateId;
     use planner::{PlanStart, SolePose, WalkRequest};
     let (mut c, q, v) = standing_controller();
-    let (walking, limits) = (c.wbc().config.walking, c.wbc().config.step_limits);
+    let (walking, limits) = (c.wbc().config().walking, c.wbc().config().step_limits);
     let mut t = 0.0;
     for _ in 0..2600 {
         c.tick(t, &q, &v);
@@ -141,9 +141,9 @@ fn walking_tick_does_not_allocate() {
     }
     assert_eq!(c.state(), StateId::Balance);
     // a plan from the soles the controller sees (held still: every touchdown comes late)
-    let d = &c.wbc().data;
+    let d = &c.wbc().data();
     let sole = |k: usize| {
-        let p = d.o_m_f[c.wbc().contacts[k].frame].translation;
+        let p = d.o_m_f[c.wbc().contact_frame(k)].translation;
         SolePose::flat(p, 0.0)
     };
     let feet = [sole(0), sole(1)];

@@ -8,6 +8,7 @@ mod common;
 use common::{random_state, wbc, wbc_unlimited, Rng};
 use ctrl::contact::CONE_ROWS;
 use ctrl::ihwbc::QpForm;
+use ctrl::wbc::TaskId;
 use nalgebra::{DMatrix, DVector};
 
 const STATES: usize = 40;
@@ -22,10 +23,10 @@ fn max_abs(v: &DVector<f64>) -> f64 {
 
 /// Generalized contact force Σ J_cᵀ F of the active feet.
 fn jc_t_f(w: &ctrl::wbc::Wbc) -> DVector<f64> {
-    let mut out = DVector::zeros(w.model.nv);
+    let mut out = DVector::zeros(w.model().nv);
     for k in 0..2 {
-        if w.in_contact[k] {
-            let f = DVector::from_row_slice(&w.out.wrench[k]);
+        if w.in_contact()[k] {
+            let f = DVector::from_row_slice(&w.output().wrench[k]);
             out += w.foot_jacobian(k).transpose() * f;
         }
     }
@@ -38,26 +39,26 @@ fn qp_solution_satisfies_dynamics_constraints_and_cones() {
     let mut rng = Rng(5);
     for s in 0..STATES {
         let (_q, _v) = random_state(&mut w, &mut rng);
-        w.in_contact = contact_sets()[s % 3];
+        w.set_contact_set(contact_sets()[s % 3]);
         for form in [QpForm::Condensed, QpForm::Full] {
-            w.form = form;
+            w.set_form(form);
             w.solve_qp()
                 .unwrap_or_else(|e| panic!("state {s} {form:?}: {e}"));
-            let res = &w.data.m * &w.out.qdd + &w.data.nle - jc_t_f(&w);
+            let res = &w.data().m * &w.output().qdd + &w.data().nle - jc_t_f(&w);
             let fb = max_abs(&res.rows(0, 6).into_owned());
             assert!(
-                fb < 1e-8 * (1.0 + max_abs(&w.data.nle)),
+                fb < 1e-8 * (1.0 + max_abs(&w.data().nle)),
                 "state {s} {form:?}: floating-base residual {fb}"
             );
-            let ji = max_abs(&(w.j_int() * &w.out.qdd));
+            let ji = max_abs(&(w.j_int() * &w.output().qdd));
             assert!(ji < 1e-8, "state {s} {form:?}: J_int q̈ = {ji}");
             for k in 0..2 {
-                if !w.in_contact[k] {
+                if !w.in_contact()[k] {
                     continue;
                 }
-                let u = w.contacts[k].cone();
-                let ub = w.contacts[k].cone_bound();
-                let f = nalgebra::SVector::<f64, 6>::from_row_slice(&w.out.wrench[k]);
+                let u = w.contact(k).cone();
+                let ub = w.contact(k).cone_bound();
+                let f = nalgebra::SVector::<f64, 6>::from_row_slice(&w.output().wrench[k]);
                 let slack = u * f - ub;
                 for r in 0..CONE_ROWS {
                     assert!(
@@ -78,16 +79,16 @@ fn condensed_and_full_forms_agree() {
     let mut worst: f64 = 0.0;
     for s in 0..STATES {
         random_state(&mut w, &mut rng);
-        w.in_contact = contact_sets()[s % 3];
-        w.form = QpForm::Full;
+        w.set_contact_set(contact_sets()[s % 3]);
+        w.set_form(QpForm::Full);
         w.solve_qp().unwrap();
-        let (qdd_full, f_full) = (w.out.qdd.clone(), w.out.wrench);
-        w.form = QpForm::Condensed;
+        let (qdd_full, f_full) = (w.output().qdd.clone(), w.output().wrench);
+        w.set_form(QpForm::Condensed);
         w.solve_qp().unwrap();
-        let dq = max_abs(&(&w.out.qdd - &qdd_full)) / (1.0 + max_abs(&qdd_full));
+        let dq = max_abs(&(&w.output().qdd - &qdd_full)) / (1.0 + max_abs(&qdd_full));
         let df = (0..2)
             .flat_map(|k| (0..6).map(move |i| (k, i)))
-            .map(|(k, i)| (w.out.wrench[k][i] - f_full[k][i]).abs())
+            .map(|(k, i)| (w.output().wrench[k][i] - f_full[k][i]).abs())
             .fold(0.0, f64::max)
             / (1.0 + f_full.iter().flatten().fold(0.0f64, |a, x| a.max(x.abs())));
         worst = worst.max(dq).max(df);
@@ -108,13 +109,13 @@ fn quadprog_agrees_with_the_full_qp() {
     let mut ours = Vec::new();
     for s in 0..STATES {
         random_state(&mut w, &mut rng);
-        w.in_contact = contact_sets()[s % 3];
-        w.form = QpForm::Full;
+        w.set_contact_set(contact_sets()[s % 3]);
+        w.set_form(QpForm::Full);
         w.solve_qp().unwrap();
-        let n = w.in_contact.iter().filter(|c| **c).count();
+        let n = w.in_contact().iter().filter(|c| **c).count();
         exported.push(w.qp().export_full(n));
         // compare against the condensed form, the one the controller runs
-        w.form = QpForm::Condensed;
+        w.set_form(QpForm::Condensed);
         w.solve_qp().unwrap();
         ours.push(common::decision(&w));
     }
@@ -135,33 +136,33 @@ fn quadprog_agrees_with_the_full_qp() {
 fn torques_reproduce_the_qp_accelerations_in_forward_dynamics() {
     let mut w = wbc();
     let mut rng = Rng(8);
-    let (nv, nj) = (w.model.nv, w.model.njoints());
+    let (nv, nj) = (w.model().nv, w.model().njoints());
     let mut worst: f64 = 0.0;
     for s in 0..STATES {
         random_state(&mut w, &mut rng);
-        w.in_contact = contact_sets()[s % 3];
-        w.form = QpForm::Condensed;
+        w.set_contact_set(contact_sets()[s % 3]);
+        w.set_form(QpForm::Condensed);
         w.solve_qp().unwrap();
         // passive proximal knees get no torque
         for p in model::description::KNEES.map(|k| k.proximal) {
-            assert_eq!(w.out.tau[w.model.joint_id(p).unwrap()], 0.0);
+            assert_eq!(w.output().tau[w.model().joint_id(p).unwrap()], 0.0);
         }
         // [A  -J_intᵀ; J_int  0] [q̈; λ] = [S_aᵀ τ + J_cᵀ F - (b + g); -J̇_int q̇ = 0]
         let ni = w.j_int().nrows();
         let mut k = DMatrix::zeros(nv + ni, nv + ni);
-        k.view_mut((0, 0), (nv, nv)).copy_from(&w.data.m);
+        k.view_mut((0, 0), (nv, nv)).copy_from(&w.data().m);
         k.view_mut((0, nv), (nv, ni))
             .copy_from(&(-w.j_int().transpose()));
         k.view_mut((nv, 0), (ni, nv)).copy_from(w.j_int());
         let mut rhs = DVector::zeros(nv + ni);
-        let gen = jc_t_f(&w) - &w.data.nle;
+        let gen = jc_t_f(&w) - &w.data().nle;
         rhs.rows_mut(0, nv).copy_from(&gen);
         for j in 0..nj {
-            rhs[6 + j] += w.out.tau[j];
+            rhs[6 + j] += w.output().tau[j];
         }
         let sol = k.lu().solve(&rhs).expect("constrained dynamics solvable");
         let qdd_fd = sol.rows(0, nv).into_owned();
-        let d = max_abs(&(&qdd_fd - &w.out.qdd)) / (1.0 + max_abs(&w.out.qdd));
+        let d = max_abs(&(&qdd_fd - &w.output().qdd)) / (1.0 + max_abs(&w.output().qdd));
         worst = worst.max(d);
         assert!(d < 1e-6, "state {s}: forward dynamics q̈ differs by {d:.2e}");
         assert!(
@@ -172,14 +173,46 @@ fn torques_reproduce_the_qp_accelerations_in_forward_dynamics() {
         let lam = sol.rows(nv, ni);
         for i in 0..ni {
             assert!(
-                (lam[i] - w.out.f_int[i]).abs() < 1e-6 * (1.0 + lam[i].abs()),
+                (lam[i] - w.output().f_int[i]).abs() < 1e-6 * (1.0 + lam[i].abs()),
                 "f_int {} vs λ {}",
-                w.out.f_int[i],
+                w.output().f_int[i],
                 lam[i]
             );
         }
     }
     println!(
         "forward dynamics vs QP q̈, worst relative difference over {STATES} states: {worst:.2e}"
+    );
+}
+
+/// A task's weight is what the QP trades it by: with every other term fixed, the optimum's
+/// residual of a task cannot grow when its weight grows (compare the two optima in each
+/// other's cost), and at 100 times the weight the torso tracks its commanded acceleration more
+/// closely.
+#[test]
+fn raising_a_task_weight_never_tracks_it_worse() {
+    let mut w = wbc_unlimited();
+    let mut rng = Rng(23);
+    let task = TaskId::TorsoOri;
+    let mut closer = 0;
+    for s in 0..12 {
+        random_state(&mut w, &mut rng);
+        w.set_contact_set(contact_sets()[s % 3]);
+        let w0 = w.weight(task)[0];
+        w.solve_qp().unwrap();
+        let before = w.task_residual(task);
+        w.set_weight(task, 100.0 * w0);
+        w.solve_qp().unwrap();
+        let after = w.task_residual(task);
+        w.set_weight(task, w0);
+        assert!(
+            after <= before * (1.0 + 1e-9) + 1e-12,
+            "state {s}: residual {before} at weight {w0}, {after} at 100 times it"
+        );
+        closer += usize::from(after < 0.5 * before);
+    }
+    assert!(
+        closer >= 6,
+        "only {closer} of 12 states tracked the torso closer"
     );
 }

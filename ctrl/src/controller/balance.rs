@@ -25,7 +25,7 @@ impl Balance {
 
     /// Balance from the WBC's current CoM and base-height references.
     pub fn from_references(wbc: &Wbc) -> Self {
-        Balance::new(wbc.tasks.com.com_des, wbc.tasks.com.z_des)
+        Balance::new(wbc.tasks().com.com_des, wbc.tasks().com.z_des)
     }
 
     /// The settling moves.

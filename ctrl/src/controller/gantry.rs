@@ -22,8 +22,8 @@ impl Gantry {
     pub(super) fn new(wbc: &Wbc) -> Self {
         Gantry {
             solver: FixedBase::new(wbc),
-            q: vec![0.0; wbc.model.nq],
-            v: vec![0.0; wbc.model.nv],
+            q: vec![0.0; wbc.model().nq],
+            v: vec![0.0; wbc.model().nv],
         }
     }
 
@@ -65,7 +65,7 @@ impl FootOsc {
     /// An oscillation of foot `foot` with amplitude `A` (m) at `f` (Hz), tracked with the
     /// vertical gains of `foot_pos`.
     pub fn new(wbc: &Wbc, foot: Side, amplitude: f64, frequency: f64) -> Self {
-        let gains = &wbc.config.foot_pos;
+        let gains = &wbc.config().foot_pos;
         FootOsc {
             kp: gains.kp[2],
             kd: gains.kd[2],
@@ -79,9 +79,10 @@ impl FootOsc {
 
     /// First tick: the foot's pose and the joints' posture are held from here.
     pub fn enter(&mut self, s: &mut Shared, g: &Gantry, wbc: &mut Wbc) {
-        let frame = wbc.contacts[self.foot].frame;
-        model::forward_kinematics(&wbc.model, &mut wbc.data, &g.q);
-        let p = model::frame_placement(&wbc.model, &wbc.data, frame);
+        let frame = wbc.contact_frame(self.foot);
+        let (m, d) = wbc.model_and_data();
+        model::forward_kinematics(m, d, &g.q);
+        let p = model::frame_placement(m, d, frame);
         self.start_position = p.translation;
         self.start_orientation =
             UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(p.rotation));
@@ -106,7 +107,7 @@ impl FootOsc {
             Vector3::new(0.0, 0.0, z.vel),
             Vector3::new(0.0, 0.0, z.acc),
         ];
-        let frame = wbc.contacts[self.foot].frame;
+        let frame = wbc.contact_frame(self.foot);
         g.solver.foot_tracking(
             wbc,
             &g.q,

@@ -48,12 +48,12 @@ impl OneLeg {
     /// towards the stance sole.
     pub fn new(wbc: &Wbc, swing: Side, height: f64, hold: f64) -> Self {
         let swing = swing.index();
-        let stance = wbc.data.o_m_f[wbc.contacts[1 - swing].frame].translation;
+        let stance = wbc.data().o_m_f[wbc.contact_frame(1 - swing)].translation;
         OneLeg {
             swing,
             height,
             hold,
-            com_from: wbc.tasks.com.com_des,
+            com_from: wbc.tasks().com.com_des,
             com_to: Vector2::new(stance.x, stance.y),
             foot_start: Vector3::zeros(),
             phase: Phase::MoveComToFoot,
@@ -90,20 +90,20 @@ impl OneLeg {
             }
             Phase::Unloading if e >= b.transition_dur => {
                 wbc.remove_contact(sw);
-                self.foot_start = wbc.tasks.foot_pos[sw].pos_des;
+                self.foot_start = wbc.tasks().foot_pos[sw].pos_des;
                 return self.to(Phase::Lift);
             }
             Phase::Lift | Phase::Land => return self.foot_move(s, wbc),
             Phase::Hold if e >= self.hold => return self.to(Phase::Land),
             Phase::Reloading if e >= b.transition_dur => {
-                self.com_from = wbc.tasks.com.com_des;
+                self.com_from = wbc.tasks().com.com_des;
                 self.com_to = feet_mid(wbc);
                 return self.to(Phase::MoveComToCenter);
             }
             Phase::MoveComToCenter => {
                 set_com_move(wbc, self.com_from, self.com_to, b.com_move_dur, e);
                 if e >= b.com_move_dur {
-                    let balance = Balance::new(self.com_to, wbc.tasks.com.z_des);
+                    let balance = Balance::new(self.com_to, wbc.tasks().com.z_des);
                     return Transition::To(Behaviour::Balance(balance));
                 }
             }
@@ -123,7 +123,7 @@ impl OneLeg {
             (self.height, 0.0)
         };
         let m = min_jerk(from, to, b.foot_move_dur, e);
-        let foot = &mut wbc.tasks.foot_pos[sw];
+        let foot = &mut wbc.tasks_mut().foot_pos[sw];
         foot.pos_des.z = self.foot_start.z + m.pos;
         foot.vel_des.z = m.vel;
         foot.acc_des.z = m.acc;

@@ -87,7 +87,7 @@ pub(super) fn set_com_move(
         min_jerk(from.x, to.x, duration, e),
         min_jerk(from.y, to.y, duration, e),
     );
-    wbc.tasks.com.set_com_reference(
+    wbc.tasks_mut().com.set_com_reference(
         Vector2::new(x.pos, y.pos),
         Vector2::new(x.vel, y.vel),
         Vector2::new(x.acc, y.acc),
@@ -96,13 +96,13 @@ pub(super) fn set_com_move(
 
 /// The base-height reference.
 pub(super) fn set_height(wbc: &mut Wbc, z: Sample) {
-    wbc.tasks.com.set_height_reference(z);
+    wbc.tasks_mut().com.set_height_reference(z);
 }
 
 /// The point (x, y) midway between the soles.
 pub(super) fn feet_mid(wbc: &Wbc) -> Vector2<f64> {
-    let d = &wbc.data;
-    let p = |k: usize| d.o_m_f[wbc.contacts[k].frame].translation;
+    let d = wbc.data();
+    let p = |k: usize| d.o_m_f[wbc.contact_frame(k)].translation;
     let m = (p(0) + p(1)) / 2.0;
     Vector2::new(m.x, m.y)
 }

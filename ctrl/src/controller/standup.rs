@@ -36,27 +36,28 @@ impl Standup {
     pub fn enter(&mut self, s: &mut Shared, wbc: &mut Wbc, q: &[f64], v: &[f64]) {
         let now = s.t;
         wbc.update_tasks(q, v);
-        wbc.integrator.reset(&s.qj, &s.zeros);
-        let d = &wbc.data;
+        wbc.reset_integrator(&s.qj, &s.zeros);
+        let d = wbc.data();
         self.com_from = Vector2::new(d.com.x, d.com.y);
-        self.z_from = d.o_m_f[wbc.tasks.com.height_frame].translation.z;
+        self.z_from = d.o_m_f[wbc.tasks().com.height_frame].translation.z;
+        let soles = [0, 1].map(|k| d.o_m_f[wbc.contact_frame(k)]);
         let mut yaw = 0.0;
-        for k in 0..2 {
-            let f = wbc.contacts[k].frame;
-            wbc.tasks.foot_pos[k].pos_des = d.o_m_f[f].translation;
-            wbc.tasks.foot_pos[k].vel_des = Vector3::zeros();
-            let r = Rotation3::from_matrix_unchecked(d.o_m_f[f].rotation);
-            wbc.tasks.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
+        for (k, sole) in soles.iter().enumerate() {
+            let t = wbc.tasks_mut();
+            t.foot_pos[k].pos_des = sole.translation;
+            t.foot_pos[k].vel_des = Vector3::zeros();
+            let r = Rotation3::from_matrix_unchecked(sole.rotation);
+            t.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
             yaw += r.euler_angles().2 / 2.0;
         }
         self.com_to = feet_mid(wbc);
-        wbc.tasks.torso_ori.rot_des = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
-        let ub = &mut wbc.tasks.upper_body;
+        wbc.tasks_mut().torso_ori.rot_des = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+        let ub = &mut wbc.tasks_mut().upper_body;
         for (q_des, &j) in ub.q_des.iter_mut().zip(&ub.joints) {
             *q_des = s.q_nominal[j];
         }
         wbc.reset_contacts(now, s.behavior.rf_z_max_time);
-        wbc.tasks.com.integral = Vector2::zeros();
+        wbc.tasks_mut().com.integral = Vector2::zeros();
         if s.cmd.mode == Mode::JointImpedance {
             s.q_start.copy_from_slice(&s.cmd.q_des);
         } else {

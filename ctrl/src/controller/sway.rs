@@ -24,14 +24,14 @@ impl Sway {
             axis: if a.norm() > 0.0 { a / a.norm() } else { a },
             amplitude,
             frequency,
-            centre: wbc.tasks.com.com_des,
+            centre: wbc.tasks().com.com_des,
         }
     }
 
     /// The CoM reference `centre + axis A sin(2πft)` with its derivatives.
     pub fn step(&mut self, s: &Shared, wbc: &mut Wbc) {
         let w = sinusoid(self.amplitude, self.frequency, s.elapsed());
-        wbc.tasks.com.set_com_reference(
+        wbc.tasks_mut().com.set_com_reference(
             self.centre + self.axis * w.pos,
             self.axis * w.vel,
             self.axis * w.acc,

@@ -139,16 +139,16 @@ impl Walking {
         };
         // the ICP task follows the plan's CoM (its ICP is the plan's DCM)
         let c = plans.plan.com(s.t - plans.t0);
-        wbc.tasks
+        wbc.tasks_mut()
             .com
             .set_com_reference(c.pos.xy(), c.vel.xy(), c.acc.xy());
         // torso heading between the feet's references
         let feet = [0, 1].map(|k| SolePose {
-            position: wbc.tasks.foot_pos[k].pos_des,
-            orientation: wbc.tasks.foot_ori[k].rot_des,
+            position: wbc.tasks().foot_pos[k].pos_des,
+            orientation: wbc.tasks().foot_ori[k].rot_des,
         });
         let yaw = planner::footstep::mid_frame(&feet[0], &feet[1]).yaw();
-        wbc.tasks.torso_ori.rot_des = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
+        wbc.tasks_mut().torso_ori.rot_des = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw);
         next
     }
 
@@ -188,8 +188,8 @@ impl Walking {
         let k = st.footstep.side.index();
         wbc.remove_contact(k);
         let start = SolePose {
-            position: wbc.tasks.foot_pos[k].pos_des,
-            orientation: wbc.tasks.foot_ori[k].rot_des,
+            position: wbc.tasks().foot_pos[k].pos_des,
+            orientation: wbc.tasks().foot_ori[k].rot_des,
         };
         let mut land = st.footstep.pose;
         land.position.z -= s.stepping.touchdown_depth;
@@ -224,7 +224,10 @@ impl Walking {
         }
         if let Some(c) = &plans.swing {
             let r = c.sample(into);
-            let (fp, fo) = (&mut wbc.tasks.foot_pos[k], &mut wbc.tasks.foot_ori[k]);
+            let (fp, fo) = {
+                let t = wbc.tasks_mut();
+                (&mut t.foot_pos[k], &mut t.foot_ori[k])
+            };
             fp.set_reference(r.linear.pos, r.linear.vel, r.linear.acc);
             fo.set_reference(r.orientation, r.angular_vel, r.angular_acc);
             let late = into - dur;
@@ -248,8 +251,11 @@ impl Walking {
     ) -> Transition {
         let load = s.walking.alpha_ds * s.walking.t_ds;
         wbc.add_contact(k, s.t, load);
-        let p = pose_of(&wbc.data.o_m_f[wbc.contacts[k].frame]);
-        let (fp, fo) = (&mut wbc.tasks.foot_pos[k], &mut wbc.tasks.foot_ori[k]);
+        let p = pose_of(&wbc.data().o_m_f[wbc.contact_frame(k)]);
+        let (fp, fo) = {
+            let t = wbc.tasks_mut();
+            (&mut t.foot_pos[k], &mut t.foot_ori[k])
+        };
         fp.set_reference(p.position, Vector3::zeros(), Vector3::zeros());
         fo.set_reference(p.orientation, Vector3::zeros(), Vector3::zeros());
         plans.swing = None;

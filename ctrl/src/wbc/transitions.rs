@@ -77,6 +77,12 @@ impl Wbc {
         self.in_contact[k] = false;
     }
 
+    /// Sets which feet (left, right) are in the QP's contact set at once, with no transition
+    /// (offline solves and tests; a behaviour uses the transitions above).
+    pub fn set_contact_set(&mut self, in_contact: [bool; 2]) {
+        self.in_contact = in_contact;
+    }
+
     /// Samples every transition at `t` into the feet's task weights and contact bounds.
     pub(super) fn apply_contact_transitions(&mut self, t: f64) {
         let s = &self.transitions;

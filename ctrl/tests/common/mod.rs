@@ -81,14 +81,14 @@ pub fn quadprog(qps: &[ctrl::ihwbc::ExportedQp]) -> Vec<Vec<f64>> {
 /// knee pair kept equal, base tilted a little), random velocities with the knee constraint
 /// held; task references near the current values so the commanded accelerations are generic.
 pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
-    let m = &w.model;
+    let m = w.model();
     let mut q = m.neutral();
     q[2] = 0.75;
     let rot = UnitQuaternion::from_euler_angles(rng.sym(0.1), rng.sym(0.1), rng.sym(0.5));
     let c = rot.quaternion().coords;
     q[3..7].copy_from_slice(c.as_slice());
     let oq = m.q_offset();
-    q[oq..].copy_from_slice(&w.config.behavior.nominal_posture(m).unwrap());
+    q[oq..].copy_from_slice(&w.config().behavior.nominal_posture(m).unwrap());
     for j in 0..m.njoints() {
         let l = m.limits[j];
         q[7 + j] = (q[7 + j] + rng.sym(0.15)).clamp(l.lower, l.upper);
@@ -105,22 +105,23 @@ pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
     }
     let (oq, ov, n) = (m.q_offset(), m.v_offset(), m.njoints());
     // the joint set-points where the joints are (no impedance feedback pending)
-    w.integrator.reset(&q[oq..oq + n], &v[ov..ov + n]);
+    w.reset_integrator(&q[oq..oq + n], &v[ov..ov + n]);
     w.update_tasks(&q, &v);
-    let d = &w.data;
-    w.tasks.com.com_des = Vector2::new(d.com.x + rng.sym(0.02), d.com.y + rng.sym(0.02));
-    w.tasks.com.z_des = d.o_m_f[w.tasks.com.height_frame].translation.z + rng.sym(0.02);
-    w.tasks.torso_ori.rot_des =
+    let d = w.data().clone();
+    w.tasks_mut().com.com_des = Vector2::new(d.com.x + rng.sym(0.02), d.com.y + rng.sym(0.02));
+    let hf = w.tasks().com.height_frame;
+    w.tasks_mut().com.z_des = d.o_m_f[hf].translation.z + rng.sym(0.02);
+    w.tasks_mut().torso_ori.rot_des =
         UnitQuaternion::from_euler_angles(rng.sym(0.05), rng.sym(0.05), rng.sym(0.05));
     for k in 0..2 {
-        let f = w.model.frame_id(FEET[k]).unwrap();
-        w.tasks.foot_pos[k].pos_des =
+        let f = w.model().frame_id(FEET[k]).unwrap();
+        w.tasks_mut().foot_pos[k].pos_des =
             d.o_m_f[f].translation + Vector3::new(rng.sym(0.005), rng.sym(0.005), rng.sym(0.005));
         let r = nalgebra::Rotation3::from_matrix_unchecked(d.o_m_f[f].rotation);
-        w.tasks.foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
+        w.tasks_mut().foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
     }
-    for (k, &j) in w.tasks.upper_body.joints.clone().iter().enumerate() {
-        w.tasks.upper_body.q_des[k] = q[7 + j] + rng.sym(0.1);
+    for (k, &j) in w.tasks().upper_body.joints.clone().iter().enumerate() {
+        w.tasks_mut().upper_body.q_des[k] = q[7 + j] + rng.sym(0.1);
     }
     w.update_tasks(&q, &v);
     (q, v)
@@ -148,10 +149,10 @@ fn robot_dir() -> model::RobotDir {
 
 /// `[q̈; F]` of the active feet: the QP's decision variables as the exported QPs order them.
 pub fn decision(w: &Wbc) -> Vec<f64> {
-    let mut x: Vec<f64> = w.out.qdd.iter().copied().collect();
+    let mut x: Vec<f64> = w.output().qdd.iter().copied().collect();
     for k in 0..2 {
-        if w.in_contact[k] {
-            x.extend_from_slice(&w.out.wrench[k]);
+        if w.in_contact()[k] {
+            x.extend_from_slice(&w.output().wrench[k]);
         }
     }
     x
