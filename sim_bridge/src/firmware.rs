@@ -24,7 +24,7 @@ pub struct Firmware {
 }
 
 /// One joint's set-points.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SetPoint {
     /// Position (rad).
     pub q: f64,
@@ -39,6 +39,23 @@ pub struct SetPoint {
 }
 
 impl Firmware {
+    /// DRACO 3's boards (docs/draco3.md, Controller): damping `0.5 effort / velocity` per
+    /// joint from the model's limits, the proximal joint of each rolling knee passive.
+    pub fn draco3(model: &model::Model, parts: &model::Parts) -> Self {
+        let mut passive = vec![false; model.njoints()];
+        for k in &parts.knees {
+            passive[k.proximal] = true;
+        }
+        Firmware {
+            damping: model
+                .limits
+                .iter()
+                .map(|l| 0.5 * l.effort / l.velocity)
+                .collect(),
+            passive,
+        }
+    }
+
     /// Torque joint `j` asks for at measured `(q, qd)`, before the effort clamp (0 if not
     /// finite).
     pub fn torque(&self, j: usize, mode: JointMode, sp: &SetPoint, q: f64, qd: f64) -> f64 {

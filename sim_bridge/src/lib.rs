@@ -6,10 +6,15 @@
 // Index loops mirror the joint and axis subscripts.
 #![allow(clippy::needless_range_loop)]
 
+pub mod delay;
 pub mod firmware;
 pub mod noise;
 pub mod perturb;
 pub mod plant;
+pub mod sensors;
+pub mod sim_core;
 
 pub use firmware::{Firmware, JointMode};
 pub use plant::{Plant, PlantConfig, PlantState, Push};
+pub use sensors::SensorSample;
+pub use sim_core::{JointCommands, SimCore, Start};

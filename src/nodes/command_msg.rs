@@ -1,10 +1,13 @@
 //! `ctrl::controller::JointCommand` -> `draco.command_t` (DRACO_COMMAND), the one conversion
 //! of the controller's command to the wire: the mode of every joint is the robot's, and the
 //! gains go out only in joint-impedance mode (in off and damping modes the bridges apply no
-//! stiffness from the message).
+//! stiffness from the message). And back, `draco.command_t` -> the simulated boards'
+//! [`sim_bridge::JointCommands`], for a command the sim node admitted.
 
 use ctrl::controller::{JointCommand, Mode};
 use lcmtypes::draco::command_t;
+use sim_bridge::firmware::SetPoint;
+use sim_bridge::{JointCommands, JointMode};
 
 /// The message's joint count does not match the command's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -47,6 +50,31 @@ pub fn write_command(
     }
     out.knee_int_force = cmd.knee_int_force;
     Ok(())
+}
+
+/// A joint mode of `command_t.joint_mode`; an unknown value is off.
+fn joint_mode(wire: i8) -> JointMode {
+    match wire {
+        command_t::MODE_JOINT_IMPEDANCE => JointMode::JointImpedance,
+        command_t::MODE_DAMPING => JointMode::Damping,
+        _ => JointMode::Off,
+    }
+}
+
+/// Writes the admitted command `c` into the boards' command `out` (sized for the model's
+/// joints, which are the message's; no allocation).
+pub fn read_command(c: &command_t, out: &mut JointCommands) {
+    out.present = true;
+    for (j, (mode, sp)) in out.mode.iter_mut().zip(&mut out.set_point).enumerate() {
+        *mode = joint_mode(c.joint_mode[j]);
+        *sp = SetPoint {
+            q: c.q_des[j],
+            qd: c.qd_des[j],
+            tau: c.tau_ff[j],
+            kp: c.kp[j],
+            kd: c.kd[j],
+        };
+    }
 }
 
 #[cfg(test)]
@@ -109,5 +137,34 @@ mod tests {
         let e = write_command(&c, 0, 0, &mut out).unwrap_err();
         assert_eq!(e.command + 2, e.wire);
         assert_eq!(out, command_t::default(), "nothing written");
+    }
+
+    #[test]
+    fn an_admitted_command_reaches_the_boards_as_sent() {
+        let mut wire = command_t::default();
+        let n = wire.q_des.len();
+        write_command(&command(n, Mode::JointImpedance), 7, 3, &mut wire).unwrap();
+        wire.joint_mode[1] = command_t::MODE_DAMPING;
+        wire.joint_mode[2] = 99;
+        let mut boards = JointCommands {
+            present: false,
+            mode: vec![JointMode::Off; n],
+            set_point: vec![SetPoint::default(); n],
+        };
+        read_command(&wire, &mut boards);
+        assert!(boards.present);
+        assert_eq!(boards.mode[0], JointMode::JointImpedance);
+        assert_eq!(boards.mode[1], JointMode::Damping);
+        assert_eq!(boards.mode[2], JointMode::Off, "an unknown mode is off");
+        for (j, sp) in boards.set_point.iter().enumerate() {
+            let sent = [
+                wire.q_des[j],
+                wire.qd_des[j],
+                wire.tau_ff[j],
+                wire.kp[j],
+                wire.kd[j],
+            ];
+            assert_eq!([sp.q, sp.qd, sp.tau, sp.kp, sp.kd], sent, "joint {j}");
+        }
     }
 }

@@ -11,7 +11,6 @@ pub mod estimator;
 pub mod hw;
 pub mod plan_msg;
 pub mod planner;
-pub mod plant_faults;
 pub mod recorder;
 pub mod reply_msg;
 pub mod sim;

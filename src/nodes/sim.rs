@@ -13,8 +13,7 @@ use lcmtypes::channels;
 use lcmtypes::draco::{
     bridge_status_t, command_t, robot_info_t, sensors_t, sim_ctrl_t, sim_truth_t,
 };
-use sim_bridge::firmware::SetPoint;
-use sim_bridge::{Firmware, JointMode, Plant, Push};
+use sim_bridge::SimCore;
 use std::time::{Duration, Instant};
 
 mod ethercat;
@@ -23,10 +22,6 @@ mod start;
 use ethercat::EcatSide;
 use start::urdf_hash;
 pub use start::{base_for, standing_start};
-
-/// The sole force above which a sensor sample flags its foot in contact (N): well above the
-/// sensors' noise, well below a loaded sole's share of the robot's weight.
-const FOOT_CONTACT_N: f64 = 30.0;
 
 /// Options of the sim node.
 #[derive(Clone, Debug)]
@@ -79,40 +74,32 @@ impl Default for SimOptions {
     }
 }
 
-/// The sim node.
+/// The sim node: the simulated robot ([`SimCore`]) served on LCM, or on EtherCAT with the
+/// truth and status on LCM.
 pub struct SimNode {
-    plant: Plant,
+    core: SimCore,
+    /// The plant's own model: the truth's CoM is the perturbed robot's.
     model: model::Model,
-    /// The model's `torso_com_link` frame, where a push with no link applies.
-    torso_com: usize,
     data: model::Data,
-    firmware: Firmware,
     opts: SimOptions,
     commands: Option<Inbox<command_t>>,
     ctrl: Option<Inbox<sim_ctrl_t>>,
-    cmd: Option<command_t>,
+    /// The mode of the last admitted command (`None` before the first).
+    cmd_mode: Option<i8>,
     cmd_time: f64,
     /// Which DRACO_COMMAND messages are taken (src/nodes/admission.rs).
     cmd_order: CommandOrder,
     seq: i64,
-    noise: Option<sim_bridge::noise::SensorNoise>,
     waiting_since: Option<Instant>,
     started: Instant,
     t0_sim: f64,
-    paused: bool,
-    initial: (Vec<f64>, [f64; 3]),
     status: bridge_status_t,
     loop_times: Vec<f64>,
-    /// Wall time spent in the plant's steps (Bullet and the state read), s.
-    plant_wall: f64,
-    /// Joint torques of the emulated firmware for the next step (model order).
-    tau: Vec<f64>,
     last_step: Instant,
     q: Vec<f64>,
     v: Vec<f64>,
     model_hash: String,
     ecat: Option<Box<EcatSide>>,
-    faults: super::plant_faults::PlantFaults,
     /// The URDF the plant loaded (the perturbed copy when masses differ from the model's).
     pub plant_urdf: std::path::PathBuf,
 }
@@ -125,89 +112,57 @@ impl SimNode {
             plant,
             model,
             urdf: plant_urdf,
-            q0,
-            base,
+            start,
         } = start::load_plant(&opts)?;
-        let faults = super::plant_faults::PlantFaults::new(&opts.perturbation, &model)?;
-        let noise = opts
-            .noise
-            .map(|c| sim_bridge::noise::SensorNoise::new(c, 0.001));
-        let data = model::Data::new(&model);
-        let firmware = start::firmware_of(&model);
+        let core = SimCore::new(plant, &model, start, &opts.perturbation, opts.noise)?;
         let status = bridge_status_t {
             bridge: "sim".into(),
             ..Default::default()
         };
-        let (nq, nv) = (model.nq, model.nv);
-        Ok(SimNode {
-            plant,
-            data,
-            firmware,
-            opts,
+        let mut node = SimNode {
+            core,
+            data: model::Data::new(&model),
+            cmd_mode: None,
             commands: None,
             ctrl: None,
-            cmd: None,
             cmd_time: f64::NEG_INFINITY,
             cmd_order: CommandOrder::new(),
             seq: 0,
             waiting_since: None,
             started: Instant::now(),
             t0_sim: 0.0,
-            paused: false,
-            initial: (q0, base),
             status,
             loop_times: Vec::with_capacity(128),
-            plant_wall: 0.0,
-            tau: vec![0.0; model.njoints()],
             last_step: Instant::now(),
-            q: vec![0.0; nq],
-            v: vec![0.0; nv],
+            q: vec![0.0; model.nq],
+            v: vec![0.0; model.nv],
             model_hash: urdf_hash(&dir.urdf()),
-            noise,
             ecat: None,
-            faults,
             plant_urdf,
-            torso_com: model::Parts::resolve(&model)?.torso,
             model,
-        })
-        .and_then(|mut n| {
-            if let Some(iface) = n.opts.ethercat.clone() {
-                n.ecat = Some(Box::new(EcatSide::open(&iface, &n.model)?));
-            }
-            Ok(n)
-        })
+            opts,
+        };
+        if let Some(iface) = node.opts.ethercat.clone() {
+            node.ecat = Some(Box::new(EcatSide::open(&iface, &node.model)?));
+        }
+        Ok(node)
     }
 
-    /// The sensor sample of the current state (noise applied when configured).
+    /// DRACO_SENSORS of the core's current sample.
     fn sample(&mut self) -> sensors_t {
-        let s = &self.plant.state;
-        let th = FOOT_CONTACT_N;
-        let mut msg = sensors_t {
-            utime: utime(s.t),
+        let m = self.core.sample();
+        sensors_t {
+            utime: utime(m.t),
             seq: self.seq,
-            q: s.q.as_slice().try_into().expect("27 joints"),
-            qd: s.qd.as_slice().try_into().expect("27 joints"),
-            tau: s.tau.as_slice().try_into().expect("27 joints"),
-            imu_quat: s.imu_quat,
-            imu_gyro: s.imu_gyro,
-            imu_accel: s.imu_accel,
-            foot_force_z: s.foot_force_z,
-            foot_contact: [false; 2],
-        };
-        self.faults.mount(&mut msg);
-        if let Some(n) = &mut self.noise {
-            n.apply(sim_bridge::noise::Readings {
-                q: &mut msg.q,
-                qd: &mut msg.qd,
-                tau: &mut msg.tau,
-                imu_quat: &mut msg.imu_quat,
-                imu_gyro: &mut msg.imu_gyro,
-                imu_accel: &mut msg.imu_accel,
-                foot_force_z: &mut msg.foot_force_z,
-            });
+            q: m.q.as_slice().try_into().expect("27 joints"),
+            qd: m.qd.as_slice().try_into().expect("27 joints"),
+            tau: m.tau.as_slice().try_into().expect("27 joints"),
+            imu_quat: m.imu_quat,
+            imu_gyro: m.imu_gyro,
+            imu_accel: m.imu_accel,
+            foot_force_z: m.foot_force_z,
+            foot_contact: m.foot_contact,
         }
-        msg.foot_contact = [msg.foot_force_z[0] > th, msg.foot_force_z[1] > th];
-        self.faults.delivered(msg)
     }
 
     fn publish_sample(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
@@ -219,7 +174,7 @@ impl SimNode {
 
     /// DRACO_SIM_TRUTH of the current state.
     fn publish_truth(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
-        let s = &self.plant.state;
+        let s = self.core.state();
         // truth, with the CoM from our model at the true state
         let base = base_msg::WireBase {
             position: &s.base_pos,
@@ -257,7 +212,7 @@ impl SimNode {
 
     fn periodic(&mut self, lcm: &mut lcm::Lcm, damping: bool) -> anyhow::Result<()> {
         let k = self.seq;
-        let commanded = |m: i8| self.cmd.as_ref().is_some_and(|c| c.mode == m);
+        let commanded = |m: i8| self.cmd_mode == Some(m);
         let mode = if damping || commanded(command_t::MODE_DAMPING) {
             bridge_status_t::MODE_DAMPING
         } else if commanded(command_t::MODE_JOINT_IMPEDANCE) {
@@ -268,7 +223,7 @@ impl SimNode {
         // at 10 Hz, and at once when the mode changes
         if k % 100 == 0 || mode != self.status.mode {
             let st = &mut self.status;
-            st.utime = utime(self.plant.state.t);
+            st.utime = utime(self.core.state().t);
             st.cycles = k;
             st.mode = mode;
             st.faults = if damping {
@@ -295,7 +250,7 @@ impl SimNode {
         }
         if k % 1000 == 0 {
             let info = robot_info_t {
-                utime: utime(self.plant.state.t),
+                utime: utime(self.core.state().t),
                 robot: "draco3".into(),
                 model_hash: self.model_hash.clone(),
                 n_joints: self.model.njoints() as i32,
@@ -311,78 +266,21 @@ impl SimNode {
     fn handle_sim_ctrl(&mut self) -> anyhow::Result<()> {
         let inbox = self.ctrl.as_ref().expect("attached").clone();
         while let Some(c) = inbox.borrow_mut().pop_front() {
+            let core = &mut self.core;
             match c.action {
                 sim_ctrl_t::PUSH => {
-                    let point = if c.link.is_empty() || c.link == model::description::TORSO {
-                        // torso_com_link on the torso, where the model puts the torso's CoM
-                        self.model.frames[self.torso_com]
-                            .placement
-                            .translation
-                            .into()
-                    } else {
-                        c.point
-                    };
-                    self.plant.push(Push {
-                        force: c.force,
-                        point,
-                        remaining: c.duration,
-                    });
+                    // no link, or the torso: at the torso's CoM, where the model puts it
+                    let on_torso = c.link.is_empty() || c.link == model::description::TORSO;
+                    core.push(c.force, (!on_torso).then_some(c.point), c.duration);
                 }
-                sim_ctrl_t::GANTRY_HOLD => self.plant.set_gantry(true)?,
-                sim_ctrl_t::GANTRY_RELEASE => self.plant.set_gantry(false)?,
-                sim_ctrl_t::RESET => {
-                    self.plant.set_gantry(false)?;
-                    let (q0, base) = self.initial.clone();
-                    self.plant.reset(base, [1.0, 0.0, 0.0, 0.0], &q0)?;
-                    self.plant.set_gantry(true)?;
-                }
-                sim_ctrl_t::PAUSE => self.paused = true,
-                sim_ctrl_t::RESUME => self.paused = false,
+                sim_ctrl_t::GANTRY_HOLD => core.set_gantry(true)?,
+                sim_ctrl_t::GANTRY_RELEASE => core.set_gantry(false)?,
+                sim_ctrl_t::RESET => core.reset()?,
+                sim_ctrl_t::PAUSE => core.set_paused(true),
+                sim_ctrl_t::RESUME => core.set_paused(false),
                 _ => {}
             }
         }
-        Ok(())
-    }
-
-    /// The emulated firmware's joint torques for the current command, into `self.tau`.
-    fn torques(&mut self, damping: bool) {
-        let applied = self.faults.applied_command(&self.cmd);
-        let s = &self.plant.state;
-        for (j, t) in self.tau.iter_mut().enumerate() {
-            *t = {
-                let (mode, sp) = match (&applied, damping) {
-                    (Some(c), false) => {
-                        let mode = match c.joint_mode[j] {
-                            command_t::MODE_JOINT_IMPEDANCE => JointMode::JointImpedance,
-                            command_t::MODE_DAMPING => JointMode::Damping,
-                            _ => JointMode::Off,
-                        };
-                        (
-                            mode,
-                            SetPoint {
-                                q: c.q_des[j],
-                                qd: c.qd_des[j],
-                                tau: c.tau_ff[j],
-                                kp: c.kp[j],
-                                kd: c.kd[j],
-                            },
-                        )
-                    }
-                    (Some(_), true) => (JointMode::Damping, SetPoint::default()),
-                    (None, _) => (JointMode::Off, SetPoint::default()),
-                };
-                self.firmware.torque(j, mode, &sp, s.q[j], s.qd[j])
-            };
-        }
-    }
-
-    /// One plant step, timed (the status window and the in-process `wall_s`).
-    fn step_plant(&mut self) -> Result<(), sim_bridge::plant::PlantError> {
-        let t0 = Instant::now();
-        self.plant.step()?;
-        let dt = t0.elapsed().as_secs_f64();
-        self.plant_wall += dt;
-        self.loop_times.push(dt * 1e6);
         Ok(())
     }
 
@@ -398,9 +296,8 @@ impl SimNode {
     }
 
     fn step(&mut self, damping: bool, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
-        self.torques(damping);
-        self.plant.set_torques(&self.tau);
-        self.step_plant()?;
+        self.core.step(damping)?;
+        self.loop_times.push(self.core.last_step_wall_s() * 1e6);
         self.seq += 1;
         self.publish_sample(lcm)?;
         self.periodic(lcm, damping)?;
@@ -428,7 +325,7 @@ impl Node for SimNode {
         self.commands = Some(inbox(lcm, channels::COMMAND, 64)?);
         self.ctrl = Some(inbox(lcm, channels::SIM_CTRL, 64)?);
         self.started = Instant::now();
-        self.t0_sim = self.plant.state.t;
+        self.t0_sim = self.core.state().t;
         if self.ecat.is_some() {
             return self.publish_truth(lcm);
         }
@@ -441,7 +338,7 @@ impl Node for SimNode {
     fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
         self.handle_sim_ctrl()?;
         if let Some(d) = self.opts.duration {
-            if self.plant.state.t - self.t0_sim >= d - 1e-9 {
+            if self.core.state().t - self.t0_sim >= d - 1e-9 {
                 return Ok(false);
             }
         }
@@ -457,7 +354,7 @@ impl Node for SimNode {
                 self.status.commands_rejected += 1;
                 continue;
             }
-            let now = utime(self.plant.state.t);
+            let now = utime(self.core.state().t);
             let watchdog = (self.opts.watchdog * 1e6).round() as i64;
             let Ok(sample_us) = self.cmd_order.admit(c.stamp(), now, watchdog) else {
                 self.status.commands_rejected += 1;
@@ -465,18 +362,20 @@ impl Node for SimNode {
             };
             answered |= c.seq == self.seq;
             self.cmd_time = sample_us as f64 * 1e-6;
-            self.cmd = Some(c);
+            self.cmd_mode = Some(c.mode);
+            super::command_msg::read_command(&c, self.core.command_mut());
         }
-        if self.paused {
+        if self.core.paused() {
             return Ok(true);
         }
         if self.opts.realtime {
-            let due = self.started + Duration::from_secs_f64(self.plant.state.t - self.t0_sim);
+            let t = self.core.state().t;
+            let due = self.started + Duration::from_secs_f64(t - self.t0_sim);
             if Instant::now() < due {
                 return Ok(true);
             }
-            let stale = self.plant.state.t - self.cmd_time > self.opts.watchdog;
-            if stale && self.cmd.is_some() {
+            let stale = t - self.cmd_time > self.opts.watchdog;
+            if stale && self.cmd_mode.is_some() {
                 self.status.watchdog_trips += 1;
             }
             self.step(stale, lcm)?;
@@ -505,6 +404,6 @@ impl SimNode {
 
     /// Wall time spent stepping the plant (Bullet's step and the state read) so far, s.
     pub fn plant_wall_s(&self) -> f64 {
-        self.plant_wall
+        self.core.plant_wall_s()
     }
 }

@@ -67,16 +67,16 @@ impl SimNode {
                 ..
             } = e;
             let ok = ring.process(&mut frame[..n], &mut |ring| {
-                let s = &self.plant.state;
+                let s = self.core.state();
                 joints.q.copy_from_slice(&s.q);
                 joints.qd.copy_from_slice(&s.qd);
                 joints.tau.copy_from_slice(&s.tau);
                 boards.torques(ring, joints, tau);
-                if !self.paused {
-                    self.plant.set_torques(tau);
-                    stepped = self.step_plant().map(|_| true);
+                if !self.core.paused() {
+                    stepped = self.core.step_torques(tau).map(|_| true);
+                    self.loop_times.push(self.core.last_step_wall_s() * 1e6);
                 }
-                let m = self.sample();
+                let m = self.core.sample();
                 joints.q.copy_from_slice(&m.q);
                 joints.qd.copy_from_slice(&m.qd);
                 joints.tau.copy_from_slice(&m.tau);

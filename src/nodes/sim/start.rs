@@ -2,7 +2,7 @@
 //! URDF the plant loads.
 
 use super::SimOptions;
-use sim_bridge::{Firmware, Plant, PlantConfig};
+use sim_bridge::{Plant, PlantConfig, Start};
 
 /// FNV-1a 64 of the URDF the node loaded, as hex (so tools can tell models apart).
 pub(super) fn urdf_hash(path: &std::path::Path) -> String {
@@ -49,10 +49,8 @@ pub(super) struct Loaded {
     pub model: model::Model,
     /// The URDF it loaded (the perturbed copy when masses differ from the model's).
     pub urdf: std::path::PathBuf,
-    /// The starting joint positions (model order).
-    pub q0: Vec<f64>,
-    /// The starting torso_link position.
-    pub base: [f64; 3],
+    /// Where it starts, and where a reset returns.
+    pub start: Start,
 }
 
 /// Loads the plant of `opts`: the robot directory's URDF, or its perturbed copy, in Bullet
@@ -91,24 +89,6 @@ pub(super) fn load_plant(opts: &SimOptions) -> anyhow::Result<Loaded> {
         plant,
         model,
         urdf,
-        q0,
-        base,
+        start: Start { q: q0, base },
     })
-}
-
-/// The emulated joint firmware: damping `0.5 effort / velocity` per joint, the proximal knee
-/// joints passive.
-pub(super) fn firmware_of(model: &model::Model) -> Firmware {
-    Firmware {
-        damping: model
-            .limits
-            .iter()
-            .map(|l| 0.5 * l.effort / l.velocity)
-            .collect(),
-        passive: model
-            .joint_names
-            .iter()
-            .map(|n| n.ends_with("knee_fe_jp"))
-            .collect(),
-    }
 }
