@@ -14,7 +14,7 @@ pub const CONE_ROWS: usize = 18;
 #[derive(Clone, Debug)]
 pub struct SurfaceContact {
     /// Model frame of the contact (its origin at the sole centre, z normal).
-    pub frame: usize,
+    pub frame: model::FrameId,
     /// Half length of the support rectangle along the frame's x (m).
     pub half_length: f64,
     /// Half width along y (m).

@@ -32,18 +32,21 @@ pub struct FixedBase {
 impl FixedBase {
     /// Buffers for `wbc`'s model.
     pub fn new(wbc: &Wbc) -> Self {
-        let nv = wbc.model().nv;
-        let nj = nv - 6;
+        let (nv, ov, nj) = (
+            wbc.model().nv,
+            wbc.model().v_offset(),
+            wbc.model().njoints(),
+        );
         // null space of the knee constraint over the joints: one column per free joint, the
         // distal knee joint following its proximal one
         let ji = wbc.j_int();
         let dependent: Vec<usize> = (0..ji.nrows())
             .map(|r| {
-                (6..nv)
+                (ov..nv)
                     .rev()
                     .find(|&c| ji[(r, c)] != 0.0)
                     .expect("knee row")
-                    - 6
+                    - ov
             })
             .collect();
         let free: Vec<usize> = (0..nj).filter(|j| !dependent.contains(j)).collect();
@@ -52,8 +55,8 @@ impl FixedBase {
             t[(j, c)] = 1.0;
             for (r, &d) in dependent.iter().enumerate() {
                 // J_int row r: a (jp) + b (jd) = 0 -> q̇_d = -a/b q̇_j
-                if ji[(r, 6 + j)] != 0.0 {
-                    t[(d, c)] = -ji[(r, 6 + j)] / ji[(r, 6 + d)];
+                if ji[(r, ov + j)] != 0.0 {
+                    t[(d, c)] = -ji[(r, ov + j)] / ji[(r, ov + d)];
                 }
             }
         }
@@ -96,7 +99,7 @@ impl FixedBase {
         wbc: &mut Wbc,
         q: &[f64],
         v: &[f64],
-        frame: usize,
+        frame: model::FrameId,
         pos_des: &[Vector3<f64>; 3],
         rot_des: &UnitQuaternion<f64>,
         kp: f64,
@@ -104,7 +107,7 @@ impl FixedBase {
         q_hold: &[f64],
     ) -> Result<(), crate::dense::FactorError> {
         let (m, d) = wbc.model_and_data();
-        let nj = m.nv - 6;
+        let (oq, ov, nj) = (m.q_offset(), m.v_offset(), m.njoints());
         model::compute_all_terms(m, d, q, v);
         let d = &*d;
         let j = &mut self.jac;
@@ -125,20 +128,20 @@ impl FixedBase {
         for r in 0..6 {
             let x = if r < 3 { acc_lin[r] } else { acc_ang[r - 3] };
             for c1 in 0..nj {
-                let a1 = j[(r, 6 + c1)];
+                let a1 = j[(r, ov + c1)];
                 if a1 == 0.0 {
                     continue;
                 }
                 self.g[c1] -= a1 * x;
                 for c2 in 0..nj {
-                    self.h[(c1, c2)] += a1 * j[(r, 6 + c2)];
+                    self.h[(c1, c2)] += a1 * j[(r, ov + c2)];
                 }
             }
         }
         let w = self.posture_weight;
         for c in 0..nj {
             self.h[(c, c)] += w;
-            let qdd_p = self.posture_kp * (q_hold[c] - q[7 + c]) - self.posture_kd * v[6 + c];
+            let qdd_p = self.posture_kp * (q_hold[c] - q[oq + c]) - self.posture_kd * v[ov + c];
             self.g[c] -= w * qdd_p;
         }
         // reduce with T, solve, expand

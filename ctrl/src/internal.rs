@@ -17,8 +17,8 @@ pub fn rolling_knee_jacobian(model: &Model) -> DMatrix<f64> {
         let jd = model
             .joint_id(d)
             .unwrap_or_else(|| panic!("model lacks {d}"));
-        j[(r, model.v_offset() + jp)] = 1.0;
-        j[(r, model.v_offset() + jd)] = -1.0;
+        j[(r, model.v_index(jp))] = 1.0;
+        j[(r, model.v_index(jd))] = -1.0;
     }
     j
 }

@@ -70,7 +70,7 @@ fn copy_rows(src: &Matrix6xX<f64>, from: usize, n: usize, dst: &mut DMatrix<f64>
 /// frame's classical acceleration bias and twist (both LOCAL_WORLD_ALIGNED).
 fn frame_rows(
     ctx: &mut TaskContext,
-    frame: usize,
+    frame: model::FrameId,
     from: usize,
     n: usize,
     rows: &mut TaskRows,
@@ -88,7 +88,7 @@ fn frame_rows(
 #[derive(Clone, Debug)]
 pub struct FramePositionTask {
     /// Frame.
-    pub frame: usize,
+    pub frame: model::FrameId,
     /// Proportional gains per world axis.
     pub kp: Vector3<f64>,
     /// Derivative gains.
@@ -133,7 +133,7 @@ impl Task for FramePositionTask {
 #[derive(Clone, Debug)]
 pub struct FrameOrientationTask {
     /// Frame.
-    pub frame: usize,
+    pub frame: model::FrameId,
     /// Proportional gains per world axis.
     pub kp: Vector3<f64>,
     /// Derivative gains.
@@ -185,7 +185,7 @@ impl Task for FrameOrientationTask {
 #[derive(Clone, Debug)]
 pub struct JointTask {
     /// Model joint indices.
-    pub joints: Vec<usize>,
+    pub joints: Vec<model::JointId>,
     /// Gains per joint.
     pub kp: DVector<f64>,
     /// Derivative gains per joint.
@@ -200,7 +200,7 @@ pub struct JointTask {
 
 impl JointTask {
     /// A posture task over `joints`, zero gains and references.
-    pub fn new(joints: Vec<usize>) -> Self {
+    pub fn new(joints: Vec<model::JointId>) -> Self {
         let n = joints.len();
         JointTask {
             joints,
@@ -220,7 +220,7 @@ impl Task for JointTask {
     fn update(&mut self, ctx: &mut TaskContext, rows: &mut TaskRows) {
         let m = ctx.model;
         for (k, &j) in self.joints.iter().enumerate() {
-            let (iq, iv) = (m.q_offset() + j, m.v_offset() + j);
+            let (iq, iv) = (m.q_index(j), m.v_index(j));
             rows.j.row_mut(k).fill(0.0);
             rows.j[(k, iv)] = 1.0;
             rows.jdqd[k] = 0.0;
@@ -239,7 +239,7 @@ impl Task for JointTask {
 #[derive(Clone, Debug)]
 pub struct IcpTask {
     /// Frame whose height is the vertical task (`torso_com_link`).
-    pub height_frame: usize,
+    pub height_frame: model::FrameId,
     /// ICP proportional gain (x, y), dimensionless.
     pub kp_icp: Vector2<f64>,
     /// ICP integral gain (x, y), 1/s.

@@ -221,7 +221,7 @@ impl Wbc {
         };
         let nv = model.nv;
         let c = &config;
-        let foot = |f: usize| SurfaceContact {
+        let foot = |f: model::FrameId| SurfaceContact {
             frame: f,
             half_length: c.qp.foot_half_length,
             half_width: c.qp.foot_half_width,
@@ -232,9 +232,10 @@ impl Wbc {
         let tasks = Tasks::new(&model, c)?;
         let rows = tasks.rows(c, nv);
         let jp_index = [jid(KNEES[0].proximal)?, jid(KNEES[1].proximal)?];
-        let actuated: Vec<usize> = (0..model.njoints())
+        let actuated: Vec<usize> = model
+            .joint_ids()
             .filter(|j| !jp_index.contains(j))
-            .map(|j| model.v_offset() + j)
+            .map(|j| model.v_index(j))
             .collect();
         let n = model.njoints();
         let integrator = joint_integrator(&model, c);
@@ -328,7 +329,7 @@ impl Wbc {
     }
 
     /// The frame of foot `side`'s contact (0 left, 1 right).
-    pub fn contact_frame(&self, side: usize) -> usize {
+    pub fn contact_frame(&self, side: usize) -> model::FrameId {
         self.contacts[side].frame
     }
 

@@ -148,8 +148,8 @@ fn a_joint_pulled_past_its_limit_is_held_by_its_acceleration_bound() {
         let k = s as usize % w.tasks().upper_body.joints.len();
         let j = w.tasks().upper_body.joints[k];
         let lim = w.model().limits[j];
-        q[w.model().q_offset() + j] = lim.upper - 1e-3;
-        v[w.model().v_offset() + j] = V_OUT;
+        q[w.model().q_index(j)] = lim.upper - 1e-3;
+        v[w.model().v_index(j)] = V_OUT;
         let (oq, ov, nj) = (
             w.model().q_offset(),
             w.model().v_offset(),
@@ -173,7 +173,7 @@ fn a_joint_pulled_past_its_limit_is_held_by_its_acceleration_bound() {
         );
         // the bound: after one step the joint can still brake at a_M before its limit
         let (dt, a_m) = (w.config().dt, w.config().limits.qdd_brake);
-        let a = w.output().qdd[w.model().v_offset() + j];
+        let a = w.output().qdd[w.model().v_index(j)];
         let (q1, v1) = (
             lim.upper - 1e-3 + dt * V_OUT + 0.5 * dt * dt * a,
             V_OUT + dt * a,

@@ -19,7 +19,7 @@ pub struct LegKinematics {
     /// Orientation of the IMU frame in the base frame.
     r_b_imu: UnitQuaternion<f64>,
     /// Sole frames (left, right).
-    pub feet: [usize; 2],
+    pub feet: [model::FrameId; 2],
     jac: Matrix6xX<f64>,
     /// Configuration with the base at the origin and the IMU's orientation (34).
     pub q: Vec<f64>,
@@ -41,7 +41,7 @@ impl LegKinematics {
         let imu = f(IMU)?;
         let feet = [f(FEET[0])?, f(FEET[1])?];
         let fr = &model.frames[imu];
-        if fr.body != 0 {
+        if fr.body != model::BodyId::new(0) {
             return Err(EstimatorError::NotOnBase(IMU));
         }
         let nv = model.nv;

@@ -11,8 +11,9 @@ use nalgebra::UnitQuaternion;
 fn standing() -> (model::Model, Vec<f64>) {
     let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
     let mut q = m.neutral();
-    for (j, l) in m.limits.iter().enumerate() {
-        q[7 + j] = 0.5 * (l.lower + l.upper);
+    let oq = m.q_offset();
+    for (qj, l) in q[oq..].iter_mut().zip(&m.limits) {
+        *qj = 0.5 * (l.lower + l.upper);
     }
     (m, q)
 }
@@ -76,7 +77,7 @@ fn a_sole_is_found_again_where_it_lands() {
         ..EstimatorConfig::default()
     };
     let (quat, f) = still_imu(&m);
-    let hip = m.joint_id("r_hip_fe").unwrap();
+    let hip = m.q_index(m.joint_id("r_hip_fe").unwrap());
     let mut kf = KalmanEstimator::new(m, cfg).unwrap();
     let qd = vec![0.0; 27];
     let run = |kf: &mut KalmanEstimator, q: &[f64], forces: [f64; 2], n: usize| {
@@ -97,7 +98,7 @@ fn a_sole_is_found_again_where_it_lands() {
     let base0 = kf.x.fixed_rows::<3>(0).into_owned();
     // the right leg swings to a new place (the base held by the left sole) and lands there
     run(&mut kf, &q, [380.0, 0.0], 300);
-    q[7 + hip] += 0.1;
+    q[hip] += 0.1;
     run(&mut kf, &q, [380.0, 0.0], 300);
     run(&mut kf, &q, [190.0, 190.0], 500);
     let base = kf.x.fixed_rows::<3>(0).into_owned();

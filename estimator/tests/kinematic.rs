@@ -48,8 +48,9 @@ fn recovers_base_pose_and_a_still_stance_foot() {
     q[..3].copy_from_slice(&[0.3, -0.2, 0.8]);
     let rot = UnitQuaternion::from_euler_angles(0.05, -0.03, 0.4);
     q[3..7].copy_from_slice(rot.quaternion().coords.as_slice());
-    for (j, l) in m.limits.iter().enumerate() {
-        q[7 + j] = 0.3 * l.lower + 0.7 * l.upper;
+    let oq = m.q_offset();
+    for (qj, l) in q[oq..].iter_mut().zip(&m.limits) {
+        *qj = 0.3 * l.lower + 0.7 * l.upper;
     }
     let mut v: Vec<f64> = (0..m.nv)
         .map(|i| 0.1 * ((i * 7 % 11) as f64 - 5.0) / 5.0)
@@ -89,8 +90,9 @@ fn recovers_base_pose_and_a_still_stance_foot() {
 fn mid_range(m: &model::Model) -> Vec<f64> {
     let mut q = m.neutral();
     q[2] = 0.8;
-    for (j, l) in m.limits.iter().enumerate() {
-        q[7 + j] = 0.5 * (l.lower + l.upper);
+    let oq = m.q_offset();
+    for (qj, l) in q[oq..].iter_mut().zip(&m.limits) {
+        *qj = 0.5 * (l.lower + l.upper);
     }
     q
 }

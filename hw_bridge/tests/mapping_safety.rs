@@ -25,7 +25,7 @@ fn zero_command(model: &Model) -> JointCommand {
     }
 }
 
-fn j(model: &Model, name: &str) -> usize {
+fn j(model: &Model, name: &str) -> model::JointId {
     model.joint_id(name).unwrap()
 }
 

@@ -117,7 +117,7 @@ fn main() {
     let jac_ns = best_ns(iters, |i| {
         compute_joint_jacobians(&m, &mut d, &states[i & 15].0);
         update_frame_placements(&m, &mut d);
-        for f in 0..m.frames.len() {
+        for f in m.frame_ids() {
             frame_jacobian(&m, &d, f, ReferenceFrame::LocalWorldAligned, &mut j);
             sink += j[(0, 0)];
         }

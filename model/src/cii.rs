@@ -71,7 +71,7 @@ fn set(model: &Model, q: &mut [f64], joint: &str, value: f64) {
     let j = model
         .joint_id(joint)
         .unwrap_or_else(|| panic!("joint {joint}"));
-    q[model.q_offset() + j] = value;
+    q[model.q_index(j)] = value;
 }
 
 /// The nominal pose of the study: upright, arms extended to the sides, knees bent 90°
@@ -237,7 +237,7 @@ pub fn collocated_variant(model: &Model, mass: f64, proximal: Vector3<f64>) -> M
             .iter()
             .position(|b| b.link == format!("{side}_hip_fe_link"))
             .expect("thigh");
-        let knee_body = m.joint_id(&format!("{side}_knee_fe_jp")).expect("knee") + 1;
+        let knee_body = m.joint_body(m.joint_id(&format!("{side}_knee_fe_jp")).expect("knee"));
         let knee_at = m.bodies[knee_body].placement.translation;
         let y = subtract_inertia(&m.bodies[thigh].inertia, &point_mass(mass, proximal));
         m.bodies[thigh].inertia = y.add(&point_mass(mass, knee_at));

@@ -3,7 +3,7 @@
 //! them through this module, and [`Parts::resolve`] turns the names into a model's ids once,
 //! checking the joint count against the one the LCM messages carry.
 
-use crate::Model;
+use crate::{FrameId, JointId, Model};
 
 /// Joints of DRACO 3 (the length of the joint arrays of `draco.sensors_t` and
 /// `draco.command_t`).
@@ -107,19 +107,19 @@ pub enum DescriptionError {
     },
 }
 
-/// The ids of the named parts in one model (frame ids, joint indices).
+/// The ids of the named parts in one model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Parts {
     /// Sole frames, left and right.
-    pub feet: [usize; 2],
+    pub feet: [FrameId; 2],
     /// Hand frames, left and right.
-    pub hands: [usize; 2],
+    pub hands: [FrameId; 2],
     /// Torso centre-of-mass frame.
-    pub torso: usize,
+    pub torso: FrameId,
     /// IMU frame.
-    pub imu: usize,
+    pub imu: FrameId,
     /// Knee joints, left and right.
-    pub knees: [RollingKnee<usize>; 2],
+    pub knees: [RollingKnee<JointId>; 2],
 }
 
 impl Parts {

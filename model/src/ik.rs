@@ -4,6 +4,7 @@
 //! rolling knee can move `*_knee_fe_jp` and `*_knee_fe_jd` together).
 
 use crate::data::Data;
+use crate::ids::{FrameId, JointId};
 use crate::kinematics::{compute_joint_jacobians, frame_jacobian, frame_placement, ReferenceFrame};
 use crate::liegroup::log6;
 use crate::model::Model;
@@ -12,7 +13,7 @@ use nalgebra::{DMatrix, DVector, Matrix6xX};
 
 /// One IK variable: `q[joint] += coefficient * delta` for each listed (joint index, coefficient).
 #[derive(Clone, Debug)]
-pub struct IkVariable(pub Vec<(usize, f64)>);
+pub struct IkVariable(pub Vec<(JointId, f64)>);
 
 /// Stopping rule of [`solve_frame_pose`].
 #[derive(Clone, Copy, Debug)]
@@ -48,7 +49,7 @@ pub fn solve_frame_pose(
     model: &Model,
     data: &mut Data,
     q: &mut [f64],
-    frame: usize,
+    frame: FrameId,
     target: &Se3,
     vars: &[IkVariable],
     options: IkOptions,
@@ -77,7 +78,7 @@ pub fn solve_frame_pose(
         let mut j = DMatrix::zeros(6, n);
         for (c, var) in vars.iter().enumerate() {
             for &(joint, coef) in &var.0 {
-                let col = j6.column(model.v_offset() + joint) * coef;
+                let col = j6.column(model.v_index(joint)) * coef;
                 let mut dst = j.column_mut(c);
                 dst += col;
             }
@@ -91,7 +92,7 @@ pub fn solve_frame_pose(
         let dx = j.transpose() * y;
         for (c, var) in vars.iter().enumerate() {
             for &(joint, coef) in &var.0 {
-                q[model.q_offset() + joint] += coef * dx[c];
+                q[model.q_index(joint)] += coef * dx[c];
             }
         }
     }

@@ -3,6 +3,7 @@
 //! `getFrameJacobian`, `getFrameClassicalAcceleration`).
 
 use crate::data::Data;
+use crate::ids::{BodyId, FrameId};
 use crate::model::{AxisKind, BaseKind, Model};
 use crate::spatial::{Motion, Se3};
 use nalgebra::{Matrix3, Matrix6xX, Quaternion, UnitQuaternion, Vector3};
@@ -143,7 +144,7 @@ pub fn update_frame_placements(model: &Model, data: &mut Data) {
 
 /// World placement of frame `frame` from the current body placements.
 #[inline]
-pub fn frame_placement(model: &Model, data: &Data, frame: usize) -> Se3 {
+pub fn frame_placement(model: &Model, data: &Data, frame: FrameId) -> Se3 {
     let f = &model.frames[frame];
     data.o_m_i[f.body].mul(&f.placement)
 }
@@ -196,7 +197,7 @@ pub(crate) fn get_col(j: &Matrix6xX<f64>, c: usize) -> Motion {
 
 /// Calls `f(column)` for every velocity index that moves body `body` (its support).
 #[inline]
-pub fn for_each_support_dof(model: &Model, body: usize, mut f: impl FnMut(usize)) {
+pub fn for_each_support_dof(model: &Model, body: BodyId, mut f: impl FnMut(usize)) {
     if model.base == BaseKind::Floating {
         (0..6).for_each(&mut f);
     }
@@ -210,7 +211,7 @@ pub fn for_each_support_dof(model: &Model, body: usize, mut f: impl FnMut(usize)
 pub fn frame_jacobian(
     model: &Model,
     data: &Data,
-    frame: usize,
+    frame: FrameId,
     rf: ReferenceFrame,
     out: &mut Matrix6xX<f64>,
 ) {
@@ -235,7 +236,7 @@ pub fn frame_jacobian(
 }
 
 /// Twist of frame `frame` in `rf`, from `data.v` (call [`forward_kinematics_vel`] first).
-pub fn frame_velocity(model: &Model, data: &Data, frame: usize, rf: ReferenceFrame) -> Motion {
+pub fn frame_velocity(model: &Model, data: &Data, frame: FrameId, rf: ReferenceFrame) -> Motion {
     let f = &model.frames[frame];
     express(
         model,
@@ -252,7 +253,7 @@ pub fn frame_velocity(model: &Model, data: &Data, frame: usize, rf: ReferenceFra
 pub fn frame_classical_acceleration(
     model: &Model,
     data: &Data,
-    frame: usize,
+    frame: FrameId,
     rf: ReferenceFrame,
 ) -> Motion {
     let f = &model.frames[frame];
@@ -262,7 +263,13 @@ pub fn frame_classical_acceleration(
 }
 
 /// Re-expresses a motion given in the local axes of `frame`.
-fn express(model: &Model, data: &Data, frame: usize, local: &Motion, rf: ReferenceFrame) -> Motion {
+fn express(
+    model: &Model,
+    data: &Data,
+    frame: FrameId,
+    local: &Motion,
+    rf: ReferenceFrame,
+) -> Motion {
     match rf {
         ReferenceFrame::Local => *local,
         ReferenceFrame::LocalWorldAligned => {

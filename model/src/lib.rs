@@ -17,6 +17,7 @@ pub mod cii;
 pub mod data;
 pub mod description;
 pub mod dynamics;
+pub mod ids;
 pub mod ik;
 pub mod kinematics;
 pub mod liegroup;
@@ -29,6 +30,7 @@ pub use centroidal::{ccrba, center_of_mass, centroidal_momentum_bias, jacobian_c
 pub use data::Data;
 pub use description::{DescriptionError, Parts, RollingKnee};
 pub use dynamics::{crba, generalized_gravity, nonlinear_effects, rnea};
+pub use ids::{BodyId, FrameId, JointId};
 pub use kinematics::{
     compute_joint_jacobians, forward_kinematics, forward_kinematics_vel,
     frame_classical_acceleration, frame_jacobian, frame_placement, frame_velocity,

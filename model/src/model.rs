@@ -4,6 +4,7 @@
 //! Fixed joints are merged: a link attached by a fixed joint adds its inertia to the moving
 //! body it hangs from and becomes a [`Frame`] of that body (as Pinocchio's URDF parser does).
 
+use crate::ids::{BodyId, FrameId, JointId};
 use crate::spatial::{rpy_to_matrix, Inertia, Se3};
 use nalgebra::{Matrix3, Vector3};
 use std::path::Path;
@@ -74,7 +75,7 @@ pub struct Frame {
     /// Frame name (the URDF link name).
     pub name: String,
     /// Body the frame is attached to.
-    pub body: usize,
+    pub body: BodyId,
     /// Placement of the frame in the body frame.
     pub placement: Se3,
 }
@@ -159,7 +160,7 @@ impl Model {
         }];
         let mut frames = vec![Frame {
             name: root.name.clone(),
-            body: 0,
+            body: BodyId::new(0),
             placement: Se3::identity(),
         }];
         let mut joint_names = Vec::new();
@@ -181,7 +182,7 @@ impl Model {
                         link_at.insert(j.child.link.clone(), (pbody, at_parent));
                         frames.push(Frame {
                             name: j.child.link.clone(),
-                            body: pbody,
+                            body: BodyId::new(pbody),
                             placement: at_parent,
                         });
                     }
@@ -206,7 +207,7 @@ impl Model {
                         link_at.insert(j.child.link.clone(), (k, Se3::identity()));
                         frames.push(Frame {
                             name: j.child.link.clone(),
-                            body: k,
+                            body: BodyId::new(k),
                             placement: Se3::identity(),
                         });
                         joint_names.push(j.name.clone());
@@ -305,14 +306,47 @@ impl Model {
         self.q_offset() + k - 1
     }
 
-    /// Index of the joint with this name.
-    pub fn joint_id(&self, name: &str) -> Option<usize> {
-        self.joint_names.iter().position(|n| n == name)
+    /// The joint with this name.
+    pub fn joint_id(&self, name: &str) -> Option<JointId> {
+        self.joint_names
+            .iter()
+            .position(|n| n == name)
+            .map(JointId::new)
     }
 
-    /// Index of the frame with this name.
-    pub fn frame_id(&self, name: &str) -> Option<usize> {
-        self.frames.iter().position(|f| f.name == name)
+    /// The frame with this name.
+    pub fn frame_id(&self, name: &str) -> Option<FrameId> {
+        self.frames
+            .iter()
+            .position(|f| f.name == name)
+            .map(FrameId::new)
+    }
+
+    /// The body joint `j` moves (body `k >= 1` is moved by joint `k - 1`).
+    pub fn joint_body(&self, j: JointId) -> BodyId {
+        BodyId::new(j.index() + 1)
+    }
+
+    /// Every frame, in model order.
+    pub fn frame_ids(&self) -> impl Iterator<Item = FrameId> {
+        (0..self.frames.len()).map(FrameId::new)
+    }
+
+    /// Every joint, in model order.
+    pub fn joint_ids(&self) -> impl Iterator<Item = JointId> {
+        (0..self.njoints()).map(JointId::new)
+    }
+
+    /// Index in `q` of joint `j`'s coordinate.
+    #[inline]
+    pub fn q_index(&self, j: JointId) -> usize {
+        self.q_offset() + j.index()
+    }
+
+    /// Index in `v` of joint `j`'s rate.
+    #[inline]
+    pub fn v_index(&self, j: JointId) -> usize {
+        self.v_offset() + j.index()
     }
 
     /// Total mass (kg).

@@ -72,7 +72,7 @@ fn block(model: &Model, data: &mut Data, rng: &mut Rng) -> Vec<f64> {
     let mut all = Data::new(model);
     compute_all_terms(model, &mut all, &q, &v);
     let mut j = nalgebra::Matrix6xX::zeros(model.nv);
-    for f in 0..model.frames.len() {
+    for f in model.frame_ids() {
         let p = all.o_m_f[f];
         out.extend(p.translation.iter());
         push_matrix(&mut out, &p.rotation);

@@ -16,7 +16,7 @@ fn cii_is_zero_at_the_nominal_pose_and_not_elsewhere() {
     let ig0 = d.ig.rotational;
     assert!(centroidal_inertia_isotropy(&ig0, &ig0).abs() < 1e-15);
     let mut q = q0.clone();
-    q[m.q_offset() + m.joint_id("r_hip_fe").unwrap()] -= 0.4;
+    q[m.q_index(m.joint_id("r_hip_fe").unwrap())] -= 0.4;
     ccrba(&m, &mut d, &q, &v);
     assert!(centroidal_inertia_isotropy(&d.ig.rotational, &ig0).abs() > 1e-9);
 }
@@ -82,8 +82,10 @@ fn leg_ik_reaches_the_target_with_the_knee_pair_locked() {
     let got = frame_placement(&m, &d, rf);
     assert!((got.translation - target.translation).norm() < 1e-10);
     assert!((got.rotation - target.rotation).abs().max() < 1e-10);
-    let o = m.q_offset();
-    assert_eq!(q[o + id("r_knee_fe_jp")], q[o + id("r_knee_fe_jd")]);
+    assert_eq!(
+        q[m.q_index(id("r_knee_fe_jp"))],
+        q[m.q_index(id("r_knee_fe_jd"))]
+    );
 }
 
 #[test]

@@ -169,7 +169,7 @@ fn the_description_names_parts_of_this_urdf() {
         assert_eq!(m.joint_names[knee.proximal], KNEES[k].proximal);
         assert_eq!(m.joint_names[knee.distal], KNEES[k].distal);
         // the distal joint follows the proximal one down the leg (URDF order)
-        assert_eq!(knee.distal, knee.proximal + 1);
+        assert_eq!(knee.distal.index(), knee.proximal.index() + 1);
     }
     // a model with a joint more than the messages carry is not DRACO 3
     let urdf = std::fs::read_to_string(robot_dir().urdf()).unwrap();

@@ -139,7 +139,7 @@ pub struct Plant {
     actuated: Vec<usize>,
     actuated_bullet: Vec<usize>,
     actuated_torques: Vec<f64>,
-    knees: [model::RollingKnee<usize>; 2],
+    knees: [model::RollingKnee<model::JointId>; 2],
     foot_link: [usize; 2],
     base_inertial: Isometry3<f64>,
     gantry: Option<ConstraintId>,
@@ -149,8 +149,8 @@ pub struct Plant {
     model: model::Model,
     data: model::Data,
     q_model: Vec<f64>,
-    imu_frame: usize,
-    sole_frame: [usize; 2],
+    imu_frame: model::FrameId,
+    sole_frame: [model::FrameId; 2],
     /// Latest state.
     pub state: PlantState,
 }
@@ -295,10 +295,10 @@ fn tie_rolling_knees(
     names: &BulletNames,
     cfg: &PlantConfig,
     model: &model::Model,
-) -> Result<[model::RollingKnee<usize>; 2], PlantError> {
+) -> Result<[model::RollingKnee<model::JointId>; 2], PlantError> {
     let mut knees = [model::RollingKnee {
-        proximal: 0,
-        distal: 0,
+        proximal: model::JointId::new(0),
+        distal: model::JointId::new(0),
     }; 2];
     for (k, side) in ["l", "r"].iter().enumerate() {
         let lp = names.link(&format!("{side}_knee_fe_lp"))?;

@@ -56,8 +56,8 @@ impl Clone for SensorSample {
 /// An encoder that reads `offset` more than the joint's angle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EncoderOffset {
-    /// Joint index (model order).
-    pub joint: usize,
+    /// The mis-zeroed joint.
+    pub joint: model::JointId,
     /// What it adds (rad).
     pub offset: f64,
 }

@@ -37,7 +37,7 @@ struct SoleGeometry {
     model: model::Model,
     data: model::Data,
     q: Vec<f64>,
-    feet: [usize; 2],
+    feet: [model::FrameId; 2],
     sole: estimator::contact::ContactConfig,
 }
 

@@ -124,7 +124,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
 fn eval_json(m: &Model, d: &Data) -> Value {
     let mut j = nalgebra::Matrix6xX::zeros(m.nv);
     let mut frames = serde_json::Map::new();
-    for (i, f) in m.frames.iter().enumerate() {
+    for (i, f) in m.frame_ids().zip(&m.frames) {
         frame_jacobian(m, d, i, ReferenceFrame::LocalWorldAligned, &mut j);
         let acc = frame_classical_acceleration(m, d, i, ReferenceFrame::LocalWorldAligned);
         let p = d.o_m_f[i];

@@ -39,7 +39,7 @@ pub struct PlannerNode {
     model: model::Model,
     data: model::Data,
     q: Vec<f64>,
-    feet: [usize; 2],
+    feet: [model::FrameId; 2],
     cfg: DcmConfig,
     limits: StepLimits,
     cmds: Option<Inbox<user_cmd_t>>,

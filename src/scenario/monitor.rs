@@ -42,10 +42,10 @@ pub struct Monitor {
     pub t: f64,
     com_at_balance: Option<[f64; 3]>,
     last_com: [f64; 3],
-    sway_y: (f64, f64),
+    sway_y: Extent,
     torso_rp_max: f64,
-    base_z: (f64, f64),
-    z_err_sq: (f64, usize),
+    base_z_extent: Extent,
+    z_err: RootMeanSquare,
     lift_max: f64,
     hold: Option<Hold>,
     /// Walking has begun (the one-leg metrics stop there).
@@ -83,10 +83,10 @@ impl Monitor {
             t: 0.0,
             com_at_balance: None,
             last_com: [0.0; 3],
-            sway_y: (f64::INFINITY, f64::NEG_INFINITY),
+            sway_y: Extent::default(),
             torso_rp_max: 0.0,
-            base_z: (f64::INFINITY, f64::NEG_INFINITY),
-            z_err_sq: (0.0, 0),
+            base_z_extent: Extent::default(),
+            z_err: RootMeanSquare::default(),
             lift_max: 0.0,
             hold: None,
             walked: false,
@@ -200,10 +200,7 @@ impl Monitor {
             self.torso_rp_max = self.torso_rp_max.max(roll.abs()).max(pitch.abs());
         }
         if state == Some(StateId::Sway) {
-            self.sway_y = (
-                self.sway_y.0.min(s.com_pos[1]),
-                self.sway_y.1.max(s.com_pos[1]),
-            );
+            self.sway_y.add(s.com_pos[1]);
         }
     }
 
@@ -217,7 +214,7 @@ impl Monitor {
             &mut self.q,
         );
         model::forward_kinematics(&self.model, &mut self.data, &self.q);
-        let at = |f: usize| model::frame_placement(&self.model, &self.data, f).translation;
+        let at = |f: model::FrameId| model::frame_placement(&self.model, &self.data, f).translation;
         TrueFrames {
             base_z: at(self.parts.torso).z,
             soles: self.parts.feet.map(at),
@@ -235,9 +232,9 @@ impl Monitor {
     ) {
         let Some(w) = &self.last_wbc else { return };
         if state == Some(StateId::Squat) {
-            self.base_z = (self.base_z.0.min(base_z), self.base_z.1.max(base_z));
+            self.base_z_extent.add(base_z);
             let e = base_z - w.base_height_des;
-            self.z_err_sq = (self.z_err_sq.0 + e * e, self.z_err_sq.1 + 1);
+            self.z_err.add(e);
         }
         if state.is_none() {
             return;
@@ -315,21 +312,18 @@ impl Monitor {
                 m.insert("com_drift_m".into(), json!(d));
             }
         }
-        if self.sway_y.1 > self.sway_y.0 {
+        if self.sway_y.max > self.sway_y.min {
             m.insert(
                 "sway_amp_err_m".into(),
-                json!(((self.sway_y.1 - self.sway_y.0) / 2.0 - 0.05).abs()),
+                json!((self.sway_y.width() / 2.0 - 0.05).abs()),
             );
         }
         if matches!(self.kind, ScenarioKind::Sway | ScenarioKind::Demo) {
             m.insert("torso_rp_max_rad".into(), json!(self.torso_rp_max));
         }
-        if self.z_err_sq.1 > 0 {
-            m.insert("squat_range_m".into(), json!(self.base_z.1 - self.base_z.0));
-            m.insert(
-                "base_z_rms_err_m".into(),
-                json!((self.z_err_sq.0 / self.z_err_sq.1 as f64).sqrt()),
-            );
+        if let Some(rms) = self.z_err.value() {
+            m.insert("squat_range_m".into(), json!(self.base_z_extent.width()));
+            m.insert("base_z_rms_err_m".into(), json!(rms));
         }
         if matches!(self.kind, ScenarioKind::OneLeg | ScenarioKind::Demo) {
             m.insert("lift_height_m".into(), json!(self.lift_max));
@@ -349,5 +343,52 @@ impl Monitor {
             m.insert(k, v);
         }
         Value::Object(m)
+    }
+}
+
+/// The smallest and largest of a series (empty: `min > max`).
+#[derive(Clone, Copy, Debug)]
+struct Extent {
+    min: f64,
+    max: f64,
+}
+
+impl Default for Extent {
+    fn default() -> Self {
+        Extent {
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+        }
+    }
+}
+
+impl Extent {
+    fn add(&mut self, x: f64) {
+        self.min = self.min.min(x);
+        self.max = self.max.max(x);
+    }
+
+    /// `max - min`.
+    fn width(&self) -> f64 {
+        self.max - self.min
+    }
+}
+
+/// The root mean square of a series of errors.
+#[derive(Clone, Copy, Debug, Default)]
+struct RootMeanSquare {
+    sum_sq: f64,
+    n: usize,
+}
+
+impl RootMeanSquare {
+    fn add(&mut self, e: f64) {
+        self.sum_sq += e * e;
+        self.n += 1;
+    }
+
+    /// `sqrt(Σ e² / n)`, none before the first error.
+    fn value(&self) -> Option<f64> {
+        (self.n > 0).then(|| (self.sum_sq / self.n as f64).sqrt())
     }
 }

@@ -87,7 +87,7 @@ pub struct Logger {
     model: Model,
     data: Data,
     qfull: Vec<f64>,
-    sole_frames: [usize; 2],
+    sole_frames: [model::FrameId; 2],
     estimated: RobotFrames,
     truth: Option<RobotFrames>,
     period_us: i64,

@@ -41,7 +41,7 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::from(a)
 }
 
-fn position(frame: usize, g: &EndEffectorConfig) -> FramePositionTask {
+fn position(frame: model::FrameId, g: &EndEffectorConfig) -> FramePositionTask {
     FramePositionTask {
         frame,
         kp: v3(g.kp),
@@ -52,7 +52,7 @@ fn position(frame: usize, g: &EndEffectorConfig) -> FramePositionTask {
     }
 }
 
-fn orientation(frame: usize, kp: [f64; 3], kd: [f64; 3]) -> FrameOrientationTask {
+fn orientation(frame: model::FrameId, kp: [f64; 3], kd: [f64; 3]) -> FrameOrientationTask {
     FrameOrientationTask {
         frame,
         kp: v3(kp),
@@ -64,7 +64,7 @@ fn orientation(frame: usize, kp: [f64; 3], kd: [f64; 3]) -> FrameOrientationTask
 }
 
 /// The ICP law of eq. 10 on the CoM, and the base height on `torso_com_link`.
-fn icp(height_frame: usize, c: &WbcConfig) -> IcpTask {
+fn icp(height_frame: model::FrameId, c: &WbcConfig) -> IcpTask {
     IcpTask {
         height_frame,
         kp_icp: Vector2::new(c.icp.kp[0], c.icp.kp[1]),

@@ -89,9 +89,8 @@ pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
     q[3..7].copy_from_slice(c.as_slice());
     let oq = m.q_offset();
     q[oq..].copy_from_slice(&w.config().behavior.nominal_posture(m).unwrap());
-    for j in 0..m.njoints() {
-        let l = m.limits[j];
-        q[7 + j] = (q[7 + j] + rng.sym(0.15)).clamp(l.lower, l.upper);
+    for (qj, l) in q[oq..].iter_mut().zip(&m.limits) {
+        *qj = (*qj + rng.sym(0.15)).clamp(l.lower, l.upper);
     }
     let mut v: Vec<f64> = (0..m.nv).map(|_| rng.sym(0.3)).collect();
     for model::RollingKnee {
@@ -100,8 +99,8 @@ pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
     } in model::description::KNEES
     {
         let (jp, jd) = (m.joint_id(p).unwrap(), m.joint_id(d).unwrap());
-        q[7 + jd] = q[7 + jp];
-        v[6 + jd] = v[6 + jp];
+        q[m.q_index(jd)] = q[m.q_index(jp)];
+        v[m.v_index(jd)] = v[m.v_index(jp)];
     }
     let (oq, ov, n) = (m.q_offset(), m.v_offset(), m.njoints());
     // the joint set-points where the joints are (no impedance feedback pending)
@@ -121,7 +120,7 @@ pub fn random_state(w: &mut Wbc, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
         w.tasks_mut().foot_ori[k].rot_des = UnitQuaternion::from_rotation_matrix(&r);
     }
     for (k, &j) in w.tasks().upper_body.joints.clone().iter().enumerate() {
-        w.tasks_mut().upper_body.q_des[k] = q[7 + j] + rng.sym(0.1);
+        w.tasks_mut().upper_body.q_des[k] = q[w.model().q_index(j)] + rng.sym(0.1);
     }
     w.update_tasks(&q, &v);
     (q, v)
