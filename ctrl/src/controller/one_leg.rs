@@ -34,7 +34,7 @@ pub(super) enum Phase {
 /// The one-leg sequence.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct OneLeg {
-    swing: usize,
+    swing: Side,
     height: f64,
     hold: f64,
     com_from: Vector2<f64>,
@@ -47,8 +47,7 @@ impl OneLeg {
     /// Lift foot `swing` by `height` for `hold` seconds, starting from the WBC's CoM reference
     /// towards the stance sole.
     pub fn new(wbc: &Wbc, swing: Side, height: f64, hold: f64) -> Self {
-        let swing = swing.index();
-        let stance = wbc.data().o_m_f[wbc.contact_frame(1 - swing)].translation;
+        let stance = wbc.data().o_m_f[wbc.contact_frame(swing.other().index())].translation;
         OneLeg {
             swing,
             height,
@@ -79,7 +78,7 @@ impl OneLeg {
 
     /// The current phase's references; the next phase once it ends.
     pub fn step(&mut self, s: &Shared, wbc: &mut Wbc) -> Transition {
-        let (b, e, now, sw) = (&s.behavior, s.elapsed(), s.t, self.swing);
+        let (b, e, now, sw) = (&s.behavior, s.elapsed(), s.t, self.swing.index());
         match self.phase {
             Phase::MoveComToFoot => {
                 set_com_move(wbc, self.com_from, self.com_to, b.com_move_dur, e);
@@ -115,7 +114,7 @@ impl OneLeg {
     /// The swing sole's height, minimum jerk over `behavior.foot_move_dur`: up by the lift
     /// height, or back down; at the end of the descent the foot rejoins the contact set.
     fn foot_move(&mut self, s: &Shared, wbc: &mut Wbc) -> Transition {
-        let (b, e, sw) = (&s.behavior, s.elapsed(), self.swing);
+        let (b, e, sw) = (&s.behavior, s.elapsed(), self.swing.index());
         let lifting = self.phase == Phase::Lift;
         let (from, to) = if lifting {
             (0.0, self.height)
