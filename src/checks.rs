@@ -22,7 +22,8 @@ pub enum Bound {
 }
 
 impl Bound {
-    fn holds(self, v: f64) -> bool {
+    /// Whether `v` satisfies the bound.
+    pub fn holds(self, v: f64) -> bool {
         match self {
             Bound::AtMost(l) => v <= l,
             Bound::AtLeast(l) => v >= l,
@@ -30,7 +31,8 @@ impl Bound {
         }
     }
 
-    fn describe(self) -> String {
+    /// The bound as text (`<= 0.01`).
+    pub fn describe(self) -> String {
         match self {
             Bound::AtMost(l) => format!("<= {l}"),
             Bound::AtLeast(l) => format!(">= {l}"),

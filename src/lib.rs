@@ -3,6 +3,7 @@
 //! subcommands, so that tests and other programs build the in-process stack without spawning
 //! the binary.
 
+pub mod bringup;
 pub mod checks;
 pub mod cli;
 pub mod nodes;

@@ -39,6 +39,9 @@ enum Cmd {
     /// EtherCAT bring-up: parameter files, bus scan with cycle timing, software bus.
     #[command(subcommand)]
     Hw(cli::hw::HwCmd),
+    /// Scripted bring-up with a verdict at every step (check, run).
+    #[command(subcommand)]
+    Bringup(cli::bringup::BringupCmd),
     /// Performance figures (WBC tick latency against TSID).
     #[command(subcommand)]
     Bench(cli::bench::BenchCmd),
@@ -86,6 +89,7 @@ fn main() {
         Cmd::Cii(a) => cli::cii::run(a),
         Cmd::EstEval(a) => cli::est_eval::run(a),
         Cmd::Bench(c) => cli::bench::run(c),
+        Cmd::Bringup(c) => verdict(cli::bringup::run(c)),
         Cmd::Hw(c) => cli::hw::run(c),
         Cmd::Node(c) => cli::node::run(c),
         Cmd::Sim(a) => verdict(cli::sim::run(a)),

@@ -168,6 +168,36 @@ impl ActuationMap {
         }
     }
 
+    /// The board of actuator `a` (ring order among the actuators).
+    pub fn board(&self, a: usize) -> Board {
+        self.actuators[a].board
+    }
+
+    /// Actuator commands (ring order, board side) → the joint command that maps onto them
+    /// ([`ActuationMap::actuator_commands`] inverted): q = q_m / r, τ = r τ_m, kp = r² kp_m; a
+    /// knee's q_jp = q_jd = q_knee / 2, τ_jd = 2 τ_knee, kp_jd = 4 kp_knee (kd alike).
+    pub fn joint_command(&self, act: &[ActuatorCommand], out: &mut JointCommand) {
+        for (a, c) in self.actuators.iter().zip(act) {
+            let r = a.ratio;
+            let (q, qd, tau, kp, kd) = (c.q / r, c.qd / r, c.tau * r, c.kp * r * r, c.kd * r * r);
+            let mut set = |j: usize, s: f64, g: f64| {
+                out.q[j] = q * s;
+                out.qd[j] = qd * s;
+                out.tau[j] = tau / s;
+                out.kp[j] = kp * g;
+                out.kd[j] = kd * g;
+            };
+            match a.board {
+                Board::Joint(j) => set(j, 1.0, 1.0),
+                Board::RollingKnee(p, d) => {
+                    set(d, 0.5, 4.0);
+                    set(p, 0.5, 4.0);
+                }
+                _ => {}
+            }
+        }
+    }
+
     /// Joints (model order) → what each actuator measures, ring order (the board's view, used
     /// by the software SubDevices): q_knee = q_jp + q_jd, q̇ alike, τ_knee = τ_jd / 2; then the
     /// transmission (q_m = r q, τ_m = τ / r).

@@ -362,3 +362,37 @@ fn a_watchdog_trip_holds_until_re_armed_then_ramps_from_the_measured_posture() {
     assert!((out[0].q - 0.2).abs() < 1e-12 && (out[0].kp - 25.0).abs() < 1e-12);
     assert!(!g.arm(2.6), "arming while running keeps the gains");
 }
+
+#[test]
+fn a_joint_command_built_from_actuator_commands_maps_back_onto_them() {
+    let (_bus, model, map) = setup();
+    let act: Vec<ActuatorCommand> = (0..map.len())
+        .map(|a| {
+            let x = a as f64 + 1.0;
+            ActuatorCommand {
+                q: 0.01 * x,
+                qd: -0.02 * x,
+                tau: 0.3 * x,
+                kp: 10.0 * x,
+                kd: 0.5 * x,
+            }
+        })
+        .collect();
+    let mut joint = zero_command(&model);
+    map.joint_command(&act, &mut joint);
+    let mut back = vec![ActuatorCommand::default(); map.len()];
+    map.actuator_commands(&joint, &mut back);
+    for (a, (b, c)) in back.iter().zip(&act).enumerate() {
+        let d = [
+            b.q - c.q,
+            b.qd - c.qd,
+            b.tau - c.tau,
+            b.kp - c.kp,
+            b.kd - c.kd,
+        ];
+        assert!(
+            d.iter().all(|e| e.abs() < 1e-12),
+            "actuator {a}: {b:?} vs {c:?}"
+        );
+    }
+}

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_sim;
+pub mod bringup;
 pub mod campaign;
 pub mod cii;
 pub mod cmd;

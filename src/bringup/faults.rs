@@ -1,0 +1,147 @@
+//! Faults injected into a bring-up run (`--inject FAULT[:BOARD][=VALUE]`, docs/bringup.md
+//! "Faults"), each meant to be caught by one step. On `sim` the joint and sensor faults act on
+//! the simulated boards; the bus faults need the software SubDevices (`hil`) or the robot.
+
+use std::str::FromStr;
+
+/// What is wrong.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultKind {
+    /// The board's torque acts against its encoder.
+    Polarity,
+    /// The board's encoder reads its angle times this factor (a wrong ratio).
+    Gear(f64),
+    /// The board's encoder stops at its first reading.
+    StuckEncoder,
+    /// The board's encoder jumps by this much (rad) a second into the run.
+    EncoderJump(f64),
+    /// The IMU repeats its first reading.
+    ImuFreeze,
+    /// The IMU's z axis reads reversed (gyro and specific force).
+    ImuFlip,
+    /// The left sole's force sensor reads this much more (N).
+    FootOffset(f64),
+    /// A wrong identity, swapped boards, a missing board, a wrong parameter, lost or late
+    /// frames: faults of the bus.
+    Bus(&'static str),
+}
+
+/// One injected fault.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fault {
+    /// What is wrong.
+    pub kind: FaultKind,
+    /// The board it is on (a name from ethercat.toml), for the joint faults.
+    pub board: Option<String>,
+    /// The text it was given as.
+    pub text: String,
+}
+
+/// A fault that cannot be parsed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--inject {text}: {problem}")]
+pub struct FaultError {
+    text: String,
+    problem: String,
+}
+
+const BUS_FAULTS: [&str; 9] = [
+    "product",
+    "revision",
+    "swap",
+    "missing",
+    "param",
+    "drop_frames",
+    "frame_loss",
+    "delay",
+    "extra",
+];
+
+impl FromStr for Fault {
+    type Err = FaultError;
+
+    fn from_str(text: &str) -> Result<Self, FaultError> {
+        let err = |problem: &str| FaultError {
+            text: text.into(),
+            problem: problem.into(),
+        };
+        let (head, value) = match text.split_once('=') {
+            Some((h, v)) => (
+                h,
+                Some(
+                    v.parse::<f64>()
+                        .map_err(|_| err("VALUE must be a number"))?,
+                ),
+            ),
+            None => (text, None),
+        };
+        let (name, board) = match head.split_once(':') {
+            Some((n, b)) => (n, Some(b.to_string())),
+            None => (head, None),
+        };
+        let need = |v: Option<f64>| v.ok_or_else(|| err("this fault needs =VALUE"));
+        let kind = match name {
+            "polarity" => FaultKind::Polarity,
+            "gear" => FaultKind::Gear(need(value)?),
+            "stuck_encoder" => FaultKind::StuckEncoder,
+            "encoder_jump" => FaultKind::EncoderJump(need(value)?),
+            "imu_freeze" => FaultKind::ImuFreeze,
+            "imu_flip" => FaultKind::ImuFlip,
+            "foot_offset" => FaultKind::FootOffset(need(value)?),
+            n => match BUS_FAULTS.iter().find(|b| **b == n) {
+                Some(b) => FaultKind::Bus(b),
+                None => return Err(err("unknown fault; see draco bringup run --help")),
+            },
+        };
+        let on_board = matches!(
+            kind,
+            FaultKind::Polarity
+                | FaultKind::Gear(_)
+                | FaultKind::StuckEncoder
+                | FaultKind::EncoderJump(_)
+        );
+        if on_board && board.is_none() {
+            return Err(err("this fault is on one board: FAULT:BOARD"));
+        }
+        Ok(Fault {
+            kind,
+            board,
+            text: text.into(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn faults_parse_with_their_board_and_value() {
+        let f: Fault = "gear:R_Knee_FE=1.5".parse().unwrap();
+        assert_eq!(f.kind, FaultKind::Gear(1.5));
+        assert_eq!(f.board.as_deref(), Some("R_Knee_FE"));
+        assert_eq!(
+            "imu_flip".parse::<Fault>().unwrap().kind,
+            FaultKind::ImuFlip
+        );
+        assert_eq!(
+            "delay=2".parse::<Fault>().unwrap().kind,
+            FaultKind::Bus("delay")
+        );
+        assert!("polarity"
+            .parse::<Fault>()
+            .unwrap_err()
+            .to_string()
+            .contains("FAULT:BOARD"));
+        assert!("gear:X"
+            .parse::<Fault>()
+            .unwrap_err()
+            .to_string()
+            .contains("VALUE"));
+        assert!("melt"
+            .parse::<Fault>()
+            .unwrap_err()
+            .to_string()
+            .contains("unknown"));
+    }
+}

@@ -1,0 +1,144 @@
+//! `draco bringup` end to end on the simulated robot (docs/bringup.md): the default script is
+//! proven by `check` and passes every step on a healthy robot; each fault the sim target
+//! takes is caught by the step meant to catch it, named in the report, with a non-zero exit,
+//! and the robot is never commanded outside the safety gate; a script asking for gains beyond
+//! the gate is refused before anything moves; a bus fault on sim is refused with what it needs.
+
+mod common;
+use common::*;
+use serde_json::Value;
+
+fn script() -> String {
+    root()
+        .join("robots/draco3/bringup.toml")
+        .display()
+        .to_string()
+}
+
+/// Runs the default script on sim with `faults`; the exit code and the JSON report.
+fn run(faults: &[&str]) -> (i32, Value) {
+    let mut c = draco();
+    c.args(["bringup", "run", &script(), "--target", "sim", "--json"]);
+    for f in faults {
+        c.args(["--inject", f]);
+    }
+    let out = c.output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let json = text.lines().last().unwrap_or("null");
+    let v: Value = serde_json::from_str(json).unwrap_or_else(|e| {
+        panic!(
+            "{faults:?}: no JSON report ({e}): {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    (out.status.code().unwrap_or(-1), v)
+}
+
+/// The gate took every command the run sent unchanged: none refused, none clamped.
+fn inside_the_gate(v: &Value, what: &str) {
+    assert_eq!(v["gate"]["clamped"], 0, "{what}: {}", v["gate"]);
+    assert_eq!(v["gate"]["refused"], 0, "{what}: {}", v["gate"]);
+}
+
+#[test]
+fn the_default_script_is_proven_and_passes_on_a_healthy_robot() {
+    let out = draco()
+        .args(["bringup", "check", &script()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("covers 25 of 25 actuators: ok"), "{text}");
+    let (code, v) = run(&[]);
+    assert_eq!(code, 0, "{}", v["failed"]);
+    assert_eq!(v["passed"], true);
+    let steps = v["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 5);
+    for s in steps {
+        assert_eq!(s["outcome"], "passed", "{s}");
+        assert!(!s["measurements"].as_array().unwrap().is_empty(), "{s}");
+    }
+    // the joint test measured every actuator
+    let joints = &steps[3]["measurements"];
+    let polarity = joints
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| m["key"].as_str().unwrap().starts_with("polarity["))
+        .count();
+    assert_eq!(polarity, 25);
+    inside_the_gate(&v, "healthy");
+}
+
+#[test]
+fn each_sim_fault_is_caught_by_its_step() {
+    let cases = [
+        ("polarity:L_Hip_IE", "joints", "polarity[L_Hip_IE]"),
+        ("stuck_encoder:L_Hip_AA", "joints", "range[L_Hip_AA]"),
+        (
+            "encoder_jump:R_Knee_FE=0.2",
+            "sensors",
+            "encoder_jump_rad[R_Knee_FE]",
+        ),
+        ("imu_freeze", "sensors", "imu_fresh_fraction"),
+        ("imu_flip", "sensors", "imu_gravity_direction_err_rad"),
+        ("foot_offset=40", "sensors", "sole_zero_offset_n[left]"),
+    ];
+    for (fault, step, key) in cases {
+        let (code, v) = run(&[fault]);
+        assert_eq!(code, 1, "{fault}: {v}");
+        assert_eq!(v["failed_step"], step, "{fault}");
+        let failed: Vec<&str> = v["failed"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|k| k.as_str().unwrap())
+            .collect();
+        assert!(failed.contains(&key), "{fault}: failed {failed:?}");
+        assert_eq!(v["faults"], serde_json::json!([fault]));
+        // the run stopped there, in damping, with the last cycles kept
+        let later = v["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .skip_while(|s| s["name"] != step)
+            .skip(1);
+        assert!(later.clone().all(|s| s["outcome"] == "not run"), "{fault}");
+        assert!(!v["last_cycles"].as_array().unwrap().is_empty());
+        inside_the_gate(&v, fault);
+    }
+}
+
+#[test]
+fn gains_beyond_the_gate_and_bus_faults_on_sim_are_refused() {
+    let text = std::fs::read_to_string(script()).unwrap();
+    let stiff = text.replacen("stiffness = 0.1 ", "stiffness = 1.5 ", 1);
+    assert_ne!(stiff, text);
+    let path = scratch("bringup_stiff").join("bringup.toml");
+    std::fs::write(&path, stiff).unwrap();
+    let out = draco()
+        .args(["bringup", "check", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{said}");
+    assert!(
+        said.contains("arming: stiffness and damping are fractions"),
+        "{said}"
+    );
+    let out = draco()
+        .args([
+            "bringup",
+            "run",
+            &script(),
+            "--target",
+            "sim",
+            "--inject",
+            "drop_frames=3",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("needs --target hil"), "{err}");
+}
