@@ -15,10 +15,12 @@ fn script() -> String {
         .to_string()
 }
 
-/// Runs the default script on sim with `faults`; the exit code and the JSON report.
-fn run(faults: &[&str]) -> (i32, Value) {
+/// Runs the default script on sim with `faults` and the calibration ledger `ledger`; the exit
+/// code and the JSON report.
+fn run_with(ledger: &std::path::Path, faults: &[&str]) -> (i32, Value) {
     let mut c = draco();
     c.args(["bringup", "run", &script(), "--target", "sim", "--json"]);
+    c.arg("--ledger").arg(ledger);
     for f in faults {
         c.args(["--inject", f]);
     }
@@ -32,6 +34,15 @@ fn run(faults: &[&str]) -> (i32, Value) {
         )
     });
     (out.status.code().unwrap_or(-1), v)
+}
+
+/// [`run_with`] on a ledger of its own (a first run: nothing to compare with).
+fn run(faults: &[&str]) -> (i32, Value) {
+    let dir = scratch(&format!(
+        "bringup_{}",
+        faults.join("_").replace([':', '='], "-")
+    ));
+    run_with(&dir.join("calibration.toml"), faults)
 }
 
 /// The gate took every command the run sent unchanged: none refused, none clamped.
@@ -49,17 +60,18 @@ fn the_default_script_is_proven_and_passes_on_a_healthy_robot() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
     assert!(text.contains("covers 25 of 25 actuators: ok"), "{text}");
-    let (code, v) = run(&[]);
+    let ledger = scratch("bringup_healthy").join("calibration.toml");
+    let (code, v) = run_with(&ledger, &[]);
     assert_eq!(code, 0, "{}", v["failed"]);
     assert_eq!(v["passed"], true);
     let steps = v["steps"].as_array().unwrap();
-    assert_eq!(steps.len(), 5);
+    assert_eq!(steps.len(), 6);
     for s in steps {
         assert_eq!(s["outcome"], "passed", "{s}");
         assert!(!s["measurements"].as_array().unwrap().is_empty(), "{s}");
     }
     // the joint test measured every actuator
-    let joints = &steps[3]["measurements"];
+    let joints = &steps[4]["measurements"];
     let polarity = joints
         .as_array()
         .unwrap()
@@ -68,6 +80,18 @@ fn the_default_script_is_proven_and_passes_on_a_healthy_robot() {
         .count();
     assert_eq!(polarity, 25);
     inside_the_gate(&v, "healthy");
+    // the first run wrote the ledger; a mis-zeroed joint now shows as a changed hanging reading,
+    // and the failed run leaves the ledger as it was
+    let written = std::fs::read_to_string(&ledger).unwrap();
+    assert!(written.contains("L_Hip_FE"), "{written}");
+    let (code, v) = run_with(&ledger, &["zero_offset:L_Hip_FE=0.05"]);
+    assert_eq!(code, 1, "{v}");
+    assert_eq!(v["failed_step"], "calibration");
+    assert_eq!(
+        v["failed"],
+        serde_json::json!(["hanging_drift_rad[L_Hip_FE]"])
+    );
+    assert_eq!(std::fs::read_to_string(&ledger).unwrap(), written);
 }
 
 #[test]
@@ -107,6 +131,50 @@ fn each_sim_fault_is_caught_by_its_step() {
         assert!(!v["last_cycles"].as_array().unwrap().is_empty());
         inside_the_gate(&v, fault);
     }
+}
+
+#[test]
+fn from_a_step_skips_what_is_before_it_but_never_a_safety_step_or_the_arming() {
+    let ledger = scratch("bringup_from").join("calibration.toml");
+    let out = draco()
+        .args([
+            "bringup",
+            "run",
+            &script(),
+            "--target",
+            "sim",
+            "--json",
+            "--from",
+            "gravity",
+        ])
+        .arg("--ledger")
+        .arg(&ledger)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    let outcome = |name: &str| {
+        v["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["name"] == name)
+            .unwrap()["outcome"]
+            .clone()
+    };
+    for name in ["estop", "sensors", "arming", "gravity"] {
+        assert_eq!(outcome(name), "passed", "{name}");
+    }
+    for name in ["calibration", "joints"] {
+        assert_eq!(outcome(name), "skipped (--from)", "{name}");
+    }
+    // a skipped calibration writes no ledger
+    assert!(!ledger.exists());
 }
 
 #[test]

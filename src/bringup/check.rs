@@ -62,6 +62,14 @@ fn check_step(
                 find("settle_s must be >= 0 and window_s > 0".into());
             }
         }
+        StepKind::Calibration(_) => {
+            if !p.sensors {
+                find(
+                    "the calibration compares what the sensors at rest found: put it after them"
+                        .into(),
+                );
+            }
+        }
         StepKind::Arming(a) => {
             if !(p.estop && p.sensors) {
                 find("arming needs the e-stop proof and the sensors at rest before it".into());

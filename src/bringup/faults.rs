@@ -15,6 +15,8 @@ pub enum FaultKind {
     StuckEncoder,
     /// The board's encoder jumps by this much (rad) a second into the run.
     EncoderJump(f64),
+    /// The board's encoder reads this much more than its angle (mis-zeroed, rad).
+    ZeroOffset(f64),
     /// The IMU repeats its first reading.
     ImuFreeze,
     /// The IMU's z axis reads reversed (gyro and specific force).
@@ -85,6 +87,7 @@ impl FromStr for Fault {
             "gear" => FaultKind::Gear(need(value)?),
             "stuck_encoder" => FaultKind::StuckEncoder,
             "encoder_jump" => FaultKind::EncoderJump(need(value)?),
+            "zero_offset" => FaultKind::ZeroOffset(need(value)?),
             "imu_freeze" => FaultKind::ImuFreeze,
             "imu_flip" => FaultKind::ImuFlip,
             "foot_offset" => FaultKind::FootOffset(need(value)?),

@@ -6,6 +6,7 @@
 
 pub mod check;
 pub mod faults;
+pub mod ledger;
 pub mod measure;
 pub mod report;
 pub mod robot;
@@ -75,6 +76,7 @@ fn run_step(s: &mut Session, kind: &StepKind) -> anyhow::Result<Measurements> {
     match kind {
         StepKind::EstopProof(p) => steps::estop_proof(s, p),
         StepKind::SensorsAtRest(p) => steps::sensors_at_rest(s, p),
+        StepKind::Calibration(p) => steps::calibration(s, p),
         StepKind::Arming(p) => steps::arming(s, p),
         StepKind::JointTest(p) => steps::joint_test(s, p),
         StepKind::GravityHold(p) => steps::gravity_hold(s, p),

@@ -248,6 +248,7 @@ fn apply(f: &Injected, t: f64, first: &Reading, r: &mut Reading) {
             r.actuators[a].qd = 0.0;
         }
         (FaultKind::EncoderJump(d), Some(a)) if t >= first.t + JUMP_AT_S => r.actuators[a].q += d,
+        (FaultKind::ZeroOffset(d), Some(a)) => r.actuators[a].q += d,
         (FaultKind::ImuFreeze, _) => {
             r.imu_quat = first.imu_quat;
             r.imu_gyro = first.imu_gyro;

@@ -113,6 +113,19 @@ pub struct GravityHold {
     pub residual_max: f64,
 }
 
+/// The calibration ledger: the offsets found at rest against the last passing run's; the
+/// ledger is written anew when they agree (or on the first run).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    /// Largest change of an actuator's hanging reading (rad, board side).
+    pub hanging_drift_max: f64,
+    /// Largest change of a sole's zero (N).
+    pub sole_drift_max: f64,
+    /// Largest change of the gyro bias (rad/s).
+    pub gyro_drift_max: f64,
+}
+
 /// What a step does, with its gates.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -121,6 +134,8 @@ pub enum StepKind {
     EstopProof(EstopProof),
     /// [`SensorsAtRest`].
     SensorsAtRest(SensorsAtRest),
+    /// [`Calibration`].
+    Calibration(Calibration),
     /// [`Arming`].
     Arming(Arming),
     /// [`JointTest`].
@@ -135,6 +150,7 @@ impl StepKind {
         match self {
             StepKind::EstopProof(_) => "estop_proof",
             StepKind::SensorsAtRest(_) => "sensors_at_rest",
+            StepKind::Calibration(_) => "calibration",
             StepKind::Arming(_) => "arming",
             StepKind::JointTest(_) => "joint_test",
             StepKind::GravityHold(_) => "gravity_hold",

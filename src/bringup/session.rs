@@ -48,11 +48,15 @@ pub struct Session {
     dt: f64,
     /// Cycles so far.
     pub cycles: u64,
+    /// What the sensors at rest found.
+    pub offsets: Option<super::ledger::Offsets>,
+    /// Where the calibration ledger is kept.
+    pub ledger: std::path::PathBuf,
 }
 
 impl Session {
-    /// A session on `robot`, stepping every `dt` s.
-    pub fn new(robot: SimRobot, dt: f64) -> Self {
+    /// A session on `robot`, stepping every `dt` s, its calibration ledger at `ledger`.
+    pub fn new(robot: SimRobot, dt: f64, ledger: std::path::PathBuf) -> Self {
         let n = robot.map().len();
         Session {
             robot,
@@ -63,6 +67,8 @@ impl Session {
             trace: VecDeque::with_capacity(TRACE_CYCLES),
             dt,
             cycles: 0,
+            offsets: None,
+            ledger,
         }
     }
 

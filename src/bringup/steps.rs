@@ -2,8 +2,9 @@
 //! with its measurements against its gates; the encoder-continuity monitor of the session is a
 //! gate of every step.
 
+use super::ledger::{Ledger, Offsets};
 use super::measure::{Measurements, Stats};
-use super::script::{Arming, EstopProof, GravityHold, JointTest, SensorsAtRest};
+use super::script::{Arming, Calibration, EstopProof, GravityHold, JointTest, SensorsAtRest};
 use super::session::Session;
 use crate::checks::Bound;
 use hw_bridge::{ActuatorCommand, JointCommand, Mode};
@@ -98,9 +99,13 @@ pub fn sensors_at_rest(s: &mut Session, p: &SensorsAtRest) -> anyhow::Result<Mea
     let (mut fresh, mut n) = (0usize, 0usize);
     let mut prev: Option<([f64; 3], [f64; 3])> = None;
     let mut outside: Option<(String, f64)> = None;
+    let mut hanging = vec![Stats::default(); s.robot.map().len()];
     let cycles = (p.window_s / 1e-3).round() as usize;
     for _ in 0..cycles {
         let (r, _) = s.cycle(|_| None)?;
+        for (h, a) in hanging.iter_mut().zip(&r.actuators) {
+            h.add(a.q);
+        }
         for i in 0..3 {
             accel[i].add(r.imu_accel[i]);
             gyro[i].add(r.imu_gyro[i]);
@@ -137,6 +142,16 @@ pub fn sensors_at_rest(s: &mut Session, p: &SensorsAtRest) -> anyhow::Result<Mea
         a.angle(&expected),
         Bound::AtMost(p.gravity_direction_tol),
     );
+    let names = s.robot.map().names();
+    s.offsets = Some(Offsets {
+        sole_zero_n: [feet[0].mean(), feet[1].mean()],
+        gyro_bias_rad_s: [gyro[0].mean(), gyro[1].mean(), gyro[2].mean()],
+        hanging_rad: names
+            .iter()
+            .cloned()
+            .zip(hanging.iter().map(Stats::mean))
+            .collect(),
+    });
     let bias = Vector3::new(gyro[0].mean(), gyro[1].mean(), gyro[2].mean()).norm();
     m.add("gyro_bias_rad_s", bias, Bound::AtMost(p.gyro_bias_max));
     m.add(
@@ -166,6 +181,63 @@ fn expected_specific_force(model: &model::Model) -> anyhow::Result<Vector3<f64>>
     let parts = model::Parts::resolve(model)?;
     let r = model.frames[parts.imu].placement.rotation;
     Ok(r.transpose() * Vector3::new(0.0, 0.0, G))
+}
+
+/// The calibration ledger: what the sensors at rest found against the last passing run's
+/// (the largest change of each kind, naming the board); the ledger is rewritten when every
+/// change is inside its gate, or on the first run.
+pub fn calibration(s: &mut Session, p: &Calibration) -> anyhow::Result<Measurements> {
+    let found = s
+        .offsets
+        .clone()
+        .ok_or_else(|| anyhow::anyhow!("calibration: no sensors-at-rest step ran before it"))?;
+    let mut m = Measurements::default();
+    let last = Ledger::load(&s.ledger)?;
+    m.add(
+        "previous_runs_in_ledger",
+        f64::from(u8::from(last.is_some())),
+        Bound::AtLeast(0.0),
+    );
+    if let Some(l) = &last {
+        let (board, drift) = found
+            .hanging_rad
+            .iter()
+            .map(|(b, q)| {
+                (
+                    b.clone(),
+                    (q - l.last.hanging_rad.get(b).copied().unwrap_or(f64::NAN)).abs(),
+                )
+            })
+            .fold((String::new(), 0.0), |w, x| {
+                if x.1.is_nan() || x.1 > w.1 {
+                    x
+                } else {
+                    w
+                }
+            });
+        m.add(
+            format!("hanging_drift_rad[{board}]"),
+            drift,
+            Bound::AtMost(p.hanging_drift_max),
+        );
+        let sole = (0..2)
+            .map(|k| (found.sole_zero_n[k] - l.last.sole_zero_n[k]).abs())
+            .fold(0.0, f64::max);
+        m.add("sole_zero_drift_n", sole, Bound::AtMost(p.sole_drift_max));
+        let gyro = (0..3)
+            .map(|k| (found.gyro_bias_rad_s[k] - l.last.gyro_bias_rad_s[k]).abs())
+            .fold(0.0, f64::max);
+        m.add(
+            "gyro_bias_drift_rad_s",
+            gyro,
+            Bound::AtMost(p.gyro_drift_max),
+        );
+    }
+    continuity(s, &mut m);
+    if m.pass() {
+        Ledger { last: found }.save(&s.ledger)?;
+    }
+    Ok(m)
 }
 
 /// Arming: the first command is the measured posture; the gate ramps the gains in; the

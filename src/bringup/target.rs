@@ -27,8 +27,13 @@ pub enum Target {
 }
 
 /// The `sim` target's session: DRACO 3 in Bullet at rest with every joint at zero (limbs
-/// hanging), on the gantry, with the sensor noise of `sensors.toml` and `faults` injected.
-pub fn sim_session(faults: &[Fault], noise_seed: Option<u64>) -> anyhow::Result<Session> {
+/// hanging), on the gantry, with the sensor noise of `sensors.toml` and `faults` injected; its
+/// calibration ledger at `ledger`.
+pub fn sim_session(
+    faults: &[Fault],
+    noise_seed: Option<u64>,
+    ledger: std::path::PathBuf,
+) -> anyhow::Result<Session> {
     let dir = crate::robot::dir()?;
     let model = model::draco3(dir, model::BaseKind::Floating)?;
     let q0 = vec![0.0; model.njoints()];
@@ -48,5 +53,9 @@ pub fn sim_session(faults: &[Fault], noise_seed: Option<u64>) -> anyhow::Result<
     let start = Start { q: q0, base };
     let core = SimCore::new(plant, &model, start, &Default::default(), Some(noise))?;
     let bus = hw_bridge::BusConfig::load(dir.ethercat_toml())?;
-    Ok(Session::new(SimRobot::new(core, model, &bus, faults)?, dt))
+    Ok(Session::new(
+        SimRobot::new(core, model, &bus, faults)?,
+        dt,
+        ledger,
+    ))
 }

@@ -27,10 +27,13 @@ pub struct RunArgs {
     #[arg(long)]
     from: Option<String>,
     /// Inject FAULT[:BOARD][=VALUE] (repeatable): polarity, gear, stuck_encoder,
-    /// encoder_jump, imu_freeze, imu_flip, foot_offset on sim; the bus faults (product,
+    /// encoder_jump, zero_offset, imu_freeze, imu_flip, foot_offset on sim; the bus faults (product,
     /// revision, swap, missing, extra, param, drop_frames, frame_loss, delay) need hil or hw.
     #[arg(long = "inject")]
     faults: Vec<Fault>,
+    /// The calibration ledger (default: draco3-calibration.toml beside the robot directory).
+    #[arg(long)]
+    ledger: Option<PathBuf>,
     /// Seed of the sensor noise (default: sensors.toml's).
     #[arg(long)]
     noise_seed: Option<u64>,
@@ -81,7 +84,13 @@ fn run_script(a: RunArgs) -> anyhow::Result<bool> {
         );
     }
     let session = match a.target {
-        Target::Sim => bringup::target::sim_session(&a.faults, a.noise_seed)?,
+        Target::Sim => {
+            let ledger = match &a.ledger {
+                Some(p) => p.clone(),
+                None => bringup::ledger::Ledger::default_path(crate::robot::dir()?),
+            };
+            bringup::target::sim_session(&a.faults, a.noise_seed, ledger)?
+        }
         Target::Hil | Target::Hw => anyhow::bail!(
             "--target {:?}: only sim runs today; hil and hw are being built (docs/bringup.md)",
             a.target
