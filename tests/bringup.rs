@@ -15,25 +15,36 @@ fn script() -> String {
         .to_string()
 }
 
-/// Runs the default script on sim with `faults` and the calibration ledger `ledger`; the exit
-/// code and the JSON report.
-fn run_with(ledger: &std::path::Path, faults: &[&str]) -> (i32, Value) {
-    let mut c = draco();
-    c.args(["bringup", "run", &script(), "--target", "sim", "--json"]);
-    c.arg("--ledger").arg(ledger);
-    for f in faults {
-        c.args(["--inject", f]);
-    }
-    let out = c.output().unwrap();
+/// `draco bringup run` of the default script on sim with the calibration ledger `ledger` and
+/// `extra` arguments.
+fn bringup(ledger: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    draco()
+        .args(["bringup", "run", &script(), "--target", "sim", "--json"])
+        .arg("--ledger")
+        .arg(ledger)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// [`bringup`]'s exit code and JSON report.
+fn report(ledger: &std::path::Path, extra: &[&str]) -> (i32, Value) {
+    let out = bringup(ledger, extra);
     let text = String::from_utf8_lossy(&out.stdout);
     let json = text.lines().last().unwrap_or("null");
     let v: Value = serde_json::from_str(json).unwrap_or_else(|e| {
         panic!(
-            "{faults:?}: no JSON report ({e}): {}",
+            "{extra:?}: no JSON report ({e}): {}",
             String::from_utf8_lossy(&out.stderr)
         )
     });
     (out.status.code().unwrap_or(-1), v)
+}
+
+/// The default script on sim with `faults` injected.
+fn run_with(ledger: &std::path::Path, faults: &[&str]) -> (i32, Value) {
+    let extra: Vec<&str> = faults.iter().flat_map(|f| ["--inject", f]).collect();
+    report(ledger, &extra)
 }
 
 /// [`run_with`] on a ledger of its own (a first run: nothing to compare with).
@@ -136,28 +147,8 @@ fn each_sim_fault_is_caught_by_its_step() {
 #[test]
 fn from_a_step_skips_what_is_before_it_but_never_a_safety_step_or_the_arming() {
     let ledger = scratch("bringup_from").join("calibration.toml");
-    let out = draco()
-        .args([
-            "bringup",
-            "run",
-            &script(),
-            "--target",
-            "sim",
-            "--json",
-            "--from",
-            "gravity",
-        ])
-        .arg("--ledger")
-        .arg(&ledger)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout);
-    let v: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    let (code, v) = report(&ledger, &["--from", "gravity"]);
+    assert_eq!(code, 0, "{}", v["failed"]);
     let outcome = |name: &str| {
         v["steps"]
             .as_array()
@@ -194,18 +185,8 @@ fn gains_beyond_the_gate_and_bus_faults_on_sim_are_refused() {
         said.contains("arming: stiffness and damping are fractions"),
         "{said}"
     );
-    let out = draco()
-        .args([
-            "bringup",
-            "run",
-            &script(),
-            "--target",
-            "sim",
-            "--inject",
-            "drop_frames=3",
-        ])
-        .output()
-        .unwrap();
+    let ledger = scratch("bringup_bus").join("calibration.toml");
+    let out = bringup(&ledger, &["--inject", "drop_frames=3"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("needs --target hil"), "{err}");

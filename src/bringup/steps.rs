@@ -4,6 +4,7 @@
 
 use super::ledger::{Ledger, Offsets};
 use super::measure::{Measurements, Stats};
+use super::robot::Reading;
 use super::script::{Arming, Calibration, EstopProof, GravityHold, JointTest, SensorsAtRest};
 use super::session::Session;
 use crate::checks::Bound;
@@ -89,88 +90,127 @@ fn posture_command(
         .collect()
 }
 
-/// The sensors at rest on the gantry, outputs off: IMU magnitude, direction, bias and
-/// freshness, the soles' zero offsets, every encoder inside its range.
-pub fn sensors_at_rest(s: &mut Session, p: &SensorsAtRest) -> anyhow::Result<Measurements> {
-    s.hold_for(p.settle_s)?;
-    let mut accel = [Stats::default(), Stats::default(), Stats::default()];
-    let mut gyro = [Stats::default(), Stats::default(), Stats::default()];
-    let mut feet = [Stats::default(), Stats::default()];
-    let (mut fresh, mut n) = (0usize, 0usize);
-    let mut prev: Option<([f64; 3], [f64; 3])> = None;
-    let mut outside: Option<(String, f64)> = None;
-    let mut hanging = vec![Stats::default(); s.robot.map().len()];
-    let cycles = (p.window_s / 1e-3).round() as usize;
-    for _ in 0..cycles {
-        let (r, _) = s.cycle(|_| None)?;
-        for (h, a) in hanging.iter_mut().zip(&r.actuators) {
+/// The first encoder found outside its range.
+struct OutOfRange {
+    board: String,
+    excess: f64,
+}
+
+/// What the sensors report over a window at rest.
+struct RestWindow {
+    accel: [Stats; 3],
+    gyro: [Stats; 3],
+    feet: [Stats; 2],
+    hanging: Vec<Stats>,
+    /// Samples whose IMU reading differs from the one before, and samples compared.
+    fresh: usize,
+    compared: usize,
+    prev_imu: Option<[f64; 6]>,
+    outside: Option<OutOfRange>,
+}
+
+impl RestWindow {
+    fn new(actuators: usize) -> Self {
+        RestWindow {
+            accel: Default::default(),
+            gyro: Default::default(),
+            feet: Default::default(),
+            hanging: vec![Stats::default(); actuators],
+            fresh: 0,
+            compared: 0,
+            prev_imu: None,
+            outside: None,
+        }
+    }
+
+    fn add(&mut self, r: &Reading, limits: &[model::JointLimits], names: &[String]) {
+        for (h, a) in self.hanging.iter_mut().zip(&r.actuators) {
             h.add(a.q);
         }
         for i in 0..3 {
-            accel[i].add(r.imu_accel[i]);
-            gyro[i].add(r.imu_gyro[i]);
+            self.accel[i].add(r.imu_accel[i]);
+            self.gyro[i].add(r.imu_gyro[i]);
         }
-        for (f, x) in feet.iter_mut().zip(r.foot_force_z) {
+        for (f, x) in self.feet.iter_mut().zip(r.foot_force_z) {
             f.add(x);
         }
-        if let Some(before) = prev {
-            fresh += usize::from(before != (r.imu_gyro, r.imu_accel));
-            n += 1;
+        let [gx, gy, gz] = r.imu_gyro;
+        let [ax, ay, az] = r.imu_accel;
+        let imu = [gx, gy, gz, ax, ay, az];
+        if let Some(before) = self.prev_imu {
+            self.fresh += usize::from(before != imu);
+            self.compared += 1;
         }
-        prev = Some((r.imu_gyro, r.imu_accel));
-        let limits = &s.robot.gate().config().limits;
-        for (a, (st, l)) in r.actuators.iter().zip(limits).enumerate() {
+        self.prev_imu = Some(imu);
+        for ((st, l), name) in r.actuators.iter().zip(limits).zip(names) {
             let excess = (l.lower - st.q).max(st.q - l.upper);
-            if excess > 1e-3 && outside.is_none() {
-                outside = Some((s.robot.map().names()[a].clone(), excess));
+            if excess > 1e-3 && self.outside.is_none() {
+                self.outside = Some(OutOfRange {
+                    board: name.clone(),
+                    excess,
+                });
             }
         }
     }
+
+    fn mean(s: &[Stats; 3]) -> Vector3<f64> {
+        Vector3::new(s[0].mean(), s[1].mean(), s[2].mean())
+    }
+
+    /// The offsets the window found, for the calibration ledger.
+    fn offsets(&self, names: &[String]) -> Offsets {
+        Offsets {
+            sole_zero_n: [self.feet[0].mean(), self.feet[1].mean()],
+            gyro_bias_rad_s: Self::mean(&self.gyro).into(),
+            hanging_rad: names
+                .iter()
+                .cloned()
+                .zip(self.hanging.iter().map(Stats::mean))
+                .collect(),
+        }
+    }
+}
+
+/// The sensors at rest on the gantry, outputs off: IMU magnitude, direction, bias and
+/// freshness, the soles' zero offsets, every encoder inside its range. What they found is
+/// kept for the calibration step.
+pub fn sensors_at_rest(s: &mut Session, p: &SensorsAtRest) -> anyhow::Result<Measurements> {
+    s.hold_for(p.settle_s)?;
+    let names = s.robot.map().names().to_vec();
+    let limits = s.robot.gate().config().limits.clone();
+    let mut w = RestWindow::new(names.len());
+    for _ in 0..(p.window_s / 1e-3).round() as usize {
+        let (r, _) = s.cycle(|_| None)?;
+        w.add(&r, &limits, &names);
+    }
     let mut m = Measurements::default();
-    let a = Vector3::new(accel[0].mean(), accel[1].mean(), accel[2].mean());
-    m.add(
-        "imu_gravity_m_s2",
-        a.norm(),
-        Bound::Within {
-            target: G,
-            tolerance: p.gravity_tol,
-        },
-    );
+    let a = RestWindow::mean(&w.accel);
+    let gravity = Bound::Within {
+        target: G,
+        tolerance: p.gravity_tol,
+    };
+    m.add("imu_gravity_m_s2", a.norm(), gravity);
     let expected = expected_specific_force(&s.robot.model)?;
+    let direction = Bound::AtMost(p.gravity_direction_tol);
     m.add(
         "imu_gravity_direction_err_rad",
         a.angle(&expected),
-        Bound::AtMost(p.gravity_direction_tol),
+        direction,
     );
-    let names = s.robot.map().names();
-    s.offsets = Some(Offsets {
-        sole_zero_n: [feet[0].mean(), feet[1].mean()],
-        gyro_bias_rad_s: [gyro[0].mean(), gyro[1].mean(), gyro[2].mean()],
-        hanging_rad: names
-            .iter()
-            .cloned()
-            .zip(hanging.iter().map(Stats::mean))
-            .collect(),
-    });
-    let bias = Vector3::new(gyro[0].mean(), gyro[1].mean(), gyro[2].mean()).norm();
+    let bias = RestWindow::mean(&w.gyro).norm();
     m.add("gyro_bias_rad_s", bias, Bound::AtMost(p.gyro_bias_max));
-    m.add(
-        "imu_fresh_fraction",
-        fresh as f64 / n.max(1) as f64,
-        Bound::AtLeast(p.imu_fresh_min),
-    );
-    for (side, f) in ["left", "right"].iter().zip(&feet) {
-        m.add(
-            format!("sole_zero_offset_n[{side}]"),
-            f.mean().abs(),
-            Bound::AtMost(p.foot_offset_max),
-        );
+    let fresh = w.fresh as f64 / w.compared.max(1) as f64;
+    m.add("imu_fresh_fraction", fresh, Bound::AtLeast(p.imu_fresh_min));
+    for (side, f) in ["left", "right"].iter().zip(&w.feet) {
+        let key = format!("sole_zero_offset_n[{side}]");
+        m.add(key, f.mean().abs(), Bound::AtMost(p.foot_offset_max));
     }
-    let (key, excess) = match outside {
-        Some((board, e)) => (format!("encoder_outside_range_rad[{board}]"), e),
+    let (key, excess) = match &w.outside {
+        Some(o) => (format!("encoder_outside_range_rad[{}]", o.board), o.excess),
         None => ("encoder_outside_range_rad".to_string(), 0.0),
     };
     m.add(key, excess, Bound::AtMost(0.0));
+    s.offsets = Some(w.offsets(&names));
     continuity(s, &mut m);
     Ok(m)
 }
