@@ -111,6 +111,11 @@ fn each_sim_fault_is_caught_by_its_step() {
         ("polarity:L_Hip_IE", "joints", "polarity[L_Hip_IE]"),
         ("stuck_encoder:L_Hip_AA", "joints", "range[L_Hip_AA]"),
         (
+            "gear:L_Hip_IE=1.5",
+            "joints",
+            "encoder_disagreement_rad[L_Hip_IE]",
+        ),
+        (
             "encoder_jump:R_Knee_FE=0.2",
             "sensors",
             "encoder_jump_rad[R_Knee_FE]",

@@ -9,13 +9,15 @@ use std::str::FromStr;
 pub enum FaultKind {
     /// The board's torque acts against its encoder.
     Polarity,
-    /// The board's encoder reads its angle times this factor (a wrong ratio).
+    /// The board's configured ratio is this factor off: its motor encoder, which its loop runs
+    /// on, reads each motion times the factor, while the joint-side absolute sensor is right.
     Gear(f64),
-    /// The board's encoder stops at its first reading.
+    /// The board's absolute sensor stops at its first reading.
     StuckEncoder,
-    /// The board's encoder jumps by this much (rad) a second into the run.
+    /// The board's absolute sensor jumps by this much (rad) a second into the run.
     EncoderJump(f64),
-    /// The board's encoder reads this much more than its angle (mis-zeroed, rad).
+    /// The board's absolute sensor reads this much more than its angle (mis-zeroed, rad); the
+    /// motor encoder, zeroed from it, inherits the offset.
     ZeroOffset(f64),
     /// The IMU repeats its first reading.
     ImuFreeze,

@@ -23,8 +23,12 @@ const JUMP_AT_S: f64 = 1.0;
 pub struct Reading {
     /// Time (s).
     pub t: f64,
-    /// Each actuator's own reading (ring order, board side).
+    /// Each actuator's reading of its joint-side absolute sensor (ring order, board side).
     pub actuators: Vec<ActuatorState>,
+    /// Each actuator's motor encoder through its configured ratio (ring order, board side),
+    /// what the board's impedance loop runs on; it agrees with the absolute sensor unless the
+    /// ratio is wrong.
+    pub motor: Vec<ActuatorState>,
     /// The joints (model order), from the actuators.
     pub joints: JointState,
     /// IMU attitude (w, x, y, z).
@@ -56,6 +60,11 @@ pub struct SimRobot {
     true_act: Vec<ActuatorState>,
     reading: Reading,
     first: Option<Reading>,
+    first_true: Option<Vec<ActuatorState>>,
+    /// The absolute readings the motor encoders were zeroed from.
+    motor_zero: Option<Vec<ActuatorState>>,
+    /// Each board's configured ratio over its real one (the gear fault; 1 when right).
+    ratio_error: Vec<f64>,
     act_cmd: Vec<ActuatorCommand>,
     out: Vec<ActuatorCommand>,
     tau_act: Vec<f64>,
@@ -95,6 +104,12 @@ impl SimRobot {
             .map(|f| resolve(f, &map))
             .collect::<Result<Vec<_>, _>>()?;
         let (n, na) = (model.njoints(), map.len());
+        let mut ratio_error = vec![1.0; na];
+        for f in &injected {
+            if let (FaultKind::Gear(k), Some(a)) = (f.kind, f.actuator) {
+                ratio_error[a] = k;
+            }
+        }
         let joints = || JointState {
             q: vec![0.0; n],
             qd: vec![0.0; n],
@@ -109,6 +124,7 @@ impl SimRobot {
             reading: Reading {
                 t: 0.0,
                 actuators: vec![ActuatorState::default(); na],
+                motor: vec![ActuatorState::default(); na],
                 joints: joints(),
                 imu_quat: [1.0, 0.0, 0.0, 0.0],
                 imu_gyro: [0.0; 3],
@@ -116,6 +132,9 @@ impl SimRobot {
                 foot_force_z: [0.0; 2],
             },
             first: None,
+            first_true: None,
+            motor_zero: None,
+            ratio_error,
             act_cmd: vec![ActuatorCommand::default(); na],
             out: vec![ActuatorCommand::default(); na],
             tau_act: vec![0.0; na],
@@ -156,6 +175,16 @@ impl SimRobot {
         for f in &self.injected {
             apply(f, t, first, r);
         }
+        let first_true = self.first_true.get_or_insert_with(|| self.true_act.clone());
+        let zero = self.motor_zero.get_or_insert_with(|| r.actuators.clone());
+        // the incremental motor encoder, zeroed from the absolute sensor at power-up, through
+        // the board's configured ratio (wrong by the gear fault's factor)
+        for (a, m) in r.motor.iter_mut().enumerate() {
+            let k = self.ratio_error[a];
+            m.q = zero[a].q + k * (self.true_act[a].q - first_true[a].q);
+            m.qd = k * self.true_act[a].qd;
+            m.tau = self.true_act[a].tau;
+        }
         self.map.joint_state(&r.actuators, &mut r.joints);
         &self.reading
     }
@@ -192,7 +221,7 @@ impl SimRobot {
                 cmd: self.out[a],
                 current_limit: 0.0,
             };
-            *tau = board_torque(&o, &self.reading.actuators[a], limits[a].effort, 0.0);
+            *tau = board_torque(&o, &self.reading.motor[a], limits[a].effort, 0.0);
         }
         for f in &self.injected {
             if let (FaultKind::Polarity, Some(a)) = (f.kind, f.actuator) {
@@ -239,10 +268,6 @@ fn resolve(f: &Fault, map: &ActuationMap) -> Result<Injected, TargetError> {
 fn apply(f: &Injected, t: f64, first: &Reading, r: &mut Reading) {
     let board = f.actuator;
     match (f.kind, board) {
-        (FaultKind::Gear(k), Some(a)) => {
-            r.actuators[a].q *= k;
-            r.actuators[a].qd *= k;
-        }
         (FaultKind::StuckEncoder, Some(a)) => {
             r.actuators[a].q = first.actuators[a].q;
             r.actuators[a].qd = 0.0;

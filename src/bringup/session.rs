@@ -9,6 +9,10 @@ use std::collections::VecDeque;
 /// Cycles kept for an abort's report (2 s at 1 kHz).
 const TRACE_CYCLES: usize = 2000;
 
+/// How far a board's motor encoder (through its ratio) and its absolute sensor may disagree
+/// (rad, board side): 25 times the 14-bit absolute sensor's resolution.
+pub const ENCODER_AGREEMENT_RAD: f64 = 0.01;
+
 /// One cycle as the report keeps it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CycleRecord {
@@ -22,7 +26,8 @@ pub struct CycleRecord {
     pub q_des: Vec<f64>,
 }
 
-/// An encoder that moved farther in one cycle than its velocity limit allows.
+/// An encoder that moved farther in one cycle than its velocity limit allows, or a board whose
+/// two encoders disagree (`step` is then the disagreement).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Discontinuity {
     /// The board.
@@ -44,6 +49,8 @@ pub struct Session {
     prev_q: Option<Vec<f64>>,
     /// The first encoder discontinuity seen.
     pub discontinuity: Option<Discontinuity>,
+    /// The first disagreement of a board's two encoders beyond [`ENCODER_AGREEMENT_RAD`].
+    pub disagreement: Option<Discontinuity>,
     trace: VecDeque<CycleRecord>,
     dt: f64,
     /// Cycles so far.
@@ -64,6 +71,7 @@ impl Session {
             armed: false,
             prev_q: None,
             discontinuity: None,
+            disagreement: None,
             trace: VecDeque::with_capacity(TRACE_CYCLES),
             dt,
             cycles: 0,
@@ -99,6 +107,9 @@ impl Session {
     pub fn hold_for(&mut self, duration: f64) -> anyhow::Result<()> {
         let n = (duration / self.dt).round() as usize;
         for _ in 0..n {
+            if self.tripped() {
+                break;
+            }
             let hold = self.armed.then(|| self.hold.clone());
             self.cycle(|_| hold)?;
         }
@@ -108,6 +119,19 @@ impl Session {
     /// Each encoder's step against its velocity limit: a step more than twice what the limit
     /// allows in one cycle (plus 1 mrad of noise) is a jump, not a motion.
     fn watch_continuity(&mut self, r: &Reading) {
+        if self.disagreement.is_none() {
+            let pairs = r.actuators.iter().zip(&r.motor).enumerate();
+            if let Some((a, d)) = pairs
+                .map(|(a, (abs, mot))| (a, (abs.q - mot.q).abs()))
+                .find(|(_, d)| *d > ENCODER_AGREEMENT_RAD)
+            {
+                self.disagreement = Some(Discontinuity {
+                    board: self.robot.map().names()[a].clone(),
+                    step: d,
+                    t: r.t,
+                });
+            }
+        }
         let q: Vec<f64> = r.actuators.iter().map(|a| a.q).collect();
         if let (Some(prev), None) = (&self.prev_q, &self.discontinuity) {
             let limits = &self.robot.gate().config().limits;
@@ -124,6 +148,11 @@ impl Session {
             }
         }
         self.prev_q = Some(q);
+    }
+
+    /// Whether an encoder monitor has tripped: the step in progress ends at once.
+    pub fn tripped(&self) -> bool {
+        self.discontinuity.is_some() || self.disagreement.is_some()
     }
 
     /// The last 2 s of cycles.

@@ -18,13 +18,23 @@ const G: f64 = 9.81;
 /// resolves 8 mrad/s over it, and the rate signal's white noise averages out).
 const RATE_WINDOW: usize = 50;
 
-/// The continuity monitor's gate, added to every step.
+/// The encoder monitors' gates, added to every step: no jump, and each board's motor
+/// encoder agreeing with its absolute sensor.
 pub fn continuity(s: &Session, m: &mut Measurements) {
     let (key, value) = match &s.discontinuity {
         Some(d) => (format!("encoder_jump_rad[{}]", d.board), d.step),
         None => ("encoder_jump_rad".to_string(), 0.0),
     };
     m.add(key, value, Bound::AtMost(0.0));
+    let (key, value) = match &s.disagreement {
+        Some(d) => (format!("encoder_disagreement_rad[{}]", d.board), d.step),
+        None => ("encoder_disagreement_rad".to_string(), 0.0),
+    };
+    m.add(
+        key,
+        value,
+        Bound::AtMost(super::session::ENCODER_AGREEMENT_RAD),
+    );
 }
 
 /// The e-stop proof: a few cycles unarmed (outputs off), the e-stop input, then a command
@@ -180,6 +190,9 @@ pub fn sensors_at_rest(s: &mut Session, p: &SensorsAtRest) -> anyhow::Result<Mea
     let limits = s.robot.gate().config().limits.clone();
     let mut w = RestWindow::new(names.len());
     for _ in 0..(p.window_s / 1e-3).round() as usize {
+        if s.tripped() {
+            break;
+        }
         let (r, _) = s.cycle(|_| None)?;
         w.add(&r, &limits, &names);
     }
@@ -307,6 +320,9 @@ pub fn arming(s: &mut Session, p: &Arming) -> anyhow::Result<Measurements> {
     // signal's noise
     let mut past: std::collections::VecDeque<Vec<f64>> = Default::default();
     for _ in 0..cycles {
+        if s.tripped() {
+            break;
+        }
         let hold = s.hold.clone();
         let (r, mode) = s.cycle(|_| Some(hold))?;
         let q: Vec<f64> = r.actuators.iter().map(|a| a.q).collect();
@@ -418,6 +434,9 @@ pub fn joint_test(s: &mut Session, p: &JointTest) -> anyhow::Result<Measurements
                 ran_off = true;
                 break;
             }
+            if s.tripped() {
+                break;
+            }
         }
         let range = (track.measured.max - track.measured.min) / p.amplitude;
         let rms = (track.sum_err2 / track.n as f64).sqrt() / p.amplitude;
@@ -439,7 +458,7 @@ pub fn joint_test(s: &mut Session, p: &JointTest) -> anyhow::Result<Measurements
             rms,
             Bound::AtMost(p.tracking_rms_max),
         );
-        if !m.pass() {
+        if !m.pass() || s.tripped() {
             break;
         }
         s.hold_for(0.2)?;
@@ -470,6 +489,9 @@ pub fn gravity_hold(s: &mut Session, p: &GravityHold) -> anyhow::Result<Measurem
         (p.window_s / 1e-3).round() as usize,
     );
     for k in 0..settle + window {
+        if s.tripped() {
+            break;
+        }
         let r = s.robot.read().clone();
         // the torso upright at the origin (the gantry), the joints as measured
         q[model.q_offset()..].copy_from_slice(&r.joints.q);
