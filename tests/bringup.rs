@@ -151,8 +151,12 @@ fn each_sim_fault_is_caught_by_its_step() {
 
 #[test]
 fn from_a_step_skips_what_is_before_it_but_never_a_safety_step_or_the_arming() {
-    let ledger = scratch("bringup_from").join("calibration.toml");
-    let (code, v) = report(&ledger, &["--from", "gravity"]);
+    let dir = scratch("bringup_from");
+    let (ledger, log) = (dir.join("calibration.toml"), dir.join("run.lcmlog"));
+    let (code, v) = report(
+        &ledger,
+        &["--from", "gravity", "--log", log.to_str().unwrap()],
+    );
     assert_eq!(code, 0, "{}", v["failed"]);
     let outcome = |name: &str| {
         v["steps"]
@@ -171,6 +175,19 @@ fn from_a_step_skips_what_is_before_it_but_never_a_safety_step_or_the_arming() {
     }
     // a skipped calibration writes no ledger
     assert!(!ledger.exists());
+    // the log has every cycle's sample and command, stamped in simulated time
+    assert_eq!(v["log"], log.to_str().unwrap());
+    let cycles = v["cycles"].as_u64().unwrap();
+    let events: Vec<_> = lcm::log::LogReader::open(&log).unwrap().collect();
+    let count = |ch: &str| events.iter().filter(|e| e.channel == ch).count() as u64;
+    assert_eq!(count(lcmtypes::channels::SENSORS), cycles);
+    assert_eq!(count(lcmtypes::channels::COMMAND), cycles);
+    assert!(count(lcmtypes::channels::BRIDGE_STATUS) >= cycles / 100);
+    let last = events.last().unwrap().timestamp;
+    assert!(
+        (last as f64 * 1e-6 - cycles as f64 * 1e-3).abs() < 0.01,
+        "{last} µs, {cycles} cycles"
+    );
 }
 
 #[test]

@@ -8,6 +8,7 @@ pub mod check;
 pub mod faults;
 pub mod ledger;
 pub mod measure;
+pub mod record;
 pub mod report;
 pub mod robot;
 pub mod script;

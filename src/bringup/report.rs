@@ -23,6 +23,8 @@ pub struct Header<'a> {
     pub target: &'a str,
     /// The faults injected, as given.
     pub faults: Vec<String>,
+    /// The run's .lcmlog, if one was recorded.
+    pub log: Option<String>,
 }
 
 /// The JSON report.
@@ -50,6 +52,7 @@ pub fn json(h: &Header, run: &Run) -> Value {
         "script": h.script,
         "target": h.target,
         "faults": h.faults,
+        "log": h.log,
         "passed": run.passed(),
         "failed_step": run.failed_step().map(|s| s.name.clone()),
         "failed": run.failed_step().map(|s| s.measurements.failed().map(|m| m.key.clone()).collect::<Vec<_>>()),
@@ -72,6 +75,9 @@ pub fn markdown(h: &Header, run: &Run) -> String {
     let verdict = if run.passed() { "PASSED" } else { "FAILED" };
     let _ = writeln!(s, "# Bring-up: {verdict}\n");
     let _ = writeln!(s, "Script `{}`, target `{}`.", h.script, h.target);
+    if let Some(log) = &h.log {
+        let _ = writeln!(s, "Recorded to `{log}`.");
+    }
     if !h.faults.is_empty() {
         let _ = writeln!(s, "Injected: {}.", h.faults.join(", "));
     }

@@ -59,6 +59,8 @@ pub struct Session {
     pub offsets: Option<super::ledger::Offsets>,
     /// Where the calibration ledger is kept.
     pub ledger: std::path::PathBuf,
+    /// The run's log, when one is asked for.
+    pub recording: Option<super::record::Recording>,
 }
 
 impl Session {
@@ -77,6 +79,7 @@ impl Session {
             cycles: 0,
             offsets: None,
             ledger,
+            recording: None,
         }
     }
 
@@ -90,6 +93,15 @@ impl Session {
         self.watch_continuity(&r);
         let cmd = decide(&r);
         let mode = self.robot.act(cmd.as_deref())?;
+        if let Some(rec) = &mut self.recording {
+            rec.cycle(
+                self.cycles,
+                self.robot.map(),
+                &r,
+                self.robot.outputs(),
+                mode,
+            )?;
+        }
         if self.trace.len() == TRACE_CYCLES {
             self.trace.pop_front();
         }

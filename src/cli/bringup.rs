@@ -37,6 +37,9 @@ pub struct RunArgs {
     /// Seed of the sensor noise (default: sensors.toml's).
     #[arg(long)]
     noise_seed: Option<u64>,
+    /// Record every cycle (DRACO_SENSORS, DRACO_COMMAND, DRACO_BRIDGE_STATUS) to this .lcmlog.
+    #[arg(long)]
+    log: Option<PathBuf>,
     /// Write report.json and report.md here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -83,7 +86,7 @@ fn run_script(a: RunArgs) -> anyhow::Result<bool> {
             a.script.display()
         );
     }
-    let session = match a.target {
+    let mut session = match a.target {
         Target::Sim => {
             let ledger = match &a.ledger {
                 Some(p) => p.clone(),
@@ -96,11 +99,16 @@ fn run_script(a: RunArgs) -> anyhow::Result<bool> {
             a.target
         ),
     };
+    if let Some(path) = &a.log {
+        let joints = session.robot.model.njoints();
+        session.recording = Some(bringup::record::Recording::create(path, joints)?);
+    }
     let run = bringup::run(&script, session, a.from.as_deref())?;
     let header = report::Header {
         script: &a.script.display().to_string(),
         target: "sim",
         faults: a.faults.iter().map(|f| f.text.clone()).collect(),
+        log: a.log.as_ref().map(|p| p.display().to_string()),
     };
     let json = report::json(&header, &run);
     let md = report::markdown(&header, &run);
