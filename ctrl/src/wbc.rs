@@ -297,8 +297,7 @@ impl Wbc {
         &mut self.tasks
     }
 
-    /// The diagonal weight `W_t` of `task` (its first row; the rows of a task share it unless
-    /// the configuration weights axes apart).
+    /// The diagonal weight `W_t` of `task`, one entry per row.
     pub fn weight(&self, task: TaskId) -> &DVector<f64> {
         &self.rows[task as usize].w
     }

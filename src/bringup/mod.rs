@@ -98,7 +98,7 @@ pub fn run(script: &Script, mut session: Session, from: Option<&str>) -> anyhow:
     let mut reports = Vec::new();
     let mut failed = false;
     for (i, step) in script.step.iter().enumerate() {
-        let t0 = session.robot.read().t;
+        let t0 = session.now();
         let needed = step.kind.is_safety() || matches!(step.kind, StepKind::Arming(_));
         let (outcome, measurements) = if failed {
             (Outcome::NotRun, Measurements::default())
@@ -119,7 +119,7 @@ pub fn run(script: &Script, mut session: Session, from: Option<&str>) -> anyhow:
             kind: step.kind.name(),
             outcome,
             measurements,
-            t: [t0, session.robot.read().t],
+            t: [t0, session.now()],
         });
     }
     Ok(Run {

@@ -5,13 +5,11 @@
 //! simulated time; `draco log to-rrd` and lcm-logplayer read it like any run's.
 
 use super::robot::Reading;
+use crate::nodes::utime;
 use hw_bridge::{ActuationMap, ActuatorCommand, JointCommand, Mode};
 use lcmtypes::draco::{bridge_status_t, command_t, sensors_t};
 use lcmtypes::{channels, Message};
 use std::path::{Path, PathBuf};
-
-/// The sole force above which a sample flags its foot in contact (N), as the sim bridge does.
-const FOOT_CONTACT_N: f64 = sim_bridge::sensors::FOOT_CONTACT_N;
 
 /// A bring-up run's log.
 pub struct Recording {
@@ -20,10 +18,6 @@ pub struct Recording {
     pub path: PathBuf,
     joint: JointCommand,
     last_mode: Option<Mode>,
-}
-
-fn utime(t: f64) -> i64 {
-    (t * 1e6).round() as i64
 }
 
 fn wire_mode(m: Mode) -> i8 {
@@ -77,7 +71,7 @@ impl Recording {
             imu_gyro: r.imu_gyro,
             imu_accel: r.imu_accel,
             foot_force_z: r.foot_force_z,
-            foot_contact: r.foot_force_z.map(|f| f > FOOT_CONTACT_N),
+            foot_contact: r.foot_contact,
         };
         self.put(r.t, channels::SENSORS, &sensors)?;
         map.joint_command(out, &mut self.joint);

@@ -39,6 +39,8 @@ pub struct Reading {
     pub imu_accel: [f64; 3],
     /// Sole forces (N).
     pub foot_force_z: [f64; 2],
+    /// Each sole's force above the contact threshold (the sensor board's flag).
+    pub foot_contact: [bool; 2],
 }
 
 /// A fault resolved to what it acts on.
@@ -130,6 +132,7 @@ impl SimRobot {
                 imu_gyro: [0.0; 3],
                 imu_accel: [0.0; 3],
                 foot_force_z: [0.0; 2],
+                foot_contact: [false; 2],
             },
             first: None,
             first_true: None,
@@ -168,6 +171,7 @@ impl SimRobot {
         r.imu_gyro = s.imu_gyro;
         r.imu_accel = s.imu_accel;
         r.foot_force_z = s.foot_force_z;
+        r.foot_contact = s.foot_contact;
         self.map
             .actuator_state(&self.true_joints, &mut self.true_act);
         r.actuators.copy_from_slice(&self.true_act);
@@ -202,7 +206,7 @@ impl SimRobot {
 
     /// Offers `cmd` (ring order, board side) answering this cycle's reading, decides the
     /// outputs, applies each board's torque and steps the plant. Returns the outputs' mode
-    /// and, when a command was offered, whether the gate took it.
+    /// (a refused command shows in the gate's counters).
     pub fn act(&mut self, cmd: Option<&[ActuatorCommand]>) -> anyhow::Result<Mode> {
         let t = self.reading.t;
         if self.estop {
@@ -236,11 +240,6 @@ impl SimRobot {
     /// The outputs the gate decided this cycle (board side).
     pub fn outputs(&self) -> &[ActuatorCommand] {
         &self.out
-    }
-
-    /// The true joint state (the simulator's, for the report; the steps never read it).
-    pub fn truth(&self) -> &JointState {
-        &self.true_joints
     }
 }
 

@@ -55,6 +55,8 @@ pub struct Session {
     dt: f64,
     /// Cycles so far.
     pub cycles: u64,
+    /// Time of the last cycle's reading (s).
+    now: f64,
     /// What the sensors at rest found.
     pub offsets: Option<super::ledger::Offsets>,
     /// Where the calibration ledger is kept.
@@ -77,6 +79,7 @@ impl Session {
             trace: VecDeque::with_capacity(TRACE_CYCLES),
             dt,
             cycles: 0,
+            now: 0.0,
             offsets: None,
             ledger,
             recording: None,
@@ -90,6 +93,7 @@ impl Session {
         decide: impl FnOnce(&Reading) -> Option<Vec<ActuatorCommand>>,
     ) -> anyhow::Result<(Reading, Mode)> {
         let r = self.robot.read().clone();
+        self.now = r.t;
         self.watch_continuity(&r);
         let cmd = decide(&r);
         let mode = self.robot.act(cmd.as_deref())?;
@@ -160,6 +164,12 @@ impl Session {
             }
         }
         self.prev_q = Some(q);
+    }
+
+    /// Time of the last cycle's reading (s; 0 before the first): the robot is read only by
+    /// [`Session::cycle`], once per cycle.
+    pub fn now(&self) -> f64 {
+        self.now
     }
 
     /// Whether an encoder monitor has tripped: the step in progress ends at once.

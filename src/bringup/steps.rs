@@ -64,7 +64,7 @@ pub fn estop_proof(s: &mut Session, p: &EstopProof) -> anyhow::Result<Measuremen
     );
     // a command is offered, stiff, at the measured posture: nothing may run until re-armed
     let mut running = 0.0;
-    let bounds = s_gains(s);
+    let bounds = gain_bounds(s);
     for _ in 0..50 {
         let b = bounds.clone();
         let (_, mode) = s.cycle(|r| Some(posture_command(r, 0.5, 0.5, b)))?;
@@ -76,7 +76,7 @@ pub fn estop_proof(s: &mut Session, p: &EstopProof) -> anyhow::Result<Measuremen
 }
 
 /// The gate's gain bounds (board side), each actuator's `(kp_max, kd_max)`.
-fn s_gains(s: &Session) -> Vec<[f64; 2]> {
+fn gain_bounds(s: &Session) -> Vec<[f64; 2]> {
     let cfg = s.robot.gate().config();
     cfg.gains.iter().map(|g| [g.kp_max, g.kd_max]).collect()
 }
@@ -296,23 +296,27 @@ pub fn calibration(s: &mut Session, p: &Calibration) -> anyhow::Result<Measureme
 /// Arming: the first command is the measured posture; the gate ramps the gains in; the
 /// joints stay still through the ramp and the hold.
 pub fn arming(s: &mut Session, p: &Arming) -> anyhow::Result<Measurements> {
-    let bounds = s_gains(s);
+    let bounds = gain_bounds(s);
     let ramp = s.robot.gate().config().gain_ramp_s;
     let mut m = Measurements::default();
-    let r = s.robot.read().clone();
-    let first = posture_command(&r, p.stiffness, p.damping, bounds);
-    let err = first
-        .iter()
-        .zip(&r.actuators)
-        .map(|(c, a)| (c.q - a.q).abs())
-        .fold(0.0, f64::max);
+    s.robot.arm();
+    // the first command, from the reading it answers
+    let (mut first, mut err) = (Vec::new(), f64::INFINITY);
+    s.cycle(|r| {
+        first = posture_command(r, p.stiffness, p.damping, bounds);
+        err = first
+            .iter()
+            .zip(&r.actuators)
+            .map(|(c, a)| (c.q - a.q).abs())
+            .fold(0.0, f64::max);
+        Some(first.clone())
+    })?;
     m.add(
         "first_command_err_rad",
         err,
         Bound::AtMost(p.first_command_err_max),
     );
     s.hold = first;
-    s.robot.arm();
     s.armed = true;
     let (mut qd_max, mut running) = (0.0f64, false);
     let cycles = ((ramp + p.hold_s) / 1e-3).round() as usize;
@@ -388,7 +392,7 @@ impl Track {
 /// off (three amplitudes from its start) ends the step at once.
 pub fn joint_test(s: &mut Session, p: &JointTest) -> anyhow::Result<Measurements> {
     let mut m = Measurements::default();
-    let bounds = s_gains(s);
+    let bounds = gain_bounds(s);
     let names: Vec<String> = s.robot.map().names().to_vec();
     let limits = s.robot.gate().config().limits.clone();
     let cycles = (p.period_s / 1e-3).round() as usize;
@@ -482,7 +486,8 @@ pub fn gravity_hold(s: &mut Session, p: &GravityHold) -> anyhow::Result<Measurem
         kd: vec![0.0; n],
     };
     let mut q = model.neutral();
-    let mut ff = vec![ActuatorCommand::default(); s.robot.map().len()];
+    let map = s.robot.map().clone();
+    let mut ff = vec![ActuatorCommand::default(); map.len()];
     let mut residual = vec![Stats::default(); n];
     let (settle, window) = (
         (p.settle_s / 1e-3).round() as usize,
@@ -492,25 +497,25 @@ pub fn gravity_hold(s: &mut Session, p: &GravityHold) -> anyhow::Result<Measurem
         if s.tripped() {
             break;
         }
-        let r = s.robot.read().clone();
-        // the torso upright at the origin (the gantry), the joints as measured
-        q[model.q_offset()..].copy_from_slice(&r.joints.q);
-        let g = model::generalized_gravity(&model, &mut data, &q);
-        let gj = &g.as_slice()[model.v_offset()..];
-        joint.tau.copy_from_slice(gj);
-        for knee in &parts.knees {
-            // the distal joint carries the whole knee (docs/draco3.md, Model)
-            joint.tau[knee.distal] = gj[knee.proximal.index()] + gj[knee.distal.index()];
-            joint.tau[knee.proximal] = 0.0;
-        }
-        s.robot.map().actuator_commands(&joint, &mut ff);
-        let cmd: Vec<ActuatorCommand> = s
-            .hold
-            .iter()
-            .zip(&ff)
-            .map(|(h, f)| ActuatorCommand { tau: f.tau, ..*h })
-            .collect();
-        s.cycle(|_| Some(cmd))?;
+        let hold = &s.hold.clone();
+        let (r, _) = s.cycle(|r| {
+            // the torso upright at the origin (the gantry), the joints as measured
+            q[model.q_offset()..].copy_from_slice(&r.joints.q);
+            let g = model::generalized_gravity(&model, &mut data, &q);
+            let gj = &g.as_slice()[model.v_offset()..];
+            joint.tau.copy_from_slice(gj);
+            for knee in &parts.knees {
+                // the distal joint carries the whole knee (docs/draco3.md, Model)
+                joint.tau[knee.distal] = gj[knee.proximal.index()] + gj[knee.distal.index()];
+                joint.tau[knee.proximal] = 0.0;
+            }
+            map.actuator_commands(&joint, &mut ff);
+            let cmd = hold.iter().zip(&ff);
+            Some(
+                cmd.map(|(h, f)| ActuatorCommand { tau: f.tau, ..*h })
+                    .collect(),
+            )
+        })?;
         if k >= settle {
             for (j, st) in residual.iter_mut().enumerate() {
                 st.add(r.joints.tau[j] - joint.tau[j]);
