@@ -86,7 +86,15 @@ fn udpm_between_processes_logger_and_python() {
         .unwrap()
         .success());
 
-    let log = dir.join("bus.lcmlog");
+    // The logger's file on tmpfs where there is one: on disk, dirty-page throttling pauses
+    // lcm-logger's writes for ~100 ms at a time on this machine (three gaps of 100-102 ms in
+    // one 26 s run), and it loses what arrives meanwhile; that is the disk, not the bus.
+    let shm = std::path::Path::new("/dev/shm");
+    let log = if shm.is_dir() {
+        shm.join(format!("draco-udpm-{}.lcmlog", std::process::id()))
+    } else {
+        dir.join("bus.lcmlog")
+    };
     // The recorder and our subscriber ask for a larger socket buffer; same group, port and
     // ttl=0 as everyone.
     let mut logger = Command::new("lcm-logger")
@@ -155,6 +163,9 @@ fn udpm_between_processes_logger_and_python() {
         *dropped += found - *k;
         *k = found + 1;
         assert_eq!(ev.event_number, total as i64);
+    }
+    if log.starts_with("/dev/shm") {
+        let _ = std::fs::remove_file(&log);
     }
     println!("logger: {next:?}");
     assert_eq!(next.len(), draco_types);
