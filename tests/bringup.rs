@@ -76,13 +76,18 @@ fn the_default_script_is_proven_and_passes_on_a_healthy_robot() {
     assert_eq!(code, 0, "{}", v["failed"]);
     assert_eq!(v["passed"], true);
     let steps = v["steps"].as_array().unwrap();
-    assert_eq!(steps.len(), 6);
+    assert_eq!(steps.len(), 9);
+    // the steps of the bus do not apply on sim; every other one passed
     for s in steps {
+        if ["identity", "parameters", "bus_health"].contains(&s["kind"].as_str().unwrap()) {
+            assert_eq!(s["outcome"], "n/a (no bus on this target)", "{s}");
+            continue;
+        }
         assert_eq!(s["outcome"], "passed", "{s}");
         assert!(!s["measurements"].as_array().unwrap().is_empty(), "{s}");
     }
     // the joint test measured every actuator
-    let joints = &steps[4]["measurements"];
+    let joints = &steps.iter().find(|s| s["name"] == "joints").unwrap()["measurements"];
     let polarity = joints
         .as_array()
         .unwrap()
@@ -128,22 +133,14 @@ fn each_sim_fault_is_caught_by_its_step() {
         let (code, v) = run(&[fault]);
         assert_eq!(code, 1, "{fault}: {v}");
         assert_eq!(v["failed_step"], step, "{fault}");
-        let failed: Vec<&str> = v["failed"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|k| k.as_str().unwrap())
-            .collect();
-        assert!(failed.contains(&key), "{fault}: failed {failed:?}");
+        let failed = failed_keys(&v);
+        assert!(
+            failed.iter().any(|k| k == key),
+            "{fault}: failed {failed:?}"
+        );
         assert_eq!(v["faults"], serde_json::json!([fault]));
         // the run stopped there, in damping, with the last cycles kept
-        let later = v["steps"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .skip_while(|s| s["name"] != step)
-            .skip(1);
-        assert!(later.clone().all(|s| s["outcome"] == "not run"), "{fault}");
+        assert!(stopped_after(&v, step), "{fault}");
         assert!(!v["last_cycles"].as_array().unwrap().is_empty());
         inside_the_gate(&v, fault);
     }

@@ -84,6 +84,16 @@ impl Bridge {
         self.mode
     }
 
+    /// Each actuator's last reading (ring order, board side).
+    pub fn actuator_states(&self) -> &[ActuatorState] {
+        &self.act_state
+    }
+
+    /// The outputs of the last [`Bridge::decide`] (ring order, board side).
+    pub fn outputs(&self) -> &[ActuatorCommand] {
+        &self.out
+    }
+
     /// Decode SubDevice `i`'s inputs.
     pub fn read(&mut self, i: usize, inputs: &[u8]) {
         match self.io.boards[i] {

@@ -3,16 +3,15 @@
 //! process-data exchange with working-counter and state checks (ETG1000.4 §5.4; ethercrab's
 //! `MainDevice` / `SubDeviceGroup` API).
 
-use crate::params::ParamSet;
+use crate::params::{ParamSet, Value};
 use crate::transport::{self, Firmware, SharedRing};
-use ethercrab::subdevice_group::{DcConfiguration, HasDc, Op};
+use ethercrab::subdevice_group::{DcConfiguration, HasDc, Op, PreOp};
 use ethercrab::{
     std::ethercat_now, DcSync, DefaultLock, MainDevice, MainDeviceConfig, PduStorage,
     SubDeviceGroup, Timeouts,
 };
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
-use std::thread::JoinHandle;
 use std::time::Duration;
 
 /// Most SubDevices on the bus.
@@ -101,15 +100,64 @@ pub struct Master {
     group: Group,
     names: Vec<String>,
     expected_wkc: u16,
-    stop: Arc<AtomicBool>,
-    /// The in-process SubDevice thread (joined on drop; an interface's tx/rx thread is not).
-    inproc: Option<JoinHandle<()>>,
+    _link: transport::ServingThread,
+}
+
+/// The group type in PRE-OP: mailboxes (SDO) work, no process data yet.
+pub type PreOpGroup = SubDeviceGroup<MAX_SUBDEVICES, MAX_PDI, DefaultLock, PreOp>;
+
+/// What a SubDevice says it is (its SII identity object, ETG1000.6 §5.6.7.4.5, and its name);
+/// also one board of a robot's manifest, which lists them as they should be.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FoundSubDevice {
+    /// Position on the ring (0 first).
+    pub position: usize,
+    /// Its SII name.
+    pub name: String,
+    /// Vendor ID.
+    pub vendor: u32,
+    /// Product code.
+    pub product: u32,
+    /// Revision number.
+    pub revision: u32,
+    /// Serial number.
+    pub serial: u32,
+}
+
+/// The bus in PRE-OP, after INIT: the ring's SubDevices are known and their mailboxes answer;
+/// nothing has process data, so nothing can move. [`PreOpBus::into_op`] goes on to OP.
+pub struct PreOpBus {
+    md: Arc<MainDevice<'static>>,
+    group: PreOpGroup,
+    opts: BringUpOptions,
+    link: transport::ServingThread,
 }
 
 /// The PDU storage lives as long as the process (ethercrab splits a storage only once; each
 /// master gets its own).
 fn storage() -> &'static PduStorage<MAX_FRAMES, FRAME_DATA> {
     Box::leak(Box::new(PduStorage::new()))
+}
+
+/// ethercrab's timeouts for `link`: in process, a reply waits on a thread being scheduled, not
+/// on a wire, so allow for a loaded machine (tests run several masters at once); on a wire keep
+/// ethercrab's 30 ms.
+fn timeouts(link: &Link, opts: &BringUpOptions) -> Timeouts {
+    let pdu = opts.pdu_timeout.unwrap_or(match link {
+        Link::InProcess(..) => Duration::from_millis(250),
+        Link::Interface(_) => Timeouts::default().pdu,
+    });
+    // ethercrab bounds each SII busy-wait by `eeprom` (10 ms by default) and each mailbox poll
+    // by `mailbox_echo`, yet one poll is a full round trip that may itself take up to `pdu`
+    Timeouts {
+        pdu,
+        eeprom: pdu.max(Timeouts::default().eeprom),
+        mailbox_echo: pdu.max(Timeouts::default().mailbox_echo),
+        wait_loop_delay: Duration::from_micros(200),
+        mailbox_response: Duration::from_millis(500),
+        ..Timeouts::default()
+    }
 }
 
 impl Master {
@@ -130,30 +178,30 @@ impl Master {
         params: &[Option<ParamSet>],
         opts: BringUpOptions,
     ) -> Result<Self, MasterError> {
+        let bus = Self::pre_op(link, opts)?;
+        let names: Vec<String> = bus.found().into_iter().map(|s| s.name).collect();
+        if names != expected {
+            return Err(MasterError::Mismatch(format!(
+                "found {} SubDevices {:?}, the description has {} {:?}",
+                names.len(),
+                names,
+                expected.len(),
+                expected
+            )));
+        }
+        bus.download(params)?;
+        bus.into_op()
+    }
+
+    /// INIT → PRE-OP on `link`: the ring is scanned and its mailboxes configured, and the bus
+    /// stops there for identity and parameter checks.
+    pub fn pre_op(link: Link, opts: BringUpOptions) -> Result<PreOpBus, MasterError> {
         let (tx, rx, pdu_loop) = storage()
             .try_split()
             .map_err(|_| MasterError::Ethercat("PDU storage already split".into()))?;
-        // in process, a reply waits on a thread being scheduled, not on a wire: allow for a
-        // loaded machine (tests run several masters at once); on a wire keep ethercrab's 30 ms
-        let pdu = opts.pdu_timeout.unwrap_or(match &link {
-            Link::InProcess(..) => Duration::from_millis(250),
-            Link::Interface(_) => Timeouts::default().pdu,
-        });
-        // ethercrab bounds each SII busy-wait by `eeprom` (10 ms by default) and each mailbox poll
-        // by `mailbox_echo`, yet one poll is a full round trip that may itself take up to `pdu`
-        let eeprom = pdu.max(Timeouts::default().eeprom);
-        let mailbox_echo = pdu.max(Timeouts::default().mailbox_echo);
-        let timeouts = Timeouts {
-            pdu,
-            eeprom,
-            mailbox_echo,
-            wait_loop_delay: Duration::from_micros(200),
-            mailbox_response: Duration::from_millis(500),
-            ..Timeouts::default()
-        };
         let md = Arc::new(MainDevice::new(
             pdu_loop,
-            timeouts,
+            timeouts(&link, &opts),
             MainDeviceConfig {
                 dc_static_sync_iterations: 1000,
                 ..MainDeviceConfig::default()
@@ -175,34 +223,101 @@ impl Master {
                 None
             }
         };
-        let mut group =
+        let link = transport::ServingThread {
+            stop,
+            thread: inproc,
+        };
+        let group =
             async_io::block_on(md.init_single_group::<MAX_SUBDEVICES, MAX_PDI>(ethercat_now))
                 .map_err(ec("INIT → PRE-OP"))?;
-        let names: Vec<String> = group.iter(&md).map(|s| s.name().to_string()).collect();
-        if names != expected {
-            return Err(MasterError::Mismatch(format!(
-                "found {} SubDevices {:?}, the description has {} {:?}",
-                names.len(),
-                names,
-                expected.len(),
-                expected
-            )));
-        }
-        for (sd, p) in group.iter(&md).zip(params) {
+        Ok(PreOpBus {
+            md,
+            group,
+            opts,
+            link,
+        })
+    }
+}
+
+impl PreOpBus {
+    /// The SubDevices found, in ring order, as they identify themselves.
+    pub fn found(&self) -> Vec<FoundSubDevice> {
+        self.group
+            .iter(&self.md)
+            .enumerate()
+            .map(|(position, s)| {
+                let id = s.identity();
+                FoundSubDevice {
+                    position,
+                    name: s.name().to_string(),
+                    vendor: id.vendor_id,
+                    product: id.product_id,
+                    revision: id.revision,
+                    serial: id.serial,
+                }
+            })
+            .collect()
+    }
+
+    fn subdevice(
+        &self,
+        i: usize,
+    ) -> Result<ethercrab::SubDeviceRef<'_, &ethercrab::SubDevice>, MasterError> {
+        self.group
+            .subdevice(&self.md, i)
+            .map_err(ec("SubDevice index"))
+    }
+
+    /// Reads parameter `index` (sub-index 0) of SubDevice `i` as the type of `like` (SDO
+    /// upload, ETG1000.6 §5.6.2.4).
+    pub fn sdo_read(&self, i: usize, index: u16, like: Value) -> Result<Value, MasterError> {
+        let sd = self.subdevice(i)?;
+        let err = |e| MasterError::Ethercat(format!("{}: SDO {index:#06x} read: {e}", sd.name()));
+        Ok(match like {
+            Value::U32(_) => {
+                Value::U32(async_io::block_on(sd.sdo_read::<u32>(index, 0)).map_err(err)?)
+            }
+            Value::I32(_) => {
+                Value::I32(async_io::block_on(sd.sdo_read::<i32>(index, 0)).map_err(err)?)
+            }
+            Value::F32(_) => Value::F32(f32::from_bits(
+                async_io::block_on(sd.sdo_read::<u32>(index, 0)).map_err(err)?,
+            )),
+        })
+    }
+
+    /// Writes `v` to parameter `index` (sub-index 0) of SubDevice `i` (SDO expedited download,
+    /// ETG1000.6 §5.6.2.2).
+    pub fn sdo_write(&self, i: usize, index: u16, v: Value) -> Result<(), MasterError> {
+        let sd = self.subdevice(i)?;
+        let r = match v {
+            Value::U32(x) => async_io::block_on(sd.sdo_write(index, 0, x)),
+            Value::I32(x) => async_io::block_on(sd.sdo_write(index, 0, x)),
+            Value::F32(x) => async_io::block_on(sd.sdo_write(index, 0, x.to_bits())),
+        };
+        r.map_err(|e| MasterError::Ethercat(format!("{}: SDO {index:#06x}: {e}", sd.name())))
+    }
+
+    /// Downloads each SubDevice's `params` (if any), in ring order.
+    pub fn download(&self, params: &[Option<ParamSet>]) -> Result<(), MasterError> {
+        for (i, p) in params.iter().enumerate() {
             let Some(p) = p else { continue };
             for (index, v) in p.entries() {
-                let r = match v {
-                    crate::params::Value::U32(x) => async_io::block_on(sd.sdo_write(index, 0, x)),
-                    crate::params::Value::I32(x) => async_io::block_on(sd.sdo_write(index, 0, x)),
-                    crate::params::Value::F32(x) => {
-                        async_io::block_on(sd.sdo_write(index, 0, x.to_bits()))
-                    }
-                };
-                r.map_err(|e| {
-                    MasterError::Ethercat(format!("{}: SDO {index:#06x}: {e}", sd.name()))
-                })?;
+                self.sdo_write(i, index, v)?;
             }
         }
+        Ok(())
+    }
+
+    /// PRE-OP → SAFE-OP → OP (with distributed clocks when the options ask for them).
+    pub fn into_op(self) -> Result<Master, MasterError> {
+        let PreOpBus {
+            md,
+            mut group,
+            opts,
+            link,
+        } = self;
+        let names: Vec<String> = group.iter(&md).map(|s| s.name().to_string()).collect();
         let wkc = |s: PdiRef<'_>| {
             let io = s.io_raw();
             (!io.inputs().is_empty()) as u16 + 2 * (!io.outputs().is_empty()) as u16
@@ -243,11 +358,12 @@ impl Master {
             group,
             names,
             expected_wkc,
-            stop,
-            inproc,
+            _link: link,
         })
     }
+}
 
+impl Master {
     /// SubDevice names in ring order.
     pub fn names(&self) -> &[String] {
         &self.names
@@ -327,14 +443,5 @@ impl Master {
         }
         .map_err(ec("SubDevice index"))?;
         async_io::block_on(sd.sdo_read::<u32>(index, sub)).map_err(ec("SDO read"))
-    }
-}
-
-impl Drop for Master {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.inproc.take() {
-            let _ = t.join();
-        }
     }
 }

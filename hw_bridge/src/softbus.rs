@@ -75,26 +75,39 @@ fn dictionary(bus: &BusConfig, io: &BusIo, i: usize, id: &Identity) -> ObjectDic
     od
 }
 
-/// The software SubDevices of `bus`, in ring order (every board has a distributed clock).
-pub fn build(bus: &BusConfig, io: &BusIo) -> Vec<SoftSubDevice> {
+/// The identities the software boards of `bus` report, in ring order: the description's
+/// vendor, the board kind's product code, revision 1 and serial 1000 + position.
+pub fn identities(bus: &BusConfig, io: &BusIo) -> Vec<Identity> {
     bus.subdevice
         .iter()
         .enumerate()
-        .map(|(i, s)| {
-            let id = Identity {
-                vendor: bus.vendor_id,
-                product: product_code(&io.boards[i]),
-                revision: 1,
-                serial: 1000 + i as u32,
-                name: s.name.clone(),
-                description: format!("DRACO 3 {} (software SubDevice)", s.name),
-            };
-            let od = dictionary(bus, io, i, &id);
-            let pdo = io.pdo(i);
-            let mut d = SoftSubDevice::new(id, pdo.outputs.len(), pdo.inputs.len(), od);
-            d.enable_dc();
-            d
+        .map(|(i, s)| Identity {
+            vendor: bus.vendor_id,
+            product: product_code(&io.boards[i]),
+            revision: 1,
+            serial: 1000 + i as u32,
+            name: s.name.clone(),
+            description: format!("DRACO 3 {} (software SubDevice)", s.name),
         })
+        .collect()
+}
+
+/// The software SubDevice of entry `i` of `bus` (its process-data layout and object
+/// dictionary), identifying itself as `id`, with a distributed clock.
+pub fn build_one(bus: &BusConfig, io: &BusIo, i: usize, id: Identity) -> SoftSubDevice {
+    let od = dictionary(bus, io, i, &id);
+    let pdo = io.pdo(i);
+    let mut d = SoftSubDevice::new(id, pdo.outputs.len(), pdo.inputs.len(), od);
+    d.enable_dc();
+    d
+}
+
+/// The software SubDevices of `bus`, in ring order.
+pub fn build(bus: &BusConfig, io: &BusIo) -> Vec<SoftSubDevice> {
+    identities(bus, io)
+        .into_iter()
+        .enumerate()
+        .map(|(i, id)| build_one(bus, io, i, id))
         .collect()
 }
 

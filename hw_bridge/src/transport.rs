@@ -25,6 +25,23 @@ impl Wake for Unpark {
     }
 }
 
+/// A thread serving frames until told to stop: `stop` is set and the thread joined on drop.
+pub struct ServingThread {
+    /// Set to stop the thread.
+    pub stop: Arc<AtomicBool>,
+    /// The thread (none for a thread that outlives its owner, such as ethercrab's tx/rx task).
+    pub thread: Option<JoinHandle<()>>,
+}
+
+impl Drop for ServingThread {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 /// Serves ethercrab's PDU loop from the ring in a thread, until `stop` is set or the master
 /// releases the loop.
 pub fn spawn_in_process(

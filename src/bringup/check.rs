@@ -38,6 +38,8 @@ fn fraction_ok(x: f64) -> bool {
 /// What the steps so far have established.
 #[derive(Default)]
 struct Progress {
+    /// A step has run cycles (the bus is in OP).
+    cycled: bool,
     estop: bool,
     sensors: bool,
     armed: bool,
@@ -54,7 +56,27 @@ fn check_step(
     actuators: &[String],
     find: &mut dyn FnMut(String),
 ) {
+    if kind.before_op() && p.cycled {
+        find(format!(
+            "{} reads the bus in PRE-OP: put it before every step that runs cycles",
+            kind.name()
+        ));
+    }
+    p.cycled |= !kind.before_op();
+    if !kind.keeps_outputs_off() && !p.estop && !matches!(kind, StepKind::EstopProof(_)) {
+        find(
+            "only identity, parameters and bus_health (outputs off) may come before the e-stop \
+             proof (estop_proof)"
+                .into(),
+        );
+    }
     match kind {
+        StepKind::Identity(_) | StepKind::Parameters(_) => {}
+        StepKind::BusHealth(b) => {
+            if b.duration_s <= 0.0 {
+                find("duration_s must be > 0".into());
+            }
+        }
         StepKind::EstopProof(_) => p.estop = true,
         StepKind::SensorsAtRest(r) => {
             p.sensors = true;
@@ -110,9 +132,6 @@ pub fn check(script: &Script, gate: &SafetyConfig, actuators: &[String]) -> Chec
         };
         if script.step[..i].iter().any(|t| t.name == s.name) {
             find("a second step of this name; names must be unique".into());
-        }
-        if i == 0 && !matches!(s.kind, StepKind::EstopProof(_)) {
-            find("the first step must be the e-stop proof (estop_proof)".into());
         }
         check_step(&s.kind, &mut p, gate, actuators, &mut find);
     }
@@ -222,13 +241,40 @@ mod tests {
         assert_eq!(check(&s, &gate(), &names()).covered, names());
     }
 
+    const IDENTITY: &str =
+        "[[step]]\nname = \"identity\"\nkind = \"identity\"\nmanifest = \"manifest.toml\"\n";
+    const BUS: &str = "[[step]]\nname = \"bus\"\nkind = \"bus_health\"\nduration_s = 2.0\nround_trip_p99_max_ms = 1.0\n";
+
+    #[test]
+    fn the_bus_is_checked_in_pre_op_then_with_the_outputs_off_before_the_estop_proof() {
+        let tail = format!("{SENSORS}{ARMING}{}", joints(0.1));
+        let ok = format!("{IDENTITY}{BUS}{ESTOP}{tail}");
+        assert_eq!(problems(&ok), Vec::<String>::new());
+        // the identity after cycles have run: the bus is no longer in PRE-OP
+        let p = problems(&format!("{BUS}{IDENTITY}{ESTOP}{tail}"));
+        assert!(
+            p.iter()
+                .any(|x| x.starts_with("identity: identity reads the bus in PRE-OP")),
+            "{p:?}"
+        );
+        // the sensors (outputs off, but not a bus step) before the e-stop proof
+        let p = problems(&format!(
+            "{IDENTITY}{SENSORS}{ESTOP}{ARMING}{}",
+            joints(0.1)
+        ));
+        assert!(
+            p.iter().any(|x| x.starts_with("sensors: only identity")),
+            "{p:?}"
+        );
+    }
+
     #[test]
     fn order_coverage_and_the_gate_are_each_enforced() {
         // the joint test before any arming, and no e-stop proof first
         let p = problems(&format!("{SENSORS}{}", joints(0.1)));
         assert!(
             p.iter()
-                .any(|x| x.contains("first step must be the e-stop proof")),
+                .any(|x| x.contains("may come before the e-stop proof")),
             "{p:?}"
         );
         assert!(

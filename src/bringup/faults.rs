@@ -25,9 +25,45 @@ pub enum FaultKind {
     ImuFlip,
     /// The left sole's force sensor reads this much more (N).
     FootOffset(f64),
-    /// A wrong identity, swapped boards, a missing board, a wrong parameter, lost or late
-    /// frames: faults of the bus.
-    Bus(&'static str),
+    /// A fault of the bus.
+    Bus(BusFault),
+}
+
+/// Faults of the bus and its boards, applied by the software SubDevices (`hil`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BusFault {
+    /// The board reports a wrong product code.
+    Product,
+    /// The board reports a wrong revision.
+    Revision,
+    /// The board and the next one on the ring are exchanged.
+    Swap,
+    /// The board is not on the ring.
+    Missing,
+    /// A board the manifest does not have, at the end of the ring.
+    Extra,
+    /// The board holds a wrong value (this one, or twice the file's) for its first parameter.
+    Param(Option<f64>),
+    /// This many consecutive replies are lost, half a second into the cycles.
+    DropFrames(u32),
+    /// Each reply is lost with this probability.
+    FrameLoss(f64),
+    /// Each reply leaves this late (ms).
+    Delay(f64),
+}
+
+impl BusFault {
+    /// Whether the fault is on one board (`FAULT:BOARD`).
+    pub fn on_board(self) -> bool {
+        matches!(
+            self,
+            BusFault::Product
+                | BusFault::Revision
+                | BusFault::Swap
+                | BusFault::Missing
+                | BusFault::Param(_)
+        )
+    }
 }
 
 /// One injected fault.
@@ -48,18 +84,6 @@ pub struct FaultError {
     text: String,
     problem: String,
 }
-
-const BUS_FAULTS: [&str; 9] = [
-    "product",
-    "revision",
-    "swap",
-    "missing",
-    "param",
-    "drop_frames",
-    "frame_loss",
-    "delay",
-    "extra",
-];
 
 impl FromStr for Fault {
     type Err = FaultError;
@@ -93,18 +117,27 @@ impl FromStr for Fault {
             "imu_freeze" => FaultKind::ImuFreeze,
             "imu_flip" => FaultKind::ImuFlip,
             "foot_offset" => FaultKind::FootOffset(need(value)?),
-            n => match BUS_FAULTS.iter().find(|b| **b == n) {
-                Some(b) => FaultKind::Bus(b),
-                None => return Err(err("unknown fault; see draco bringup run --help")),
-            },
+            "product" => FaultKind::Bus(BusFault::Product),
+            "revision" => FaultKind::Bus(BusFault::Revision),
+            "swap" => FaultKind::Bus(BusFault::Swap),
+            "missing" => FaultKind::Bus(BusFault::Missing),
+            "extra" => FaultKind::Bus(BusFault::Extra),
+            "param" => FaultKind::Bus(BusFault::Param(value)),
+            "drop_frames" => FaultKind::Bus(BusFault::DropFrames(need(value)?.max(0.0) as u32)),
+            "frame_loss" => FaultKind::Bus(BusFault::FrameLoss(need(value)?)),
+            "delay" => FaultKind::Bus(BusFault::Delay(need(value)?)),
+            _ => return Err(err("unknown fault; see draco bringup run --help")),
         };
-        let on_board = matches!(
-            kind,
-            FaultKind::Polarity
-                | FaultKind::Gear(_)
-                | FaultKind::StuckEncoder
-                | FaultKind::EncoderJump(_)
-        );
+        let on_board = match kind {
+            FaultKind::Bus(b) => b.on_board(),
+            k => matches!(
+                k,
+                FaultKind::Polarity
+                    | FaultKind::Gear(_)
+                    | FaultKind::StuckEncoder
+                    | FaultKind::EncoderJump(_)
+            ),
+        };
         if on_board && board.is_none() {
             return Err(err("this fault is on one board: FAULT:BOARD"));
         }
@@ -131,7 +164,7 @@ mod tests {
         );
         assert_eq!(
             "delay=2".parse::<Fault>().unwrap().kind,
-            FaultKind::Bus("delay")
+            FaultKind::Bus(BusFault::Delay(2.0))
         );
         assert!("polarity"
             .parse::<Fault>()

@@ -47,12 +47,16 @@ pub struct Ledger {
 }
 
 impl Ledger {
-    /// The default place: `draco3-calibration.toml` beside the robot directory.
-    pub fn default_path(dir: &model::RobotDir) -> PathBuf {
+    /// The default place, beside the robot directory: `draco3-calibration.toml` for the robot,
+    /// `draco3-calibration-sim.toml` and `-hil.toml` for the rehearsals (a rehearsal's offsets
+    /// are not the robot's).
+    pub fn default_path(dir: &model::RobotDir, target: super::target::Target) -> PathBuf {
         let root = dir.root();
-        root.parent()
-            .unwrap_or(root)
-            .join("draco3-calibration.toml")
+        let name = match target {
+            super::target::Target::Hw => "draco3-calibration.toml".to_string(),
+            t => format!("draco3-calibration-{}.toml", t.name()),
+        };
+        root.parent().unwrap_or(root).join(name)
     }
 
     /// The ledger at `path`; `None` when there is none yet (the first run).

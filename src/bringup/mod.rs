@@ -4,6 +4,9 @@
 //! ([`steps`]) and writes a report ([`report`]). A failed step leaves the robot in damping and
 //! ends the run.
 
+pub mod boards;
+pub mod bus_robot;
+pub mod bus_steps;
 pub mod check;
 pub mod faults;
 pub mod ledger;
@@ -13,8 +16,10 @@ pub mod report;
 pub mod robot;
 pub mod script;
 pub mod session;
+pub mod sim_robot;
 pub mod steps;
 pub mod target;
+pub mod toml_file;
 
 use measure::Measurements;
 use script::{Script, StepKind};
@@ -29,6 +34,8 @@ pub enum Outcome {
     Failed,
     /// Skipped by `--from` (never a safety step).
     Skipped,
+    /// A step of the bus on a target without one (`sim`).
+    NotApplicable,
     /// Not reached: an earlier step failed.
     NotRun,
 }
@@ -75,6 +82,9 @@ impl Run {
 
 fn run_step(s: &mut Session, kind: &StepKind) -> anyhow::Result<Measurements> {
     match kind {
+        StepKind::Identity(p) => bus_steps::identity(s, p),
+        StepKind::Parameters(p) => bus_steps::parameters(s, p),
+        StepKind::BusHealth(p) => bus_steps::bus_health(s, p),
         StepKind::EstopProof(p) => steps::estop_proof(s, p),
         StepKind::SensorsAtRest(p) => steps::sensors_at_rest(s, p),
         StepKind::Calibration(p) => steps::calibration(s, p),
@@ -104,6 +114,8 @@ pub fn run(script: &Script, mut session: Session, from: Option<&str>) -> anyhow:
             (Outcome::NotRun, Measurements::default())
         } else if i < start && !needed {
             (Outcome::Skipped, Measurements::default())
+        } else if step.kind.needs_bus() && !session.robot.has_bus() {
+            (Outcome::NotApplicable, Measurements::default())
         } else {
             let m = run_step(&mut session, &step.kind)?;
             if m.pass() {

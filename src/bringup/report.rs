@@ -11,6 +11,7 @@ fn outcome(o: Outcome) -> &'static str {
         Outcome::Passed => "passed",
         Outcome::Failed => "FAILED",
         Outcome::Skipped => "skipped (--from)",
+        Outcome::NotApplicable => "n/a (no bus on this target)",
         Outcome::NotRun => "not run",
     }
 }

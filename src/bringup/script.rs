@@ -10,28 +10,10 @@
 //! ```
 
 use serde::Deserialize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Why a script cannot be read.
-#[derive(Debug, thiserror::Error)]
-pub enum ScriptError {
-    /// The file could not be read.
-    #[error("{path}: {source}")]
-    Read {
-        /// The script.
-        path: PathBuf,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// The TOML does not describe a script (unknown kind or key, missing gate, wrong type).
-    #[error("{path}: {source}")]
-    Parse {
-        /// The script.
-        path: PathBuf,
-        /// Cause, naming the key.
-        source: toml::de::Error,
-    },
-}
+pub type ScriptError = super::toml_file::TomlFileError;
 
 /// The e-stop proof: with the robot unarmed and still, the e-stop input must put the outputs in
 /// damping in the cycle it arrives, then off, and no command may move the robot until re-armed.
@@ -126,10 +108,42 @@ pub struct Calibration {
     pub gyro_drift_max: f64,
 }
 
-/// What a step does, with its gates.
+/// The ring against the robot's manifest, in PRE-OP (a bus target only).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Identity {
+    /// The manifest, relative to the robot's directory (robots/draco3).
+    pub manifest: String,
+}
+
+/// Every board's parameters read back in PRE-OP against its `.params` file (a bus target
+/// only); writing them needs `--write-params`.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Parameters {}
+
+/// The exchanges' health with the outputs off (a bus target only). No exchange may be lost
+/// (late past the PDU timeout, or short of the working counter): the gate latches a bus fault
+/// on the first.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BusHealthStep {
+    /// How long (s).
+    pub duration_s: f64,
+    /// Largest 99th percentile of an exchange's round trip (ms).
+    pub round_trip_p99_max_ms: f64,
+}
+
+/// What a step does, with its gates.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum StepKind {
+    /// [`Identity`].
+    Identity(Identity),
+    /// [`Parameters`].
+    Parameters(Parameters),
+    /// [`BusHealthStep`].
+    BusHealth(BusHealthStep),
     /// [`EstopProof`].
     EstopProof(EstopProof),
     /// [`SensorsAtRest`].
@@ -148,6 +162,9 @@ impl StepKind {
     /// The kind's name in a script.
     pub fn name(&self) -> &'static str {
         match self {
+            StepKind::Identity(_) => "identity",
+            StepKind::Parameters(_) => "parameters",
+            StepKind::BusHealth(_) => "bus_health",
             StepKind::EstopProof(_) => "estop_proof",
             StepKind::SensorsAtRest(_) => "sensors_at_rest",
             StepKind::Calibration(_) => "calibration",
@@ -159,7 +176,25 @@ impl StepKind {
 
     /// Whether the step proves the robot safe to go on; `--from` never skips one.
     pub fn is_safety(&self) -> bool {
-        matches!(self, StepKind::EstopProof(_) | StepKind::SensorsAtRest(_))
+        self.needs_bus() || matches!(self, StepKind::EstopProof(_) | StepKind::SensorsAtRest(_))
+    }
+
+    /// Whether the step checks the bus (on a target without one it does not apply).
+    pub fn needs_bus(&self) -> bool {
+        matches!(
+            self,
+            StepKind::Identity(_) | StepKind::Parameters(_) | StepKind::BusHealth(_)
+        )
+    }
+
+    /// Whether the step keeps every output off (it may come before the e-stop proof).
+    pub fn keeps_outputs_off(&self) -> bool {
+        self.needs_bus()
+    }
+
+    /// Whether the step must run in PRE-OP, before any cycle.
+    pub fn before_op(&self) -> bool {
+        matches!(self, StepKind::Identity(_) | StepKind::Parameters(_))
     }
 
     /// Whether the step drives the motors (it needs an armed robot).
@@ -189,14 +224,7 @@ pub struct Script {
 impl Script {
     /// Reads the script at `path`.
     pub fn load(path: &Path) -> Result<Self, ScriptError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScriptError::Read {
-            path: path.into(),
-            source,
-        })?;
-        Self::parse(&text).map_err(|source| ScriptError::Parse {
-            path: path.into(),
-            source,
-        })
+        super::toml_file::load(path)
     }
 
     /// Parses a script's text.

@@ -2,7 +2,7 @@
 //! it once armed, the encoder-continuity monitor that watches every cycle, and the last 2 s of
 //! cycles for the report of an abort.
 
-use super::robot::{Reading, SimRobot};
+use super::robot::{Reading, Robot};
 use hw_bridge::{ActuatorCommand, Mode};
 use std::collections::VecDeque;
 
@@ -41,7 +41,7 @@ pub struct Discontinuity {
 /// A run in progress.
 pub struct Session {
     /// The robot.
-    pub robot: SimRobot,
+    pub robot: Box<dyn Robot>,
     /// What the robot is held with once armed (board side).
     pub hold: Vec<ActuatorCommand>,
     /// Whether the arming step passed.
@@ -63,11 +63,13 @@ pub struct Session {
     pub ledger: std::path::PathBuf,
     /// The run's log, when one is asked for.
     pub recording: Option<super::record::Recording>,
+    /// Whether the parameters step may write the boards' parameters (`--write-params`).
+    pub write_params: bool,
 }
 
 impl Session {
     /// A session on `robot`, stepping every `dt` s, its calibration ledger at `ledger`.
-    pub fn new(robot: SimRobot, dt: f64, ledger: std::path::PathBuf) -> Self {
+    pub fn new(robot: Box<dyn Robot>, dt: f64, ledger: std::path::PathBuf) -> Self {
         let n = robot.map().len();
         Session {
             robot,
@@ -83,6 +85,7 @@ impl Session {
             offsets: None,
             ledger,
             recording: None,
+            write_params: false,
         }
     }
 
@@ -92,7 +95,7 @@ impl Session {
         &mut self,
         decide: impl FnOnce(&Reading) -> Option<Vec<ActuatorCommand>>,
     ) -> anyhow::Result<(Reading, Mode)> {
-        let r = self.robot.read().clone();
+        let r = self.robot.read()?.clone();
         self.now = r.t;
         self.watch_continuity(&r);
         let cmd = decide(&r);
@@ -166,15 +169,23 @@ impl Session {
         self.prev_q = Some(q);
     }
 
+    /// The cycle's period (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
     /// Time of the last cycle's reading (s; 0 before the first): the robot is read only by
     /// [`Session::cycle`], once per cycle.
     pub fn now(&self) -> f64 {
         self.now
     }
 
-    /// Whether an encoder monitor has tripped: the step in progress ends at once.
+    /// Whether a monitor has tripped (an encoder jumped or disagreed, or the gate latched a
+    /// bus fault): the step in progress ends at once.
     pub fn tripped(&self) -> bool {
-        self.discontinuity.is_some() || self.disagreement.is_some()
+        self.discontinuity.is_some()
+            || self.disagreement.is_some()
+            || self.robot.gate().stats().faults > 0
     }
 
     /// The last 2 s of cycles.
@@ -185,6 +196,10 @@ impl Session {
     /// Damping now, then off (the gate's e-stop): what a failed step leaves the robot in.
     pub fn stop(&mut self) -> anyhow::Result<()> {
         self.robot.press_estop();
+        if self.robot.pre_op().is_some() {
+            // a bus still in PRE-OP has no outputs: nothing can move, and it stays there
+            return Ok(());
+        }
         self.armed = false;
         self.cycle(|_| None)?;
         Ok(())

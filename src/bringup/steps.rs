@@ -18,9 +18,9 @@ const G: f64 = 9.81;
 /// resolves 8 mrad/s over it, and the rate signal's white noise averages out).
 const RATE_WINDOW: usize = 50;
 
-/// The encoder monitors' gates, added to every step: no jump, and each board's motor
-/// encoder agreeing with its absolute sensor.
-pub fn continuity(s: &Session, m: &mut Measurements) {
+/// The monitors' gates, added to every step: no encoder jump, each board's motor encoder
+/// agreeing with its absolute sensor, and no bus fault (a lost exchange) latched by the gate.
+pub fn monitors(s: &Session, m: &mut Measurements) {
     let (key, value) = match &s.discontinuity {
         Some(d) => (format!("encoder_jump_rad[{}]", d.board), d.step),
         None => ("encoder_jump_rad".to_string(), 0.0),
@@ -34,6 +34,11 @@ pub fn continuity(s: &Session, m: &mut Measurements) {
         key,
         value,
         Bound::AtMost(super::session::ENCODER_AGREEMENT_RAD),
+    );
+    m.add(
+        "bus_faults",
+        s.robot.gate().stats().faults as f64,
+        Bound::AtMost(0.0),
     );
 }
 
@@ -71,7 +76,7 @@ pub fn estop_proof(s: &mut Session, p: &EstopProof) -> anyhow::Result<Measuremen
         running += f64::from(u8::from(mode == Mode::Running));
     }
     m.add("running_cycles_without_rearm", running, Bound::AtMost(0.0));
-    continuity(s, &mut m);
+    monitors(s, &mut m);
     Ok(m)
 }
 
@@ -203,7 +208,7 @@ pub fn sensors_at_rest(s: &mut Session, p: &SensorsAtRest) -> anyhow::Result<Mea
         tolerance: p.gravity_tol,
     };
     m.add("imu_gravity_m_s2", a.norm(), gravity);
-    let expected = expected_specific_force(&s.robot.model)?;
+    let expected = expected_specific_force(s.robot.model())?;
     let direction = Bound::AtMost(p.gravity_direction_tol);
     m.add(
         "imu_gravity_direction_err_rad",
@@ -224,7 +229,7 @@ pub fn sensors_at_rest(s: &mut Session, p: &SensorsAtRest) -> anyhow::Result<Mea
     };
     m.add(key, excess, Bound::AtMost(0.0));
     s.offsets = Some(w.offsets(&names));
-    continuity(s, &mut m);
+    monitors(s, &mut m);
     Ok(m)
 }
 
@@ -286,7 +291,7 @@ pub fn calibration(s: &mut Session, p: &Calibration) -> anyhow::Result<Measureme
             Bound::AtMost(p.gyro_drift_max),
         );
     }
-    continuity(s, &mut m);
+    monitors(s, &mut m);
     if m.pass() {
         Ledger { last: found }.save(&s.ledger)?;
     }
@@ -352,7 +357,7 @@ pub fn arming(s: &mut Session, p: &Arming) -> anyhow::Result<Measurements> {
         s.robot.gate().stats().clamped as f64,
         Bound::AtMost(0.0),
     );
-    continuity(s, &mut m);
+    monitors(s, &mut m);
     Ok(m)
 }
 
@@ -467,14 +472,14 @@ pub fn joint_test(s: &mut Session, p: &JointTest) -> anyhow::Result<Measurements
         }
         s.hold_for(0.2)?;
     }
-    continuity(s, &mut m);
+    monitors(s, &mut m);
     Ok(m)
 }
 
 /// Gravity compensation on the gantry: the hold plus the model's gravity torque at the
 /// measured posture as feed-forward; each actuated joint's measured torque against the model's.
 pub fn gravity_hold(s: &mut Session, p: &GravityHold) -> anyhow::Result<Measurements> {
-    let model = s.robot.model.clone();
+    let model = s.robot.model().clone();
     let mut data = model::Data::new(&model);
     let n = model.njoints();
     let parts = model::Parts::resolve(&model)?;
@@ -535,6 +540,6 @@ pub fn gravity_hold(s: &mut Session, p: &GravityHold) -> anyhow::Result<Measurem
         value,
         Bound::AtMost(p.residual_max),
     );
-    continuity(s, &mut m);
+    monitors(s, &mut m);
     Ok(m)
 }

@@ -23,6 +23,9 @@ pub struct RunArgs {
     /// Where it runs.
     #[arg(long, value_enum)]
     target: Target,
+    /// The robot's EtherCAT interface (`--target hw`; raw frames, CAP_NET_RAW).
+    #[arg(long)]
+    iface: Option<String>,
     /// Resume at this step (safety steps and the arming always run).
     #[arg(long)]
     from: Option<String>,
@@ -31,7 +34,7 @@ pub struct RunArgs {
     /// revision, swap, missing, extra, param, drop_frames, frame_loss, delay) need hil or hw.
     #[arg(long = "inject")]
     faults: Vec<Fault>,
-    /// The calibration ledger (default: draco3-calibration.toml beside the robot directory).
+    /// The calibration ledger (default beside the robot directory: draco3-calibration-TARGET.toml, on hw draco3-calibration.toml).
     #[arg(long)]
     ledger: Option<PathBuf>,
     /// Seed of the sensor noise (default: sensors.toml's).
@@ -43,6 +46,10 @@ pub struct RunArgs {
     /// Write report.json and report.md here.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Let the parameters step write each board's .params file before reading it back (each
+    /// write is logged); without it the boards' parameters are only read.
+    #[arg(long)]
+    write_params: bool,
     /// Print the JSON report instead of the Markdown.
     #[arg(long)]
     json: bool,
@@ -86,27 +93,29 @@ fn run_script(a: RunArgs) -> anyhow::Result<bool> {
             a.script.display()
         );
     }
-    let mut session = match a.target {
-        Target::Sim => {
-            let ledger = match &a.ledger {
-                Some(p) => p.clone(),
-                None => bringup::ledger::Ledger::default_path(crate::robot::dir()?),
-            };
-            bringup::target::sim_session(&a.faults, a.noise_seed, ledger)?
-        }
-        Target::Hil | Target::Hw => anyhow::bail!(
-            "--target {:?}: only sim runs today; hil and hw are being built (docs/bringup.md)",
-            a.target
-        ),
+    let ledger = match &a.ledger {
+        Some(p) => p.clone(),
+        None => bringup::ledger::Ledger::default_path(crate::robot::dir()?, a.target),
     };
+    let mut session = match a.target {
+        Target::Sim => bringup::target::sim_session(&a.faults, a.noise_seed, ledger)?,
+        Target::Hil => bringup::target::hil_session(&a.faults, a.noise_seed, ledger)?,
+        Target::Hw => {
+            let iface = a.iface.as_deref().ok_or_else(|| {
+                anyhow::anyhow!("--target hw needs --iface IF (the robot's EtherCAT port)")
+            })?;
+            bringup::target::hw_session(iface, &a.faults, ledger)?
+        }
+    };
+    session.write_params = a.write_params;
     if let Some(path) = &a.log {
-        let joints = session.robot.model.njoints();
+        let joints = session.robot.model().njoints();
         session.recording = Some(bringup::record::Recording::create(path, joints)?);
     }
     let run = bringup::run(&script, session, a.from.as_deref())?;
     let header = report::Header {
         script: &a.script.display().to_string(),
-        target: "sim",
+        target: a.target.name(),
         faults: a.faults.iter().map(|f| f.text.clone()).collect(),
         log: a.log.as_ref().map(|p| p.display().to_string()),
     };

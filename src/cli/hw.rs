@@ -22,6 +22,9 @@ pub enum HwCmd {
     /// Bring the bus to OP, list the SubDevices and their parameters, run cycles and print
     /// the cycle timing.
     Scan(ScanArgs),
+    /// Bring the bus to PRE-OP only and write its ring (position, name, vendor, product,
+    /// revision, serial) as the robot's manifest, which the bring-up's identity step checks.
+    Manifest(ManifestArgs),
     /// Serve the software DRACO 3 bus (loopback firmware) on an interface until stopped.
     Serve {
         /// Interface (e.g. one end of a veth pair).
@@ -106,22 +109,40 @@ impl BusArgs {
     }
 }
 
+/// Instead of `--iface`: the software DRACO 3 bus (loopback firmware), in process or on veth.
 #[derive(clap::Args)]
-pub struct ScanArgs {
-    #[command(flatten)]
-    pub bus: BusArgs,
+pub struct SoftLink {
     /// The software bus in this process behind PduTx/PduRx (no interface).
     #[arg(long, conflicts_with_all = ["iface", "veth"])]
     pub soft: bool,
     /// Make a veth pair in this network namespace and serve the software bus on its far end.
     #[arg(long, conflicts_with = "iface")]
     pub veth: bool,
+}
+
+#[derive(clap::Args)]
+pub struct ScanArgs {
+    #[command(flatten)]
+    pub bus: BusArgs,
+    #[command(flatten)]
+    pub link: SoftLink,
     /// Cycles to run.
     #[arg(long, default_value_t = 10_000)]
     pub cycles: usize,
     /// Print a JSON summary.
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub struct ManifestArgs {
+    #[command(flatten)]
+    pub bus: BusArgs,
+    #[command(flatten)]
+    pub link: SoftLink,
+    /// Where to write it (the robot's is robots/draco3/manifest.toml).
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// Names of the veth pair `--veth` makes (master end, SubDevice end).
@@ -132,30 +153,62 @@ fn model_io(bus: &BusConfig) -> anyhow::Result<BusIo> {
     Ok(BusIo::new(bus, &model.joint_names)?)
 }
 
+/// The link `--soft` (in process), `--veth` (a veth pair made here, the software bus with
+/// loopback firmware on its far end until `stop`) or `--iface` asks for.
+fn open_link(
+    args: &BusArgs,
+    soft: &SoftLink,
+    bus: &BusConfig,
+    io: &BusIo,
+    stop: &Arc<AtomicBool>,
+) -> anyhow::Result<Link> {
+    let ring = || Arc::new(Mutex::new(hw_bridge::softbus::ring(bus, io)));
+    if soft.soft {
+        return Ok(Link::InProcess(
+            ring(),
+            hw_bridge::softbus::loopback(io.clone()),
+        ));
+    }
+    if soft.veth {
+        hw_bridge::transport::create_veth(VETH.0, VETH.1).context("creating the veth pair")?;
+        hw_bridge::transport::spawn_on_interface(
+            VETH.1,
+            ring(),
+            hw_bridge::softbus::loopback(io.clone()),
+            stop.clone(),
+        )?;
+        return Ok(Link::Interface(VETH.0.into()));
+    }
+    let iface = args
+        .iface
+        .clone()
+        .context("--iface is needed (or --veth / --soft)")?;
+    Ok(Link::Interface(iface))
+}
+
+/// `draco hw manifest`: the ring in PRE-OP (nothing moves), written as the robot's manifest
+/// for the bring-up's identity step.
+fn manifest(a: ManifestArgs) -> anyhow::Result<()> {
+    let bus = a.bus.load()?;
+    let io = model_io(&bus)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let link = open_link(&a.bus, &a.link, &bus, &io, &stop)?;
+    let pre = Master::pre_op(link, a.bus.options(&bus))?;
+    let found = pre.found();
+    let text = crate::bringup::bus_steps::Manifest::text(&found);
+    std::fs::write(&a.out, text).with_context(|| format!("writing {}", a.out.display()))?;
+    println!("{}: {} boards", a.out.display(), found.len());
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    Ok(())
+}
+
 fn scan(a: ScanArgs) -> anyhow::Result<()> {
     let bus = a.bus.load()?;
     let io = model_io(&bus)?;
     let stop = Arc::new(AtomicBool::new(false));
     let t_up = Instant::now();
-    let mut m = if a.soft {
-        let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));
-        let fw = hw_bridge::softbus::loopback(io.clone());
-        a.bus.bring_up_on(Link::InProcess(ring, fw), &bus)?
-    } else if a.veth {
-        hw_bridge::transport::create_veth(VETH.0, VETH.1).context("creating the veth pair")?;
-        let ring = Arc::new(Mutex::new(hw_bridge::softbus::ring(&bus, &io)));
-        hw_bridge::transport::spawn_on_interface(
-            VETH.1,
-            ring,
-            hw_bridge::softbus::loopback(io.clone()),
-            stop.clone(),
-        )?;
-        let mut b = a.bus.clone();
-        b.iface = Some(VETH.0.into());
-        b.bring_up(&bus)?
-    } else {
-        a.bus.bring_up(&bus)?
-    };
+    let link = open_link(&a.bus, &a.link, &bus, &io, &stop)?;
+    let mut m = a.bus.bring_up_on(link, &bus)?;
     let bring_up_s = t_up.elapsed().as_secs_f64();
     if !a.json {
         println!("OP: {} SubDevices in {bring_up_s:.2} s", m.names().len());
@@ -228,6 +281,7 @@ pub fn run(c: HwCmd) -> anyhow::Result<()> {
             Ok(())
         }
         HwCmd::Scan(a) => scan(a),
+        HwCmd::Manifest(a) => manifest(a),
         HwCmd::Serve { iface, bus } => {
             let bus = match bus {
                 Some(p) => BusConfig::load(p)?,

@@ -16,7 +16,7 @@ use lcmtypes::draco::{
 use sim_bridge::SimCore;
 use std::time::{Duration, Instant};
 
-mod ethercat;
+pub mod ethercat;
 mod start;
 
 use ethercat::EcatSide;

@@ -262,3 +262,26 @@ pub fn watch_bridge() -> BridgeWatch {
         lcm,
     }
 }
+
+/// The keys a bring-up report's failed step failed on.
+pub fn failed_keys(report: &serde_json::Value) -> Vec<String> {
+    report["failed"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|k| k.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Whether every step of a bring-up report after `step` is "not run" (the run stopped there).
+pub fn stopped_after(report: &serde_json::Value, step: &str) -> bool {
+    report["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .skip_while(|s| s["name"] != step)
+        .skip(1)
+        .all(|s| s["outcome"] == "not run")
+}

@@ -10,30 +10,79 @@ use std::time::Duration;
 pub(super) struct EcatSide {
     sock: hw_bridge::transport::RawSocket,
     ring: hw_bridge::ring::Ring,
-    boards: hw_bridge::softbus::BoardSide,
-    joints: hw_bridge::JointState,
-    tau: Vec<f64>,
+    boards: PlantBoards,
     frame: Vec<u8>,
 }
 
-impl EcatSide {
-    pub(super) fn open(iface: &str, model: &model::Model) -> anyhow::Result<Self> {
-        let bus = hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
-        let io = hw_bridge::io::BusIo::new(&bus, &model.joint_names)?;
+/// The boards' firmware between a plant and the process data of a hardware-in-the-loop cycle
+/// (`hw_bridge::softbus::BoardSide` on a [`sim_bridge::SimCore`]).
+pub struct PlantBoards {
+    boards: hw_bridge::softbus::BoardSide,
+    joints: hw_bridge::JointState,
+    tau: Vec<f64>,
+}
+
+impl PlantBoards {
+    /// The boards of `bus` on `model`.
+    pub fn new(bus: &hw_bridge::BusConfig, model: &model::Model) -> anyhow::Result<Self> {
         let n = model.njoints();
-        let sock = hw_bridge::transport::RawSocket::open(iface)
-            .map_err(|e| anyhow::anyhow!("EtherCAT interface {iface}: {e} (needs CAP_NET_RAW)"))?;
-        sock.set_timeout(Duration::from_millis(1))?;
-        Ok(EcatSide {
-            sock,
-            ring: hw_bridge::softbus::ring(&bus, &io),
-            boards: hw_bridge::softbus::BoardSide::new(&bus, model)?,
+        Ok(PlantBoards {
+            boards: hw_bridge::softbus::BoardSide::new(bus, model)?,
             joints: hw_bridge::JointState {
                 q: vec![0.0; n],
                 qd: vec![0.0; n],
                 tau: vec![0.0; n],
             },
             tau: vec![0.0; n],
+        })
+    }
+
+    /// One process-data frame's firmware: the boards' torques from their outputs on the
+    /// plant's state, one plant step when `step`, the new state into the boards' inputs.
+    pub fn cycle(
+        &mut self,
+        core: &mut sim_bridge::SimCore,
+        ring: &mut hw_bridge::ring::Ring,
+        step: bool,
+    ) -> Result<(), sim_bridge::plant::PlantError> {
+        let PlantBoards {
+            boards,
+            joints,
+            tau,
+        } = self;
+        let s = core.state();
+        joints.q.copy_from_slice(&s.q);
+        joints.qd.copy_from_slice(&s.qd);
+        joints.tau.copy_from_slice(&s.tau);
+        boards.torques(ring, joints, tau);
+        let stepped = if step { core.step_torques(tau) } else { Ok(()) };
+        let m = core.sample();
+        joints.q.copy_from_slice(&m.q);
+        joints.qd.copy_from_slice(&m.qd);
+        joints.tau.copy_from_slice(&m.tau);
+        let sens = hw_bridge::io::SensillumInputs {
+            status_word: 1,
+            force_z: m.foot_force_z,
+            imu_quat: m.imu_quat,
+            imu_gyro: m.imu_gyro,
+            imu_accel: m.imu_accel,
+        };
+        boards.fill_inputs(ring, joints, &sens);
+        stepped
+    }
+}
+
+impl EcatSide {
+    pub(super) fn open(iface: &str, model: &model::Model) -> anyhow::Result<Self> {
+        let bus = hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
+        let io = hw_bridge::io::BusIo::new(&bus, &model.joint_names)?;
+        let sock = hw_bridge::transport::RawSocket::open(iface)
+            .map_err(|e| anyhow::anyhow!("EtherCAT interface {iface}: {e} (needs CAP_NET_RAW)"))?;
+        sock.set_timeout(Duration::from_millis(1))?;
+        Ok(EcatSide {
+            sock,
+            ring: hw_bridge::softbus::ring(&bus, &io),
+            boards: PlantBoards::new(&bus, model)?,
             frame: vec![0u8; 2048],
         })
     }
@@ -61,33 +110,15 @@ impl SimNode {
             let EcatSide {
                 ring,
                 boards,
-                joints,
-                tau,
                 frame,
                 ..
             } = e;
             let ok = ring.process(&mut frame[..n], &mut |ring| {
-                let s = self.core.state();
-                joints.q.copy_from_slice(&s.q);
-                joints.qd.copy_from_slice(&s.qd);
-                joints.tau.copy_from_slice(&s.tau);
-                boards.torques(ring, joints, tau);
-                if !self.core.paused() {
-                    stepped = self.core.step_torques(tau).map(|_| true);
+                let step = !self.core.paused();
+                stepped = boards.cycle(&mut self.core, ring, step).map(|_| step);
+                if step {
                     self.loop_times.push(self.core.last_step_wall_s() * 1e6);
                 }
-                let m = self.core.sample();
-                joints.q.copy_from_slice(&m.q);
-                joints.qd.copy_from_slice(&m.qd);
-                joints.tau.copy_from_slice(&m.tau);
-                let sens = hw_bridge::io::SensillumInputs {
-                    status_word: 1,
-                    force_z: m.foot_force_z,
-                    imu_quat: m.imu_quat,
-                    imu_gyro: m.imu_gyro,
-                    imu_accel: m.imu_accel,
-                };
-                boards.fill_inputs(ring, joints, &sens);
             });
             if ok {
                 e.sock.send(&e.frame[..n])?;

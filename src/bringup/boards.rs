@@ -1,0 +1,248 @@
+//! The far side of the `hil` target (docs/bringup.md, "Targets"): the robot hanging on its
+//! gantry in Bullet, behind the software SubDevices of its bus on one end of a veth pair, with
+//! the bus faults injected where a real bus would have them: a board's identity, its place on
+//! the ring, the parameters it holds, and the replies it sends. One process-data frame steps the
+//! plant once (lockstep: bus time is cycles × 1 ms).
+//!
+//! The plant is built inside the serving thread (a Bullet client stays on its thread).
+
+use super::faults::BusFault;
+use crate::nodes::sim::ethercat::PlantBoards;
+use hw_bridge::esc::SoftSubDevice;
+use hw_bridge::io::BusIo;
+use hw_bridge::ring::Ring;
+use hw_bridge::sii::Identity;
+use hw_bridge::transport::{is_main_device_frame, RawSocket};
+use hw_bridge::BusConfig;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::Duration;
+
+/// When `drop_frames` strikes: after this many process-data frames (0.5 s of cycles).
+const DROP_AFTER_CYCLES: u64 = 500;
+
+/// A bus fault on the board at `position` of the description (when it is on one).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoardFault {
+    /// What is wrong.
+    pub fault: BusFault,
+    /// The board's position in the description.
+    pub position: Option<usize>,
+}
+
+/// The serving thread; stopped and joined on drop.
+pub type Boards = hw_bridge::transport::ServingThread;
+
+/// Serves the hanging robot's bus on `iface` with `faults`, its sensor noise seeded by
+/// `noise_seed`; returns once the boards answer frames (or why they cannot).
+pub fn spawn(
+    iface: &str,
+    bus: BusConfig,
+    faults: Vec<BoardFault>,
+    noise_seed: Option<u64>,
+) -> anyhow::Result<Boards> {
+    let sock = RawSocket::open(iface)
+        .map_err(|e| anyhow::anyhow!("EtherCAT interface {iface}: {e} (needs CAP_NET_RAW)"))?;
+    sock.set_timeout(Duration::from_millis(5))?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let (ready_tx, ready_rx) = mpsc::channel::<anyhow::Result<()>>();
+    let halt = stop.clone();
+    let thread = std::thread::Builder::new()
+        .name("hil-boards".into())
+        .spawn(move || {
+            let side = BoardsSide::new(&bus, &faults, noise_seed);
+            match side {
+                Ok(mut side) => {
+                    let _ = ready_tx.send(Ok(()));
+                    side.serve(&sock, &halt);
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                }
+            }
+        })?;
+    let boards = Boards {
+        stop,
+        thread: Some(thread),
+    };
+    ready_rx
+        .recv()
+        .map_err(|_| anyhow::anyhow!("the software boards' thread ended before serving"))??;
+    Ok(boards)
+}
+
+/// What answers the frames: the plant, the ring and the reply faults.
+struct BoardsSide {
+    core: sim_bridge::SimCore,
+    ring: Ring,
+    firmware: PlantBoards,
+    replies: ReplyFaults,
+    cycles: u64,
+}
+
+impl BoardsSide {
+    fn new(
+        bus: &BusConfig,
+        faults: &[BoardFault],
+        noise_seed: Option<u64>,
+    ) -> anyhow::Result<Self> {
+        let (core, model, _) = super::target::hanging_robot(noise_seed)?;
+        let io = BusIo::new(bus, &model.joint_names)?;
+        Ok(BoardsSide {
+            core,
+            ring: Ring::new(devices(bus, &io, faults)?),
+            firmware: PlantBoards::new(bus, &model)?,
+            replies: ReplyFaults::new(faults),
+            cycles: 0,
+        })
+    }
+
+    fn serve(&mut self, sock: &RawSocket, stop: &AtomicBool) {
+        let mut frame = vec![0u8; 2048];
+        while !stop.load(Ordering::Relaxed) {
+            let n = match sock.recv(&mut frame) {
+                Ok(Some(n)) => n,
+                Ok(None) => continue,
+                Err(_) => break,
+            };
+            if !is_main_device_frame(&frame[..n]) {
+                continue;
+            }
+            let mut cyclic = false;
+            let BoardsSide {
+                core,
+                ring,
+                firmware,
+                ..
+            } = self;
+            let ok = ring.process(&mut frame[..n], &mut |ring| {
+                cyclic = true;
+                if firmware.cycle(core, ring, true).is_err() {
+                    stop.store(true, Ordering::Relaxed);
+                }
+            });
+            self.cycles += cyclic as u64;
+            if ok && (!cyclic || self.replies.send(self.cycles)) {
+                let _ = sock.send(&frame[..n]);
+            }
+        }
+    }
+}
+
+/// The ring the master finds: the description's boards with the identity faults (a wrong
+/// product or revision, two boards exchanged, one missing, one extra) and each board holding its
+/// parameter file's values (as flashed), one of them wrong with the `param` fault.
+fn devices(
+    bus: &BusConfig,
+    io: &BusIo,
+    faults: &[BoardFault],
+) -> anyhow::Result<Vec<SoftSubDevice>> {
+    let mut ids = hw_bridge::softbus::identities(bus, io);
+    for f in faults {
+        match (f.fault, f.position) {
+            (BusFault::Product, Some(i)) => ids[i].product ^= 0x0100,
+            (BusFault::Revision, Some(i)) => ids[i].revision += 1,
+            _ => {}
+        }
+    }
+    let params = bus.load_params()?;
+    let mut devices: Vec<SoftSubDevice> = ids
+        .into_iter()
+        .enumerate()
+        .map(|(i, id)| hw_bridge::softbus::build_one(bus, io, i, id))
+        .collect();
+    for (d, p) in devices.iter_mut().zip(&params) {
+        for (index, v) in p.iter().flat_map(|p| p.entries()) {
+            d.od.set(index, 0, v.as_f64());
+        }
+    }
+    for f in faults {
+        match (f.fault, f.position) {
+            (BusFault::Param(value), Some(i)) => {
+                let Some((index, v)) = params[i].as_ref().and_then(|p| p.entries().next()) else {
+                    anyhow::bail!(
+                        "--inject param: board {} has no parameter file",
+                        bus.subdevice[i].name
+                    );
+                };
+                let wrong = value.unwrap_or(if v.as_f64() == 0.0 {
+                    1.0
+                } else {
+                    2.0 * v.as_f64()
+                });
+                devices[i].od.set(index, 0, wrong);
+            }
+            (BusFault::Swap, Some(i)) if i + 1 < devices.len() => devices.swap(i, i + 1),
+            (BusFault::Missing, Some(i)) => {
+                devices.remove(i);
+            }
+            (BusFault::Extra, _) => {
+                let last = bus.subdevice.len() - 1;
+                let id = Identity {
+                    serial: 9999,
+                    name: "EXTRA".into(),
+                    description: "a board the manifest does not have".into(),
+                    ..hw_bridge::softbus::identities(bus, io).swap_remove(last)
+                };
+                devices.push(hw_bridge::softbus::build_one(bus, io, last, id));
+            }
+            _ => {}
+        }
+    }
+    Ok(devices)
+}
+
+/// The faults of the replies to process-data frames: a run of lost ones, random losses, and a
+/// delay on each.
+struct ReplyFaults {
+    drop: u32,
+    loss: f64,
+    delay: Duration,
+    rng: SplitMix64,
+}
+
+impl ReplyFaults {
+    fn new(faults: &[BoardFault]) -> Self {
+        let mut r = ReplyFaults {
+            drop: 0,
+            loss: 0.0,
+            delay: Duration::ZERO,
+            rng: SplitMix64(0x5eed_d8ac_0003),
+        };
+        for f in faults {
+            match f.fault {
+                BusFault::DropFrames(n) => r.drop = n,
+                BusFault::FrameLoss(p) => r.loss = p,
+                BusFault::Delay(ms) => r.delay = Duration::from_secs_f64(ms.max(0.0) * 1e-3),
+                _ => {}
+            }
+        }
+        r
+    }
+
+    /// Whether the reply to the `cycle`-th process-data frame leaves (after its delay).
+    fn send(&mut self, cycle: u64) -> bool {
+        let dropped = cycle > DROP_AFTER_CYCLES && cycle <= DROP_AFTER_CYCLES + self.drop as u64;
+        let lost = self.loss > 0.0 && self.rng.uniform() < self.loss;
+        if !self.delay.is_zero() {
+            std::thread::sleep(self.delay);
+        }
+        !(dropped || lost)
+    }
+}
+
+/// SplitMix64 (Steele, Lea & Flood 2014): a seeded stream of uniform numbers for the losses,
+/// the same in every run.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A uniform number in [0, 1).
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}

@@ -1,0 +1,271 @@
+//! The `sim` target of a bring-up run (docs/bringup.md, "Targets"): the simulated robot on its
+//! gantry behind the same actuation map and safety gate as the robot's bridge
+//! (`hw_bridge::mapping`, `hw_bridge::safety`), each board's impedance law applied on its own
+//! encoder ([`hw_bridge::softbus::board_torque`]), and the injected faults where a board or a
+//! sensor would have them.
+
+use super::faults::{Fault, FaultKind};
+use super::robot::{BusHealth, PreOpBus, Reading, Robot};
+use hw_bridge::io::ActuatorOutputs;
+use hw_bridge::pdo::{CW_ENABLE, MODE_IMPEDANCE};
+use hw_bridge::softbus::board_torque;
+use hw_bridge::{
+    ActuationMap, ActuatorCommand, ActuatorState, BusConfig, JointState, Mode, SafetyConfig,
+    SafetyGate,
+};
+use sim_bridge::SimCore;
+
+/// When the encoder-jump fault strikes (s after the start).
+const JUMP_AT_S: f64 = 1.0;
+
+/// A fault resolved to what it acts on.
+#[derive(Debug, Clone, Copy)]
+struct Injected {
+    kind: FaultKind,
+    actuator: Option<usize>,
+}
+
+/// The simulated robot behind the gate.
+pub struct SimRobot {
+    core: SimCore,
+    map: ActuationMap,
+    gate: SafetyGate,
+    injected: Vec<Injected>,
+    /// The model the plant was loaded from.
+    model: model::Model,
+    true_joints: JointState,
+    true_act: Vec<ActuatorState>,
+    reading: Reading,
+    first: Option<Reading>,
+    first_true: Option<Vec<ActuatorState>>,
+    /// The absolute readings the motor encoders were zeroed from.
+    motor_zero: Option<Vec<ActuatorState>>,
+    /// Each board's configured ratio over its real one (the gear fault; 1 when right).
+    ratio_error: Vec<f64>,
+    act_cmd: Vec<ActuatorCommand>,
+    out: Vec<ActuatorCommand>,
+    tau_act: Vec<f64>,
+    tau_joint: Vec<f64>,
+    estop: bool,
+}
+
+/// A fault this target cannot apply, or a board it does not have.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TargetError {
+    /// A fault of the bus on the simulated robot.
+    #[error("--inject {0}: a bus fault; it needs --target hil (the software SubDevices)")]
+    NeedsBus(String),
+    /// A board the bus does not have.
+    #[error("--inject {fault}: ethercat.toml has no actuator board {board}")]
+    NoBoard {
+        /// The fault.
+        fault: String,
+        /// The board it named.
+        board: String,
+    },
+}
+
+impl SimRobot {
+    /// The robot `core` (loaded from `model`, on its gantry) behind the gate of `bus`, with
+    /// `faults` injected.
+    pub fn new(
+        core: SimCore,
+        model: model::Model,
+        bus: &BusConfig,
+        faults: &[Fault],
+    ) -> anyhow::Result<Self> {
+        let map = ActuationMap::new(bus, &model)?;
+        let gate = SafetyGate::new(SafetyConfig::new(bus, &map, map.limits(&model)));
+        let injected = faults
+            .iter()
+            .map(|f| resolve(f, &map))
+            .collect::<Result<Vec<_>, _>>()?;
+        let (n, na) = (model.njoints(), map.len());
+        let mut ratio_error = vec![1.0; na];
+        for f in &injected {
+            if let (FaultKind::Gear(k), Some(a)) = (f.kind, f.actuator) {
+                ratio_error[a] = k;
+            }
+        }
+        let joints = || JointState {
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            tau: vec![0.0; n],
+        };
+        Ok(SimRobot {
+            core,
+            gate,
+            injected,
+            true_joints: joints(),
+            true_act: vec![ActuatorState::default(); na],
+            reading: Reading::zero(na, n),
+            first: None,
+            first_true: None,
+            motor_zero: None,
+            ratio_error,
+            act_cmd: vec![ActuatorCommand::default(); na],
+            out: vec![ActuatorCommand::default(); na],
+            tau_act: vec![0.0; na],
+            tau_joint: vec![0.0; n],
+            estop: false,
+            map,
+            model,
+        })
+    }
+}
+
+impl Robot for SimRobot {
+    fn model(&self) -> &model::Model {
+        &self.model
+    }
+
+    fn has_bus(&self) -> bool {
+        false
+    }
+
+    fn pre_op(&mut self) -> Option<&mut PreOpBus> {
+        None
+    }
+
+    fn bus_health(&mut self) -> Option<BusHealth> {
+        None
+    }
+
+    /// The actuation map (ring order of the actuators, their names and boards).
+    fn map(&self) -> &ActuationMap {
+        &self.map
+    }
+
+    /// The gate's settings (each actuator's limits and gain bounds).
+    fn gate(&self) -> &SafetyGate {
+        &self.gate
+    }
+
+    /// The sensors of this cycle, through the boards and the injected faults.
+    fn read(&mut self) -> anyhow::Result<&Reading> {
+        let s = self.core.sample();
+        let t = s.t;
+        self.true_joints.q.copy_from_slice(&s.q);
+        self.true_joints.qd.copy_from_slice(&s.qd);
+        self.true_joints.tau.copy_from_slice(&s.tau);
+        let r = &mut self.reading;
+        r.t = t;
+        r.imu_quat = s.imu_quat;
+        r.imu_gyro = s.imu_gyro;
+        r.imu_accel = s.imu_accel;
+        r.foot_force_z = s.foot_force_z;
+        r.foot_contact = s.foot_contact;
+        self.map
+            .actuator_state(&self.true_joints, &mut self.true_act);
+        r.actuators.copy_from_slice(&self.true_act);
+        let first = self.first.get_or_insert_with(|| r.clone());
+        for f in &self.injected {
+            apply(f, t, first, r);
+        }
+        let first_true = self.first_true.get_or_insert_with(|| self.true_act.clone());
+        let zero = self.motor_zero.get_or_insert_with(|| r.actuators.clone());
+        // the incremental motor encoder, zeroed from the absolute sensor at power-up, through
+        // the board's configured ratio (wrong by the gear fault's factor)
+        for (a, m) in r.motor.iter_mut().enumerate() {
+            let k = self.ratio_error[a];
+            m.q = zero[a].q + k * (self.true_act[a].q - first_true[a].q);
+            m.qd = k * self.true_act[a].qd;
+            m.tau = self.true_act[a].tau;
+        }
+        self.map.joint_state(&r.actuators, &mut r.joints);
+        Ok(&self.reading)
+    }
+
+    /// Presses (or holds) the e-stop input.
+    fn press_estop(&mut self) {
+        self.estop = true;
+    }
+
+    /// Arms the gate (after an e-stop: the explicit re-arm).
+    fn arm(&mut self) -> bool {
+        self.estop = false;
+        self.gate.arm(self.reading.t)
+    }
+
+    /// Offers `cmd` (ring order, board side) answering this cycle's reading, decides the
+    /// outputs, applies each board's torque and steps the plant. Returns the outputs' mode
+    /// (a refused command shows in the gate's counters).
+    fn act(&mut self, cmd: Option<&[ActuatorCommand]>) -> anyhow::Result<Mode> {
+        let t = self.reading.t;
+        if self.estop {
+            self.gate.estop(t);
+        }
+        if let Some(c) = cmd {
+            self.act_cmd.copy_from_slice(c);
+            self.gate.command(t, &self.act_cmd);
+        }
+        let mode = self.gate.output(t, &self.reading.actuators, &mut self.out);
+        let limits = &self.gate.config().limits;
+        for (a, tau) in self.tau_act.iter_mut().enumerate() {
+            let o = ActuatorOutputs {
+                control_word: if mode == Mode::Off { 0 } else { CW_ENABLE },
+                mode: MODE_IMPEDANCE,
+                cmd: self.out[a],
+                current_limit: 0.0,
+            };
+            *tau = board_torque(&o, &self.reading.motor[a], limits[a].effort, 0.0);
+        }
+        for f in &self.injected {
+            if let (FaultKind::Polarity, Some(a)) = (f.kind, f.actuator) {
+                self.tau_act[a] = -self.tau_act[a];
+            }
+        }
+        self.map.joint_torques(&self.tau_act, &mut self.tau_joint);
+        self.core.step_torques(&self.tau_joint)?;
+        Ok(mode)
+    }
+
+    /// The outputs the gate decided this cycle (board side).
+    fn outputs(&self) -> &[ActuatorCommand] {
+        &self.out
+    }
+}
+
+fn resolve(f: &Fault, map: &ActuationMap) -> Result<Injected, TargetError> {
+    if let FaultKind::Bus(_) = f.kind {
+        return Err(TargetError::NeedsBus(f.text.clone()));
+    }
+    let actuator =
+        match &f.board {
+            Some(b) => Some(map.names().iter().position(|n| n == b).ok_or_else(|| {
+                TargetError::NoBoard {
+                    fault: f.text.clone(),
+                    board: b.clone(),
+                }
+            })?),
+            None => None,
+        };
+    Ok(Injected {
+        kind: f.kind,
+        actuator,
+    })
+}
+
+/// Fault `f` on this cycle's reading `r` (time `t`; `first` is the run's first reading).
+fn apply(f: &Injected, t: f64, first: &Reading, r: &mut Reading) {
+    let board = f.actuator;
+    match (f.kind, board) {
+        (FaultKind::StuckEncoder, Some(a)) => {
+            r.actuators[a].q = first.actuators[a].q;
+            r.actuators[a].qd = 0.0;
+        }
+        (FaultKind::EncoderJump(d), Some(a)) if t >= first.t + JUMP_AT_S => r.actuators[a].q += d,
+        (FaultKind::ZeroOffset(d), Some(a)) => r.actuators[a].q += d,
+        (FaultKind::ImuFreeze, _) => {
+            r.imu_quat = first.imu_quat;
+            r.imu_gyro = first.imu_gyro;
+            r.imu_accel = first.imu_accel;
+        }
+        (FaultKind::ImuFlip, _) => {
+            r.imu_gyro[2] = -r.imu_gyro[2];
+            r.imu_accel[2] = -r.imu_accel[2];
+        }
+        (FaultKind::FootOffset(n), _) => r.foot_force_z[0] += n,
+        _ => {}
+    }
+}

@@ -1,0 +1,141 @@
+//! `draco bringup` on the `hil` target (docs/bringup.md), inside a private network namespace:
+//! the master on one end of a veth pair, the software boards and the hanging robot in Bullet on
+//! the other. The default script passes every step on a healthy bus; each bus fault is caught by
+//! the step meant to catch it, named in the report, with a non-zero exit, and the robot is never
+//! commanded outside the safety gate.
+
+mod common;
+use common::*;
+use serde_json::Value;
+
+/// The default script on hil with `args`; its exit code, JSON report and stderr.
+fn hil(name: &str, args: &[&str]) -> (i32, Value, String) {
+    let script = root().join("robots/draco3/bringup.toml");
+    let ledger = scratch(name).join("calibration.toml");
+    let out = draco()
+        .args([
+            "bringup",
+            "run",
+            script.to_str().unwrap(),
+            "--target",
+            "hil",
+        ])
+        .args(["--json", "--ledger", ledger.to_str().unwrap()])
+        .args(args)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: Value = serde_json::from_str(text.lines().last().unwrap_or("null"))
+        .unwrap_or_else(|e| panic!("{args:?}: no JSON report ({e}): {err}"));
+    (out.status.code().unwrap_or(-1), v, err)
+}
+
+/// The runs of this file one at a time: the bus step times each exchange against the 1 ms
+/// cycle, and on two cores two runs at once (each a master, a Bullet plant and their threads)
+/// measure each other.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn step<'a>(v: &'a Value, name: &str) -> &'a Value {
+    v["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == name)
+        .unwrap_or_else(|| panic!("no step {name}: {v}"))
+}
+
+fn measured(v: &Value, step_name: &str, key: &str) -> f64 {
+    step(v, step_name)["measurements"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["key"] == key)
+        .unwrap_or_else(|| panic!("{step_name} has no {key}"))["value"]
+        .as_f64()
+        .unwrap()
+}
+
+#[test]
+fn the_default_script_passes_on_the_software_bus() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    if in_private_netns("the_default_script_passes_on_the_software_bus") {
+        return;
+    }
+    let (code, v, err) = hil("bringup_hil_healthy", &[]);
+    assert_eq!(code, 0, "{}\n{err}", v["failed"]);
+    assert_eq!(v["target"], "hil");
+    for s in v["steps"].as_array().unwrap() {
+        assert_eq!(s["outcome"], "passed", "{s}");
+    }
+    // the ring is the manifest's, every board's parameters are its file's (read, not written)
+    assert_eq!(measured(&v, "identity", "boards_found"), 27.0);
+    assert!(measured(&v, "parameters", "parameters_checked") >= 27.0);
+    assert_eq!(measured(&v, "parameters", "parameters_written"), 0.0);
+    assert!(!err.contains("writing"), "{err}");
+    // two seconds of exchanges, none lost; every later step ran over the bus
+    // (2,000 cycles, and the first exchange at OP when the bus step is the first to cycle)
+    assert!(measured(&v, "bus", "exchanges") >= 2000.0);
+    assert_eq!(measured(&v, "bus", "exchanges_lost"), 0.0);
+    assert!(v["cycles"].as_u64().unwrap() > 50_000, "{}", v["cycles"]);
+    assert_eq!(v["gate"]["clamped"], 0, "{}", v["gate"]);
+    assert_eq!(v["gate"]["refused"], 0, "{}", v["gate"]);
+}
+
+#[test]
+fn each_bus_fault_is_caught_by_its_step() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    if in_private_netns("each_bus_fault_is_caught_by_its_step") {
+        return;
+    }
+    let cases = [
+        ("product:R_Knee_FE", "identity", "R_Knee_FE: product"),
+        ("revision:L_Hip_IE", "identity", "L_Hip_IE: revision"),
+        ("swap:L_Hip_AA", "identity", "order: L_Hip_AA at position 2"),
+        ("missing:R_Ankle_FE", "identity", "missing: R_Ankle_FE"),
+        ("extra", "identity", "extra: EXTRA"),
+        ("param:R_Knee_FE", "parameters", "param[R_Knee_FE"),
+        ("drop_frames=5", "bus", "exchanges_lost"),
+        ("frame_loss=0.01", "bus", "exchanges_lost"),
+        ("delay=2", "bus", "round_trip_p99_ms"),
+    ];
+    for (fault, step_name, key) in cases {
+        let (code, v, err) = hil("bringup_hil_fault", &["--inject", fault]);
+        assert_eq!(code, 1, "{fault}: {v}\n{err}");
+        assert_eq!(v["failed_step"], step_name, "{fault}: {v}");
+        let failed = failed_keys(&v);
+        assert!(
+            failed.iter().any(|k| k.contains(key)),
+            "{fault}: failed {failed:?}"
+        );
+        assert_eq!(v["faults"], serde_json::json!([fault]));
+        assert!(err.contains(&format!("step {step_name} failed")), "{err}");
+        assert_eq!(v["gate"]["clamped"], 0, "{fault}");
+        assert_eq!(v["gate"]["refused"], 0, "{fault}");
+        // nothing after the failed step ran; a ring refused in PRE-OP never went to OP
+        assert!(stopped_after(&v, step_name), "{fault}");
+        if step_name != "bus" {
+            assert_eq!(v["cycles"], 0, "{fault}: cycles ran before OP was allowed");
+        }
+    }
+    // with --write-params the file's values are written (and logged), then read back right;
+    // the late replies then stop the run at the bus step
+    let (code, v, err) = hil(
+        "bringup_hil_fault",
+        &[
+            "--inject",
+            "param:R_Knee_FE",
+            "--inject",
+            "delay=2",
+            "--write-params",
+        ],
+    );
+    assert_eq!(code, 1, "{v}");
+    assert_eq!(step(&v, "parameters")["outcome"], "passed", "{v}");
+    assert!(measured(&v, "parameters", "parameters_written") >= 27.0);
+    assert!(
+        err.contains("writing") && err.contains("R_Knee_FE"),
+        "{err}"
+    );
+    assert_eq!(v["failed_step"], "bus");
+}
