@@ -54,19 +54,19 @@ fn hil_balance_and_sway_through_ethercat() {
     assert!(f(&v, "torso_rp_max_rad") <= 0.02, "{v}");
 }
 
-#[test]
-fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
-    use common::{damping_after_last_command, initialize_until_running, wait_for, KillOnDrop};
-    use lcmtypes::draco::bridge_status_t;
-    if in_private_netns("hil_killing_ctrl_trips_the_watchdog_and_estop_damps") {
-        return;
-    }
-    let common::BridgeWatch {
-        mut lcm,
-        status,
-        sensors,
-        commands,
-    } = common::watch_bridge();
+/// The HIL stack as processes on a veth pair made here: estimator, ctrl, the sim serving the
+/// software SubDevices, and the hw node (in lockstep when `lockstep_ms` is given, else paced on
+/// the wall clock, every process at SCHED_FIFO 10 and the boards latched, as `draco sim
+/// --realtime` runs them). Each is killed when dropped.
+struct HilStack {
+    _estimator: common::KillOnDrop,
+    ctrl: common::KillOnDrop,
+    _sim: common::KillOnDrop,
+    _hw: common::KillOnDrop,
+}
+
+fn hil_stack(lockstep_ms: Option<&str>) -> HilStack {
+    use common::KillOnDrop;
     let (m, d) = ("draco-ecat0", "draco-ecat1");
     let ip = |a: &[&str]| {
         assert!(std::process::Command::new("ip")
@@ -75,9 +75,22 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
             .unwrap()
             .success())
     };
+    // (a run before this one in the namespace may have made the pair)
+    let _ = std::process::Command::new("ip")
+        .args(["link", "del", m])
+        .stderr(std::process::Stdio::null())
+        .status();
     ip(&["link", "add", m, "type", "veth", "peer", "name", d]);
     ip(&["link", "set", m, "up"]);
     ip(&["link", "set", d, "up"]);
+    let realtime = lockstep_ms.is_none();
+    let draco = || {
+        if realtime {
+            common::draco_fifo(10)
+        } else {
+            draco()
+        }
+    };
     let ready = |args: &[&str], prefix: &str| {
         use std::io::BufRead;
         let mut c = draco()
@@ -93,32 +106,61 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
         KillOnDrop(c)
     };
     let spawn = |args: &[&str]| KillOnDrop(draco().args(args).spawn().unwrap());
-    let _est = spawn(&["node", "estimator"]);
-    let mut ctl = spawn(&["node", "ctrl"]);
-    let _sim = ready(
-        &["node", "sim", "--ethercat", d, "--duration", "120"],
-        "sim:",
-    );
-    let _hw = ready(
-        &[
-            "node",
-            "hw",
-            "--iface",
-            m,
-            "--arm",
-            "--lockstep-ms",
-            "5",
-            "--pdu-timeout-ms",
-            "250",
-        ],
-        "hw: OP",
-    );
-    initialize_until_running(&mut lcm, &status, &commands, "hw");
-    ctl.0.kill().unwrap();
-    ctl.0.wait().unwrap();
-    let (answered, damp) = damping_after_last_command(&mut lcm, &status, &commands, &sensors);
+    let estimator = spawn(&["node", "estimator"]);
+    let ctrl = spawn(&["node", "ctrl"]);
+    let mut sim_args = vec!["node", "sim", "--ethercat", d, "--duration", "120"];
+    if realtime {
+        sim_args.push("--latched");
+    }
+    let sim = ready(&sim_args, "sim:");
+    let mut hw_args = vec![
+        "node",
+        "hw",
+        "--iface",
+        m,
+        "--arm",
+        "--pdu-timeout-ms",
+        "250",
+    ];
+    if let Some(ms) = lockstep_ms {
+        hw_args.extend(["--lockstep-ms", ms]);
+    }
+    let hw = ready(&hw_args, "hw: OP");
+    HilStack {
+        _estimator: estimator,
+        ctrl,
+        _sim: sim,
+        _hw: hw,
+    }
+}
+
+/// Kills the stack's ctrl once it runs; returns how long after the last sample it answered the
+/// bridge decided damping (ms of the bridge's time) and that decision.
+fn kill_the_ctrl(
+    w: &mut common::BridgeWatch,
+    stack: &mut HilStack,
+) -> (f64, lcmtypes::draco::bridge_status_t) {
+    use common::{damping_after_last_command, initialize_until_running};
+    initialize_until_running(&mut w.lcm, &w.status, &w.commands, "hw");
+    stack.ctrl.0.kill().unwrap();
+    stack.ctrl.0.wait().unwrap();
+    let (answered, damp) =
+        damping_after_last_command(&mut w.lcm, &w.status, &w.commands, &w.sensors);
+    ((damp.utime - answered) as f64 / 1000.0, damp)
+}
+
+#[test]
+fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
+    use common::wait_for;
+    use lcmtypes::draco::bridge_status_t;
+    if in_private_netns("hil_killing_ctrl_trips_the_watchdog_and_estop_damps") {
+        return;
+    }
+    let mut w = common::watch_bridge();
+    let mut stack = hil_stack(Some("5"));
+    let (after_answered_ms, damp) = kill_the_ctrl(&mut w, &mut stack);
     // the controller's silence starts with the first sample it leaves unanswered
-    let dt_ms = (damp.utime - (answered + 1000)) as f64 / 1000.0;
+    let dt_ms = after_answered_ms - 1.0;
     println!(
         "watchdog: damping decided {dt_ms:.1} ms of bus time after the first unanswered sample"
     );
@@ -128,8 +170,14 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
     );
     assert!(damp.watchdog_trips >= 1);
     assert_ne!(damp.faults & bridge_status_t::FAULT_WATCHDOG, 0);
+    let common::BridgeWatch {
+        mut lcm,
+        status,
+        commands,
+        ..
+    } = w;
     // the trip holds: a new ctrl's fresh commands are damped until an explicit re-arm
-    let _ctl = spawn(&["node", "ctrl"]);
+    let _ctl = common::KillOnDrop(draco().args(["node", "ctrl"]).spawn().unwrap());
     let t_trip = damp.utime;
     wait_for(&mut lcm, &commands, 60.0, |c| c.utime > t_trip).expect("the new ctrl never answered");
     let resumed = |s: &bridge_status_t| s.utime > t_trip && s.mode == bridge_status_t::MODE_RUNNING;
@@ -160,4 +208,44 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
         s.mode == bridge_status_t::MODE_OFF
     })
     .expect("never off after the e-stop");
+}
+
+#[test]
+fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
+    use lcmtypes::draco::bridge_status_t;
+    if in_private_netns("hil_in_real_time_balances_and_its_watchdog_counts_wall_time") {
+        return;
+    }
+    // 10 s of balance after the 5 s of initialize, stand-up and settling, paced at 1 kHz
+    let v = run(&[
+        "--scenario",
+        "balance",
+        "--via-ethercat",
+        "--realtime",
+        "--duration",
+        "15",
+    ]);
+    println!("{}", v["deadlines"]);
+    assert_eq!(v["mode"], "processes via EtherCAT, real time");
+    assert_eq!(v["fell"], false, "{v}");
+    assert!(f(&v, "knee_gap_max_rad") <= 0.01, "{v}");
+    let samples = v["deadlines"]["samples"].as_f64().unwrap();
+    assert!(samples >= 14_000.0, "{}", v["deadlines"]);
+    // the ctrl killed: damping within the 5 ms watchdog, counted on the wall clock, decided
+    // at the first 1 ms cycle past it
+    let mut w = common::watch_bridge();
+    let mut stack = hil_stack(None);
+    let (dt_ms, damp) = kill_the_ctrl(&mut w, &mut stack);
+    println!(
+        "real time: damping decided {dt_ms:.2} ms of wall time after the last answered sample"
+    );
+    assert!(
+        dt_ms > 5.0,
+        "damping {dt_ms} ms: before the watchdog ran out"
+    );
+    assert!(
+        dt_ms <= 5.0 + 1.0 + 0.5,
+        "damping {dt_ms} ms after the last answered sample"
+    );
+    assert_ne!(damp.faults & bridge_status_t::FAULT_WATCHDOG, 0);
 }

@@ -118,6 +118,11 @@ pub struct SimNodeArgs {
     /// hw`), instead of DRACO_SENSORS / DRACO_COMMAND.
     #[arg(long)]
     pub ethercat: Option<String>,
+    /// With --ethercat: answer each frame at once with the inputs latched after the last step
+    /// and apply its outputs after the reply (one cycle of delay, as boards sampling at SYNC0);
+    /// for a real-time bridge, whose round trip then does not include the plant's step.
+    #[arg(long, requires = "ethercat")]
+    pub latched: bool,
     /// Bullet constraint-solver iterations per step (default 50).
     #[arg(long)]
     pub solver_iterations: Option<usize>,
@@ -184,6 +189,7 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 drop_height: a.drop_height,
                 noise: a.plant.noise(a.no_noise)?,
                 ethercat: a.ethercat,
+                ethercat_latched: a.latched,
                 solver_iterations: a.solver_iterations,
                 solver_residual: a.solver_residual,
                 perturbation: a.plant.perturbation(),

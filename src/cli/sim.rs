@@ -9,6 +9,7 @@ use anyhow::{bail, Context};
 use lcmtypes::channels;
 use lcmtypes::draco::{sim_truth_t, wbc_t};
 use serde_json::Value;
+mod deadlines;
 mod in_process;
 mod processes;
 
@@ -74,6 +75,16 @@ pub struct SimArgs {
     /// network namespace).
     #[arg(long, conflicts_with = "in_process")]
     pub via_ethercat: bool,
+    /// With --via-ethercat: the bridge paces the bus at 1 kHz on the wall clock (its watchdog
+    /// in wall time) instead of waiting for each command; the summary's `deadlines` counts the
+    /// samples the controller answered too late.
+    #[arg(long, requires = "via_ethercat")]
+    pub realtime: bool,
+    /// With --realtime: the SCHED_FIFO priority every process of the stack runs at (needs
+    /// CAP_SYS_NICE). Under the default scheduler, on two cores, 28-57 % of the deadlines were
+    /// missed and the robot fell; at FIFO 10, 2 of 15,000.
+    #[arg(long, default_value_t = 10, requires = "realtime")]
+    pub rt_priority: i32,
     /// Bullet constraint-solver iterations per step (default 50; fewer is faster and softer).
     #[arg(long)]
     pub solver_iterations: Option<usize>,

@@ -48,6 +48,11 @@ pub struct SimOptions {
     /// instead of DRACO_SENSORS / DRACO_COMMAND (hardware in the loop, `draco node hw`
     /// on the other end).
     pub ethercat: Option<String>,
+    /// With `ethercat`: each frame is answered at once with the inputs latched after the last
+    /// step, and its outputs act after the reply (as boards sampling at SYNC0 do: one cycle of
+    /// delay); otherwise the frame's outputs act and the plant steps before the reply
+    /// (lockstep HIL).
+    pub ethercat_latched: bool,
     /// How the plant differs from the model (sim_bridge/src/perturb.rs).
     pub perturbation: sim_bridge::perturb::Perturbation,
     /// Where the perturbed URDF is written when the perturbation changes masses (default: the
@@ -66,6 +71,7 @@ impl Default for SimOptions {
             drop_height: 0.005,
             noise: None,
             ethercat: None,
+            ethercat_latched: false,
             solver_iterations: None,
             solver_residual: None,
             perturbation: Default::default(),
@@ -143,7 +149,11 @@ impl SimNode {
             opts,
         };
         if let Some(iface) = node.opts.ethercat.clone() {
-            node.ecat = Some(Box::new(EcatSide::open(&iface, &node.model)?));
+            node.ecat = Some(Box::new(EcatSide::open(
+                &iface,
+                &node.model,
+                &mut node.core,
+            )?));
         }
         Ok(node)
     }

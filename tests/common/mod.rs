@@ -16,6 +16,14 @@ pub fn draco() -> Command {
     Command::new(env!("CARGO_BIN_EXE_draco"))
 }
 
+/// The `draco` binary under test at SCHED_FIFO `priority` (`chrt`; a real-time run).
+pub fn draco_fifo(priority: u32) -> Command {
+    let mut c = Command::new("chrt");
+    c.args(["-f", &priority.to_string()])
+        .arg(env!("CARGO_BIN_EXE_draco"));
+    c
+}
+
 /// A fresh scratch directory.
 pub fn scratch(name: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-{}", std::process::id()));

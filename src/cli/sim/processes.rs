@@ -195,27 +195,30 @@ fn start_stack(a: &SimArgs, s: &Setup, l: &Launcher) -> anyhow::Result<Stack> {
     hw_bridge::transport::create_veth(master_end, device_end)
         .context("--via-ethercat makes a veth pair: run as root in a network namespace")?;
     sim_args.extend(["--ethercat", device_end]);
+    if a.realtime {
+        // the plant steps after each reply, beside the controller, not inside the round trip
+        sim_args.push("--latched");
+    }
     let sim = l.command(&sim_args, false);
     stack.add(
         "sim",
         spawn_ready(sim, "draco node sim", "sim: SubDevices")?,
     );
-    let hw = l.command(
-        &[
-            "node",
-            "hw",
-            "--iface",
-            master_end,
-            "--arm",
-            "--lockstep-ms",
-            "200",
-            // the software SubDevices are a user-space process: a loaded machine can
-            // stall a frame past ethercrab's 30 ms default
-            "--pdu-timeout-ms",
-            "250",
-        ],
-        false,
-    );
+    let mut hw_args = vec![
+        "node",
+        "hw",
+        "--iface",
+        master_end,
+        "--arm",
+        // the software SubDevices are a user-space process: a loaded machine can stall a
+        // frame past ethercrab's 30 ms default
+        "--pdu-timeout-ms",
+        "250",
+    ];
+    if !a.realtime {
+        hw_args.extend(["--lockstep-ms", "200"]);
+    }
+    let hw = l.command(&hw_args, false);
     stack.add("hw", spawn_ready(hw, "draco node hw", "hw: OP")?);
     Ok(stack)
 }
@@ -251,6 +254,18 @@ pub(super) fn run(
         Some(p) => Some(VizChild::start(&launcher.exe, p, &launcher.url)?),
         None => None,
     };
+    let deadlines = if a.realtime {
+        // the stack's processes inherit the policy from this thread
+        hw_bridge::timing::set_fifo(a.rt_priority).with_context(|| {
+            format!(
+                "--realtime runs the stack at SCHED_FIFO {}: needs CAP_SYS_NICE",
+                a.rt_priority
+            )
+        })?;
+        Some(super::deadlines::Deadlines::attach(&mut lcm)?)
+    } else {
+        None
+    };
     let mut stack = start_stack(a, s, &launcher)?;
     loop {
         lcm.handle_timeout(5)?;
@@ -268,11 +283,16 @@ pub(super) fn run(
         v.finish()?;
     }
     let report = recorder.map(|r| r.finish(&mut lcm)).transpose()?;
-    let mode = if a.via_ethercat {
-        "processes via EtherCAT"
-    } else {
-        "processes"
+    let mode = match (a.via_ethercat, a.realtime) {
+        (true, true) => "processes via EtherCAT, real time",
+        (true, false) => "processes via EtherCAT",
+        _ => "processes",
     };
+    if let Some(d) = &deadlines {
+        let period_us =
+            1e6 / hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?.cycle_hz;
+        extra.insert("deadlines".into(), d.summary(period_us));
+    }
     extra.insert("mode".into(), serde_json::json!(mode));
     Ok(report)
 }

@@ -45,21 +45,37 @@ impl PlantBoards {
         ring: &mut hw_bridge::ring::Ring,
         step: bool,
     ) -> Result<(), sim_bridge::plant::PlantError> {
-        let PlantBoards {
-            boards,
-            joints,
-            tau,
-        } = self;
+        let stepped = self.apply(core, ring, step);
+        self.latch(core, ring);
+        stepped
+    }
+
+    /// The boards' torques from their outputs on the plant's state, then one plant step when
+    /// `step`.
+    pub fn apply(
+        &mut self,
+        core: &mut sim_bridge::SimCore,
+        ring: &hw_bridge::ring::Ring,
+        step: bool,
+    ) -> Result<(), sim_bridge::plant::PlantError> {
         let s = core.state();
-        joints.q.copy_from_slice(&s.q);
-        joints.qd.copy_from_slice(&s.qd);
-        joints.tau.copy_from_slice(&s.tau);
-        boards.torques(ring, joints, tau);
-        let stepped = if step { core.step_torques(tau) } else { Ok(()) };
+        self.joints.q.copy_from_slice(&s.q);
+        self.joints.qd.copy_from_slice(&s.qd);
+        self.joints.tau.copy_from_slice(&s.tau);
+        self.boards.torques(ring, &self.joints, &mut self.tau);
+        if step {
+            core.step_torques(&self.tau)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// The plant's sensors into every board's inputs: what the next frame reads.
+    pub fn latch(&mut self, core: &mut sim_bridge::SimCore, ring: &mut hw_bridge::ring::Ring) {
         let m = core.sample();
-        joints.q.copy_from_slice(&m.q);
-        joints.qd.copy_from_slice(&m.qd);
-        joints.tau.copy_from_slice(&m.tau);
+        self.joints.q.copy_from_slice(&m.q);
+        self.joints.qd.copy_from_slice(&m.qd);
+        self.joints.tau.copy_from_slice(&m.tau);
         let sens = hw_bridge::io::SensillumInputs {
             status_word: 1,
             force_z: m.foot_force_z,
@@ -67,22 +83,29 @@ impl PlantBoards {
             imu_gyro: m.imu_gyro,
             imu_accel: m.imu_accel,
         };
-        boards.fill_inputs(ring, joints, &sens);
-        stepped
+        self.boards.fill_inputs(ring, &self.joints, &sens);
     }
 }
 
 impl EcatSide {
-    pub(super) fn open(iface: &str, model: &model::Model) -> anyhow::Result<Self> {
+    /// The boards of the robot `model` on `iface`, their inputs latched from `core`.
+    pub(super) fn open(
+        iface: &str,
+        model: &model::Model,
+        core: &mut sim_bridge::SimCore,
+    ) -> anyhow::Result<Self> {
         let bus = hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
         let io = hw_bridge::io::BusIo::new(&bus, &model.joint_names)?;
+        let mut ring = hw_bridge::softbus::ring(&bus, &io);
+        let mut boards = PlantBoards::new(&bus, model)?;
+        boards.latch(core, &mut ring);
         let sock = hw_bridge::transport::RawSocket::open(iface)
             .map_err(|e| anyhow::anyhow!("EtherCAT interface {iface}: {e} (needs CAP_NET_RAW)"))?;
         sock.set_timeout(Duration::from_millis(1))?;
         Ok(EcatSide {
             sock,
-            ring: hw_bridge::softbus::ring(&bus, &io),
-            boards: PlantBoards::new(&bus, model)?,
+            ring,
+            boards,
             frame: vec![0u8; 2048],
         })
     }
@@ -107,13 +130,19 @@ impl SimNode {
                 continue;
             }
             let mut stepped = Ok(false);
+            let latched = self.opts.ethercat_latched;
             let EcatSide {
                 ring,
                 boards,
                 frame,
-                ..
+                sock,
             } = e;
+            let mut cyclic = false;
             let ok = ring.process(&mut frame[..n], &mut |ring| {
+                cyclic = true;
+                if latched {
+                    return;
+                }
                 let step = !self.core.paused();
                 stepped = boards.cycle(&mut self.core, ring, step).map(|_| step);
                 if step {
@@ -121,7 +150,16 @@ impl SimNode {
                 }
             });
             if ok {
-                e.sock.send(&e.frame[..n])?;
+                sock.send(&frame[..n])?;
+            }
+            if latched && cyclic {
+                // the reply carried what the boards latched; now the outputs act
+                let step = !self.core.paused();
+                stepped = boards.apply(&mut self.core, ring, step).map(|_| step);
+                boards.latch(&mut self.core, ring);
+                if step {
+                    self.loop_times.push(self.core.last_step_wall_s() * 1e6);
+                }
             }
             if stepped? {
                 self.seq += 1;
