@@ -56,6 +56,26 @@ fn measured(v: &Value, step_name: &str, key: &str) -> f64 {
         .unwrap()
 }
 
+/// The default script with `fault` injected stops at `step_name`, which failed on a gate whose
+/// key contains `key`, exits 1 naming it, with nothing after it run and the gate never clamping
+/// or refusing a command. Returns the report.
+fn caught(name: &str, fault: &str, step_name: &str, key: &str) -> Value {
+    let (code, v, err) = hil(name, &["--inject", fault]);
+    assert_eq!(code, 1, "{fault}: {v}\n{err}");
+    assert_eq!(v["failed_step"], step_name, "{fault}: {}", v["failed"]);
+    let failed = failed_keys(&v);
+    assert!(
+        failed.iter().any(|k| k.contains(key)),
+        "{fault}: failed {failed:?}"
+    );
+    assert_eq!(v["faults"], serde_json::json!([fault]));
+    assert!(err.contains(&format!("step {step_name} failed")), "{err}");
+    assert!(stopped_after(&v, step_name), "{fault}");
+    assert_eq!(v["gate"]["clamped"], 0, "{fault}");
+    assert_eq!(v["gate"]["refused"], 0, "{fault}");
+    v
+}
+
 #[test]
 fn the_default_script_passes_on_the_software_bus() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -100,20 +120,7 @@ fn each_bus_fault_is_caught_by_its_step() {
         ("delay=2", "bus", "round_trip_p99_ms"),
     ];
     for (fault, step_name, key) in cases {
-        let (code, v, err) = hil("bringup_hil_fault", &["--inject", fault]);
-        assert_eq!(code, 1, "{fault}: {v}\n{err}");
-        assert_eq!(v["failed_step"], step_name, "{fault}: {v}");
-        let failed = failed_keys(&v);
-        assert!(
-            failed.iter().any(|k| k.contains(key)),
-            "{fault}: failed {failed:?}"
-        );
-        assert_eq!(v["faults"], serde_json::json!([fault]));
-        assert!(err.contains(&format!("step {step_name} failed")), "{err}");
-        assert_eq!(v["gate"]["clamped"], 0, "{fault}");
-        assert_eq!(v["gate"]["refused"], 0, "{fault}");
-        // nothing after the failed step ran; a ring refused in PRE-OP never went to OP
-        assert!(stopped_after(&v, step_name), "{fault}");
+        let v = caught("bringup_hil_fault", fault, step_name, key);
         if step_name != "bus" {
             assert_eq!(v["cycles"], 0, "{fault}: cycles ran before OP was allowed");
         }
@@ -138,4 +145,31 @@ fn each_bus_fault_is_caught_by_its_step() {
         "{err}"
     );
     assert_eq!(v["failed_step"], "bus");
+}
+
+#[test]
+fn each_joint_and_sensor_fault_is_caught_through_the_bus_too() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    if in_private_netns("each_joint_and_sensor_fault_is_caught_through_the_bus_too") {
+        return;
+    }
+    // the boards apply the sim target's faults to their loops and their inputs; the process
+    // data has one position per board, so a wrong ratio shows as range, not disagreement
+    let cases = [
+        ("polarity:L_Hip_IE", "joints", "polarity[L_Hip_IE]"),
+        ("gear:L_Hip_IE=1.5", "joints", "range[L_Hip_IE]"),
+        ("stuck_encoder:L_Hip_AA", "joints", "range[L_Hip_AA]"),
+        // the jump comes 1 s in, during the bus step: every step watches the encoders
+        (
+            "encoder_jump:R_Knee_FE=0.2",
+            "bus",
+            "encoder_jump_rad[R_Knee_FE]",
+        ),
+        ("imu_freeze", "sensors", "imu_fresh_fraction"),
+        ("imu_flip", "sensors", "imu_gravity_direction_err_rad"),
+        ("foot_offset=40", "sensors", "sole_zero_offset_n[left]"),
+    ];
+    for (fault, step_name, key) in cases {
+        caught("bringup_hil_sensor_fault", fault, step_name, key);
+    }
 }

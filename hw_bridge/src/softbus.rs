@@ -141,11 +141,34 @@ pub fn board_torque(o: &ActuatorOutputs, s: &ActuatorState, effort_max: f64, d: 
     }
 }
 
+/// A board's wiring or configuration fault, for fault-injection runs: its torque's sign (−1:
+/// reversed) and its configured gear ratio over the real one (its loop's motor encoder reads
+/// each motion from power-up times this; the joint-side reading it reports stays right).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActuatorFault {
+    /// +1, or −1 for a reversed board.
+    pub torque_sign: f64,
+    /// 1 when right.
+    pub ratio: f64,
+}
+
+impl Default for ActuatorFault {
+    fn default() -> Self {
+        ActuatorFault {
+            torque_sign: 1.0,
+            ratio: 1.0,
+        }
+    }
+}
+
 /// The boards' side of a hardware-in-the-loop cycle: the firmware of every software actuator
 /// turns its outputs into a torque on the plant's state ([`board_torque`], limits and damping
 /// from its downloaded parameters, else the URDF's), and reports the plant back as inputs.
 pub struct BoardSide {
     io: BusIo,
+    faults: Vec<ActuatorFault>,
+    /// Each actuator's state when the boards first ran (where its motor encoder was zeroed).
+    zero: Option<Vec<ActuatorState>>,
     map: crate::mapping::ActuationMap,
     effort_idx: Option<u16>,
     damping_idx: Option<u16>,
@@ -161,6 +184,8 @@ impl BoardSide {
         let map = crate::mapping::ActuationMap::new(bus, model)?;
         let n = map.len();
         Ok(BoardSide {
+            faults: vec![ActuatorFault::default(); n],
+            zero: None,
             limits: map.limits(model),
             io,
             map,
@@ -171,10 +196,23 @@ impl BoardSide {
         })
     }
 
+    /// Gives actuator `a` (ring order of the actuators) the fault `f`.
+    pub fn set_fault(&mut self, a: usize, f: ActuatorFault) {
+        self.faults[a] = f;
+    }
+
     /// Joint torques (model order) the boards apply given their outputs and the plant's
     /// joint state; boards not in OP apply none.
     pub fn torques(&mut self, ring: &Ring, joints: &crate::JointState, tau: &mut [f64]) {
         self.map.actuator_state(joints, &mut self.act_state);
+        let zero = self.zero.get_or_insert_with(|| self.act_state.clone());
+        for ((s, z), f) in self.act_state.iter_mut().zip(zero.iter()).zip(&self.faults) {
+            // the loop runs on the motor encoder, through the configured ratio
+            if f.ratio != 1.0 {
+                s.q = z.q + f.ratio * (s.q - z.q);
+                s.qd *= f.ratio;
+            }
+        }
         let mut a = 0;
         for (i, d) in ring.devices.iter().enumerate() {
             if !matches!(self.io.boards[i], Board::Joint(_) | Board::RollingKnee(..)) {
@@ -192,7 +230,7 @@ impl BoardSide {
                 )
             } else {
                 0.0
-            };
+            } * self.faults[a].torque_sign;
             a += 1;
         }
         self.map.joint_torques(&self.tau_act, tau);

@@ -6,13 +6,16 @@
 //!
 //! The plant is built inside the serving thread (a Bullet client stays on its thread).
 
-use super::faults::BusFault;
+use super::faults::{BusFault, FaultKind, Injected};
+use super::robot::Reading;
 use crate::nodes::sim::ethercat::PlantBoards;
 use hw_bridge::esc::SoftSubDevice;
 use hw_bridge::io::BusIo;
 use hw_bridge::ring::Ring;
 use hw_bridge::sii::Identity;
+use hw_bridge::softbus::ActuatorFault;
 use hw_bridge::transport::{is_main_device_frame, RawSocket};
+use hw_bridge::Board;
 use hw_bridge::BusConfig;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
@@ -39,6 +42,7 @@ pub fn spawn(
     iface: &str,
     bus: BusConfig,
     faults: Vec<BoardFault>,
+    sensor_faults: Vec<Injected>,
     noise_seed: Option<u64>,
 ) -> anyhow::Result<Boards> {
     let sock = RawSocket::open(iface)
@@ -50,7 +54,7 @@ pub fn spawn(
     let thread = std::thread::Builder::new()
         .name("hil-boards".into())
         .spawn(move || {
-            let side = BoardsSide::new(&bus, &faults, noise_seed);
+            let side = BoardsSide::new(&bus, &faults, sensor_faults, noise_seed);
             match side {
                 Ok(mut side) => {
                     let _ = ready_tx.send(Ok(()));
@@ -71,12 +75,14 @@ pub fn spawn(
     Ok(boards)
 }
 
-/// What answers the frames: the plant, the ring and the reply faults.
+/// What answers the frames: the plant, the ring, the reply faults and the faults of the
+/// boards' sensors and loops.
 struct BoardsSide {
     core: sim_bridge::SimCore,
     ring: Ring,
     firmware: PlantBoards,
     replies: ReplyFaults,
+    sensors: SensorFaults,
     cycles: u64,
 }
 
@@ -84,15 +90,30 @@ impl BoardsSide {
     fn new(
         bus: &BusConfig,
         faults: &[BoardFault],
+        sensor_faults: Vec<Injected>,
         noise_seed: Option<u64>,
     ) -> anyhow::Result<Self> {
-        let (core, model, _) = super::target::hanging_robot(noise_seed)?;
+        let (core, model, dt) = super::target::hanging_robot(noise_seed)?;
         let io = BusIo::new(bus, &model.joint_names)?;
+        let mut firmware = PlantBoards::new(bus, &model)?;
+        for f in &sensor_faults {
+            if let (Some(loop_fault), Some(a)) = (loop_fault(f.kind), f.actuator) {
+                firmware.set_fault(a, loop_fault);
+            }
+        }
+        let na = hw_bridge::ActuationMap::new(bus, &model)?.len();
         Ok(BoardsSide {
             core,
             ring: Ring::new(devices(bus, &io, faults)?),
-            firmware: PlantBoards::new(bus, &model)?,
+            firmware,
             replies: ReplyFaults::new(faults),
+            sensors: SensorFaults {
+                faults: sensor_faults,
+                reading: Reading::zero(na, model.njoints()),
+                first: None,
+                io,
+                dt,
+            },
             cycles: 0,
         })
     }
@@ -113,6 +134,8 @@ impl BoardsSide {
                 core,
                 ring,
                 firmware,
+                sensors,
+                cycles,
                 ..
             } = self;
             let ok = ring.process(&mut frame[..n], &mut |ring| {
@@ -120,12 +143,28 @@ impl BoardsSide {
                 if firmware.cycle(core, ring, true).is_err() {
                     stop.store(true, Ordering::Relaxed);
                 }
+                sensors.corrupt(ring, *cycles + 1);
             });
             self.cycles += cyclic as u64;
             if ok && (!cyclic || self.replies.send(self.cycles)) {
                 let _ = sock.send(&frame[..n]);
             }
         }
+    }
+}
+
+/// The fault a board's loop has for `kind` (a reversed torque, a wrong ratio), if any.
+fn loop_fault(kind: FaultKind) -> Option<ActuatorFault> {
+    match kind {
+        FaultKind::Polarity => Some(ActuatorFault {
+            torque_sign: -1.0,
+            ..Default::default()
+        }),
+        FaultKind::Gear(k) => Some(ActuatorFault {
+            ratio: k,
+            ..Default::default()
+        }),
+        _ => None,
     }
 }
 
@@ -190,6 +229,64 @@ fn devices(
         }
     }
     Ok(devices)
+}
+
+/// The faults of the boards' sensors, applied to the inputs they send: the same as the `sim`
+/// target's ([`Injected::apply`] on the reading decoded from the inputs, encoded back).
+struct SensorFaults {
+    faults: Vec<Injected>,
+    reading: Reading,
+    first: Option<Reading>,
+    io: BusIo,
+    dt: f64,
+}
+
+impl SensorFaults {
+    /// Corrupts the inputs of the `cycle`-th process-data frame.
+    fn corrupt(&mut self, ring: &mut Ring, cycle: u64) {
+        if self.faults.is_empty() {
+            return;
+        }
+        let (io, r) = (&self.io, &mut self.reading);
+        r.t = cycle as f64 * self.dt;
+        let mut a = 0;
+        for (i, d) in ring.devices.iter_mut().enumerate() {
+            match io.boards[i] {
+                Board::Joint(_) | Board::RollingKnee(..) => {
+                    r.actuators[a] = io.actuator_inputs(d.inputs_mut()).state;
+                    a += 1;
+                }
+                Board::Sensillum => {
+                    let s = io.sensillum_inputs(d.inputs_mut());
+                    (r.imu_quat, r.imu_gyro, r.imu_accel) = (s.imu_quat, s.imu_gyro, s.imu_accel);
+                    r.foot_force_z = s.force_z;
+                }
+                Board::Medulla => {}
+            }
+        }
+        let first = self.first.get_or_insert_with(|| r.clone());
+        for f in &self.faults {
+            f.apply(r.t, first, r);
+        }
+        let mut a = 0;
+        for (i, d) in ring.devices.iter_mut().enumerate() {
+            match io.boards[i] {
+                Board::Joint(_) | Board::RollingKnee(..) => {
+                    let mut v = io.actuator_inputs(d.inputs_mut());
+                    v.state = r.actuators[a];
+                    io.put_actuator_inputs(d.inputs_mut(), &v);
+                    a += 1;
+                }
+                Board::Sensillum => {
+                    let mut s = io.sensillum_inputs(d.inputs_mut());
+                    (s.imu_quat, s.imu_gyro, s.imu_accel) = (r.imu_quat, r.imu_gyro, r.imu_accel);
+                    s.force_z = r.foot_force_z;
+                    io.put_sensillum_inputs(d.inputs_mut(), &s);
+                }
+                Board::Medulla => {}
+            }
+        }
+    }
 }
 
 /// The faults of the replies to process-data frames: a run of lost ones, random losses, and a

@@ -2,6 +2,7 @@
 //! "Faults"), each meant to be caught by one step. On `sim` the joint and sensor faults act on
 //! the simulated boards; the bus faults need the software SubDevices (`hil`) or the robot.
 
+use super::robot::Reading;
 use std::str::FromStr;
 
 /// What is wrong.
@@ -146,6 +147,85 @@ impl FromStr for Fault {
             board,
             text: text.into(),
         })
+    }
+}
+
+/// A fault this target cannot apply, or a board it does not have.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TargetError {
+    /// A fault of the bus on the simulated robot.
+    #[error("--inject {0}: a bus fault; it needs --target hil (the software SubDevices)")]
+    NeedsBus(String),
+    /// A board the bus does not have.
+    #[error("--inject {fault}: ethercat.toml has no actuator board {board}")]
+    NoBoard {
+        /// The fault.
+        fault: String,
+        /// The board it named.
+        board: String,
+    },
+}
+
+/// When the encoder-jump fault strikes (s after the first reading).
+const JUMP_AT_S: f64 = 1.0;
+
+/// A fault of a joint or a sensor resolved to what it acts on: the actuator (ring order of
+/// the actuators) when it is on one.
+#[derive(Debug, Clone, Copy)]
+pub struct Injected {
+    /// What is wrong.
+    pub kind: FaultKind,
+    /// The actuator it is on.
+    pub actuator: Option<usize>,
+}
+
+impl Injected {
+    /// Fault `f` on the actuators named `names` (ring order).
+    pub fn resolve(f: &Fault, names: &[String]) -> Result<Self, TargetError> {
+        let actuator = match &f.board {
+            Some(b) => {
+                Some(
+                    names
+                        .iter()
+                        .position(|n| n == b)
+                        .ok_or_else(|| TargetError::NoBoard {
+                            fault: f.text.clone(),
+                            board: b.clone(),
+                        })?,
+                )
+            }
+            None => None,
+        };
+        Ok(Injected {
+            kind: f.kind,
+            actuator,
+        })
+    }
+
+    /// The fault on this cycle's reading `r` of the sensors (time `t`; `first` is the run's
+    /// first reading). The faults of a board's loop (polarity, gear) act elsewhere.
+    pub fn apply(&self, t: f64, first: &Reading, r: &mut Reading) {
+        match (self.kind, self.actuator) {
+            (FaultKind::StuckEncoder, Some(a)) => {
+                r.actuators[a].q = first.actuators[a].q;
+                r.actuators[a].qd = 0.0;
+            }
+            (FaultKind::EncoderJump(d), Some(a)) if t >= first.t + JUMP_AT_S => {
+                r.actuators[a].q += d
+            }
+            (FaultKind::ZeroOffset(d), Some(a)) => r.actuators[a].q += d,
+            (FaultKind::ImuFreeze, _) => {
+                r.imu_quat = first.imu_quat;
+                r.imu_gyro = first.imu_gyro;
+                r.imu_accel = first.imu_accel;
+            }
+            (FaultKind::ImuFlip, _) => {
+                r.imu_gyro[2] = -r.imu_gyro[2];
+                r.imu_accel[2] = -r.imu_accel[2];
+            }
+            (FaultKind::FootOffset(n), _) => r.foot_force_z[0] += n,
+            _ => {}
+        }
     }
 }
 

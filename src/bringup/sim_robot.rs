@@ -4,7 +4,7 @@
 //! encoder ([`hw_bridge::softbus::board_torque`]), and the injected faults where a board or a
 //! sensor would have them.
 
-use super::faults::{Fault, FaultKind};
+use super::faults::{Fault, FaultKind, Injected, TargetError};
 use super::robot::{BusHealth, PreOpBus, Reading, Robot};
 use hw_bridge::io::ActuatorOutputs;
 use hw_bridge::pdo::{CW_ENABLE, MODE_IMPEDANCE};
@@ -14,16 +14,6 @@ use hw_bridge::{
     SafetyGate,
 };
 use sim_bridge::SimCore;
-
-/// When the encoder-jump fault strikes (s after the start).
-const JUMP_AT_S: f64 = 1.0;
-
-/// A fault resolved to what it acts on.
-#[derive(Debug, Clone, Copy)]
-struct Injected {
-    kind: FaultKind,
-    actuator: Option<usize>,
-}
 
 /// The simulated robot behind the gate.
 pub struct SimRobot {
@@ -49,22 +39,6 @@ pub struct SimRobot {
     estop: bool,
 }
 
-/// A fault this target cannot apply, or a board it does not have.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum TargetError {
-    /// A fault of the bus on the simulated robot.
-    #[error("--inject {0}: a bus fault; it needs --target hil (the software SubDevices)")]
-    NeedsBus(String),
-    /// A board the bus does not have.
-    #[error("--inject {fault}: ethercat.toml has no actuator board {board}")]
-    NoBoard {
-        /// The fault.
-        fault: String,
-        /// The board it named.
-        board: String,
-    },
-}
-
 impl SimRobot {
     /// The robot `core` (loaded from `model`, on its gantry) behind the gate of `bus`, with
     /// `faults` injected.
@@ -78,7 +52,10 @@ impl SimRobot {
         let gate = SafetyGate::new(SafetyConfig::new(bus, &map, map.limits(&model)));
         let injected = faults
             .iter()
-            .map(|f| resolve(f, &map))
+            .map(|f| match f.kind {
+                FaultKind::Bus(_) => Err(TargetError::NeedsBus(f.text.clone())),
+                _ => Injected::resolve(f, map.names()),
+            })
             .collect::<Result<Vec<_>, _>>()?;
         let (n, na) = (model.njoints(), map.len());
         let mut ratio_error = vec![1.0; na];
@@ -160,7 +137,7 @@ impl Robot for SimRobot {
         r.actuators.copy_from_slice(&self.true_act);
         let first = self.first.get_or_insert_with(|| r.clone());
         for f in &self.injected {
-            apply(f, t, first, r);
+            f.apply(t, first, r);
         }
         let first_true = self.first_true.get_or_insert_with(|| self.true_act.clone());
         let zero = self.motor_zero.get_or_insert_with(|| r.actuators.clone());
@@ -223,49 +200,5 @@ impl Robot for SimRobot {
     /// The outputs the gate decided this cycle (board side).
     fn outputs(&self) -> &[ActuatorCommand] {
         &self.out
-    }
-}
-
-fn resolve(f: &Fault, map: &ActuationMap) -> Result<Injected, TargetError> {
-    if let FaultKind::Bus(_) = f.kind {
-        return Err(TargetError::NeedsBus(f.text.clone()));
-    }
-    let actuator =
-        match &f.board {
-            Some(b) => Some(map.names().iter().position(|n| n == b).ok_or_else(|| {
-                TargetError::NoBoard {
-                    fault: f.text.clone(),
-                    board: b.clone(),
-                }
-            })?),
-            None => None,
-        };
-    Ok(Injected {
-        kind: f.kind,
-        actuator,
-    })
-}
-
-/// Fault `f` on this cycle's reading `r` (time `t`; `first` is the run's first reading).
-fn apply(f: &Injected, t: f64, first: &Reading, r: &mut Reading) {
-    let board = f.actuator;
-    match (f.kind, board) {
-        (FaultKind::StuckEncoder, Some(a)) => {
-            r.actuators[a].q = first.actuators[a].q;
-            r.actuators[a].qd = 0.0;
-        }
-        (FaultKind::EncoderJump(d), Some(a)) if t >= first.t + JUMP_AT_S => r.actuators[a].q += d,
-        (FaultKind::ZeroOffset(d), Some(a)) => r.actuators[a].q += d,
-        (FaultKind::ImuFreeze, _) => {
-            r.imu_quat = first.imu_quat;
-            r.imu_gyro = first.imu_gyro;
-            r.imu_accel = first.imu_accel;
-        }
-        (FaultKind::ImuFlip, _) => {
-            r.imu_gyro[2] = -r.imu_gyro[2];
-            r.imu_accel[2] = -r.imu_accel[2];
-        }
-        (FaultKind::FootOffset(n), _) => r.foot_force_z[0] += n,
-        _ => {}
     }
 }

@@ -79,8 +79,9 @@ pub fn sim_session(
 }
 
 /// The `hil` target's session: the veth pair `VETH` made (inside `unshare -n`), the software
-/// boards with the bus `faults` on its far end ([`super::boards`]), the master in PRE-OP on its
-/// near end; the joint and sensor faults are the `sim` target's.
+/// boards with `faults` on its far end ([`super::boards`]: the bus faults, and the joint and
+/// sensor faults of the `sim` target applied by the boards), the master in PRE-OP on its near
+/// end.
 pub fn hil_session(
     faults: &[Fault],
     noise_seed: Option<u64>,
@@ -89,14 +90,13 @@ pub fn hil_session(
     use super::faults::FaultKind;
     let dir = crate::robot::dir()?;
     let bus = hw_bridge::BusConfig::load(dir.ethercat_toml())?;
-    let mut on_boards = Vec::new();
+    let (mut on_boards, mut sensors) = (Vec::new(), Vec::new());
+    let model = model::draco3(dir, model::BaseKind::Floating)?;
+    let actuators = hw_bridge::ActuationMap::new(&bus, &model)?;
     for f in faults {
         let FaultKind::Bus(fault) = f.kind else {
-            anyhow::bail!(
-                "--inject {}: a fault of a joint or a sensor; on hil only the bus faults apply \
-                 so far (use --target sim)",
-                f.text
-            );
+            sensors.push(super::faults::Injected::resolve(f, actuators.names())?);
+            continue;
         };
         let position =
             match &f.board {
@@ -113,7 +113,7 @@ pub fn hil_session(
             "creating the veth pair {near} ⇄ {far}: {e} (run inside unshare -n as root)"
         )
     })?;
-    let boards = super::boards::spawn(far, bus.clone(), on_boards, noise_seed)?;
+    let boards = super::boards::spawn(far, bus.clone(), on_boards, sensors, noise_seed)?;
     let opts = hw_bridge::master::BringUpOptions {
         dc_sync0: None,
         pdu_timeout: Some(super::bus_robot::PDU_TIMEOUT),

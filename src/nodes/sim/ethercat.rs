@@ -37,6 +37,11 @@ impl PlantBoards {
         })
     }
 
+    /// Gives actuator `a` a wiring or configuration fault (fault-injection runs).
+    pub fn set_fault(&mut self, a: usize, f: hw_bridge::softbus::ActuatorFault) {
+        self.boards.set_fault(a, f);
+    }
+
     /// One process-data frame's firmware: the boards' torques from their outputs on the
     /// plant's state, one plant step when `step`, the new state into the boards' inputs.
     pub fn cycle(
