@@ -24,6 +24,11 @@ impl Pacer {
         self.next = Instant::now() + d;
     }
 
+    /// Time left to the next deadline (zero once it has passed).
+    pub fn until_deadline(&self) -> Duration {
+        self.next.saturating_duration_since(Instant::now())
+    }
+
     /// Sleeps until the next deadline (the last ~50 µs spinning) and returns how late the wake
     /// is. A deadline already missed by more than a period is skipped, not caught up.
     pub fn wait(&mut self) -> Duration {
@@ -103,6 +108,33 @@ impl Samples {
             p99: at(0.99),
             max: *s.last().unwrap(),
             n: s.len(),
+        }
+    }
+}
+
+/// Waits up to `timeout` for `fd` to become readable (ppoll(2)); whether it did.
+pub fn wait_readable(fd: i32, timeout: Duration) -> std::io::Result<bool> {
+    let mut p = libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs() as libc::time_t,
+        tv_nsec: timeout.subsec_nanos() as libc::c_long,
+    };
+    // SAFETY: ppoll(2) on one valid pollfd with a valid timespec and no signal mask.
+    let r = unsafe { libc::ppoll(&mut p, 1, &ts, std::ptr::null()) };
+    match r {
+        r if r > 0 => Ok(true),
+        0 => Ok(false),
+        _ => {
+            let e = std::io::Error::last_os_error();
+            if e.kind() == std::io::ErrorKind::Interrupted {
+                Ok(false)
+            } else {
+                Err(e)
+            }
         }
     }
 }

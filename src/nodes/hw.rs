@@ -15,6 +15,10 @@ use lcmtypes::channels;
 use lcmtypes::draco::{bridge_status_t, command_t, robot_info_t, sensors_t, user_cmd_t};
 use std::time::{Duration, Instant};
 
+/// How close to a real-time cycle's deadline commands stop being waited for: the pacer's own
+/// final spin.
+const SPIN: Duration = Duration::from_micros(50);
+
 fn arr(v: &[f64]) -> [f64; 27] {
     let mut a = [0.0; 27];
     a.copy_from_slice(v);
@@ -127,6 +131,26 @@ impl HwNode {
                 _ => (0.0, 0.0, 0.0, 0.0, 0.0),
             };
             (j.q[i], j.qd[i], j.tau[i], j.kp[i], j.kd[i]) = (q, qd, tau, kp, kd);
+        }
+    }
+
+    /// Offers the commands received to the gate.
+    fn take_commands(&mut self) {
+        let now = self.now();
+        let inbox = self.commands.as_ref().expect("attached").clone();
+        while let Some(c) = inbox.borrow_mut().pop_front() {
+            // answers a sample this bridge sent, advancing, not stale; the watchdog counts
+            // from that sample's time
+            let Ok(sample_us) = self
+                .cmd_order
+                .admit(c.stamp(), utime(now), self.watchdog_us)
+            else {
+                continue;
+            };
+            self.take_command(&c);
+            if self.bridge.command(sample_us as f64 * 1e-6, &self.jc) {
+                self.answered |= c.seq == self.seq;
+            }
         }
     }
 
@@ -286,23 +310,17 @@ impl Node for HwNode {
                 _ => {}
             }
         }
-        let inbox = self.commands.as_ref().expect("attached").clone();
-        while let Some(c) = inbox.borrow_mut().pop_front() {
-            // answers a sample this bridge sent, advancing, not stale; the watchdog counts
-            // from that sample's time
-            let Ok(sample_us) = self
-                .cmd_order
-                .admit(c.stamp(), utime(now), self.watchdog_us)
-            else {
-                continue;
-            };
-            self.take_command(&c);
-            if self.bridge.command(sample_us as f64 * 1e-6, &self.jc) {
-                self.answered |= c.seq == self.seq;
-            }
-        }
+        self.take_commands();
         match self.pacing {
             Pacing::Realtime => {
+                // commands are taken as they arrive, up to the deadline: an answer that came
+                // in time acts in the very next cycle
+                while let Some(left) = self.pacer.until_deadline().checked_sub(SPIN) {
+                    if hw_bridge::timing::wait_readable(lcm.fileno(), left)? {
+                        lcm.handle_pending()?;
+                        self.take_commands();
+                    }
+                }
                 let late = self.pacer.wait();
                 self.wake.push(late);
                 self.cycle(lcm)?;
