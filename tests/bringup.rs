@@ -76,7 +76,7 @@ fn the_default_script_is_proven_and_passes_on_a_healthy_robot() {
     assert_eq!(code, 0, "{}", v["failed"]);
     assert_eq!(v["passed"], true);
     let steps = v["steps"].as_array().unwrap();
-    assert_eq!(steps.len(), 9);
+    assert_eq!(steps.len(), 10);
     // the steps of the bus do not apply on sim; every other one passed
     for s in steps {
         if ["identity", "parameters", "bus_health"].contains(&s["kind"].as_str().unwrap()) {

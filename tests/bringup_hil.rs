@@ -117,7 +117,7 @@ fn each_bus_fault_is_caught_by_its_step() {
         ("param:R_Knee_FE", "parameters", "param[R_Knee_FE"),
         ("drop_frames=5", "bus", "exchanges_lost"),
         ("frame_loss=0.01", "bus", "exchanges_lost"),
-        ("delay=2", "bus", "round_trip_p99_ms"),
+        ("delay=2", "bus", "round_trip_p50_ms"),
     ];
     for (fault, step_name, key) in cases {
         let v = caught("bringup_hil_fault", fault, step_name, key);

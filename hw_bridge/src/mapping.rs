@@ -64,6 +64,19 @@ pub struct JointCommand {
     pub kd: Vec<f64>,
 }
 
+impl JointCommand {
+    /// No set point, no gain, no torque on `n` joints.
+    pub fn zeros(n: usize) -> Self {
+        JointCommand {
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            tau: vec![0.0; n],
+            kp: vec![0.0; n],
+            kd: vec![0.0; n],
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Actuator {
     board: Board,

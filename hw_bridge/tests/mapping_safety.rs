@@ -15,14 +15,7 @@ fn setup() -> (BusConfig, Model, ActuationMap) {
 }
 
 fn zero_command(model: &Model) -> JointCommand {
-    let n = model.joint_names.len();
-    JointCommand {
-        q: vec![0.0; n],
-        qd: vec![0.0; n],
-        tau: vec![0.0; n],
-        kp: vec![0.0; n],
-        kd: vec![0.0; n],
-    }
+    JointCommand::zeros(model.joint_names.len())
 }
 
 fn j(model: &Model, name: &str) -> model::JointId {

@@ -142,7 +142,8 @@ pub struct Plant {
     knees: [model::RollingKnee<model::JointId>; 2],
     foot_link: [usize; 2],
     base_inertial: Isometry3<f64>,
-    gantry: Option<ConstraintId>,
+    /// The gantry's constraint and where it took hold of the torso.
+    gantry: Option<(ConstraintId, Isometry3<f64>)>,
     pushes: Vec<Push>,
     torques: Vec<f64>,
     prev_imu_vel: Option<Vector3<f64>>,
@@ -431,7 +432,7 @@ impl Plant {
 
     /// Holds the torso fixed in the world where it is (a gantry), or releases it.
     pub fn set_gantry(&mut self, hold: bool) -> Result<(), PlantError> {
-        match (hold, self.gantry) {
+        match (hold, self.gantry.as_ref().map(|g| g.0)) {
             (true, None) => {
                 let base = b(self.client.get_base_transform(self.robot))?;
                 let c = b(self.client.create_constraint(
@@ -451,7 +452,7 @@ impl Plant {
                         ..Default::default()
                     },
                 );
-                self.gantry = Some(c);
+                self.gantry = Some((c, base));
             }
             (false, Some(c)) => {
                 self.client.remove_constraint(c);
@@ -459,6 +460,25 @@ impl Plant {
             }
             _ => {}
         }
+        Ok(())
+    }
+
+    /// Pays the gantry's winch out: its anchor `lowered` m below where it took hold, carrying
+    /// at most `max_force` N (the soles take the rest once they touch). Nothing without a
+    /// gantry.
+    pub fn set_gantry_winch(&mut self, lowered: f64, max_force: f64) -> Result<(), PlantError> {
+        let Some((c, anchor)) = &self.gantry else {
+            return Ok(());
+        };
+        let pivot = anchor.translation.vector - Vector3::z() * lowered;
+        self.client.change_constraint(
+            *c,
+            ChangeConstraintOptions {
+                joint_child_pivot: Some(pivot),
+                max_force: Some(max_force),
+                ..Default::default()
+            },
+        );
         Ok(())
     }
 

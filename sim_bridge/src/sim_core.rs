@@ -212,6 +212,11 @@ impl SimCore {
         self.plant.set_gantry(hold)
     }
 
+    /// Pays the gantry's winch out (`Plant::set_gantry_winch`).
+    pub fn set_gantry_winch(&mut self, lowered: f64, max_force: f64) -> Result<(), PlantError> {
+        self.plant.set_gantry_winch(lowered, max_force)
+    }
+
     /// Back to the start, at rest, on the gantry.
     pub fn reset(&mut self) -> Result<(), PlantError> {
         self.plant.set_gantry(false)?;

@@ -1,13 +1,14 @@
 //! The far side of the `hil` target (docs/bringup.md, "Targets"): the robot hanging on its
 //! gantry in Bullet, behind the software SubDevices of its bus on one end of a veth pair, with
 //! the bus faults injected where a real bus would have them: a board's identity, its place on
-//! the ring, the parameters it holds, and the replies it sends. One process-data frame steps the
-//! plant once (lockstep: bus time is cycles × 1 ms).
+//! the ring, the parameters it holds, and the replies it sends. Each process-data frame is
+//! answered with what the boards latched, then its outputs act for one plant step (lockstep:
+//! bus time is cycles × 1 ms).
 //!
 //! The plant is built inside the serving thread (a Bullet client stays on its thread).
 
 use super::faults::{BusFault, FaultKind, Injected};
-use super::robot::Reading;
+use super::robot::{Gantry, Reading};
 use crate::nodes::sim::ethercat::PlantBoards;
 use hw_bridge::esc::SoftSubDevice;
 use hw_bridge::io::BusIo;
@@ -33,6 +34,10 @@ pub struct BoardFault {
     pub position: Option<usize>,
 }
 
+/// The gantry's winch as the bring-up works it, taken by the boards' thread before the next
+/// plant step.
+pub type Winch = std::sync::Arc<std::sync::Mutex<Option<Gantry>>>;
+
 /// The serving thread; stopped and joined on drop.
 pub type Boards = hw_bridge::transport::ServingThread;
 
@@ -44,6 +49,7 @@ pub fn spawn(
     faults: Vec<BoardFault>,
     sensor_faults: Vec<Injected>,
     noise_seed: Option<u64>,
+    winch: Winch,
 ) -> anyhow::Result<Boards> {
     let sock = RawSocket::open(iface)
         .map_err(|e| anyhow::anyhow!("EtherCAT interface {iface}: {e} (needs CAP_NET_RAW)"))?;
@@ -58,7 +64,7 @@ pub fn spawn(
             match side {
                 Ok(mut side) => {
                     let _ = ready_tx.send(Ok(()));
-                    side.serve(&sock, &halt);
+                    side.serve(&sock, &halt, &winch);
                 }
                 Err(e) => {
                     let _ = ready_tx.send(Err(e));
@@ -102,7 +108,7 @@ impl BoardsSide {
             }
         }
         let na = hw_bridge::ActuationMap::new(bus, &model)?.len();
-        Ok(BoardsSide {
+        let mut side = BoardsSide {
             core,
             ring: Ring::new(devices(bus, &io, faults)?),
             firmware,
@@ -115,10 +121,16 @@ impl BoardsSide {
                 dt,
             },
             cycles: 0,
-        })
+        };
+        // (a ring with a board missing or extra never reaches OP: nothing to latch for it)
+        if side.ring.devices.len() == bus.subdevice.len() {
+            side.firmware.latch(&mut side.core, &mut side.ring);
+            side.sensors.corrupt(&mut side.ring, 0);
+        }
+        Ok(side)
     }
 
-    fn serve(&mut self, sock: &RawSocket, stop: &AtomicBool) {
+    fn serve(&mut self, sock: &RawSocket, stop: &AtomicBool, winch: &Winch) {
         let mut frame = vec![0u8; 2048];
         while !stop.load(Ordering::Relaxed) {
             let n = match sock.recv(&mut frame) {
@@ -130,26 +142,29 @@ impl BoardsSide {
                 continue;
             }
             let mut cyclic = false;
-            let BoardsSide {
-                core,
-                ring,
-                firmware,
-                sensors,
-                cycles,
-                ..
-            } = self;
-            let ok = ring.process(&mut frame[..n], &mut |ring| {
-                cyclic = true;
-                if firmware.cycle(core, ring, true).is_err() {
-                    stop.store(true, Ordering::Relaxed);
-                }
-                sensors.corrupt(ring, *cycles + 1);
-            });
+            let ok = self.ring.process(&mut frame[..n], &mut |_| cyclic = true);
             self.cycles += cyclic as u64;
             if ok && (!cyclic || self.replies.send(self.cycles)) {
                 let _ = sock.send(&frame[..n]);
             }
+            if cyclic && self.act(winch).is_err() {
+                stop.store(true, Ordering::Relaxed);
+            }
         }
+    }
+
+    /// After a process-data frame's reply, which carried what the boards had latched: the
+    /// gantry as asked, the frame's outputs act for one plant step, and the boards latch the
+    /// inputs the next frame reads (as boards sampling at SYNC0 do: one cycle of delay, and the
+    /// plant's step is not inside the bus's round trip).
+    fn act(&mut self, winch: &Winch) -> Result<(), sim_bridge::plant::PlantError> {
+        if let Ok(Some(g)) = winch.lock().map(|mut w| w.take()) {
+            g.work(&mut self.core)?;
+        }
+        self.firmware.apply(&mut self.core, &self.ring, true)?;
+        self.firmware.latch(&mut self.core, &mut self.ring);
+        self.sensors.corrupt(&mut self.ring, self.cycles + 1);
+        Ok(())
     }
 }
 

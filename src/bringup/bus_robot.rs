@@ -5,8 +5,8 @@
 //! actuation map and the safety gate, the outputs encoded. The bus stays in PRE-OP until the
 //! first cycle, so the identity and parameter steps run before anything can move.
 
-use super::boards::Boards;
-use super::robot::{BusHealth, PreOpBus, Reading, Robot};
+use super::boards::{Boards, Winch};
+use super::robot::{BusHealth, Gantry, PreOpBus, Reading, Robot};
 use hw_bridge::bridge::Bridge;
 use hw_bridge::master::Master;
 use hw_bridge::timing::Samples;
@@ -41,8 +41,10 @@ pub struct BusRobot {
     lost: u64,
     exchanges: u64,
     round_trip: Samples,
-    // the software boards (`hil`) outlive the master's frames (dropped after `phase`)
-    _boards: Option<Boards>,
+    pacer: Option<hw_bridge::timing::Pacer>,
+    // the software boards (`hil`) and their gantry outlive the master's frames (dropped after
+    // `phase`)
+    boards: Option<(Boards, Winch)>,
 }
 
 impl BusRobot {
@@ -50,7 +52,7 @@ impl BusRobot {
     /// described by `model` and `cfg`, one cycle every `dt` s.
     pub fn new(
         bus: PreOpBus,
-        boards: Option<Boards>,
+        boards: Option<(Boards, Winch)>,
         model: model::Model,
         cfg: &hw_bridge::BusConfig,
         dt: f64,
@@ -69,9 +71,10 @@ impl BusRobot {
             lost: 0,
             exchanges: 0,
             round_trip: Samples::with_capacity(ROUND_TRIPS_KEPT),
+            pacer: None,
             bridge,
             model,
-            _boards: boards,
+            boards,
         })
     }
 
@@ -104,6 +107,9 @@ impl BusRobot {
         let Phase::Op(m) = &mut self.phase else {
             return;
         };
+        if let Some(p) = &mut self.pacer {
+            p.wait();
+        }
         let bridge = &self.bridge;
         m.with_io(|i, _, out| bridge.write(i, out));
         let t0 = Instant::now();
@@ -209,6 +215,22 @@ impl Robot for BusRobot {
 
     fn outputs(&self) -> &[ActuatorCommand] {
         self.bridge.outputs()
+    }
+
+    fn pace(&mut self, on: bool) {
+        self.pacer = on.then(|| hw_bridge::timing::Pacer::new(Duration::from_secs_f64(self.dt)));
+    }
+
+    fn gantry(&mut self, g: Gantry) -> anyhow::Result<()> {
+        let Some((_, winch)) = &self.boards else {
+            anyhow::bail!(
+                "on the robot the gantry is the operator's: lowering is not scripted on hw yet"
+            );
+        };
+        *winch
+            .lock()
+            .map_err(|_| anyhow::anyhow!("the software boards' thread died"))? = Some(g);
+        Ok(())
     }
 }
 

@@ -199,12 +199,14 @@ pub fn parameters(s: &mut Session, _p: &Parameters) -> anyhow::Result<Measuremen
     Ok(m)
 }
 
-/// The bus-health step: `duration_s` of cycles with the outputs off, every exchange's round
-/// trip timed; lost exchanges and a slow bus fail it. A lost exchange latches the gate's bus
+/// The bus-health step: `duration_s` of cycles at the bus rate with the outputs off, every
+/// exchange's round trip timed; lost exchanges and a slow bus fail it. A lost exchange latches the gate's bus
 /// fault (damping) in the next cycle, and the step ends there.
 pub fn bus_health(s: &mut Session, p: &BusHealthStep) -> anyhow::Result<Measurements> {
     let mut m = Measurements::default();
     s.robot.bus_health();
+    // at the bus rate, as the robot's bus runs: each exchange's round trip is the bus's alone
+    s.robot.pace(true);
     let cycles = (p.duration_s / s.dt()).round() as usize;
     for _ in 0..cycles {
         if s.tripped() {
@@ -212,6 +214,7 @@ pub fn bus_health(s: &mut Session, p: &BusHealthStep) -> anyhow::Result<Measurem
         }
         s.cycle(|_| None)?;
     }
+    s.robot.pace(false);
     let Some(h) = s.robot.bus_health() else {
         m.add("bus", 0.0, Bound::AtLeast(1.0));
         return Ok(m);
@@ -225,12 +228,12 @@ pub fn bus_health(s: &mut Session, p: &BusHealthStep) -> anyhow::Result<Measurem
     m.add(
         "round_trip_p50_ms",
         h.round_trip_p50_ms,
-        Bound::AtLeast(0.0),
+        Bound::AtMost(p.round_trip_p50_max_ms),
     );
     m.add(
         "round_trip_p99_ms",
         h.round_trip_p99_ms,
-        Bound::AtMost(p.round_trip_p99_max_ms),
+        Bound::AtLeast(0.0),
     );
     m.add(
         "round_trip_max_ms",

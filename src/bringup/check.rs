@@ -109,6 +109,12 @@ fn check_step(
             p.covered = actuators.to_vec();
         }
         StepKind::GravityHold(_) => {}
+        StepKind::LowerAndStand(l) => {
+            let times = [l.initialize_s, l.stand_s, l.release_s, l.balance_s];
+            if l.lower_speed_mps <= 0.0 || l.lower_max_m <= 0.0 || times.iter().any(|t| *t < 0.0) {
+                find("lower_speed_mps and lower_max_m must be > 0, the times >= 0".into());
+            }
+        }
     }
     if kind.moves() && !p.armed {
         find(format!(
@@ -243,7 +249,7 @@ mod tests {
 
     const IDENTITY: &str =
         "[[step]]\nname = \"identity\"\nkind = \"identity\"\nmanifest = \"manifest.toml\"\n";
-    const BUS: &str = "[[step]]\nname = \"bus\"\nkind = \"bus_health\"\nduration_s = 2.0\nround_trip_p99_max_ms = 1.0\n";
+    const BUS: &str = "[[step]]\nname = \"bus\"\nkind = \"bus_health\"\nduration_s = 2.0\nround_trip_p50_max_ms = 1.0\n";
 
     #[test]
     fn the_bus_is_checked_in_pre_op_then_with_the_outputs_off_before_the_estop_proof() {

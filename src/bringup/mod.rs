@@ -17,6 +17,7 @@ pub mod robot;
 pub mod script;
 pub mod session;
 pub mod sim_robot;
+pub mod standing;
 pub mod steps;
 pub mod target;
 pub mod toml_file;
@@ -91,6 +92,7 @@ fn run_step(s: &mut Session, kind: &StepKind) -> anyhow::Result<Measurements> {
         StepKind::Arming(p) => steps::arming(s, p),
         StepKind::JointTest(p) => steps::joint_test(s, p),
         StepKind::GravityHold(p) => steps::gravity_hold(s, p),
+        StepKind::LowerAndStand(p) => standing::lower_and_stand(s, p),
     }
 }
 

@@ -82,6 +82,38 @@ pub trait Robot {
     fn act(&mut self, cmd: Option<&[ActuatorCommand]>) -> anyhow::Result<Mode>;
     /// The outputs the gate decided this cycle (board side).
     fn outputs(&self) -> &[ActuatorCommand];
+    /// Paces the cycles at the bus rate on the wall clock (`on`) or runs them as fast as the
+    /// target answers (a simulated robot's lockstep, the default).
+    fn pace(&mut self, on: bool);
+    /// Works the gantry (in a rehearsal, its simulated winch; on the robot, the operator's).
+    fn gantry(&mut self, g: Gantry) -> anyhow::Result<()>;
+}
+
+/// What the gantry does.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Gantry {
+    /// Its anchor `lowered_m` below where it took hold, carrying at most `max_force_n`.
+    Winch {
+        /// How far the winch has paid out (m).
+        lowered_m: f64,
+        /// Most force it carries (N).
+        max_force_n: f64,
+    },
+    /// Let go of the robot.
+    Detached,
+}
+
+impl Gantry {
+    /// Works the simulated gantry of `core` (a rehearsal's winch).
+    pub fn work(self, core: &mut sim_bridge::SimCore) -> Result<(), sim_bridge::plant::PlantError> {
+        match self {
+            Gantry::Winch {
+                lowered_m,
+                max_force_n,
+            } => core.set_gantry_winch(lowered_m, max_force_n),
+            Gantry::Detached => core.set_gantry(false),
+        }
+    }
 }
 
 /// How the bus's exchanges went (a run on a bus).

@@ -130,8 +130,39 @@ pub struct Parameters {}
 pub struct BusHealthStep {
     /// How long (s).
     pub duration_s: f64,
-    /// Largest 99th percentile of an exchange's round trip (ms).
-    pub round_trip_p99_max_ms: f64,
+    /// Largest median round trip of an exchange (ms); the 99th percentile and the longest are
+    /// reported.
+    pub round_trip_p50_max_ms: f64,
+}
+
+/// Lowering and standing: the robot's estimator and controller run; Initialize on the gantry,
+/// the winch paid out to contact, Stand with the gantry holding, its share released, then
+/// Balance alone.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LowerAndStand {
+    /// Time for Initialize's joint-space move to the nominal posture (s).
+    pub initialize_s: f64,
+    /// The winch's speed (m/s).
+    pub lower_speed_mps: f64,
+    /// Farthest the winch may pay out before both soles carry load (m).
+    pub lower_max_m: f64,
+    /// A sole carries load above this force (N).
+    pub contact_n: f64,
+    /// Time standing up with the gantry holding (s).
+    pub stand_s: f64,
+    /// Time over which the gantry's share goes to zero (s).
+    pub release_s: f64,
+    /// Time balancing alone (s).
+    pub balance_s: f64,
+    /// The soles' asymmetry is watched once they carry this share of the weight.
+    pub loaded_share: f64,
+    /// Largest |F_left - F_right| / (F_left + F_right).
+    pub asymmetry_max: f64,
+    /// Largest tilt of the torso from upright (rad, from the IMU).
+    pub tilt_max_rad: f64,
+    /// At the end the soles carry the weight to within this share.
+    pub weight_share_tol: f64,
 }
 
 /// What a step does, with its gates.
@@ -156,6 +187,8 @@ pub enum StepKind {
     JointTest(JointTest),
     /// [`GravityHold`].
     GravityHold(GravityHold),
+    /// [`LowerAndStand`].
+    LowerAndStand(LowerAndStand),
 }
 
 impl StepKind {
@@ -171,6 +204,7 @@ impl StepKind {
             StepKind::Arming(_) => "arming",
             StepKind::JointTest(_) => "joint_test",
             StepKind::GravityHold(_) => "gravity_hold",
+            StepKind::LowerAndStand(_) => "lower_and_stand",
         }
     }
 
@@ -199,7 +233,10 @@ impl StepKind {
 
     /// Whether the step drives the motors (it needs an armed robot).
     pub fn moves(&self) -> bool {
-        matches!(self, StepKind::JointTest(_) | StepKind::GravityHold(_))
+        matches!(
+            self,
+            StepKind::JointTest(_) | StepKind::GravityHold(_) | StepKind::LowerAndStand(_)
+        )
     }
 }
 

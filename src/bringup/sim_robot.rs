@@ -5,7 +5,7 @@
 //! sensor would have them.
 
 use super::faults::{Fault, FaultKind, Injected, TargetError};
-use super::robot::{BusHealth, PreOpBus, Reading, Robot};
+use super::robot::{BusHealth, Gantry, PreOpBus, Reading, Robot};
 use hw_bridge::io::ActuatorOutputs;
 use hw_bridge::pdo::{CW_ENABLE, MODE_IMPEDANCE};
 use hw_bridge::softbus::board_torque;
@@ -200,5 +200,11 @@ impl Robot for SimRobot {
     /// The outputs the gate decided this cycle (board side).
     fn outputs(&self) -> &[ActuatorCommand] {
         &self.out
+    }
+
+    fn pace(&mut self, _on: bool) {}
+
+    fn gantry(&mut self, g: Gantry) -> anyhow::Result<()> {
+        Ok(g.work(&mut self.core)?)
     }
 }

@@ -113,12 +113,20 @@ pub fn hil_session(
             "creating the veth pair {near} ⇄ {far}: {e} (run inside unshare -n as root)"
         )
     })?;
-    let boards = super::boards::spawn(far, bus.clone(), on_boards, sensors, noise_seed)?;
+    let winch = super::boards::Winch::default();
+    let boards = super::boards::spawn(
+        far,
+        bus.clone(),
+        on_boards,
+        sensors,
+        noise_seed,
+        winch.clone(),
+    )?;
     let opts = hw_bridge::master::BringUpOptions {
         dc_sync0: None,
         pdu_timeout: Some(super::bus_robot::PDU_TIMEOUT),
     };
-    bus_session(near, opts, Some(boards), &bus, ledger)
+    bus_session(near, opts, Some((boards, winch)), &bus, ledger)
 }
 
 /// The `hw` target's session: the master in PRE-OP on the robot's interface `iface`, with
@@ -142,7 +150,7 @@ pub fn hw_session(
 fn bus_session(
     iface: &str,
     opts: hw_bridge::master::BringUpOptions,
-    boards: Option<super::boards::Boards>,
+    boards: Option<(super::boards::Boards, super::boards::Winch)>,
     bus: &hw_bridge::BusConfig,
     ledger: std::path::PathBuf,
 ) -> anyhow::Result<Session> {

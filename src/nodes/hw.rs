@@ -81,13 +81,7 @@ impl HwNode {
             user: None,
             answered: false,
             waiting_since: Instant::now(),
-            jc: JointCommand {
-                q: vec![0.0; n],
-                qd: vec![0.0; n],
-                tau: vec![0.0; n],
-                kp: vec![0.0; n],
-                kd: vec![0.0; n],
-            },
+            jc: JointCommand::zeros(n),
             status: bridge_status_t {
                 bridge: "hw".into(),
                 ..Default::default()
