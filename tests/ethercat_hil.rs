@@ -7,8 +7,14 @@ mod common;
 
 use common::{draco, in_private_netns, num as f, sim_summary as run};
 
+/// The runs of this file one at a time: the real-time run puts a stack at SCHED_FIFO, which on
+/// two cores starves any stack beside it (a lockstep HIL run beside it hung in CI), and the
+/// real-time run must not share its cores either.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn veth_master_brings_27_subdevices_to_op_and_exchanges_10000_cycles() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     if in_private_netns("veth_master_brings_27_subdevices_to_op_and_exchanges_10000_cycles") {
         return;
     }
@@ -39,6 +45,7 @@ fn veth_master_brings_27_subdevices_to_op_and_exchanges_10000_cycles() {
 
 #[test]
 fn hil_balance_and_sway_through_ethercat() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     if in_private_netns("hil_balance_and_sway_through_ethercat") {
         return;
     }
@@ -153,6 +160,7 @@ fn kill_the_ctrl(
 fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
     use common::wait_for;
     use lcmtypes::draco::bridge_status_t;
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     if in_private_netns("hil_killing_ctrl_trips_the_watchdog_and_estop_damps") {
         return;
     }
@@ -213,6 +221,7 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
 #[test]
 fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
     use lcmtypes::draco::bridge_status_t;
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     if in_private_netns("hil_in_real_time_balances_and_its_watchdog_counts_wall_time") {
         return;
     }
@@ -239,8 +248,9 @@ fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
     println!(
         "real time: damping decided {dt_ms:.2} ms of wall time after the last answered sample"
     );
+    // (the two stamps are whole µs of the bridge's clock: past 5 ms can read 5.000)
     assert!(
-        dt_ms > 5.0,
+        dt_ms >= 5.0 - 0.002,
         "damping {dt_ms} ms: before the watchdog ran out"
     );
     assert!(
