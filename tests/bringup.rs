@@ -129,7 +129,7 @@ fn each_sim_fault_is_caught_by_its_step() {
         ("imu_flip", "sensors", "imu_gravity_direction_err_rad"),
         ("foot_offset=40", "sensors", "sole_zero_offset_n[left]"),
     ];
-    for (fault, step, key) in cases {
+    for (fault, step, key) in cases.into_iter().chain(MOTOR_FAULTS) {
         let (code, v) = run(&[fault]);
         assert_eq!(code, 1, "{fault}: {v}");
         assert_eq!(v["failed_step"], step, "{fault}");
@@ -149,10 +149,21 @@ fn each_sim_fault_is_caught_by_its_step() {
 #[test]
 fn from_a_step_skips_what_is_before_it_but_never_a_safety_step_or_the_arming() {
     let dir = scratch("bringup_from");
-    let (ledger, log) = (dir.join("calibration.toml"), dir.join("run.lcmlog"));
+    let (ledger, log, rrd) = (
+        dir.join("calibration.toml"),
+        dir.join("run.lcmlog"),
+        dir.join("run.rrd"),
+    );
     let (code, v) = report(
         &ledger,
-        &["--from", "gravity", "--log", log.to_str().unwrap()],
+        &[
+            "--from",
+            "gravity",
+            "--log",
+            log.to_str().unwrap(),
+            "--rrd",
+            rrd.to_str().unwrap(),
+        ],
     );
     assert_eq!(code, 0, "{}", v["failed"]);
     let outcome = |name: &str| {
@@ -184,6 +195,23 @@ fn from_a_step_skips_what_is_before_it_but_never_a_safety_step_or_the_arming() {
     assert!(
         (last as f64 * 1e-6 - cycles as f64 * 1e-3).abs() < 0.01,
         "{last} µs, {cycles} cycles"
+    );
+    // the .rrd: rerun's own check, then every cycle's joints read back by rerun-sdk
+    assert_eq!(v["rrd"], rrd.to_str().unwrap());
+    let verify = std::process::Command::new(rerun_cli())
+        .args(["rrd", "verify"])
+        .arg(&rrd)
+        .output()
+        .expect("rerun CLI from rerun-sdk");
+    assert!(verify.status.success(), "rerun rrd verify: {verify:?}");
+    let back = read_back(&[&rrd], 0.0);
+    let file = &back["files"][rrd.to_str().unwrap()];
+    for entity in ["/joints/q", "/joints/tau"] {
+        assert_eq!(file["rows"][entity], cycles, "{entity}: {file}");
+    }
+    assert_eq!(
+        sorted_strings(&file["joint_names"]),
+        sorted_strings(&back["urdf_joints"])
     );
 }
 

@@ -169,7 +169,7 @@ fn each_joint_and_sensor_fault_is_caught_through_the_bus_too() {
         ("imu_flip", "sensors", "imu_gravity_direction_err_rad"),
         ("foot_offset=40", "sensors", "sole_zero_offset_n[left]"),
     ];
-    for (fault, step_name, key) in cases {
+    for (fault, step_name, key) in cases.into_iter().chain(MOTOR_FAULTS) {
         caught("bringup_hil_sensor_fault", fault, step_name, key);
     }
 }

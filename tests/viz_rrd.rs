@@ -5,29 +5,9 @@
 
 mod common;
 
-use common::{draco, in_private_netns, num as f, python, root, scratch, sim_summary};
-use serde_json::Value;
-use std::path::Path;
-
-fn rerun_cli() -> std::path::PathBuf {
-    python().parent().unwrap().join("rerun")
-}
-
-fn read_back(files: &[&Path], from_s: f64) -> Value {
-    let out = std::process::Command::new(python())
-        .arg(root().join("tests/python/rrd_check.py"))
-        .arg(root().join("robots/draco3/draco3.urdf"))
-        .arg(from_s.to_string())
-        .args(files)
-        .output()
-        .expect("python");
-    assert!(
-        out.status.success(),
-        "rrd_check.py failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("rrd_check.py JSON")
-}
+use common::{
+    draco, in_private_netns, num as f, read_back, rerun_cli, scratch, sim_summary, sorted_strings,
+};
 
 #[test]
 fn balance_rrd_live_and_converted_read_back() {
@@ -109,23 +89,13 @@ fn live_and_converted_agree(tag: &str, mode: &[&str]) {
         &files[conv.to_str().unwrap()],
     );
     for (name, x) in [("live", a), ("converted", b)] {
-        let names: Vec<&str> = x["joint_names"]
-            .as_array()
-            .unwrap_or_else(|| panic!("{name}: no joint names on /joints/q"))
-            .iter()
-            .map(|n| n.as_str().unwrap())
-            .collect();
-        let mut ours = names.clone();
-        let mut pin: Vec<&str> = r["urdf_joints"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|n| n.as_str().unwrap())
-            .collect();
-        ours.sort();
-        pin.sort();
-        assert_eq!(names.len(), 27, "{name}: {names:?}");
-        assert_eq!(ours, pin, "{name}: joint names differ from the URDF's");
+        let ours = sorted_strings(&x["joint_names"]);
+        assert_eq!(ours.len(), 27, "{name}: {ours:?}");
+        assert_eq!(
+            ours,
+            sorted_strings(&r["urdf_joints"]),
+            "{name}: joint names differ from the URDF's"
+        );
         let com = f(x, "com_z_err_max_m");
         assert!(f(x, "com_samples") > 5000.0, "{name}: {x}");
         assert!(com <= 0.02, "{name}: CoM height error {com}");

@@ -6,30 +6,10 @@ mod common;
 
 use common::{random_state, wbc, Rng};
 use ctrl::ihwbc::QpForm;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
+#[path = "../../tests/support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::*;
 
 #[test]
 fn control_tick_does_not_allocate() {
@@ -48,9 +28,9 @@ fn control_tick_does_not_allocate() {
     let mut bounded = 0;
     for (s, (q, v)) in states.iter().enumerate() {
         w.set_contact_set(sets[s % 3]);
-        let before = ALLOCS.with(|c| c.get());
+        let before = allocations_so_far();
         w.update(q, v).unwrap();
-        let n = ALLOCS.with(|c| c.get()) - before;
+        let n = allocations_so_far() - before;
         bounded += w.output().limit.bounded as usize;
         assert_eq!(
             n,
@@ -97,12 +77,12 @@ fn controller_tick_does_not_allocate() {
         c.tick(t, &q, &v);
         t += 0.001;
     }
-    let before = ALLOCS.with(|x| x.get());
+    let before = allocations_so_far();
     for _ in 0..6000 {
         c.tick(t, &q, &v);
         t += 0.001;
     }
-    let n = ALLOCS.with(|x| x.get()) - before;
+    let n = allocations_so_far() - before;
     assert_eq!(
         n,
         0,
@@ -121,9 +101,9 @@ fn clarabel_condensed_solve_allocates() {
     let mut rng = Rng(4);
     let (q, v) = random_state(&mut w, &mut rng);
     w.update(&q, &v).unwrap();
-    let before = ALLOCS.with(|c| c.get());
+    let before = allocations_so_far();
     w.update(&q, &v).unwrap();
-    let n = ALLOCS.with(|c| c.get()) - before;
+    let n = allocations_so_far() - before;
     println!("clarabel condensed tick: {n} allocations");
     assert!(n > 0);
 }
@@ -161,12 +141,12 @@ fn walking_tick_does_not_allocate() {
     c.set_plan(&plan, t);
     let mut seen = std::collections::BTreeSet::new();
     let mut states = Vec::with_capacity(16);
-    let before = ALLOCS.with(|x| x.get());
+    let before = allocations_so_far();
     let mut first: Option<(f64, StateId, StateId)> = None;
     for _ in 0..((plan.duration() + 1.0) / 0.001) as usize {
-        let (b, s0) = (ALLOCS.with(|x| x.get()), c.state());
+        let (b, s0) = (allocations_so_far(), c.state());
         c.tick(t, &q, &v);
-        if first.is_none() && ALLOCS.with(|x| x.get()) != b {
+        if first.is_none() && allocations_so_far() != b {
             first = Some((t, s0, c.state()));
         }
         if !states.contains(&c.state()) && states.len() < states.capacity() {
@@ -174,7 +154,7 @@ fn walking_tick_does_not_allocate() {
         }
         t += 0.001;
     }
-    let n = ALLOCS.with(|x| x.get()) - before;
+    let n = allocations_so_far() - before;
     seen.extend(states.iter().map(|s| format!("{s:?}")));
     assert!(
         seen.contains("Swing") && seen.contains("ContactTransitionEnd"),

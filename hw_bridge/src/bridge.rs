@@ -30,6 +30,7 @@ pub struct Bridge {
     pub gate: SafetyGate,
     actuator_of: Vec<Option<usize>>,
     act_state: Vec<ActuatorState>,
+    act_temperature: Vec<f64>,
     act_cmd: Vec<ActuatorCommand>,
     out: Vec<ActuatorCommand>,
     mode: Mode,
@@ -62,6 +63,7 @@ impl Bridge {
             gate,
             actuator_of,
             act_state: vec![ActuatorState::default(); n],
+            act_temperature: vec![0.0; n],
             act_cmd: vec![ActuatorCommand::default(); n],
             out: vec![ActuatorCommand::default(); n],
             mode: Mode::Off,
@@ -89,6 +91,11 @@ impl Bridge {
         &self.act_state
     }
 
+    /// Each actuator's last winding temperature (°C, ring order).
+    pub fn actuator_temperatures(&self) -> &[f64] {
+        &self.act_temperature
+    }
+
     /// The outputs of the last [`Bridge::decide`] (ring order, board side).
     pub fn outputs(&self) -> &[ActuatorCommand] {
         &self.out
@@ -101,7 +108,9 @@ impl Bridge {
             Board::Sensillum => self.readings.sensillum = self.io.sensillum_inputs(inputs),
             _ => {
                 if let Some(a) = self.actuator_of[i] {
-                    self.act_state[a] = self.io.actuator_inputs(inputs).state;
+                    let v = self.io.actuator_inputs(inputs);
+                    self.act_state[a] = v.state;
+                    self.act_temperature[a] = v.temperature;
                 }
             }
         }

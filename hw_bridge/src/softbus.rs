@@ -150,13 +150,21 @@ pub struct ActuatorFault {
     pub torque_sign: f64,
     /// 1 when right.
     pub ratio: f64,
+    /// The torque the motor gives per unit of the torque the board commands and reports (a
+    /// wrong torque constant in its parameters); 1 when right.
+    pub torque_gain: f64,
 }
+
+/// The winding temperature every software board reports (°C): no thermal model, the motor
+/// at rest in a warm lab.
+pub const WINDING_AT_REST_C: f64 = 30.0;
 
 impl Default for ActuatorFault {
     fn default() -> Self {
         ActuatorFault {
             torque_sign: 1.0,
             ratio: 1.0,
+            torque_gain: 1.0,
         }
     }
 }
@@ -230,7 +238,8 @@ impl BoardSide {
                 )
             } else {
                 0.0
-            } * self.faults[a].torque_sign;
+            } * self.faults[a].torque_sign
+                * self.faults[a].torque_gain;
             a += 1;
         }
         self.map.joint_torques(&self.tau_act, tau);
@@ -254,7 +263,7 @@ impl BoardSide {
                         fault_bits: 0,
                         state: self.act_state[a],
                         motor_current: 0.0,
-                        temperature: 35.0,
+                        temperature: WINDING_AT_REST_C,
                     };
                     self.io.put_actuator_inputs(d.inputs_mut(), &v);
                     a += 1;

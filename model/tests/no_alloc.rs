@@ -5,39 +5,13 @@ mod common;
 
 use ::model::*;
 use common::{random_q, random_vec, Rng};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 type Algorithm<'a> =
     Box<dyn Fn(&mut Data, &mut nalgebra::Matrix6xX<f64>, &mut [f64], &mut [f64]) + 'a>;
 
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
-
-fn allocations(f: impl FnOnce()) -> usize {
-    let before = ALLOCS.with(|c| c.get());
-    f();
-    ALLOCS.with(|c| c.get()) - before
-}
+#[path = "../../tests/support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::*;
 
 fn check(base: BaseKind) {
     let m = draco3(&robot_dir(), base).unwrap();

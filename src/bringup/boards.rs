@@ -179,6 +179,10 @@ fn loop_fault(kind: FaultKind) -> Option<ActuatorFault> {
             ratio: k,
             ..Default::default()
         }),
+        FaultKind::TorqueConstant(k) => Some(ActuatorFault {
+            torque_gain: k,
+            ..Default::default()
+        }),
         _ => None,
     }
 }
@@ -268,7 +272,8 @@ impl SensorFaults {
         for (i, d) in ring.devices.iter_mut().enumerate() {
             match io.boards[i] {
                 Board::Joint(_) | Board::RollingKnee(..) => {
-                    r.actuators[a] = io.actuator_inputs(d.inputs_mut()).state;
+                    let v = io.actuator_inputs(d.inputs_mut());
+                    (r.actuators[a], r.temperature[a]) = (v.state, v.temperature);
                     a += 1;
                 }
                 Board::Sensillum => {
@@ -288,7 +293,7 @@ impl SensorFaults {
             match io.boards[i] {
                 Board::Joint(_) | Board::RollingKnee(..) => {
                     let mut v = io.actuator_inputs(d.inputs_mut());
-                    v.state = r.actuators[a];
+                    (v.state, v.temperature) = (r.actuators[a], r.temperature[a]);
                     io.put_actuator_inputs(d.inputs_mut(), &v);
                     a += 1;
                 }

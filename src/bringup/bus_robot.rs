@@ -134,6 +134,8 @@ impl BusRobot {
         r.actuators.copy_from_slice(bridge.actuator_states());
         // the process data carries one position per board: the motor side is not separate
         r.motor.copy_from_slice(bridge.actuator_states());
+        r.temperature
+            .copy_from_slice(bridge.actuator_temperatures());
         let rd = &bridge.readings;
         r.joints.q.copy_from_slice(&rd.joints.q);
         r.joints.qd.copy_from_slice(&rd.joints.qd);

@@ -212,7 +212,7 @@ pub fn bus_health(s: &mut Session, p: &BusHealthStep) -> anyhow::Result<Measurem
         if s.tripped() {
             break;
         }
-        s.cycle(|_| None)?;
+        s.cycle(|_, _| false)?;
     }
     s.robot.pace(false);
     let Some(h) = s.robot.bus_health() else {

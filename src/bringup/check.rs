@@ -227,7 +227,7 @@ mod tests {
     const ARMING: &str = "[[step]]\nname = \"arming\"\nkind = \"arming\"\nstiffness = 0.1\ndamping = 0.02\nhold_s = 1.0\nqd_max = 0.05\nfirst_command_err_max = 1e-9\n";
 
     fn joints(amplitude: f64) -> String {
-        format!("[[step]]\nname = \"joints\"\nkind = \"joint_test\"\namplitude = {amplitude}\nperiod_s = 2.0\nstiffness = 0.2\ndamping = 0.02\npolarity_min = 0.9\nrange_min = 0.7\ntracking_rms_max = 0.3\n")
+        format!("[[step]]\nname = \"joints\"\nkind = \"joint_test\"\namplitude = {amplitude}\nperiod_s = 2.0\nstiffness = 0.2\ndamping = 0.02\npolarity_min = 0.9\nrange_min = 0.7\ntracking_rms_max = 0.3\ntorque_residual_max_nm = 1.0\ntemperature_max_c = 70.0\n")
     }
 
     fn problems(text: &str) -> Vec<String> {

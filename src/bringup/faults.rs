@@ -26,6 +26,11 @@ pub enum FaultKind {
     ImuFlip,
     /// The left sole's force sensor reads this much more (N).
     FootOffset(f64),
+    /// The board's motor gives this factor times the torque the board commands and reports
+    /// (a wrong torque constant in its parameters, or a weak motor).
+    TorqueConstant(f64),
+    /// The board's winding reads this temperature (°C): a hot motor.
+    Overheat(f64),
     /// A fault of the bus.
     Bus(BusFault),
 }
@@ -118,6 +123,8 @@ impl FromStr for Fault {
             "imu_freeze" => FaultKind::ImuFreeze,
             "imu_flip" => FaultKind::ImuFlip,
             "foot_offset" => FaultKind::FootOffset(need(value)?),
+            "torque_constant" => FaultKind::TorqueConstant(need(value)?),
+            "overheat" => FaultKind::Overheat(need(value)?),
             "product" => FaultKind::Bus(BusFault::Product),
             "revision" => FaultKind::Bus(BusFault::Revision),
             "swap" => FaultKind::Bus(BusFault::Swap),
@@ -137,6 +144,8 @@ impl FromStr for Fault {
                     | FaultKind::Gear(_)
                     | FaultKind::StuckEncoder
                     | FaultKind::EncoderJump(_)
+                    | FaultKind::TorqueConstant(_)
+                    | FaultKind::Overheat(_)
             ),
         };
         if on_board && board.is_none() {
@@ -203,7 +212,9 @@ impl Injected {
     }
 
     /// The fault on this cycle's reading `r` of the sensors (time `t`; `first` is the run's
-    /// first reading). The faults of a board's loop (polarity, gear) act elsewhere.
+    /// first reading). The faults of a board's loop (polarity, gear, the torque the motor
+    /// gives) act elsewhere; a wrong torque constant shows here as the torque the board
+    /// reports, the plant's over the factor.
     pub fn apply(&self, t: f64, first: &Reading, r: &mut Reading) {
         match (self.kind, self.actuator) {
             (FaultKind::StuckEncoder, Some(a)) => {
@@ -224,6 +235,8 @@ impl Injected {
                 r.imu_accel[2] = -r.imu_accel[2];
             }
             (FaultKind::FootOffset(n), _) => r.foot_force_z[0] += n,
+            (FaultKind::TorqueConstant(k), Some(a)) => r.actuators[a].tau /= k,
+            (FaultKind::Overheat(c), Some(a)) => r.temperature[a] = c,
             _ => {}
         }
     }

@@ -9,6 +9,7 @@ pub mod bus_robot;
 pub mod bus_steps;
 pub mod check;
 pub mod faults;
+pub mod gantry_dynamics;
 pub mod ledger;
 pub mod measure;
 pub mod record;

@@ -26,6 +26,8 @@ pub struct Header<'a> {
     pub faults: Vec<String>,
     /// The run's .lcmlog, if one was recorded.
     pub log: Option<String>,
+    /// The run's .rrd, if one was written.
+    pub rrd: Option<String>,
 }
 
 /// The JSON report.
@@ -54,6 +56,7 @@ pub fn json(h: &Header, run: &Run) -> Value {
         "target": h.target,
         "faults": h.faults,
         "log": h.log,
+        "rrd": h.rrd,
         "passed": run.passed(),
         "failed_step": run.failed_step().map(|s| s.name.clone()),
         "failed": run.failed_step().map(|s| s.measurements.failed().map(|m| m.key.clone()).collect::<Vec<_>>()),
@@ -78,6 +81,9 @@ pub fn markdown(h: &Header, run: &Run) -> String {
     let _ = writeln!(s, "Script `{}`, target `{}`.", h.script, h.target);
     if let Some(log) = &h.log {
         let _ = writeln!(s, "Recorded to `{log}`.");
+    }
+    if let Some(rrd) = &h.rrd {
+        let _ = writeln!(s, "For the rerun viewer: `{rrd}`.");
     }
     if !h.faults.is_empty() {
         let _ = writeln!(s, "Injected: {}.", h.faults.join(", "));

@@ -17,6 +17,8 @@ pub struct Reading {
     /// what the board's impedance loop runs on; it agrees with the absolute sensor unless the
     /// ratio is wrong.
     pub motor: Vec<ActuatorState>,
+    /// Each actuator's winding temperature (°C, ring order).
+    pub temperature: Vec<f64>,
     /// The joints (model order), from the actuators.
     pub joints: JointState,
     /// IMU attitude (w, x, y, z).
@@ -38,6 +40,7 @@ impl Reading {
             t: 0.0,
             actuators: vec![ActuatorState::default(); actuators],
             motor: vec![ActuatorState::default(); actuators],
+            temperature: vec![0.0; actuators],
             joints: JointState {
                 q: vec![0.0; joints],
                 qd: vec![0.0; joints],
@@ -49,6 +52,24 @@ impl Reading {
             foot_force_z: [0.0; 2],
             foot_contact: [false; 2],
         }
+    }
+}
+
+impl Reading {
+    /// Copies `other` into this reading of the same sizes (no allocation).
+    pub fn copy_from(&mut self, other: &Reading) {
+        self.t = other.t;
+        self.actuators.copy_from_slice(&other.actuators);
+        self.motor.copy_from_slice(&other.motor);
+        self.temperature.copy_from_slice(&other.temperature);
+        self.joints.q.copy_from_slice(&other.joints.q);
+        self.joints.qd.copy_from_slice(&other.joints.qd);
+        self.joints.tau.copy_from_slice(&other.joints.tau);
+        self.imu_quat = other.imu_quat;
+        self.imu_gyro = other.imu_gyro;
+        self.imu_accel = other.imu_accel;
+        self.foot_force_z = other.foot_force_z;
+        self.foot_contact = other.foot_contact;
     }
 }
 
@@ -64,12 +85,19 @@ pub trait Robot {
     fn map(&self) -> &ActuationMap;
     /// The gate (each actuator's limits and gain bounds, its counters).
     fn gate(&self) -> &SafetyGate;
-    /// Whether there is a bus (identity, parameters, exchanges) behind the robot.
-    fn has_bus(&self) -> bool;
+    /// Whether there is a bus (identity, parameters, exchanges) behind the robot (by
+    /// default none: a simulated robot).
+    fn has_bus(&self) -> bool {
+        false
+    }
     /// The bus in PRE-OP, before the first cycle; `None` once cycling or without a bus.
-    fn pre_op(&mut self) -> Option<&mut PreOpBus>;
+    fn pre_op(&mut self) -> Option<&mut PreOpBus> {
+        None
+    }
     /// The exchanges' health so far (`None` without a bus).
-    fn bus_health(&mut self) -> Option<BusHealth>;
+    fn bus_health(&mut self) -> Option<BusHealth> {
+        None
+    }
     /// The sensors of this cycle (the first read takes a bus to OP).
     fn read(&mut self) -> anyhow::Result<&Reading>;
     /// Presses (or holds) the e-stop input.
@@ -83,8 +111,9 @@ pub trait Robot {
     /// The outputs the gate decided this cycle (board side).
     fn outputs(&self) -> &[ActuatorCommand];
     /// Paces the cycles at the bus rate on the wall clock (`on`) or runs them as fast as the
-    /// target answers (a simulated robot's lockstep, the default).
-    fn pace(&mut self, on: bool);
+    /// target answers (a simulated robot's lockstep, the default; it has no wall clock to
+    /// keep by default).
+    fn pace(&mut self, _on: bool) {}
     /// Works the gantry (in a rehearsal, its simulated winch; on the robot, the operator's).
     fn gantry(&mut self, g: Gantry) -> anyhow::Result<()>;
 }

@@ -80,6 +80,11 @@ pub struct JointTest {
     pub range_min: f64,
     /// Largest RMS tracking error, a fraction of the amplitude.
     pub tracking_rms_max: f64,
+    /// Largest RMS difference between the torque the board reports and the model's for the
+    /// motion, on the gantry (N m, board side).
+    pub torque_residual_max_nm: f64,
+    /// Hottest winding allowed on any board during the step (°C).
+    pub temperature_max_c: f64,
 }
 
 /// Gravity compensation on the gantry: the model's gravity torque as feed-forward, the

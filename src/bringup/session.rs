@@ -4,7 +4,6 @@
 
 use super::robot::{Reading, Robot};
 use hw_bridge::{ActuatorCommand, Mode};
-use std::collections::VecDeque;
 
 /// Cycles kept for an abort's report (2 s at 1 kHz).
 const TRACE_CYCLES: usize = 2000;
@@ -46,12 +45,17 @@ pub struct Session {
     pub hold: Vec<ActuatorCommand>,
     /// Whether the arming step passed.
     pub armed: bool,
+    /// This cycle's reading.
+    reading: Reading,
+    /// The command offered this cycle; it starts each cycle as [`Session::hold`].
+    cmd: Vec<ActuatorCommand>,
+    /// Each encoder's reading the cycle before (none before the first).
     prev_q: Option<Vec<f64>>,
     /// The first encoder discontinuity seen.
     pub discontinuity: Option<Discontinuity>,
     /// The first disagreement of a board's two encoders beyond [`ENCODER_AGREEMENT_RAD`].
     pub disagreement: Option<Discontinuity>,
-    trace: VecDeque<CycleRecord>,
+    trace: Trace,
     dt: f64,
     /// Cycles so far.
     pub cycles: u64,
@@ -72,13 +76,15 @@ impl Session {
     pub fn new(robot: Box<dyn Robot>, dt: f64, ledger: std::path::PathBuf) -> Self {
         let n = robot.map().len();
         Session {
+            reading: Reading::zero(n, robot.model().njoints()),
+            cmd: vec![ActuatorCommand::default(); n],
+            trace: Trace::new(n),
             robot,
             hold: vec![ActuatorCommand::default(); n],
             armed: false,
             prev_q: None,
             discontinuity: None,
             disagreement: None,
-            trace: VecDeque::with_capacity(TRACE_CYCLES),
             dt,
             cycles: 0,
             now: 0.0,
@@ -89,37 +95,37 @@ impl Session {
         }
     }
 
-    /// One cycle: read, let `decide` choose the command from the reading (none: the gate's
-    /// own outputs), act. Returns the reading the command answered and the mode.
+    /// One cycle: read, let `decide` choose the command from the reading (it is given the
+    /// command buffer filled with [`Session::hold`], and returns whether to offer it; not
+    /// offering leaves the gate's own outputs), act. Returns the outputs' mode; the reading the
+    /// command answered is [`Session::reading`]. Nothing is allocated.
     pub fn cycle(
         &mut self,
-        decide: impl FnOnce(&Reading) -> Option<Vec<ActuatorCommand>>,
-    ) -> anyhow::Result<(Reading, Mode)> {
-        let r = self.robot.read()?.clone();
-        self.now = r.t;
-        self.watch_continuity(&r);
-        let cmd = decide(&r);
-        let mode = self.robot.act(cmd.as_deref())?;
+        decide: impl FnOnce(&Reading, &mut [ActuatorCommand]) -> bool,
+    ) -> anyhow::Result<Mode> {
+        self.reading.copy_from(self.robot.read()?);
+        self.now = self.reading.t;
+        self.watch_continuity();
+        self.cmd.copy_from_slice(&self.hold);
+        let offer = decide(&self.reading, &mut self.cmd);
+        let mode = self.robot.act(offer.then_some(self.cmd.as_slice()))?;
         if let Some(rec) = &mut self.recording {
             rec.cycle(
                 self.cycles,
                 self.robot.map(),
-                &r,
+                &self.reading,
                 self.robot.outputs(),
                 mode,
             )?;
         }
-        if self.trace.len() == TRACE_CYCLES {
-            self.trace.pop_front();
-        }
-        self.trace.push_back(CycleRecord {
-            t: r.t,
-            mode,
-            q: r.actuators.iter().map(|a| a.q).collect(),
-            q_des: self.robot.outputs().iter().map(|o| o.q).collect(),
-        });
+        self.trace.push(&self.reading, mode, self.robot.outputs());
         self.cycles += 1;
-        Ok((r, mode))
+        Ok(mode)
+    }
+
+    /// The reading of the last cycle.
+    pub fn reading(&self) -> &Reading {
+        &self.reading
     }
 
     /// Cycles for `duration` s with the hold command (once armed) or none.
@@ -129,15 +135,16 @@ impl Session {
             if self.tripped() {
                 break;
             }
-            let hold = self.armed.then(|| self.hold.clone());
-            self.cycle(|_| hold)?;
+            let armed = self.armed;
+            self.cycle(|_, _| armed)?;
         }
         Ok(())
     }
 
     /// Each encoder's step against its velocity limit: a step more than twice what the limit
     /// allows in one cycle (plus 1 mrad of noise) is a jump, not a motion.
-    fn watch_continuity(&mut self, r: &Reading) {
+    fn watch_continuity(&mut self) {
+        let r = &self.reading;
         if self.disagreement.is_none() {
             let pairs = r.actuators.iter().zip(&r.motor).enumerate();
             if let Some((a, d)) = pairs
@@ -151,11 +158,14 @@ impl Session {
                 });
             }
         }
-        let q: Vec<f64> = r.actuators.iter().map(|a| a.q).collect();
-        if let (Some(prev), None) = (&self.prev_q, &self.discontinuity) {
+        let prev = self
+            .prev_q
+            .get_or_insert_with(|| r.actuators.iter().map(|a| a.q).collect());
+        if self.discontinuity.is_none() {
             let limits = &self.robot.gate().config().limits;
-            for (a, ((now, before), l)) in q.iter().zip(prev).zip(limits).enumerate() {
-                let step = (now - before).abs();
+            let steps = r.actuators.iter().zip(prev.iter()).zip(limits);
+            for (a, ((now, before), l)) in steps.enumerate() {
+                let step = (now.q - before).abs();
                 if step > 2.0 * l.velocity * self.dt + 1e-3 {
                     self.discontinuity = Some(Discontinuity {
                         board: self.robot.map().names()[a].clone(),
@@ -166,7 +176,9 @@ impl Session {
                 }
             }
         }
-        self.prev_q = Some(q);
+        for (p, a) in prev.iter_mut().zip(&r.actuators) {
+            *p = a.q;
+        }
     }
 
     /// The cycle's period (s).
@@ -188,7 +200,7 @@ impl Session {
             || self.robot.gate().stats().faults > 0
     }
 
-    /// The last 2 s of cycles.
+    /// The last 2 s of cycles, oldest first.
     pub fn trace(&self) -> impl Iterator<Item = &CycleRecord> {
         self.trace.iter()
     }
@@ -201,7 +213,51 @@ impl Session {
             return Ok(());
         }
         self.armed = false;
-        self.cycle(|_| None)?;
+        self.cycle(|_, _| false)?;
         Ok(())
+    }
+}
+
+/// The last [`TRACE_CYCLES`] cycles, in records allocated once: a ring whose oldest record is
+/// overwritten.
+struct Trace {
+    records: Vec<CycleRecord>,
+    /// The next record to write.
+    next: usize,
+    /// Records written so far, up to the ring's size.
+    filled: usize,
+}
+
+impl Trace {
+    fn new(actuators: usize) -> Self {
+        let record = CycleRecord {
+            t: 0.0,
+            mode: Mode::Off,
+            q: vec![0.0; actuators],
+            q_des: vec![0.0; actuators],
+        };
+        Trace {
+            records: vec![record; TRACE_CYCLES],
+            next: 0,
+            filled: 0,
+        }
+    }
+
+    fn push(&mut self, r: &Reading, mode: Mode, outputs: &[ActuatorCommand]) {
+        let rec = &mut self.records[self.next];
+        (rec.t, rec.mode) = (r.t, mode);
+        for (q, a) in rec.q.iter_mut().zip(&r.actuators) {
+            *q = a.q;
+        }
+        for (q, o) in rec.q_des.iter_mut().zip(outputs) {
+            *q = o.q;
+        }
+        self.next = (self.next + 1) % TRACE_CYCLES;
+        self.filled = (self.filled + 1).min(TRACE_CYCLES);
+    }
+
+    fn iter(&self) -> impl Iterator<Item = &CycleRecord> {
+        let start = (self.next + TRACE_CYCLES - self.filled) % TRACE_CYCLES;
+        (0..self.filled).map(move |k| &self.records[(start + k) % TRACE_CYCLES])
     }
 }

@@ -5,10 +5,10 @@
 //! sensor would have them.
 
 use super::faults::{Fault, FaultKind, Injected, TargetError};
-use super::robot::{BusHealth, Gantry, PreOpBus, Reading, Robot};
+use super::robot::{Gantry, Reading, Robot};
 use hw_bridge::io::ActuatorOutputs;
 use hw_bridge::pdo::{CW_ENABLE, MODE_IMPEDANCE};
-use hw_bridge::softbus::board_torque;
+use hw_bridge::softbus::{board_torque, WINDING_AT_REST_C};
 use hw_bridge::{
     ActuationMap, ActuatorCommand, ActuatorState, BusConfig, JointState, Mode, SafetyConfig,
     SafetyGate,
@@ -96,18 +96,6 @@ impl Robot for SimRobot {
         &self.model
     }
 
-    fn has_bus(&self) -> bool {
-        false
-    }
-
-    fn pre_op(&mut self) -> Option<&mut PreOpBus> {
-        None
-    }
-
-    fn bus_health(&mut self) -> Option<BusHealth> {
-        None
-    }
-
     /// The actuation map (ring order of the actuators, their names and boards).
     fn map(&self) -> &ActuationMap {
         &self.map
@@ -135,6 +123,7 @@ impl Robot for SimRobot {
         self.map
             .actuator_state(&self.true_joints, &mut self.true_act);
         r.actuators.copy_from_slice(&self.true_act);
+        r.temperature.fill(WINDING_AT_REST_C);
         let first = self.first.get_or_insert_with(|| r.clone());
         for f in &self.injected {
             f.apply(t, first, r);
@@ -188,8 +177,10 @@ impl Robot for SimRobot {
             *tau = board_torque(&o, &self.reading.motor[a], limits[a].effort, 0.0);
         }
         for f in &self.injected {
-            if let (FaultKind::Polarity, Some(a)) = (f.kind, f.actuator) {
-                self.tau_act[a] = -self.tau_act[a];
+            match (f.kind, f.actuator) {
+                (FaultKind::Polarity, Some(a)) => self.tau_act[a] = -self.tau_act[a],
+                (FaultKind::TorqueConstant(k), Some(a)) => self.tau_act[a] *= k,
+                _ => {}
             }
         }
         self.map.joint_torques(&self.tau_act, &mut self.tau_joint);
@@ -201,8 +192,6 @@ impl Robot for SimRobot {
     fn outputs(&self) -> &[ActuatorCommand] {
         &self.out
     }
-
-    fn pace(&mut self, _on: bool) {}
 
     fn gantry(&mut self, g: Gantry) -> anyhow::Result<()> {
         Ok(g.work(&mut self.core)?)

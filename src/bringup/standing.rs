@@ -161,15 +161,11 @@ impl Watch {
         self.asymmetry_max > p.asymmetry_max || self.tilt_max > p.tilt_max_rad
     }
 
-    /// The phase that follows on reading `r`, working the gantry as the phase asks; `None`
-    /// to stay.
-    fn advance(
-        &mut self,
-        s: &mut Session,
-        r: &Reading,
-        p: &LowerAndStand,
-    ) -> anyhow::Result<Option<Phase>> {
-        let since = r.t - self.t_phase;
+    /// The phase that follows on the session's last reading, working the gantry as the phase
+    /// asks; `None` to stay.
+    fn advance(&mut self, s: &mut Session, p: &LowerAndStand) -> anyhow::Result<Option<Phase>> {
+        let (t, soles) = (s.reading().t, s.reading().foot_force_z);
+        let since = t - self.t_phase;
         Ok(match self.phase {
             Phase::Initialize => (since >= p.initialize_s).then_some(Phase::Lower),
             Phase::Lower => {
@@ -181,7 +177,7 @@ impl Watch {
                 if self.lowered > p.lower_max_m {
                     self.aborted = Some(Phase::Lower);
                 }
-                let loaded = r.foot_force_z.iter().all(|f| *f > p.contact_n);
+                let loaded = soles.iter().all(|f| *f > p.contact_n);
                 loaded.then_some(Phase::Stand)
             }
             Phase::Stand => (since >= p.stand_s).then_some(Phase::Release),
@@ -234,15 +230,15 @@ pub fn lower_and_stand(s: &mut Session, p: &LowerAndStand) -> anyhow::Result<Mea
     let mut stack = Stack::new(&model, map.len())?;
     // the controller's first tick sees the posture Initialize starts from; until it is asked,
     // the arming's hold holds the robot
-    let hold = s.hold.clone();
-    let (first, _) = s.cycle(|r| {
+    s.cycle(|r, _| {
         stack.tick(r, &map);
-        Some(hold)
+        true
     })?;
+    let t0 = s.reading().t;
     stack.ctrl.request(Request::Initialize)?;
     let mut w = Watch {
         phase: Phase::Initialize,
-        t_phase: first.t,
+        t_phase: t0,
         up: None,
         soles: [0.0; 2],
         weight: model.total_mass() * 9.81,
@@ -254,12 +250,15 @@ pub fn lower_and_stand(s: &mut Session, p: &LowerAndStand) -> anyhow::Result<Mea
         aborted: None,
     };
     while w.aborted.is_none() && !s.tripped() && w.balanced_s < p.balance_s {
-        let (r, _) = s.cycle(|r| Some(stack.tick(r, &map).to_vec()))?;
-        if w.observe(&r, s.dt(), p) {
+        s.cycle(|r, cmd| {
+            cmd.copy_from_slice(stack.tick(r, &map));
+            true
+        })?;
+        if w.observe(s.reading(), s.dt(), p) {
             w.aborted = Some(w.phase);
             break;
         }
-        if let Some(next) = w.advance(s, &r, p)? {
+        if let Some(next) = w.advance(s, p)? {
             match next {
                 Phase::Stand => stack.ctrl.request(Request::Stand)?,
                 // (the controller goes from its stand-up to Balance by itself)
@@ -267,7 +266,7 @@ pub fn lower_and_stand(s: &mut Session, p: &LowerAndStand) -> anyhow::Result<Mea
                 _ => {}
             }
             w.phase = next;
-            w.t_phase = r.t;
+            w.t_phase = s.reading().t;
         }
     }
     if let Some(f) = stack.ctrl.fault() {

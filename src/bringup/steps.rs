@@ -2,13 +2,14 @@
 //! with its measurements against its gates; the encoder-continuity monitor of the session is a
 //! gate of every step.
 
+use super::gantry_dynamics::GantryDynamics;
 use super::ledger::{Ledger, Offsets};
 use super::measure::{Measurements, Stats};
 use super::robot::Reading;
 use super::script::{Arming, Calibration, EstopProof, GravityHold, JointTest, SensorsAtRest};
 use super::session::Session;
 use crate::checks::Bound;
-use hw_bridge::{ActuatorCommand, JointCommand, Mode};
+use hw_bridge::{ActuatorCommand, Mode};
 use nalgebra::Vector3;
 
 /// Standard gravity (m/s²).
@@ -48,14 +49,14 @@ pub fn estop_proof(s: &mut Session, p: &EstopProof) -> anyhow::Result<Measuremen
     let mut m = Measurements::default();
     let mut off = 0.0;
     for _ in 0..10 {
-        let (_, mode) = s.cycle(|_| None)?;
+        let mode = s.cycle(|_, _| false)?;
         off += f64::from(u8::from(mode == Mode::Off));
     }
     m.add("off_cycles_before_arming_of_10", off, Bound::AtLeast(10.0));
     s.robot.press_estop();
     let mut latency = None;
     for k in 0..=p.latency_cycles_max + 5 {
-        let (_, mode) = s.cycle(|_| None)?;
+        let mode = s.cycle(|_, _| false)?;
         if mode == Mode::Damping {
             latency = Some(k);
             break;
@@ -71,8 +72,10 @@ pub fn estop_proof(s: &mut Session, p: &EstopProof) -> anyhow::Result<Measuremen
     let mut running = 0.0;
     let bounds = gain_bounds(s);
     for _ in 0..50 {
-        let b = bounds.clone();
-        let (_, mode) = s.cycle(|r| Some(posture_command(r, 0.5, 0.5, b)))?;
+        let mode = s.cycle(|r, cmd| {
+            posture_command(r, 0.5, 0.5, &bounds, cmd);
+            true
+        })?;
         running += f64::from(u8::from(mode == Mode::Running));
     }
     m.add("running_cycles_without_rearm", running, Bound::AtMost(0.0));
@@ -86,23 +89,23 @@ fn gain_bounds(s: &Session) -> Vec<[f64; 2]> {
     cfg.gains.iter().map(|g| [g.kp_max, g.kd_max]).collect()
 }
 
-/// Holds every actuator where the reading `r` has it, at fractions of its gain bounds.
+/// Holds every actuator where the reading `r` has it, at fractions of its gain bounds
+/// (into `cmd`).
 fn posture_command(
     r: &super::robot::Reading,
     stiffness: f64,
     damping: f64,
-    bounds: Vec<[f64; 2]>,
-) -> Vec<ActuatorCommand> {
-    r.actuators
-        .iter()
-        .zip(bounds)
-        .map(|(a, [kp, kd])| ActuatorCommand {
+    bounds: &[[f64; 2]],
+    cmd: &mut [ActuatorCommand],
+) {
+    for ((c, a), [kp, kd]) in cmd.iter_mut().zip(&r.actuators).zip(bounds) {
+        *c = ActuatorCommand {
             q: a.q,
             kp: stiffness * kp,
             kd: damping * kd,
             ..Default::default()
-        })
-        .collect()
+        };
+    }
 }
 
 /// The first encoder found outside its range.
@@ -198,8 +201,8 @@ pub fn sensors_at_rest(s: &mut Session, p: &SensorsAtRest) -> anyhow::Result<Mea
         if s.tripped() {
             break;
         }
-        let (r, _) = s.cycle(|_| None)?;
-        w.add(&r, &limits, &names);
+        s.cycle(|_, _| false)?;
+        w.add(s.reading(), &limits, &names);
     }
     let mut m = Measurements::default();
     let a = RestWindow::mean(&w.accel);
@@ -306,15 +309,16 @@ pub fn arming(s: &mut Session, p: &Arming) -> anyhow::Result<Measurements> {
     let mut m = Measurements::default();
     s.robot.arm();
     // the first command, from the reading it answers
-    let (mut first, mut err) = (Vec::new(), f64::INFINITY);
-    s.cycle(|r| {
-        first = posture_command(r, p.stiffness, p.damping, bounds);
-        err = first
+    let (mut first, mut err) = (s.hold.clone(), f64::INFINITY);
+    s.cycle(|r, cmd| {
+        posture_command(r, p.stiffness, p.damping, &bounds, cmd);
+        err = cmd
             .iter()
             .zip(&r.actuators)
             .map(|(c, a)| (c.q - a.q).abs())
             .fold(0.0, f64::max);
-        Some(first.clone())
+        first.copy_from_slice(cmd);
+        true
     })?;
     m.add(
         "first_command_err_rad",
@@ -327,23 +331,22 @@ pub fn arming(s: &mut Session, p: &Arming) -> anyhow::Result<Measurements> {
     let cycles = ((ramp + p.hold_s) / 1e-3).round() as usize;
     // the rate of each encoder over the last RATE_WINDOW cycles: motion, not the rate
     // signal's noise
-    let mut past: std::collections::VecDeque<Vec<f64>> = Default::default();
-    for _ in 0..cycles {
+    let mut past = vec![vec![0.0; s.hold.len()]; RATE_WINDOW];
+    for k in 0..cycles {
         if s.tripped() {
             break;
         }
-        let hold = s.hold.clone();
-        let (r, mode) = s.cycle(|_| Some(hold))?;
-        let q: Vec<f64> = r.actuators.iter().map(|a| a.q).collect();
-        if past.len() == RATE_WINDOW {
-            let old = past.pop_front().expect("full");
-            let window = RATE_WINDOW as f64 * 1e-3;
-            qd_max = q
-                .iter()
-                .zip(&old)
-                .fold(qd_max, |x, (a, b)| x.max((a - b).abs() / window));
+        let mode = s.cycle(|_, _| true)?;
+        // the reading RATE_WINDOW cycles ago, replaced by this one
+        let old = &mut past[k % RATE_WINDOW];
+        let now = s.reading().actuators.iter().map(|a| a.q);
+        let window = RATE_WINDOW as f64 * 1e-3;
+        for (b, a) in old.iter_mut().zip(now) {
+            if k >= RATE_WINDOW {
+                qd_max = qd_max.max((a - *b).abs() / window);
+            }
+            *b = a;
         }
-        past.push_back(q);
         running = mode == Mode::Running;
     }
     m.add("peak_joint_rate_rad_s", qd_max, Bound::AtMost(p.qd_max));
@@ -361,23 +364,49 @@ pub fn arming(s: &mut Session, p: &Arming) -> anyhow::Result<Measurements> {
     Ok(m)
 }
 
-/// One actuator's sinusoid: the measured against the commanded displacement.
+/// One actuator's sinusoid: the measured against the commanded displacement, the reported
+/// against the model's torque, and the hottest winding on the bus.
 #[derive(Default)]
 struct Track {
     sum_cm: f64,
     sum_cc: f64,
     sum_mm: f64,
     sum_err2: f64,
+    sum_torque_err2: f64,
     n: usize,
     measured: Stats,
 }
 
+/// The hottest winding seen on the bus and its actuator (ring order).
+#[derive(Debug, Clone, Copy, Default)]
+struct Hottest {
+    celsius: f64,
+    actuator: usize,
+}
+
+impl Hottest {
+    fn watch(&mut self, temperature: &[f64]) {
+        for (a, &c) in temperature.iter().enumerate() {
+            // NaN (a sensor that reads nothing) counts as the hottest
+            if c.is_nan() || c > self.celsius {
+                (self.celsius, self.actuator) = (c, a);
+            }
+        }
+    }
+
+    /// Whether the hottest winding is past `max` (or unread).
+    fn past(&self, max: f64) -> bool {
+        self.celsius.is_nan() || self.celsius > max
+    }
+}
+
 impl Track {
-    fn add(&mut self, commanded: f64, measured: f64) {
+    fn add(&mut self, commanded: f64, measured: f64, torque_error: f64) {
         self.sum_cm += commanded * measured;
         self.sum_cc += commanded * commanded;
         self.sum_mm += measured * measured;
         self.sum_err2 += (measured - commanded).powi(2);
+        self.sum_torque_err2 += torque_error * torque_error;
         self.n += 1;
         self.measured.add(measured);
     }
@@ -387,33 +416,93 @@ impl Track {
     fn correlation(&self) -> f64 {
         self.sum_cm / (self.sum_cc * self.sum_mm).sqrt().max(1e-300)
     }
+
+    fn rms(sum2: f64, n: usize) -> f64 {
+        (sum2 / n as f64).sqrt()
+    }
+}
+
+/// The joint test's excursion of one actuator, `d(t) = ±A (1 - cos ωt) / 2`, `ω = 2π/T`.
+struct Excursion {
+    signed_amplitude: f64,
+    omega: f64,
+}
+
+impl Excursion {
+    /// `d`, `ḋ` and `d̈` at `t`.
+    fn at(&self, t: f64) -> [f64; 3] {
+        let (a, w) = (self.signed_amplitude, self.omega);
+        let wt = w * t;
+        [
+            a * (1.0 - wt.cos()) / 2.0,
+            a * w * wt.sin() / 2.0,
+            a * w * w * wt.cos() / 2.0,
+        ]
+    }
+}
+
+/// Runs actuator `a`'s excursion `e` from `q0` at the test's gains, watching every winding
+/// (`hottest`); returns its track and whether it ended early: it ran off (three amplitudes
+/// from its start) or a winding passed the step's limit.
+fn excursion(
+    s: &mut Session,
+    p: &JointTest,
+    a: usize,
+    e: &Excursion,
+    dynamics: &mut GantryDynamics,
+    gains: [f64; 2],
+    hottest: &mut Hottest,
+) -> anyhow::Result<(Track, bool)> {
+    let q0 = s.hold[a].q;
+    let map = s.robot.map().clone();
+    let mut track = Track::default();
+    for k in 1..=(p.period_s / s.dt()).round() as usize {
+        let [d, dd, ddd] = e.at(k as f64 * s.dt());
+        s.cycle(|_, cmd| {
+            cmd[a] = ActuatorCommand {
+                q: q0 + d,
+                qd: dd,
+                kp: gains[0],
+                kd: gains[1],
+                tau: 0.0,
+            };
+            true
+        })?;
+        let r = s.reading();
+        dynamics.torques(&map, &r.joints.q, Some((a, ddd)));
+        let measured = r.actuators[a].q - q0;
+        track.add(d, measured, r.actuators[a].tau - dynamics.actuators[a].tau);
+        hottest.watch(&r.temperature);
+        if measured.abs() > 3.0 * p.amplitude || hottest.past(p.temperature_max_c) {
+            return Ok((track, true));
+        }
+        if s.tripped() {
+            break;
+        }
+    }
+    Ok((track, false))
 }
 
 /// One actuator at a time, the others held: an excursion of `amplitude` from where it is
 /// into its range and back, `d(t) = ±A (1 - cos 2πt/T) / 2` over one period (toward the
 /// farther limit, so a joint resting on a stop moves off it), at the test's gains; polarity
 /// (the correlation of the measured with the commanded excursion), range (the measured peak
-/// to peak over `A`) and tracking (RMS error over `A`) against their gates. A joint that runs
-/// off (three amplitudes from its start) ends the step at once.
+/// to peak over `A`), tracking (RMS error over `A`), torque (RMS of the reported torque
+/// minus the model's `M(q) q̈ + g(q)` on the gantry, [`GantryDynamics`]) and the hottest
+/// winding on the bus, against their gates. A joint that runs off ends the step at once.
 pub fn joint_test(s: &mut Session, p: &JointTest) -> anyhow::Result<Measurements> {
     let mut m = Measurements::default();
     let bounds = gain_bounds(s);
     let names: Vec<String> = s.robot.map().names().to_vec();
     let limits = s.robot.gate().config().limits.clone();
-    let cycles = (p.period_s / 1e-3).round() as usize;
-    let w = 2.0 * std::f64::consts::PI / p.period_s;
+    let mut dynamics = GantryDynamics::new(s.robot.model(), s.robot.map())?;
+    let mut hottest = Hottest::default();
     for (a, name) in names.iter().enumerate() {
-        let q0 = s.hold[a].q;
-        let l = limits[a];
-        let dir = if l.upper - q0 >= q0 - l.lower {
-            1.0
+        let (q0, l) = (s.hold[a].q, limits[a]);
+        let (dir, room) = if l.upper - q0 >= q0 - l.lower {
+            (1.0, l.upper - q0)
         } else {
-            -1.0
-        };
-        let room = if dir > 0.0 {
-            l.upper - q0
-        } else {
-            q0 - l.lower
+            (-1.0, q0 - l.lower)
         };
         m.add(
             format!("room_rad[{name}]"),
@@ -423,76 +512,65 @@ pub fn joint_test(s: &mut Session, p: &JointTest) -> anyhow::Result<Measurements
         if room < p.amplitude {
             break;
         }
-        let mut track = Track::default();
-        let mut ran_off = false;
-        for k in 1..=cycles {
-            let t = k as f64 * 1e-3;
-            let mut cmd = s.hold.clone();
-            let d = dir * p.amplitude * (1.0 - (w * t).cos()) / 2.0;
-            cmd[a] = ActuatorCommand {
-                q: q0 + d,
-                qd: dir * p.amplitude * w * (w * t).sin() / 2.0,
-                kp: p.stiffness * bounds[a][0],
-                kd: p.damping * bounds[a][1],
-                tau: 0.0,
-            };
-            let (r, _) = s.cycle(|_| Some(cmd))?;
-            let measured = r.actuators[a].q - q0;
-            track.add(d, measured);
-            if measured.abs() > 3.0 * p.amplitude {
-                ran_off = true;
-                break;
-            }
-            if s.tripped() {
-                break;
-            }
+        let e = Excursion {
+            signed_amplitude: dir * p.amplitude,
+            omega: 2.0 * std::f64::consts::PI / p.period_s,
+        };
+        let gains = [p.stiffness * bounds[a][0], p.damping * bounds[a][1]];
+        let (track, ended) = excursion(s, p, a, &e, &mut dynamics, gains, &mut hottest)?;
+        if hottest.past(p.temperature_max_c) {
+            break;
         }
-        let range = (track.measured.max - track.measured.min) / p.amplitude;
-        let rms = (track.sum_err2 / track.n as f64).sqrt() / p.amplitude;
-        m.add(
-            format!("polarity[{name}]"),
-            track.correlation(),
-            Bound::AtLeast(p.polarity_min),
-        );
-        m.add(
-            format!("range[{name}]"),
-            if ran_off { f64::INFINITY } else { range },
-            Bound::Within {
-                target: 1.0,
-                tolerance: 1.0 - p.range_min,
-            },
-        );
-        m.add(
-            format!("tracking_rms[{name}]"),
-            rms,
-            Bound::AtMost(p.tracking_rms_max),
-        );
+        joint_verdicts(&mut m, p, name, &track, ended);
         if !m.pass() || s.tripped() {
             break;
         }
         s.hold_for(0.2)?;
     }
+    m.add(
+        format!("hottest_winding_c[{}]", names[hottest.actuator]),
+        hottest.celsius,
+        Bound::AtMost(p.temperature_max_c),
+    );
     monitors(s, &mut m);
     Ok(m)
 }
 
+/// The joint test's gates on one actuator's `track`.
+fn joint_verdicts(m: &mut Measurements, p: &JointTest, name: &str, track: &Track, ran_off: bool) {
+    let range = (track.measured.max - track.measured.min) / p.amplitude;
+    m.add(
+        format!("polarity[{name}]"),
+        track.correlation(),
+        Bound::AtLeast(p.polarity_min),
+    );
+    m.add(
+        format!("range[{name}]"),
+        if ran_off { f64::INFINITY } else { range },
+        Bound::Within {
+            target: 1.0,
+            tolerance: 1.0 - p.range_min,
+        },
+    );
+    m.add(
+        format!("tracking_rms[{name}]"),
+        Track::rms(track.sum_err2, track.n) / p.amplitude,
+        Bound::AtMost(p.tracking_rms_max),
+    );
+    m.add(
+        format!("torque_residual_rms_nm[{name}]"),
+        Track::rms(track.sum_torque_err2, track.n),
+        Bound::AtMost(p.torque_residual_max_nm),
+    );
+}
+
 /// Gravity compensation on the gantry: the hold plus the model's gravity torque at the
-/// measured posture as feed-forward; each actuated joint's measured torque against the model's.
+/// measured posture as feed-forward ([`GantryDynamics`] at rest); each actuated joint's
+/// measured torque against the model's.
 pub fn gravity_hold(s: &mut Session, p: &GravityHold) -> anyhow::Result<Measurements> {
-    let model = s.robot.model().clone();
-    let mut data = model::Data::new(&model);
-    let n = model.njoints();
-    let parts = model::Parts::resolve(&model)?;
-    let mut joint = JointCommand {
-        q: vec![0.0; n],
-        qd: vec![0.0; n],
-        tau: vec![0.0; n],
-        kp: vec![0.0; n],
-        kd: vec![0.0; n],
-    };
-    let mut q = model.neutral();
     let map = s.robot.map().clone();
-    let mut ff = vec![ActuatorCommand::default(); map.len()];
+    let mut dynamics = GantryDynamics::new(s.robot.model(), &map)?;
+    let n = s.robot.model().njoints();
     let mut residual = vec![Stats::default(); n];
     let (settle, window) = (
         (p.settle_s / 1e-3).round() as usize,
@@ -502,41 +580,32 @@ pub fn gravity_hold(s: &mut Session, p: &GravityHold) -> anyhow::Result<Measurem
         if s.tripped() {
             break;
         }
-        let hold = &s.hold.clone();
-        let (r, _) = s.cycle(|r| {
-            // the torso upright at the origin (the gantry), the joints as measured
-            q[model.q_offset()..].copy_from_slice(&r.joints.q);
-            let g = model::generalized_gravity(&model, &mut data, &q);
-            let gj = &g.as_slice()[model.v_offset()..];
-            joint.tau.copy_from_slice(gj);
-            for knee in &parts.knees {
-                // the distal joint carries the whole knee (docs/draco3.md, Model)
-                joint.tau[knee.distal] = gj[knee.proximal.index()] + gj[knee.distal.index()];
-                joint.tau[knee.proximal] = 0.0;
+        s.cycle(|r, cmd| {
+            dynamics.torques(&map, &r.joints.q, None);
+            for (c, f) in cmd.iter_mut().zip(&dynamics.actuators) {
+                c.tau = f.tau;
             }
-            map.actuator_commands(&joint, &mut ff);
-            let cmd = hold.iter().zip(&ff);
-            Some(
-                cmd.map(|(h, f)| ActuatorCommand { tau: f.tau, ..*h })
-                    .collect(),
-            )
+            true
         })?;
+        let r = s.reading();
         if k >= settle {
             for (j, st) in residual.iter_mut().enumerate() {
-                st.add(r.joints.tau[j] - joint.tau[j]);
+                st.add(r.joints.tau[j] - dynamics.joint.tau[j]);
             }
         }
     }
     let mut m = Measurements::default();
-    let passive: Vec<usize> = parts.knees.iter().map(|k| k.proximal.index()).collect();
     let (worst, value) = residual
         .iter()
         .enumerate()
-        .filter(|(j, _)| !passive.contains(j))
+        .filter(|(j, _)| !dynamics.is_passive(*j))
         .map(|(j, st)| (j, st.mean().abs()))
         .fold((0, 0.0), |best, x| if x.1 > best.1 { x } else { best });
     m.add(
-        format!("gravity_residual_nm[{}]", model.joint_names[worst]),
+        format!(
+            "gravity_residual_nm[{}]",
+            s.robot.model().joint_names[worst]
+        ),
         value,
         Bound::AtMost(p.residual_max),
     );

@@ -30,7 +30,8 @@ pub struct RunArgs {
     #[arg(long)]
     from: Option<String>,
     /// Inject FAULT[:BOARD][=VALUE] (repeatable): polarity, gear, stuck_encoder,
-    /// encoder_jump, zero_offset, imu_freeze, imu_flip, foot_offset on sim; the bus faults (product,
+    /// encoder_jump, zero_offset, imu_freeze, imu_flip, foot_offset, torque_constant, overheat
+    /// on sim; the bus faults (product,
     /// revision, swap, missing, extra, param, drop_frames, frame_loss, delay) need hil or hw.
     #[arg(long = "inject")]
     faults: Vec<Fault>,
@@ -43,6 +44,10 @@ pub struct RunArgs {
     /// Record every cycle (DRACO_SENSORS, DRACO_COMMAND, DRACO_BRIDGE_STATUS) to this .lcmlog.
     #[arg(long)]
     log: Option<PathBuf>,
+    /// Write the run for the rerun viewer to this .rrd (from its recording: with no --log, the
+    /// .lcmlog is written beside it).
+    #[arg(long)]
+    rrd: Option<PathBuf>,
     /// Write report.json and report.md here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -54,6 +59,10 @@ pub struct RunArgs {
     #[arg(long)]
     json: bool,
 }
+
+/// The 3-D scene's rate in a bring-up's .rrd (Hz of robot time; the plots have every cycle),
+/// as `draco log to-rrd`'s default.
+const VIZ_RATE_HZ: f64 = 60.0;
 
 /// Runs `draco bringup`; `Ok(false)` when the script or the robot failed.
 pub fn run(c: BringupCmd) -> anyhow::Result<bool> {
@@ -108,16 +117,24 @@ fn run_script(a: RunArgs) -> anyhow::Result<bool> {
         }
     };
     session.write_params = a.write_params;
-    if let Some(path) = &a.log {
+    let log = a
+        .log
+        .clone()
+        .or_else(|| a.rrd.as_ref().map(|r| r.with_extension("lcmlog")));
+    if let Some(path) = &log {
         let joints = session.robot.model().njoints();
         session.recording = Some(bringup::record::Recording::create(path, joints)?);
     }
     let run = bringup::run(&script, session, a.from.as_deref())?;
+    if let (Some(log), Some(rrd)) = (&log, &a.rrd) {
+        crate::cli::log::lcmlog_to_rrd(log, rrd, VIZ_RATE_HZ, (0.0, f64::INFINITY))?;
+    }
     let header = report::Header {
         script: &a.script.display().to_string(),
         target: a.target.name(),
         faults: a.faults.iter().map(|f| f.text.clone()).collect(),
-        log: a.log.as_ref().map(|p| p.display().to_string()),
+        log: log.as_ref().map(|p| p.display().to_string()),
+        rrd: a.rrd.as_ref().map(|p| p.display().to_string()),
     };
     let json = report::json(&header, &run);
     let md = report::markdown(&header, &run);

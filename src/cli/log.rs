@@ -4,7 +4,7 @@ use anyhow::Context;
 use lcm::log::{LogReader, LogWriter};
 use lcmtypes::{channels::type_of_channel, type_by_fingerprint, type_by_name};
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 #[derive(clap::Subcommand)]
@@ -114,7 +114,7 @@ pub fn run(c: LogCmd) -> anyhow::Result<()> {
             rate,
             from,
             to,
-        } => to_rrd(input, output, rate, (from, to.unwrap_or(f64::INFINITY))),
+        } => lcmlog_to_rrd(&input, &output, rate, (from, to.unwrap_or(f64::INFINITY))),
         LogCmd::Demo { file, seconds } => demo(file, seconds),
     }
 }
@@ -270,18 +270,22 @@ fn demo(file: PathBuf, seconds: f64) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `draco log to-rrd`: every event of `input` through [`viz::Logger`] into `output`, with a
+/// `draco log to-rrd` (and `draco bringup run --rrd`): every event of `input` through [`viz::Logger`] into `output`, with a
 /// progress bar when stderr is a terminal. `window` (s after the first event) selects a part.
-fn to_rrd(input: PathBuf, output: PathBuf, rate: f64, window: (f64, f64)) -> anyhow::Result<()> {
+pub fn lcmlog_to_rrd(
+    input: &Path,
+    output: &Path,
+    rate: f64,
+    window: (f64, f64),
+) -> anyhow::Result<()> {
     use std::io::Write;
-    let size = std::fs::metadata(&input)
+    let size = std::fs::metadata(input)
         .with_context(|| format!("{}", input.display()))?
         .len()
         .max(1);
-    let reader =
-        LogReader::open(&input).map_err(|e| anyhow::anyhow!("{}: {e}", input.display()))?;
+    let reader = LogReader::open(input).map_err(|e| anyhow::anyhow!("{}: {e}", input.display()))?;
     let opts = crate::cli::node::VizSinkArgs {
-        save: Some(output.clone()),
+        save: Some(output.to_path_buf()),
         connect: None,
         spawn: false,
         rate,

@@ -293,3 +293,51 @@ pub fn stopped_after(report: &serde_json::Value, step: &str) -> bool {
         .skip(1)
         .all(|s| s["outcome"] == "not run")
 }
+
+/// The bring-up faults of a board's motor, each with the step and the gate that catch it, the
+/// same on `sim` and `hil`: a motor that gives half the torque its board reports (the hip's
+/// gravity load in its excursion shows it, against the model's `M(q) q̈ + g(q)`), and a hot
+/// winding.
+pub const MOTOR_FAULTS: [(&str, &str, &str); 2] = [
+    (
+        "torque_constant:L_Hip_FE=0.5",
+        "joints",
+        "torque_residual_rms_nm[L_Hip_FE]",
+    ),
+    (
+        "overheat:R_Elbow=85",
+        "joints",
+        "hottest_winding_c[R_Elbow]",
+    ),
+];
+
+/// The rerun CLI of the test venv (rerun-sdk's).
+pub fn rerun_cli() -> PathBuf {
+    python().parent().unwrap().join("rerun")
+}
+
+/// `tests/python/rrd_check.py` on `files`: each file's rows per entity, the joint names on
+/// /joints/q, the CoM and foot-force checks from `from_s` s on (rerun-sdk and Pinocchio).
+pub fn read_back(files: &[&Path], from_s: f64) -> serde_json::Value {
+    let out = std::process::Command::new(python())
+        .arg(root().join("tests/python/rrd_check.py"))
+        .arg(root().join("robots/draco3/draco3.urdf"))
+        .arg(from_s.to_string())
+        .args(files)
+        .output()
+        .expect("python");
+    assert!(
+        out.status.success(),
+        "rrd_check.py failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("rrd_check.py JSON")
+}
+
+/// The strings of the JSON array `v`, sorted (panics on anything else).
+pub fn sorted_strings(v: &serde_json::Value) -> Vec<String> {
+    let a = v.as_array().unwrap_or_else(|| panic!("not an array: {v}"));
+    let mut s: Vec<String> = a.iter().map(|n| n.as_str().unwrap().to_string()).collect();
+    s.sort();
+    s
+}

@@ -2,13 +2,16 @@
 //! converter, so both write the same rows for the same messages: every decision (what to log,
 //! the frame rate of the 3-D scene) depends on message contents only, never on wall time.
 
+mod joints;
+
 use crate::geometry::{center_of_pressure, convex_hull, Trail};
 use crate::paths::{JOINTS, LOG, SERIES, WORLD};
 use crate::robot::RobotFrames;
 use crate::series::SeriesBuffer;
 use lcmtypes::channels;
 use lcmtypes::draco::{
-    bridge_status_t, plan_t, sensors_t, sim_ctrl_t, sim_truth_t, state_t, user_cmd_t, wbc_t,
+    bridge_status_t, command_t, plan_t, sensors_t, sim_ctrl_t, sim_truth_t, state_t, user_cmd_t,
+    wbc_t,
 };
 use lcmtypes::Message;
 use model::{BaseKind, Data, Model};
@@ -134,7 +137,7 @@ impl Logger {
         rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
         let estimated = RobotFrames::estimated(&rec, &opts.urdf, &model.joint_names)?;
         let names = |n: &[&str]| rerun::SeriesLines::new().with_names(n.iter().copied());
-        for j in ["q", "qd", "tau", "tau_cmd"] {
+        for j in ["q", "qd", "tau", "tau_cmd", "q_des", "tau_ff"] {
             rec.log_static(
                 format!("{JOINTS}/{j}"),
                 &rerun::SeriesLines::new().with_names(model.joint_names.iter().map(|s| s.as_str())),
@@ -227,6 +230,7 @@ impl Logger {
         }
         match channel {
             channels::SENSORS => on!(sensors_t, on_sensors),
+            channels::COMMAND => on!(command_t, on_command),
             channels::STATE => on!(state_t, on_state),
             channels::WBC => on!(wbc_t, on_wbc),
             channels::SIM_TRUTH => on!(sim_truth_t, on_truth),
@@ -322,15 +326,6 @@ impl Logger {
             &rerun::Arrows3D::from_vectors(vectors).with_origins(origins),
         )?;
         Ok(())
-    }
-
-    fn on_sensors(&mut self, m: &sensors_t) -> anyhow::Result<()> {
-        self.set_time(m.utime, Some((Stream::Sensors, m.seq)));
-        self.q_enc = m.q;
-        for (name, v) in [("q", &m.q), ("qd", &m.qd), ("tau", &m.tau)] {
-            self.scalars(JOINTS, name, v)?;
-        }
-        self.scalars(SERIES, "foot_force/measured", &m.foot_force_z)
     }
 
     fn on_state(&mut self, m: &state_t) -> anyhow::Result<()> {
