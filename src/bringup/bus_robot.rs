@@ -42,6 +42,8 @@ pub struct BusRobot {
     exchanges: u64,
     round_trip: Samples,
     pacer: Option<hw_bridge::timing::Pacer>,
+    /// On the robot, the hoist is the operator's.
+    operator: super::operator::OperatorGantry,
     // the software boards (`hil`) and their gantry outlive the master's frames (dropped after
     // `phase`)
     boards: Option<(Boards, Winch)>,
@@ -71,11 +73,17 @@ impl BusRobot {
             lost: 0,
             exchanges: 0,
             round_trip: Samples::with_capacity(ROUND_TRIPS_KEPT),
-            pacer: None,
+            // the robot's physics keeps the wall clock: its cycles are paced from the first
+            pacer: boards.is_none().then(|| Self::pacer(dt)),
+            operator: Default::default(),
             bridge,
             model,
             boards,
         })
+    }
+
+    fn pacer(dt: f64) -> hw_bridge::timing::Pacer {
+        hw_bridge::timing::Pacer::new(Duration::from_secs_f64(dt))
     }
 
     /// PRE-OP → OP, refused unless the ring is the description's (whatever the script
@@ -219,15 +227,18 @@ impl Robot for BusRobot {
         self.bridge.outputs()
     }
 
+    /// On `hil` the software boards step their plant once per frame, so unpaced cycles are
+    /// lockstep; on the robot they are never unpaced.
     fn pace(&mut self, on: bool) {
-        self.pacer = on.then(|| hw_bridge::timing::Pacer::new(Duration::from_secs_f64(self.dt)));
+        self.pacer = (on || self.boards.is_none()).then(|| Self::pacer(self.dt));
     }
 
     fn gantry(&mut self, g: Gantry) -> anyhow::Result<()> {
         let Some((_, winch)) = &self.boards else {
-            anyhow::bail!(
-                "on the robot the gantry is the operator's: lowering is not scripted on hw yet"
-            );
+            if let Some(i) = self.operator.instruct(g) {
+                eprintln!("bringup: operator: {}", super::operator::say(i));
+            }
+            return Ok(());
         };
         *winch
             .lock()

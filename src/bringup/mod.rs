@@ -12,6 +12,7 @@ pub mod faults;
 pub mod gantry_dynamics;
 pub mod ledger;
 pub mod measure;
+pub mod operator;
 pub mod record;
 pub mod report;
 pub mod robot;
