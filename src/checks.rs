@@ -110,6 +110,8 @@ pub fn checks(kind: ScenarioKind) -> Vec<Check> {
         ScenarioKind::GravcompOsc => c.push(at_most("foot_err_max_m", 0.002)),
         ScenarioKind::PushConst => c.push(at_least("push_max_held_n", 50.0)),
         ScenarioKind::PushImpulse => c.push(at_least("impulse_max_ns", 8.0)),
+        // resident memory flat over the run: nothing held grows with time
+        ScenarioKind::Soak => c.push(at_most("rss_growth_mb", 5.0)),
         ScenarioKind::StepInPlace => {
             c.extend(walking);
             c.push(at_most("footstep_err_max_m", 0.005));

@@ -5,6 +5,7 @@ use lcmtypes::draco::{sim_ctrl_t, user_cmd_t};
 
 mod monitor;
 mod push;
+pub mod soak;
 
 pub use monitor::{Monitor, ONE_LEG_HEIGHT};
 pub use push::PushRamp;
@@ -79,6 +80,9 @@ pub enum ScenarioKind {
     Walk,
     /// Balance, sway, squat, one leg, a 40 N push, a 1.2 m walk.
     Demo,
+    /// Back and forth for the whole `--duration` (default 30 min): 10 steps of 0.25 m, a half
+    /// turn, 10 steps back, a half turn, 10 steps in place, again.
+    Soak,
 }
 
 impl ScenarioKind {
@@ -98,6 +102,7 @@ impl ScenarioKind {
             ScenarioKind::Strafe => "strafe",
             ScenarioKind::Walk => "walk",
             ScenarioKind::Demo => "demo",
+            ScenarioKind::Soak => "soak",
         }
     }
 }
@@ -255,6 +260,31 @@ fn demo(t: f64, ev: &mut Events) -> f64 {
     t + 12.0
 }
 
+/// The soak's default duration (s of simulated time).
+pub const SOAK_DEFAULT_S: f64 = 1800.0;
+
+/// The soak from `t` until `end`: walk 10 steps, turn half round, walk back, turn, step in
+/// place, over and over; each request once the last is done (its `walk_duration`). Returns
+/// `end`.
+fn soak_sequence(mut t: f64, end: f64, walk: &WalkSpec, ev: &mut Events) -> anyhow::Result<f64> {
+    let mut forward = user(user_cmd_t::WALK);
+    (forward.n_steps, forward.step_length) = (10, 0.25);
+    let mut turn = user(user_cmd_t::WALK);
+    turn.turn = std::f64::consts::PI;
+    let mut in_place = user(user_cmd_t::STEP);
+    in_place.n_steps = 10;
+    let cycle = [&forward, &turn, &forward, &turn, &in_place];
+    for c in cycle.iter().cycle() {
+        let d = walk_duration(c, walk)?;
+        if t + d > end {
+            break;
+        }
+        ev.push((t, Action::User((*c).clone())));
+        t += d;
+    }
+    Ok(end)
+}
+
 /// Builds scenario `kind`.
 pub fn build(
     kind: ScenarioKind,
@@ -272,6 +302,9 @@ pub fn build(
     ];
     let tb = T_BALANCE;
     let end = match walk_request(kind, walk) {
+        _ if kind == ScenarioKind::Soak => {
+            soak_sequence(tb, duration.unwrap_or(SOAK_DEFAULT_S), walk, &mut ev)?
+        }
         Some(c) => {
             let d = walk_duration(&c, walk)?;
             ev.push((tb, Action::User(c)));
@@ -308,6 +341,7 @@ fn standing_sequence(kind: ScenarioKind, tb: f64, ev: &mut Events) -> f64 {
         ScenarioKind::PushConst => tb + 60.0,
         ScenarioKind::PushImpulse => tb + 3.0 * 20.0,
         ScenarioKind::Demo => demo(tb, ev),
+        ScenarioKind::Soak => unreachable!("the soak is built by soak_sequence"),
         ScenarioKind::GravcompOsc
         | ScenarioKind::StepInPlace
         | ScenarioKind::WalkForward

@@ -49,11 +49,7 @@ fn publish(count: u64) {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
 }
 
 /// Read the rest of a child's output, wait for it and assert it succeeded.

@@ -307,6 +307,9 @@ impl WbcConfig {
         if !(lim.torque_fraction > 0.0 && lim.torque_fraction <= 1.0) {
             return bad("limits.torque_fraction must be in (0, 1]");
         }
+        if !(0.0..=0.02).contains(&lim.latency_s) {
+            return bad("limits.latency_s must be in [0, 0.02] s");
+        }
         let s = &self.safety;
         if !(s.joint_margin >= 0.0 && s.rate_factor > 0.0 && s.quaternion_tolerance > 0.0) {
             return bad(

@@ -23,6 +23,11 @@ pub struct LimitsConfig {
     /// plus the joint impedance's predicted feedback (the rest absorbs the difference between
     /// the estimate and what the actuator measures).
     pub torque_fraction: f64,
+    /// `τ_lat`: the loop latency the torque rows budget for (s). The impedance feedback the
+    /// actuator adds is predicted from the estimate; when the actuator's own encoder is ahead
+    /// of it by `τ_lat`, the feedback differs by about `kp |q̇| τ_lat`, which each torque bound
+    /// keeps free (docs/ihwbc.md, "Limits").
+    pub latency_s: f64,
 }
 
 impl LimitsConfig {

@@ -132,9 +132,12 @@ pub enum FootstepError {
 pub fn mid_frame(left: &SolePose, right: &SolePose) -> SolePose {
     let p = (left.position + right.position) / 2.0;
     let yl = left.yaw();
-    let dy = (right.yaw() - yl + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-        - std::f64::consts::PI;
-    SolePose::flat(p, yl + dy / 2.0)
+    SolePose::flat(p, yl + wrap_angle(right.yaw() - yl) / 2.0)
+}
+
+/// An angle wrapped into `[-π, π)`.
+fn wrap_angle(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
 fn offset(frame: &SolePose, dx: f64, dy: f64, dyaw: f64) -> SolePose {
@@ -168,10 +171,7 @@ pub fn generate(
     let n = if req.n_steps > 0 {
         req.n_steps
     } else {
-        // progressing steps the turn needs, and twice the lead-foot steps the strafe needs
-        let by_turn = (req.turn.abs() / limits.max_turn).ceil() as usize;
-        let leads = (req.strafe.abs() / (limits.max_width - width).max(1e-3)).ceil() as usize;
-        by_turn.max(2 * leads).max(1) + 1
+        steps_needed(feet, req, limits, width)
     };
     let first = req.first_swing.unwrap_or(if req.strafe != 0.0 {
         lead
@@ -224,6 +224,18 @@ pub fn generate(
     Ok(out)
 }
 
+/// The fewest footsteps a request without a count needs: the progressing steps the turn needs,
+/// and twice the lead-foot steps the strafe needs, then one squaring the feet. The first step
+/// turns from a stance sole that may already be half the feet's yaw spread off the mid frame,
+/// so each step's share of the turn leaves that much of the limit free.
+fn steps_needed(feet: &[SolePose; 2], req: &WalkRequest, limits: &StepLimits, width: f64) -> usize {
+    let spread = wrap_angle(feet[1].yaw() - feet[0].yaw()).abs();
+    let per_step = (limits.max_turn - spread / 2.0).max(0.1 * limits.max_turn);
+    let by_turn = (req.turn.abs() / per_step).ceil() as usize;
+    let leads = (req.strafe.abs() / (limits.max_width - width).max(1e-3)).ceil() as usize;
+    by_turn.max(2 * leads).max(1) + 1
+}
+
 /// Checks a landing `step` against the `stance` sole: forward offset in
 /// `[−max_backward, max_forward]`, lateral distance (towards the swing side) in
 /// `[min_width, max_width]`, yaw change within `±max_turn`.
@@ -235,9 +247,7 @@ pub fn check_step(
 ) -> Result<(), FootstepError> {
     let rel = stance.orientation.inverse() * (step.pose.position - stance.position);
     let lateral = rel.y * step.side.sign();
-    let dyaw = (step.pose.yaw() - stance.yaw() + std::f64::consts::PI)
-        .rem_euclid(std::f64::consts::TAU)
-        - std::f64::consts::PI;
+    let dyaw = wrap_angle(step.pose.yaw() - stance.yaw());
     let checks = [
         (
             "forward offset",
@@ -302,6 +312,25 @@ mod tests {
         assert!((last - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
         let prev = s[s.len() - 2].pose.yaw();
         assert!((prev - last).abs() < 1e-9, "feet end parallel");
+    }
+
+    #[test]
+    fn a_half_turn_from_feet_not_quite_parallel_keeps_every_step_in_its_limit() {
+        // as a walk leaves them: the right sole 10 mrad off the left
+        let feet = [
+            SolePose::flat(Vector3::new(0.0, 0.11, 0.0), 0.0),
+            SolePose::flat(Vector3::new(0.0, -0.11, 0.0), -0.01),
+        ];
+        let req = WalkRequest {
+            turn: std::f64::consts::PI,
+            ..WalkRequest::in_place(0)
+        };
+        // (with each step's share at the whole limit, the first broke it: 0.354 rad)
+        let s = generate(&feet, &req, &StepLimits::default()).unwrap();
+        // half round from the mid frame's heading
+        let last = s.last().unwrap().pose.yaw();
+        let want = -0.005 + std::f64::consts::PI;
+        assert!(wrap_angle(last - want).abs() < 1e-9, "{last}");
     }
 
     #[test]

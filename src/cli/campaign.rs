@@ -4,6 +4,9 @@
 //! of the matrix, so a Slurm job array or a Kubernetes indexed job runs the slices unchanged,
 //! and `draco campaign merge` joins what they wrote.
 
+mod limit;
+mod soak;
+
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
@@ -16,6 +19,25 @@ pub enum CampaignCmd {
     Robustness(RobustnessArgs),
     /// Join the shards in DIR... into one table.
     Merge(MergeArgs),
+    /// One long run walking back and forth, turning and stepping in place: resident memory
+    /// over time, the estimator's drift, the longest tick, any fall.
+    Soak(SoakArgs),
+}
+
+#[derive(clap::Args)]
+pub struct SoakArgs {
+    /// Simulated minutes.
+    #[arg(long, default_value_t = 30.0)]
+    pub minutes: f64,
+    /// Noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Directory for soak.json and soak.md.
+    #[arg(long, default_value = "campaign")]
+    pub out: PathBuf,
+    /// Print the run's summary as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(clap::Args)]
@@ -44,6 +66,11 @@ pub struct RobustnessArgs {
     /// Print the cells as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Instead of the matrix: bisect each scenario's largest passing value of this family
+    /// (mass_up, mass_down, torso_com_x, torso_com_y, friction, joint_friction,
+    /// actuation_delay, sensor_delay, imu_tilt); a value passes when all --seeds pass.
+    #[arg(long, value_name = "FAMILY")]
+    pub find_limit: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -185,31 +212,68 @@ fn matrix(a: &RobustnessArgs) -> anyhow::Result<Vec<Cell>> {
     Ok(cells)
 }
 
+/// One `draco sim --in-process --json` run.
+pub struct SimRun<'a> {
+    /// The scenario.
+    pub scenario: &'a str,
+    /// Its noise seed.
+    pub seed: u64,
+    /// The perturbation's options.
+    pub options: Vec<String>,
+    /// Simulated duration (default: the scenario's own).
+    pub duration: Option<f64>,
+}
+
+impl SimRun<'_> {
+    /// Starts the run, its output piped.
+    pub fn spawn(&self) -> anyhow::Result<Child> {
+        self.spawn_with(Stdio::piped())
+    }
+
+    /// Starts the run, its summary piped and its stderr to `stderr`.
+    pub fn spawn_with(&self, stderr: Stdio) -> anyhow::Result<Child> {
+        let mut cmd = Command::new(std::env::current_exe()?);
+        if let Ok(dir) = crate::robot::dir() {
+            cmd.arg("--robot-dir").arg(dir.root());
+        }
+        cmd.args(["sim", "--in-process", "--json", "--scenario", self.scenario])
+            .arg(format!("--noise-seed={}", self.seed))
+            .args(&self.options);
+        if let Some(d) = self.duration {
+            cmd.arg(format!("--duration={d}"));
+        }
+        Ok(cmd.stdout(Stdio::piped()).stderr(stderr).spawn()?)
+    }
+}
+
 fn spawn(cell: &Cell, duration: Option<f64>) -> anyhow::Result<Child> {
     let (_, opts) = PERTURBATIONS
         .iter()
         .find(|(n, _)| *n == cell.perturbation)
         .context("perturbation")?;
-    let mut cmd = Command::new(std::env::current_exe()?);
-    if let Ok(dir) = crate::robot::dir() {
-        cmd.arg("--robot-dir").arg(dir.root());
+    SimRun {
+        scenario: &cell.scenario,
+        seed: cell.seed,
+        options: opts.iter().map(|o| o.to_string()).collect(),
+        duration,
     }
-    cmd.args([
-        "sim",
-        "--in-process",
-        "--json",
-        "--scenario",
-        &cell.scenario,
-    ])
-    .arg(format!("--noise-seed={}", cell.seed))
-    .args(*opts);
-    if let Some(d) = duration {
-        cmd.arg(format!("--duration={d}"));
-    }
-    Ok(cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn()?)
+    .spawn()
 }
 
-fn outcome(cell: Cell, child: Child) -> anyhow::Result<Outcome> {
+/// A finished run's verdict.
+pub struct Verdict {
+    /// `draco sim`'s exit code (0 pass, 1 fell or a check failed, 2 error).
+    pub exit: i32,
+    /// What failed (`fell` first), or the error.
+    pub failed: Vec<String>,
+    /// The scenario's checks.
+    pub checks: Value,
+    /// The whole summary, when the run printed one.
+    pub summary: Option<Value>,
+}
+
+/// Waits for a run and reads its summary.
+pub fn run_sim(child: Child) -> anyhow::Result<Verdict> {
     let out = child.wait_with_output()?;
     let exit = out.status.code().unwrap_or(-1);
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -235,12 +299,22 @@ fn outcome(cell: Cell, child: Child) -> anyhow::Result<Outcome> {
             (vec![last], Value::Null)
         }
     };
-    Ok(Outcome {
-        pass: exit == 0,
-        cell,
+    Ok(Verdict {
         exit,
         failed,
         checks,
+        summary,
+    })
+}
+
+fn outcome(cell: Cell, child: Child) -> anyhow::Result<Outcome> {
+    let v = run_sim(child)?;
+    Ok(Outcome {
+        pass: v.exit == 0,
+        exit: v.exit,
+        cell,
+        failed: v.failed,
+        checks: v.checks,
     })
 }
 
@@ -346,6 +420,8 @@ fn report(r: &Results, json: bool) {
 /// `draco campaign`: exits 1 when a cell failed.
 pub fn run(c: CampaignCmd) -> anyhow::Result<bool> {
     let r = match c {
+        CampaignCmd::Robustness(a) if a.find_limit.is_some() => return find_limit(&a),
+        CampaignCmd::Soak(a) => return soak::soak(a.minutes, a.seed, &a.out, a.json),
         CampaignCmd::Robustness(a) => {
             let all = matrix(&a)?;
             let matrix_cells = all.len();
@@ -356,11 +432,7 @@ pub fn run(c: CampaignCmd) -> anyhow::Result<bool> {
                     .collect(),
                 None => all,
             };
-            let jobs = a
-                .jobs
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-                .max(1);
-            let cells = run_cells(mine, jobs, a.duration)?;
+            let cells = run_cells(mine, jobs(&a), a.duration)?;
             let r = Results {
                 shard: a.shard,
                 matrix_cells,
@@ -410,6 +482,38 @@ pub fn run(c: CampaignCmd) -> anyhow::Result<bool> {
     Ok(r.cells.iter().all(|o| o.pass))
 }
 
+fn jobs(a: &RobustnessArgs) -> usize {
+    a.jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1)
+}
+
+/// `--find-limit FAMILY`: every scenario's search, written to `DIR/limit-FAMILY.json` and
+/// `.md`; `Ok(false)` when a scenario fails on the nominal plant.
+fn find_limit(a: &RobustnessArgs) -> anyhow::Result<bool> {
+    let f = limit::family(a.find_limit.as_deref().expect("checked"))?;
+    let scenarios: Vec<String> = if a.scenarios.is_empty() {
+        SCENARIOS.iter().map(|s| s.to_string()).collect()
+    } else {
+        a.scenarios.clone()
+    };
+    let searches = limit::find_limits(f, &scenarios, a.seeds.max(1), jobs(a), a.duration)?;
+    let (json, md) = (limit::json(f, &searches), limit::table(f, &searches));
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let base = a.out.join(format!("limit-{}", f.name));
+    std::fs::write(
+        base.with_extension("json"),
+        serde_json::to_string_pretty(&json)?,
+    )?;
+    std::fs::write(base.with_extension("md"), &md)?;
+    if a.json {
+        println!("{json}");
+    } else {
+        print!("{md}");
+    }
+    Ok(searches.iter().all(|s| s.passing.is_some()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -427,6 +531,7 @@ mod tests {
             seeds: 3,
             duration: None,
             json: false,
+            find_limit: None,
         };
         let all = matrix(&a).unwrap();
         assert_eq!(all.len(), SCENARIOS.len() * PERTURBATIONS.len() * 3);

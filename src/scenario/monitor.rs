@@ -65,6 +65,8 @@ pub struct Monitor {
     foot_err_max: f64,
     walk: crate::walk_monitor::WalkMonitor,
     saturation: crate::saturation::Saturation,
+    /// The soak's series (only in the soak).
+    soak: Option<super::soak::SoakTracker>,
 }
 
 impl Monitor {
@@ -106,6 +108,7 @@ impl Monitor {
             walk: crate::walk_monitor::WalkMonitor::new(
                 std::env::var_os("DRACO_WALK_TRACE").is_some(),
             ),
+            soak: (kind == ScenarioKind::Soak).then(Default::default),
         })
     }
 
@@ -129,6 +132,9 @@ impl Monitor {
 
     pub fn on_wbc(&mut self, w: wbc_t) {
         self.saturation.on_limit_mode(w.limit_mode);
+        if let Some(s) = &mut self.soak {
+            s.on_tick(w.tick_time_us);
+        }
         self.last_wbc = Some(w);
     }
 
@@ -158,6 +164,10 @@ impl Monitor {
             if let Some(eb) = self.est_base {
                 self.origin = Some([s.base_pos[0] - eb[0], s.base_pos[1] - eb[1]]);
             }
+        }
+        if let Some(soak) = &mut self.soak {
+            let truth = [s.base_pos[0], s.base_pos[1]];
+            soak.on_truth(t, truth, self.est_base, self.origin);
         }
         let origin = self.origin.unwrap_or([0.0, 0.0]);
         let r = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
@@ -339,6 +349,9 @@ impl Monitor {
         }
         self.walk.summary(&mut m);
         self.saturation.summary(&mut m);
+        if let Some(s) = &self.soak {
+            s.summary(&mut m);
+        }
         for (k, v) in extra {
             m.insert(k, v);
         }

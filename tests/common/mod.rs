@@ -341,3 +341,12 @@ pub fn sorted_strings(v: &serde_json::Value) -> Vec<String> {
     s.sort();
     s
 }
+
+/// Asserts that the command whose output is `out` succeeded, showing its stderr otherwise.
+pub fn assert_success(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

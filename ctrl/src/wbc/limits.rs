@@ -7,7 +7,9 @@
 //! `kp (q_des - q) + kd (q̇_des - q̇)`, and the limit applies to the sum. Through the
 //! integrator's next step (`integrator.rs`) the feedback is affine in the joint's `q̈`:
 //! `f = f₀ + (kp dt² + kd dt) q̈` with `f₀` the feedback at `q̈ = 0`, so the torque row of
-//! actuator `k` is `|Φ_k x + τ₀,k + f₀,k + c_k q̈_k| <= τ_max,k`.
+//! actuator `k` is `|Φ_k x + τ₀,k + f₀,k + c_k q̈_k| <= τ_max,k - kp_k |q̇_k| τ_lat`: the
+//! actuator computes its feedback on its own encoder, which runs ahead of the estimate by the
+//! loop's latency `τ_lat`, and the bound keeps that much of the feedback's error free.
 
 use super::{active_contacts, Wbc};
 use crate::ihwbc::{QpBounds, WbcError};
@@ -52,6 +54,8 @@ pub(super) struct LimitRows {
     gains: Vec<(f64, f64)>,
     /// Predicted feedback `f₀` and its slope `c` on q̈, per actuated joint.
     feedback: Vec<(f64, f64)>,
+    /// Each torque bound `τ_max - kp |q̇| τ_lat` of the tick (module doc).
+    tau_bound: Vec<f64>,
     g_qdd: DMatrix<f64>,
     g_f: DMatrix<f64>,
     h: Vec<f64>,
@@ -87,6 +91,7 @@ impl LimitRows {
             phi_f: DMatrix::zeros(na, nf),
             tau0: DVector::zeros(na),
             feedback: vec![(0.0, 0.0); na],
+            tau_bound: vec![0.0; na],
             gains,
             g_qdd: DMatrix::zeros(rows, model.nv),
             g_f: DMatrix::zeros(rows, nf),
@@ -142,6 +147,7 @@ impl LimitRows {
         leak: (f64, f64),
         dt: f64,
     ) {
+        let latency = self.config.latency_s;
         for (k, j) in self.joints.iter().enumerate() {
             let i = j.joint;
             let (kp, kd) = self.gains[k];
@@ -151,6 +157,9 @@ impl LimitRows {
                 kp * (pos0 - q[i]) + kd * (vel0 - v[i]),
                 kp * dt * dt + kd * dt,
             );
+            // the feedback's error when the actuator's encoder is τ_lat ahead, kept free (never
+            // more than half the bound)
+            self.tau_bound[k] = (j.tau_max - kp * v[i].abs() * latency).max(0.5 * j.tau_max);
         }
     }
 
@@ -164,7 +173,8 @@ impl LimitRows {
             .any(|(k, (j, a))| {
                 let t = self.actuator_torque(k, tau, qdd);
                 let x = qdd[j.joint];
-                (self.config.torque && t.abs() > j.tau_max + tol(j.tau_max))
+                let b = self.tau_bound[k];
+                (self.config.torque && t.abs() > b + tol(b))
                     || (self.config.joint
                         && (x < a.lower - tol(a.lower) || x > a.upper + tol(a.upper)))
             })
@@ -228,9 +238,10 @@ impl LimitRows {
                 let (f0, slope) = self.feedback[k];
                 self.g_qdd[(2 * k, v_offset + j.joint)] += slope / j.tau_max;
                 self.g_qdd[(2 * k + 1, v_offset + j.joint)] -= slope / j.tau_max;
-                // ±(Φx + c q̈) >= -τ_max ∓ (τ₀ + f₀)
-                self.h[2 * k] = (-j.tau_max - (self.tau0[k] + f0)) / j.tau_max;
-                self.h[2 * k + 1] = (-j.tau_max + (self.tau0[k] + f0)) / j.tau_max;
+                // ±(Φx + c q̈) >= -b ∓ (τ₀ + f₀), b the tick's bound
+                let b = self.tau_bound[k];
+                self.h[2 * k] = (-b - (self.tau0[k] + f0)) / j.tau_max;
+                self.h[2 * k + 1] = (-b + (self.tau0[k] + f0)) / j.tau_max;
             }
             r = 2 * na;
         }
@@ -251,7 +262,7 @@ impl LimitRows {
         let mut accel = 0;
         for (k, (j, a)) in self.joints.iter().zip(&self.accel).enumerate() {
             let t = self.actuator_torque(k, tau, qdd);
-            if self.config.torque && t.abs() >= j.tau_max * (1.0 - ACTIVE_TOL) {
+            if self.config.torque && t.abs() >= self.tau_bound[k] * (1.0 - ACTIVE_TOL) {
                 torque += 1;
             }
             let x = qdd[j.joint];
