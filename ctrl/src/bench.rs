@@ -112,7 +112,7 @@ pub fn tick_latency(
         config.limits.torque_fraction *= 0.8 * w.output().limit.tau_ratio_max;
     }
     let (mut w, q) = standing(model, &config, case.single_support)?;
-    let oq = model.q_offset();
+    let (oq, ov) = (model.q_offset(), model.v_offset());
     let mut v = vec![0.0; model.nv];
     let mut qk = q.clone();
     let mut times = Vec::with_capacity(ticks);
@@ -126,6 +126,9 @@ pub fn tick_latency(
         for (j, x) in v.iter_mut().enumerate() {
             *x = 0.05 * s * ((j % 7) as f64 - 3.0) / 3.0;
         }
+        // the joint set-points where the joints are, as on a robot that tracks them (the
+        // sway alone would otherwise wind the integrator up into the torque limits)
+        w.reset_integrator(&qk[oq..], &v[ov..]);
         let t0 = Instant::now();
         w.update(&qk, &v)?;
         let dt = t0.elapsed().as_secs_f64() * 1e6;

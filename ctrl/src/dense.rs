@@ -44,33 +44,7 @@ impl Cholesky {
 
     /// Overwrites the lower triangle of `a` with `L` (the strict upper triangle is left as is).
     pub fn factor(&mut self, a: &mut DMatrix<f64>) -> Result<(), FactorError> {
-        let n = a.nrows();
-        let s = a.as_mut_slice();
-        for j in 0..n {
-            // column j (rows j..n) -= Σ_k<j L[j, k] L[j.., k]
-            let (left, right) = s.split_at_mut(j * n);
-            let colj = &mut right[j..n];
-            for k in 0..j {
-                let colk = &left[k * n + j..k * n + n];
-                let ljk = colk[0];
-                if ljk != 0.0 {
-                    for (x, y) in colj.iter_mut().zip(colk) {
-                        *x -= y * ljk;
-                    }
-                }
-            }
-            let d = colj[0];
-            if d.is_nan() || d <= 0.0 || d.is_infinite() {
-                return Err(FactorError::NotPositiveDefinite);
-            }
-            let r = d.sqrt();
-            colj[0] = r;
-            let inv = 1.0 / r;
-            for x in &mut colj[1..] {
-                *x *= inv;
-            }
-        }
-        Ok(())
+        with_avx2(|| factor_lower(a))
     }
 
     /// Solves `L L^T X = B` in place (`b` holds B, n x k), with `l` from [`Cholesky::factor`]
@@ -94,6 +68,54 @@ impl Cholesky {
     pub fn solve_vec(&mut self, l: &DMatrix<f64>, b: &mut [f64]) {
         solve_col(l.as_slice(), b.len(), b);
     }
+}
+
+/// Runs `f` compiled for AVX2 where the CPU has it (x86-64), else as built. Only element-wise
+/// and fixed-lane loops run under it, so the result is bit for bit the portable one.
+#[inline(always)]
+pub(crate) fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx,avx2")]
+        unsafe fn run<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        // SAFETY: the CPU has AVX and AVX2 (checked just above).
+        return unsafe { run(f) };
+    }
+    f()
+}
+
+/// The lower Cholesky factor of `a` in place, column by column (left-looking).
+#[inline(always)]
+fn factor_lower(a: &mut DMatrix<f64>) -> Result<(), FactorError> {
+    let n = a.nrows();
+    let s = a.as_mut_slice();
+    for j in 0..n {
+        // column j (rows j..n) -= Σ_k<j L[j, k] L[j.., k]
+        let (left, right) = s.split_at_mut(j * n);
+        let colj = &mut right[j..n];
+        for k in 0..j {
+            let colk = &left[k * n + j..k * n + n];
+            let ljk = colk[0];
+            if ljk != 0.0 {
+                for (x, y) in colj.iter_mut().zip(colk) {
+                    *x -= y * ljk;
+                }
+            }
+        }
+        let d = colj[0];
+        if d.is_nan() || d <= 0.0 || d.is_infinite() {
+            return Err(FactorError::NotPositiveDefinite);
+        }
+        let r = d.sqrt();
+        colj[0] = r;
+        let inv = 1.0 / r;
+        for x in &mut colj[1..] {
+            *x *= inv;
+        }
+    }
+    Ok(())
 }
 
 /// Forward then backward substitution with the column-major lower factor `l` (n x n).

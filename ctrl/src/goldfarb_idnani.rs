@@ -5,6 +5,11 @@
 //! `R` of the active normals up to date with Givens rotations, so it lands exactly on the
 //! active set. Every buffer is sized at construction: a solve allocates nothing.
 //!
+//! Layout: the constraint normals are copied once per solve into the columns of one matrix,
+//! and `J`, `L` are column-major, so every inner loop (the products `Jᵀ n`, `J₂ d₂`, the
+//! violation scan `nᵢᵀ x` and the Givens rotations of `J`'s columns) runs over contiguous
+//! memory; the dot products keep four partial sums so they vectorise.
+//!
 //! Problem: `min ½ xᵀP x + qᵀx  s.t.  A x = b,  G x >= h` with `P` positive definite.
 
 use crate::dense::{Cholesky, FactorError};
@@ -37,6 +42,12 @@ pub struct GoldfarbIdnani {
     l: DMatrix<f64>,
     j: DMatrix<f64>,
     r: DMatrix<f64>,
+    /// Normal of each stacked constraint of `[A; G]`, as the columns of an `n x m` matrix.
+    normals: DMatrix<f64>,
+    /// Range of entries of each normal outside which it is zero (a cone row touches one
+    /// contact's wrench, an acceleration row one or two joints): every product with a normal
+    /// runs over its span only.
+    span: Vec<(usize, usize)>,
     d: DVector<f64>,
     z: DVector<f64>,
     rv: DVector<f64>,
@@ -46,16 +57,71 @@ pub struct GoldfarbIdnani {
     active: Vec<usize>,
     /// Whether constraint `i` of `[A; G]` is active.
     is_active: Vec<bool>,
-    /// `G x` of the current iterate (the violation scan, by columns of `G`).
-    gx: Vec<f64>,
     /// Solution.
     pub x: DVector<f64>,
     /// Iterations (constraint additions and drops) of the last solve.
     pub iterations: usize,
 }
 
-fn row_dot(m: &DMatrix<f64>, r: usize, x: &DVector<f64>) -> f64 {
-    (0..m.ncols()).map(|c| m[(r, c)] * x[c]).sum()
+/// `aᵀ b` over the common length, with four partial sums (so the loop vectorises).
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    let mut s = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            s[k] += x[k] * y[k];
+        }
+    }
+    (s[0] + s[2]) + (s[1] + s[3]) + tail
+}
+
+/// `y += alpha x`.
+#[inline(always)]
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// Column `c` of a column-major matrix.
+#[inline(always)]
+fn col(m: &DMatrix<f64>, c: usize) -> &[f64] {
+    let n = m.nrows();
+    &m.as_slice()[c * n..(c + 1) * n]
+}
+
+/// Columns `c` and `c + 1` of a column-major matrix, both mutable.
+#[inline(always)]
+fn col_pair(m: &mut DMatrix<f64>, c: usize) -> (&mut [f64], &mut [f64]) {
+    let n = m.nrows();
+    let (left, right) = m.as_mut_slice().split_at_mut((c + 1) * n);
+    (&mut left[c * n..], &mut right[..n])
+}
+
+/// The Givens rotation `(c, s, h)` with `[c s; -s c] [a; b] = [h; 0]`.
+#[inline(always)]
+fn givens(a: f64, b: f64) -> (f64, f64, f64) {
+    let h = (a * a + b * b).sqrt();
+    (a / h, b / h, h)
+}
+
+/// Applies the rotation `(c, s)` to the columns `x, y`: `x ← c x + s y`, `y ← -s x + c y`.
+#[inline(always)]
+fn rotate(x: &mut [f64], y: &mut [f64], c: f64, s: f64) {
+    for (xi, yi) in x.iter_mut().zip(y.iter_mut()) {
+        let (a, b) = (*xi, *yi);
+        *xi = c * a + s * b;
+        *yi = -s * a + c * b;
+    }
 }
 
 impl GoldfarbIdnani {
@@ -67,37 +133,63 @@ impl GoldfarbIdnani {
             l: DMatrix::zeros(n, n),
             j: DMatrix::zeros(n, n),
             r: DMatrix::zeros(n, n),
+            normals: DMatrix::zeros(n, m),
+            span: vec![(0, 0); m],
             d: DVector::zeros(n),
             z: DVector::zeros(n),
             rv: DVector::zeros(n),
             u: Vec::with_capacity(n),
             active: Vec::with_capacity(n),
             is_active: vec![false; m],
-            gx: vec![0.0; m],
             x: DVector::zeros(n),
             iterations: 0,
         }
     }
 
-    /// Normal of stacked constraint `i` (`[A; G]`), into `self.d` as `Jᵀ n`, and the primal
-    /// step `z = J₂ J₂ᵀ n` and dual step `r = R⁻¹ J₁ᵀ n`.
-    fn directions(&mut self, a: &DMatrix<f64>, g: &DMatrix<f64>, i: usize) {
-        let (n, qa) = (self.n, self.active.len());
+    /// The rows of `A` then of `G` into the columns of `normals` (one transposed copy), and
+    /// each normal's span of nonzero entries.
+    #[inline(always)]
+    fn load_normals(&mut self, a: &DMatrix<f64>, g: &DMatrix<f64>) {
+        let n = self.n;
         let me = a.nrows();
-        for k in 0..n {
-            let mut s = 0.0;
-            for c in 0..n {
-                let nc = if i < me { a[(i, c)] } else { g[(i - me, c)] };
-                s += self.j[(c, k)] * nc;
+        let out = self.normals.as_mut_slice();
+        for (first, m) in [(0, a), (me, g)] {
+            for (c, column) in m.column_iter().enumerate() {
+                for (i, v) in column.iter().enumerate() {
+                    out[(first + i) * n + c] = *v;
+                }
             }
-            self.d[k] = s;
         }
-        for c in 0..n {
-            let mut s = 0.0;
-            for k in qa..n {
-                s += self.j[(c, k)] * self.d[k];
-            }
-            self.z[c] = s;
+        for (normal, span) in out
+            .chunks_exact(n)
+            .zip(self.span.iter_mut())
+            .take(me + g.nrows())
+        {
+            let lo = normal.iter().position(|v| *v != 0.0).unwrap_or(0);
+            let hi = normal.iter().rposition(|v| *v != 0.0).map_or(lo, |h| h + 1);
+            *span = (lo, hi);
+        }
+    }
+
+    /// `nᵢᵀ v` over the span of normal `i`.
+    #[inline(always)]
+    fn dot_normal(&self, i: usize, v: &[f64]) -> f64 {
+        let (lo, hi) = self.span[i];
+        dot(&col(&self.normals, i)[lo..hi], &v[lo..hi])
+    }
+
+    /// Normal `nᵢ` of stacked constraint `i`, into `self.d` as `Jᵀ nᵢ`, and the primal step
+    /// `z = J₂ J₂ᵀ nᵢ` and dual step `r = R⁻¹ J₁ᵀ nᵢ`.
+    #[inline(always)]
+    fn directions(&mut self, i: usize) {
+        let (n, qa) = (self.n, self.active.len());
+        for k in 0..n {
+            self.d[k] = self.dot_normal(i, col(&self.j, k));
+        }
+        let z = self.z.as_mut_slice();
+        z.fill(0.0);
+        for k in qa..n {
+            axpy(self.d[k], col(&self.j, k), z);
         }
         for k in (0..qa).rev() {
             let mut s = self.d[k];
@@ -109,6 +201,7 @@ impl GoldfarbIdnani {
     }
 
     /// Adds constraint `i` (whose `d = Jᵀ n` is current) to the active set.
+    #[inline(always)]
     fn add(&mut self, i: usize, dual: f64) -> Result<(), GiError> {
         let (n, qa) = (self.n, self.active.len());
         for k in (qa + 1..n).rev() {
@@ -116,15 +209,11 @@ impl GoldfarbIdnani {
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
-            let (c, s) = (a / h, b / h);
+            let (c, s, h) = givens(a, b);
             self.d[k - 1] = h;
             self.d[k] = 0.0;
-            for row in 0..n {
-                let (x, y) = (self.j[(row, k - 1)], self.j[(row, k)]);
-                self.j[(row, k - 1)] = c * x + s * y;
-                self.j[(row, k)] = -s * x + c * y;
-            }
+            let (x, y) = col_pair(&mut self.j, k - 1);
+            rotate(x, y, c, s);
         }
         if self.d[qa].abs() <= f64::EPSILON * 1e3 * self.d.amax().max(1.0) {
             return Err(GiError::Infeasible);
@@ -139,8 +228,9 @@ impl GoldfarbIdnani {
     }
 
     /// Drops the active constraint at position `k`.
+    #[inline(always)]
     fn drop_at(&mut self, k: usize) {
-        let (n, qa) = (self.n, self.active.len());
+        let qa = self.active.len();
         self.is_active[self.active[k]] = false;
         self.active.remove(k);
         self.u.remove(k);
@@ -149,32 +239,63 @@ impl GoldfarbIdnani {
                 self.r[(row, c)] = self.r[(row, c + 1)];
             }
         }
-        for row in 0..n {
-            self.r[(row, qa - 1)] = 0.0;
-        }
+        self.r.column_mut(qa - 1).fill(0.0);
         for c in k..qa - 1 {
             let (a, b) = (self.r[(c, c)], self.r[(c + 1, c)]);
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
-            let (cs, sn) = (a / h, b / h);
+            let (cs, sn, _) = givens(a, b);
             for m in c..qa - 1 {
                 let (x, y) = (self.r[(c, m)], self.r[(c + 1, m)]);
                 self.r[(c, m)] = cs * x + sn * y;
                 self.r[(c + 1, m)] = -sn * x + cs * y;
             }
             self.r[(c + 1, c)] = 0.0;
-            for row in 0..n {
-                let (x, y) = (self.j[(row, c)], self.j[(row, c + 1)]);
-                self.j[(row, c)] = cs * x + sn * y;
-                self.j[(row, c + 1)] = -sn * x + cs * y;
-            }
+            let (x, y) = col_pair(&mut self.j, c);
+            rotate(x, y, cs, sn);
         }
     }
 
-    /// Solves the QP; the solution is in `self.x`.
+    /// Solves the QP; the solution is in `self.x`. On x86-64 CPUs with AVX2 the same code runs
+    /// compiled for 256-bit vectors (no fused multiply-add, so the result is bit for bit the
+    /// portable one).
     pub fn solve(
+        &mut self,
+        p: &DMatrix<f64>,
+        q: &[f64],
+        a: &DMatrix<f64>,
+        b: &[f64],
+        g: &DMatrix<f64>,
+        h: &[f64],
+    ) -> Result<(), GiError> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX and AVX2 (checked just above).
+            return unsafe { self.solve_avx2(p, q, a, b, g, h) };
+        }
+        self.solve_portable(p, q, a, b, g, h)
+    }
+
+    /// [`GoldfarbIdnani::solve`] compiled with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2")]
+    unsafe fn solve_avx2(
+        &mut self,
+        p: &DMatrix<f64>,
+        q: &[f64],
+        a: &DMatrix<f64>,
+        b: &[f64],
+        g: &DMatrix<f64>,
+        h: &[f64],
+    ) -> Result<(), GiError> {
+        self.solve_portable(p, q, a, b, g, h)
+    }
+
+    /// The dual active-set iterations: the unconstrained minimum, the equalities, then the most
+    /// violated inequality until none is.
+    #[inline(always)]
+    fn solve_portable(
         &mut self,
         p: &DMatrix<f64>,
         q: &[f64],
@@ -186,31 +307,42 @@ impl GoldfarbIdnani {
         let n = self.n;
         let (me, mi) = (a.nrows(), g.nrows());
         assert!(me + mi <= self.is_active.len() && p.nrows() == n && q.len() == n);
+        assert!(a.ncols() == n && g.ncols() == n && b.len() == me && h.len() == mi);
+        self.load_normals(a, g);
         self.unconstrained(p, q, me + mi)?;
-        self.equalities(a, b, g)?;
+        self.equalities(b)?;
         let max_iter = 10 * (n + me + mi) + 50;
         let scale = 1.0 + h.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        while let Some(p_sel) = self.most_violated(g, h, me, scale) {
-            self.enforce(a, g, h, p_sel, max_iter)?;
+        while let Some(p_sel) = self.most_violated(h, me, scale) {
+            self.enforce(h, me, p_sel, max_iter)?;
         }
         Ok(())
     }
 
     /// The unconstrained minimum `x = -P⁻¹ q`, with `P = L Lᵀ`, `J = L⁻ᵀ` and no constraint
     /// active (of `m` in all).
+    #[inline(always)]
     fn unconstrained(&mut self, p: &DMatrix<f64>, q: &[f64], m: usize) -> Result<(), GiError> {
         let n = self.n;
         self.l.copy_from(p);
         self.chol.factor(&mut self.l)?;
-        self.j.fill_with_identity();
-        // solve Lᵀ J = I (upper triangular, column by column; rows below the diagonal stay 0)
+        self.j.fill(0.0);
+        // solve Lᵀ J = I (upper triangular, column by column; rows below the diagonal stay 0):
+        // J[row, c] = (δ - L[row+1..=c, row]ᵀ J[row+1..=c, c]) / L[row, row], the product over
+        // the rows of J[.., c] already nonzero (`lo..`: a block-diagonal P keeps J's blocks)
+        let l = self.l.as_slice();
+        let js = self.j.as_mut_slice();
         for c in 0..n {
+            let jc = &mut js[c * n..(c + 1) * n];
+            let mut lo = c;
             for row in (0..=c).rev() {
-                let mut s = if row == c { 1.0 } else { 0.0 };
-                for k in row + 1..n {
-                    s -= self.l[(k, row)] * self.j[(k, c)];
+                let lrow = &l[row * n..(row + 1) * n];
+                let from = lo.max(row + 1);
+                let s = if row == c { 1.0 } else { 0.0 } - dot(&lrow[from..=c], &jc[from..=c]);
+                jc[row] = s / lrow[row];
+                if s != 0.0 {
+                    lo = row;
                 }
-                self.j[(row, c)] = s / self.l[(row, row)];
             }
         }
         self.x.copy_from_slice(q);
@@ -224,19 +356,18 @@ impl GoldfarbIdnani {
         Ok(())
     }
 
-    /// The equalities `A x = b`, added one by one with full steps (duals of either sign).
-    fn equalities(&mut self, a: &DMatrix<f64>, b: &[f64], g: &DMatrix<f64>) -> Result<(), GiError> {
-        let n = self.n;
-        for i in 0..a.nrows() {
-            self.directions(a, g, i);
-            let zn: f64 = (0..n).map(|c| self.z[c] * a[(i, c)]).sum();
+    /// The equalities `A x = b` (the first `b.len()` normals), added one by one with full
+    /// steps (duals of either sign).
+    #[inline(always)]
+    fn equalities(&mut self, b: &[f64]) -> Result<(), GiError> {
+        for (i, bi) in b.iter().enumerate() {
+            self.directions(i);
+            let zn = self.dot_normal(i, self.z.as_slice());
             if zn.abs() < 1e-14 {
                 return Err(GiError::Infeasible);
             }
-            let t = -(row_dot(a, i, &self.x) - b[i]) / zn;
-            for c in 0..n {
-                self.x[c] += t * self.z[c];
-            }
+            let t = -(self.dot_normal(i, self.x.as_slice()) - bi) / zn;
+            axpy(t, self.z.as_slice(), self.x.as_mut_slice());
             for k in 0..self.active.len() {
                 self.u[k] -= t * self.rv[k];
             }
@@ -245,32 +376,17 @@ impl GoldfarbIdnani {
         Ok(())
     }
 
-    /// The most violated inactive inequality of `G x <= h`, if one is violated by more than
-    /// `1e-12 scale`. `G x` is formed by columns (G is column-major), each entry the same sum in
-    /// the same order as a row dot product.
-    fn most_violated(
-        &mut self,
-        g: &DMatrix<f64>,
-        h: &[f64],
-        me: usize,
-        scale: f64,
-    ) -> Option<usize> {
-        let mi = g.nrows();
-        let gx = &mut self.gx[..mi];
-        gx.fill(0.0);
-        for c in 0..self.n {
-            let xc = self.x[c];
-            for (s, gic) in gx.iter_mut().zip(g.column(c).iter()) {
-                *s += gic * xc;
-            }
-        }
+    /// The most violated inactive inequality of `G x >= h` (normals `me..`), if one is
+    /// violated by more than `1e-12 scale`.
+    #[inline(always)]
+    fn most_violated(&self, h: &[f64], me: usize, scale: f64) -> Option<usize> {
         let mut p_sel = None;
         let mut worst = -1e-12 * scale;
-        for i in 0..mi {
+        for (i, hi) in h.iter().enumerate() {
             if self.is_active[me + i] {
                 continue;
             }
-            let s = self.gx[i] - h[i];
+            let s = self.dot_normal(me + i, self.x.as_slice()) - hi;
             if s < worst {
                 worst = s;
                 p_sel = Some(i);
@@ -281,15 +397,14 @@ impl GoldfarbIdnani {
 
     /// Steps until inequality `p_sel` is active: partial steps drop the active inequality
     /// whose dual reaches 0 first, a full step adds `p_sel`.
+    #[inline(always)]
     fn enforce(
         &mut self,
-        a: &DMatrix<f64>,
-        g: &DMatrix<f64>,
         h: &[f64],
+        me: usize,
         p_sel: usize,
         max_iter: usize,
     ) -> Result<(), GiError> {
-        let (n, me) = (self.n, a.nrows());
         let ip = me + p_sel;
         let mut u_plus = 0.0;
         loop {
@@ -297,7 +412,7 @@ impl GoldfarbIdnani {
             if self.iterations > max_iter {
                 return Err(GiError::IterationLimit);
             }
-            self.directions(a, g, ip);
+            self.directions(ip);
             // partial step: largest step keeping the inequality duals >= 0
             let mut t1 = f64::INFINITY;
             let mut k_drop = usize::MAX;
@@ -310,8 +425,8 @@ impl GoldfarbIdnani {
                     }
                 }
             }
-            let zn: f64 = (0..n).map(|c| self.z[c] * g[(p_sel, c)]).sum();
-            let sp = row_dot(g, p_sel, &self.x) - h[p_sel];
+            let zn = self.dot_normal(ip, self.z.as_slice());
+            let sp = self.dot_normal(ip, self.x.as_slice()) - h[p_sel];
             let t2 = if self.z.amax() > 1e-14 && zn > 0.0 {
                 -sp / zn
             } else {
@@ -326,15 +441,67 @@ impl GoldfarbIdnani {
             }
             u_plus += t;
             if t2.is_finite() {
-                for c in 0..n {
-                    self.x[c] += t * self.z[c];
-                }
+                axpy(t, self.z.as_slice(), self.x.as_mut_slice());
             }
             if t2 <= t1 {
                 // full step: p becomes active (d = Jᵀ n_p is still current)
                 return self.add(ip, u_plus);
             }
             self.drop_at(k_drop);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `min ½ xᵀP x + qᵀx  s.t.  A x = b,  G x >= h`.
+    struct Qp {
+        p: DMatrix<f64>,
+        q: Vec<f64>,
+        a: DMatrix<f64>,
+        b: Vec<f64>,
+        g: DMatrix<f64>,
+        h: Vec<f64>,
+    }
+
+    /// A strictly convex QP of `n` variables with `me` equalities and `3 n` inequalities,
+    /// feasible at a point where a quarter of the inequalities are exactly active.
+    fn random_qp(n: usize, me: usize, seed: u64) -> Qp {
+        let mut s = seed;
+        let mut r = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            2.0 * ((s >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+        };
+        let m = DMatrix::from_fn(n, n, |_, _| r());
+        let p = &m * m.transpose() + DMatrix::identity(n, n);
+        let q = (0..n).map(|_| 5.0 * r()).collect();
+        let x0 = DVector::from_fn(n, |_, _| r());
+        let a = DMatrix::from_fn(me, n, |_, _| r());
+        let b = (&a * &x0).iter().copied().collect();
+        let g = DMatrix::from_fn(3 * n, n, |_, _| r());
+        let h = (&g * &x0)
+            .iter()
+            .enumerate()
+            .map(|(i, v)| if i % 4 == 0 { *v } else { v - 0.5 })
+            .collect();
+        Qp { p, q, a, b, g, h }
+    }
+
+    #[test]
+    fn the_vectorised_build_gives_the_portable_result_bit_for_bit() {
+        for (k, n) in [5usize, 17, 43].into_iter().enumerate() {
+            let Qp { p, q, a, b, g, h } = random_qp(n, 3, 7 + k as u64);
+            let mut fast = GoldfarbIdnani::new(n, 3 + 3 * n);
+            let mut portable = GoldfarbIdnani::new(n, 3 + 3 * n);
+            fast.solve(&p, &q, &a, &b, &g, &h).unwrap();
+            portable.solve_portable(&p, &q, &a, &b, &g, &h).unwrap();
+            assert!(fast.iterations > 3, "n {n}: nothing was active");
+            let bits = |x: &DVector<f64>| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&fast.x), bits(&portable.x), "n {n}");
         }
     }
 }

@@ -87,26 +87,31 @@ fn assert_matches(ours: &[Vec<f64>], theirs: &[Vec<f64>], what: &str) -> f64 {
     worst
 }
 
+/// A `torque_fraction` putting every actuator's bound at 80 % of the largest ratio of the
+/// unconstrained solution at state `seed`, so at least one bound binds.
+fn binding_fraction(free: &mut Wbc, seed: u64, contacts: [bool; 2]) -> f64 {
+    random_state(free, &mut Rng(seed));
+    free.set_contact_set(contacts);
+    free.solve_qp().unwrap();
+    let worst = free
+        .actuated_limits()
+        .iter()
+        .map(|j| {
+            free.output().tau[j.joint].abs() / (j.tau_max / free.config().limits.torque_fraction)
+        })
+        .fold(0.0, f64::max);
+    0.8 * worst
+}
+
 #[test]
 fn torque_limits_below_the_unconstrained_torques_hold_and_match_quadprog() {
     let mut free = wbc_unlimited();
     let (mut exported, mut ours) = (Vec::new(), Vec::new());
     for s in 0..STATES {
-        random_state(&mut free, &mut Rng(100 + s));
-        free.set_contact_set(contact_set(s));
-        free.solve_qp().unwrap();
-        // every actuator's bound at 80 % of the largest unconstrained ratio: at least one binds
-        let worst = free
-            .actuated_limits()
-            .iter()
-            .map(|j| {
-                free.output().tau[j.joint].abs()
-                    / (j.tau_max / free.config().limits.torque_fraction)
-            })
-            .fold(0.0, f64::max);
+        let fraction = binding_fraction(&mut free, 100 + s, contact_set(s));
         let mut w = wbc_with(|c| {
             c.limits.joint = false;
-            c.limits.torque_fraction = 0.8 * worst;
+            c.limits.torque_fraction = fraction;
         });
         random_state(&mut w, &mut Rng(100 + s));
         w.set_contact_set(contact_set(s));
@@ -130,6 +135,61 @@ fn torque_limits_below_the_unconstrained_torques_hold_and_match_quadprog() {
     }
     let worst = assert_matches(&ours, &quadprog(&exported), "state");
     println!("torque-limited QP vs quadprog, worst relative difference over {STATES}: {worst:.2e}");
+}
+
+/// A loop latency large enough that the budget `kp |q̇| τ_lat` is a visible part of a bound.
+const LATENCY_S: f64 = 0.02;
+
+#[test]
+fn at_moving_states_each_torque_bound_keeps_the_latency_budget_free() {
+    // docs/ihwbc.md, "Latency": the actuator's feedback runs on an encoder τ_lat ahead, so
+    // each bound is τ_max - kp |q̇| τ_lat (never below ½ τ_max); the random states move
+    let mut free = wbc_unlimited();
+    let (mut exported, mut ours) = (Vec::new(), Vec::new());
+    let mut at_reduced_bound = 0;
+    for s in 0..STATES {
+        let fraction = binding_fraction(&mut free, 500 + s, contact_set(s));
+        let mut w = wbc_with(|c| {
+            c.limits.joint = false;
+            c.limits.torque_fraction = fraction;
+            c.limits.latency_s = LATENCY_S;
+        });
+        let (_, v) = random_state(&mut w, &mut Rng(500 + s));
+        w.set_contact_set(contact_set(s));
+        w.solve_qp().unwrap();
+        let what = format!("state {s}");
+        assert!(
+            !w.output().limit.infeasible,
+            "{what}: {:?}",
+            w.output().limit
+        );
+        let torques: Vec<f64> = w.actuator_torques().collect();
+        for (j, t) in w.actuated_limits().iter().zip(torques) {
+            let name = &w.model().joint_names[j.joint];
+            let (kp, _) = w.config().impedance_of(name);
+            let budget = kp * v[w.model().v_index(model::JointId::new(j.joint))].abs() * LATENCY_S;
+            let bound = (j.tau_max - budget).max(0.5 * j.tau_max);
+            let tol = 1e-6 * (1.0 + bound);
+            assert!(
+                t.abs() <= bound + tol,
+                "{what}, {name}: |τ| {} > {bound}",
+                t.abs()
+            );
+            if budget > 0.01 * j.tau_max && t.abs() >= bound - tol {
+                at_reduced_bound += 1;
+            }
+        }
+        assert_dynamics_and_cones(&w, &what);
+        exported.push(full_qp_with_limits(&mut w));
+        ours.push(decision(&w));
+    }
+    // the budget moved the optimum: actuators sit at a bound below their τ_max
+    assert!(
+        at_reduced_bound >= STATES as usize / 4,
+        "only {at_reduced_bound} actuators at a latency-reduced bound over {STATES} states"
+    );
+    let worst = assert_matches(&ours, &quadprog(&exported), "state");
+    println!("latency-budgeted QP vs quadprog, worst relative difference: {worst:.2e}");
 }
 
 /// Outward speed 1 mrad inside the limit: viable (below √(2 a_M 1 mrad) = 0.775 rad/s at

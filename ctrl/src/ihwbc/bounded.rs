@@ -66,6 +66,12 @@ impl BoundedWorkspace {
     /// minimiser, with the units of forces, torques and accelerations out of the active-set
     /// choices.
     fn equilibrate(&mut self) {
+        crate::dense::with_avx2(|| self.equilibrate_portable());
+    }
+
+    /// [`BoundedWorkspace::equilibrate`], as built.
+    #[inline(always)]
+    fn equilibrate_portable(&mut self) {
         let n = self.p.nrows();
         for c in 0..n {
             let pc = self.p[(c, c)];
@@ -125,6 +131,7 @@ impl BoundedWorkspace {
 
 /// Every row of `m` (and its `rhs`) to unit norm, by column sweeps (`m` is column-major);
 /// `inv_norm` is scratch of at least `m.nrows()`.
+#[inline(always)]
 fn normalise_rows(m: &mut DMatrix<f64>, rhs: &mut [f64], inv_norm: &mut [f64]) {
     let inv = &mut inv_norm[..m.nrows()];
     inv.fill(0.0);
