@@ -98,8 +98,31 @@ impl TorqueSolver {
         qdd: &DVector<f64>,
         contacts: &[(&Matrix6xX<f64>, &[f64])],
     ) -> Result<(), FactorError> {
+        self.prepare(mass, j_int)?;
+        self.evaluate(mass, nle, qdd, contacts);
+        Ok(())
+    }
+
+    /// The state's part of eq. 9 (`A⁻¹`, `N_int`, `J̄_int`, `X̄`), which
+    /// [`TorqueSolver::evaluate`] and [`TorqueSolver::affine`] reuse.
+    pub fn prepare(
+        &mut self,
+        mass: &DMatrix<f64>,
+        j_int: &DMatrix<f64>,
+    ) -> Result<(), FactorError> {
         self.internal_projection(mass, j_int)?;
-        self.actuation_inverse()?;
+        self.actuation_inverse()
+    }
+
+    /// `tau` and `f_int` of eq. 9 for `q̈` and the contact wrenches, at the state of the last
+    /// [`TorqueSolver::prepare`] (`mass` and `nle` of that state).
+    pub fn evaluate(
+        &mut self,
+        mass: &DMatrix<f64>,
+        nle: &DVector<f64>,
+        qdd: &DVector<f64>,
+        contacts: &[(&Matrix6xX<f64>, &[f64])],
+    ) {
         let nv = self.nv;
         // gen = b + g - J_cᵀ F; proj = A q̈ + N_intᵀ gen
         self.gen.copy_from(nle);
@@ -123,7 +146,6 @@ impl TorqueSolver {
             self.gen[a] -= self.tau[k];
         }
         self.f_int.gemv_tr(1.0, &self.jbar, &self.gen, 0.0);
-        Ok(())
     }
 }
 

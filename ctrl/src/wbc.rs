@@ -493,7 +493,8 @@ impl Wbc {
         let (set, n) = contact_set(self.in_contact);
         let active = active_contacts(&self.contacts, &self.jc, self.config.qp.lambda_rf, set);
         self.qp.solve(&dynamics, &rows, &active[..n], self.form)?;
-        self.store_solution(set, n)?;
+        self.torque.prepare(&self.data.m, &self.j_int)?;
+        self.store_solution(set, n);
         if self.config.limits.any() {
             self.enforce_limits()?;
         }
@@ -501,8 +502,8 @@ impl Wbc {
     }
 
     /// The QP's last solution into `out` (q̈, wrenches per foot of `set[..n]`) and its eq. 9
-    /// torques and internal forces.
-    fn store_solution(&mut self, set: [usize; 2], n: usize) -> Result<(), WbcError> {
+    /// torques and internal forces (the torque solver prepared at this tick's state).
+    fn store_solution(&mut self, set: [usize; 2], n: usize) {
         let sol = self.qp.solution();
         self.out.qdd.copy_from(&sol.qdd);
         self.out.qp_iterations = sol.iterations;
@@ -515,15 +516,9 @@ impl Wbc {
             (&self.jc[set[0]], &wr[set[0]]),
             (&self.jc[set[1]], &wr[set[1]]),
         ];
-        self.torque.compute(
-            &self.data.m,
-            &self.data.nle,
-            &self.j_int,
-            &self.out.qdd,
-            &cs[..n],
-        )?;
+        self.torque
+            .evaluate(&self.data.m, &self.data.nle, &self.out.qdd, &cs[..n]);
         self.store_torques();
-        Ok(())
     }
 
     /// The torque solver's actuated torques and internal forces into `out`.

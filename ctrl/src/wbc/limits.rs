@@ -331,7 +331,7 @@ impl Wbc {
             self.out.limit.infeasible = true;
             return Ok(());
         }
-        self.store_solution(set, n)?;
+        self.store_solution(set, n);
         let qdd = &self.out.qdd.as_slice()[ov..ov + nj];
         self.out.limit.tau_ratio_max = self.limits.tau_ratio_max(&self.out.tau, qdd);
         let (torque, accel) = self.limits.activity(&self.out.tau, qdd);
