@@ -98,8 +98,8 @@ pub fn checks(kind: ScenarioKind) -> Vec<Check> {
             at_most("torso_rp_max_rad", 0.02),
         ]),
         ScenarioKind::Squat => c.extend([
-            at_least("squat_range_m", 0.25),
-            at_most("base_z_rms_err_m", 0.01),
+            at_least("squat_range_m", 0.30),
+            at_most("base_z_rms_err_m", 0.005),
         ]),
         ScenarioKind::OneLeg => c.extend([
             at_least("hold_duration_s", 10.0 - 0.002),
@@ -115,6 +115,16 @@ pub fn checks(kind: ScenarioKind) -> Vec<Check> {
         ScenarioKind::StepInPlace => {
             c.extend(walking);
             c.push(at_most("footstep_err_max_m", 0.005));
+        }
+        // landed within 1 cm of the plan at the scenarios' steps of up to 0.25 m (issue 19 §1)
+        ScenarioKind::WalkForward | ScenarioKind::Turn | ScenarioKind::Strafe => {
+            c.extend(walking);
+            c.push(at_most("footstep_err_max_m", 0.01));
+        }
+        // `walk` takes any step length: 2 cm at the paper's 0.43 m steps (issue 19 §1)
+        ScenarioKind::Walk => {
+            c.extend(walking);
+            c.push(at_most("footstep_err_max_m", 0.02));
         }
         _ => {}
     }

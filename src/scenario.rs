@@ -217,10 +217,10 @@ fn sway(t: f64, ev: &mut Events) -> f64 {
     t + 17.0
 }
 
-/// Squats of 0.08, 0.16 and 0.26 m range at 0.25 Hz, 4 s each, from `t`.
+/// Squats of 0.08, 0.16 and 0.40 m range at 0.25 Hz, 4 s each, from `t`.
 fn squat(t: f64, ev: &mut Events) -> f64 {
     let mut t = t;
-    for amp in [0.04, 0.08, 0.13] {
+    for amp in [0.04, 0.08, 0.20] {
         let mut c = user(user_cmd_t::SQUAT);
         c.amplitude = amp;
         c.frequency = 0.25;

@@ -126,12 +126,12 @@ fn squat_in_process() {
     let v = run(&["--scenario", "squat", "--in-process"]);
     assert_standing(&v);
     assert!(
-        f(&v, "squat_range_m") >= 0.25,
-        "squat range {}",
+        f(&v, "squat_range_m") >= 0.30,
+        "squat range tracked {}",
         v["squat_range_m"]
     );
     assert!(
-        f(&v, "base_z_rms_err_m") <= 0.01,
+        f(&v, "base_z_rms_err_m") <= 0.005,
         "base height RMS error {}",
         v["base_z_rms_err_m"]
     );

@@ -17,6 +17,18 @@ fn assert_walked(v: &Value, steps: u64) {
     assert_eq!(v["touchdowns"].as_u64(), Some(steps), "{v}");
 }
 
+/// The DCM within 2 cm of its plan, the torso within 0.02 rad of upright and every sole landed
+/// within `footstep` metres of its planned footstep, from simulator truth.
+fn assert_tracked(v: &Value, footstep: f64) {
+    assert!(f(v, "dcm_err_max_m") <= 0.02, "DCM error: {v}");
+    assert!(f(v, "torso_roll_max_rad") <= 0.02, "torso roll: {v}");
+    assert!(f(v, "torso_pitch_max_rad") <= 0.02, "torso pitch: {v}");
+    assert!(
+        f(v, "footstep_err_max_m") <= footstep,
+        "footstep error: {v}"
+    );
+}
+
 fn est_eval(log: &std::path::Path) -> (Value, String) {
     let out = draco()
         .args(["est-eval", "--json"])
@@ -69,10 +81,7 @@ fn step_in_place_tracks_the_dcm_plan() {
         log.to_str().unwrap(),
     ]);
     assert_walked(&v, 20);
-    assert!(f(&v, "dcm_err_max_m") <= 0.02, "DCM error: {v}");
-    assert!(f(&v, "torso_roll_max_rad") <= 0.02, "torso roll: {v}");
-    assert!(f(&v, "torso_pitch_max_rad") <= 0.02, "torso pitch: {v}");
-    assert!(f(&v, "footstep_err_max_m") <= 0.005, "footstep error: {v}");
+    assert_tracked(&v, 0.005);
     assert_estimators(&log);
 }
 
@@ -91,6 +100,7 @@ fn walk_forward_five_metres() {
     assert!(f(&v, "speed_mps") >= 0.2, "speed: {v}");
     let l = f(&v, "step_length_m");
     assert!((l - 0.25).abs() <= 0.01, "step length {l}: {v}");
+    assert_tracked(&v, 0.01);
     assert_estimators(&log);
 }
 
@@ -104,10 +114,7 @@ fn step_in_place_with_the_kalman_filter() {
         "kf",
     ]);
     assert_walked(&v, 20);
-    assert!(f(&v, "dcm_err_max_m") <= 0.02, "DCM error: {v}");
-    assert!(f(&v, "torso_roll_max_rad") <= 0.02, "torso roll: {v}");
-    assert!(f(&v, "torso_pitch_max_rad") <= 0.02, "torso pitch: {v}");
-    assert!(f(&v, "footstep_err_max_m") <= 0.005, "footstep error: {v}");
+    assert_tracked(&v, 0.005);
 }
 
 #[test]
@@ -122,6 +129,7 @@ fn walk_forward_with_the_kalman_filter() {
     assert_walked(&v, 21);
     assert!(f(&v, "distance_m") >= 4.95, "distance: {v}");
     assert!(f(&v, "speed_mps") >= 0.2, "speed: {v}");
+    assert_tracked(&v, 0.01);
 }
 
 #[test]
@@ -148,6 +156,7 @@ fn turn_ninety_degrees_in_place() {
     assert_eq!(v["walk_finished"], true, "{v}");
     let e = (f(&v, "turn_rad") - std::f64::consts::FRAC_PI_2).abs();
     assert!(e <= 5f64.to_radians(), "turn off by {e} rad: {v}");
+    assert_tracked(&v, 0.01);
 }
 
 #[test]
@@ -156,6 +165,7 @@ fn strafe_half_a_metre() {
     assert_eq!(v["fell"], false, "{v}");
     assert_eq!(v["walk_finished"], true, "{v}");
     assert!((f(&v, "strafe_m") - 0.5).abs() <= 0.02, "strafe: {v}");
+    assert_tracked(&v, 0.01);
 }
 
 #[test]

@@ -123,10 +123,17 @@ pub struct QpConfig {
 pub struct IntegratorConfig {
     /// Velocity leak cutoff (Hz).
     pub vel_cutoff_hz: f64,
+    /// What the velocity set-point leaks toward: `"measured"` (default) or `"zero"` (PnC).
+    #[serde(default = "measured_leak")]
+    pub velocity_leak: crate::integrator::VelocityLeak,
     /// Position leak cutoff (Hz).
     pub pos_cutoff_hz: f64,
     /// Max set-point distance from the measured position (rad).
     pub max_pos_err: f64,
+}
+
+fn measured_leak() -> crate::integrator::VelocityLeak {
+    crate::integrator::VelocityLeak::Measured
 }
 
 /// State-machine timings and targets.

@@ -197,6 +197,7 @@ fn joint_integrator(model: &Model, c: &WbcConfig) -> JointIntegrator {
         c.dt,
         c.integrator.vel_cutoff_hz,
         c.integrator.pos_cutoff_hz,
+        c.integrator.velocity_leak,
         c.integrator.max_pos_err,
         model.limits.iter().map(|l| (l.lower, l.upper)).collect(),
         model.limits.iter().map(|l| l.velocity).collect(),
@@ -548,7 +549,8 @@ impl Wbc {
             self.joint_qdd[j] = self.out.qdd[ov + j];
             self.joint_q[j] = q[oq + j];
         }
-        self.integrator.step(&self.joint_qdd, &self.joint_q);
+        self.integrator
+            .step(&self.joint_qdd, &self.joint_q, &self.state_v);
         self.out.q_des.copy_from_slice(&self.integrator.pos);
         self.out.qd_des.copy_from_slice(&self.integrator.vel);
     }

@@ -7,6 +7,10 @@ use ctrl::controller::StateId;
 use lcmtypes::draco::{sim_truth_t, wbc_t};
 use serde_json::{json, Map, Value};
 
+/// The torso height under which the robot has fallen (m): it stands at 0.775 m and the 0.40 m
+/// squat takes it to 0.375 m, so the bound sits below any squat and above a torso on the floor.
+pub const FALL_HEIGHT: f64 = 0.30;
+
 /// How high `one_leg` (and `demo`) lifts the right sole above where it rested [m].
 pub const ONE_LEG_HEIGHT: f64 = 0.10;
 
@@ -34,7 +38,8 @@ pub struct Monitor {
     data: model::Data,
     q: Vec<f64>,
     kind: ScenarioKind,
-    /// Whether the robot fell (torso below 0.45 m or tilted more than 0.6 rad after release).
+    /// Whether the robot fell (torso below [`FALL_HEIGHT`] or tilted more than 0.6 rad after
+    /// release).
     pub fell: bool,
     /// Largest rolling-knee gap |q_jp - q_jd| (rad).
     pub knee_gap_max: f64,
@@ -44,7 +49,10 @@ pub struct Monitor {
     last_com: [f64; 3],
     sway_y: Extent,
     torso_rp_max: f64,
-    base_z_extent: Extent,
+    /// The squat's base-height reference over its cycles.
+    base_z_ref: Extent,
+    /// The largest |base height − reference| while squatting.
+    z_err_max: f64,
     z_err: RootMeanSquare,
     lift_max: f64,
     hold: Option<Hold>,
@@ -87,7 +95,8 @@ impl Monitor {
             last_com: [0.0; 3],
             sway_y: Extent::default(),
             torso_rp_max: 0.0,
-            base_z_extent: Extent::default(),
+            base_z_ref: Extent::default(),
+            z_err_max: 0.0,
             z_err: RootMeanSquare::default(),
             lift_max: 0.0,
             hold: None,
@@ -198,7 +207,7 @@ impl Monitor {
         let t = self.t;
         if self.kind != ScenarioKind::GravcompOsc
             && t > 2.6
-            && (s.base_pos[2] < 0.45 || roll.abs() > 0.6 || pitch.abs() > 0.6)
+            && (s.base_pos[2] < FALL_HEIGHT || roll.abs() > 0.6 || pitch.abs() > 0.6)
         {
             self.fell = true;
         }
@@ -242,8 +251,9 @@ impl Monitor {
     ) {
         let Some(w) = &self.last_wbc else { return };
         if state == Some(StateId::Squat) {
-            self.base_z_extent.add(base_z);
+            self.base_z_ref.add(w.base_height_des);
             let e = base_z - w.base_height_des;
+            self.z_err_max = self.z_err_max.max(e.abs());
             self.z_err.add(e);
         }
         if state.is_none() {
@@ -332,7 +342,11 @@ impl Monitor {
             m.insert("torso_rp_max_rad".into(), json!(self.torso_rp_max));
         }
         if let Some(rms) = self.z_err.value() {
-            m.insert("squat_range_m".into(), json!(self.base_z_extent.width()));
+            // the range tracked: every height in it held within z_err_max of the reference
+            let tracked = self.base_z_ref.width() - 2.0 * self.z_err_max;
+            m.insert("squat_range_m".into(), json!(tracked));
+            m.insert("squat_ref_range_m".into(), json!(self.base_z_ref.width()));
+            m.insert("base_z_err_max_m".into(), json!(self.z_err_max));
             m.insert("base_z_rms_err_m".into(), json!(rms));
         }
         if matches!(self.kind, ScenarioKind::OneLeg | ScenarioKind::Demo) {

@@ -13,6 +13,7 @@
 
 use super::{active_contacts, Wbc};
 use crate::ihwbc::{QpBounds, WbcError};
+use crate::integrator::JointIntegrator;
 use crate::limits::LimitsConfig;
 use crate::limits::{actuated_joints, viable_acceleration, AccelerationBounds, ActuatedJoint};
 use model::Model;
@@ -136,23 +137,14 @@ impl LimitRows {
         }
     }
 
-    /// The impedance feedback `f₀ + c q̈` each actuator will add, from the integrator's set-points
-    /// `(pos, vel)` before its step, the estimate `(q, v)` and the integrator's leaks
-    /// `(1 - α_p, 1 - α_v)` (module doc).
-    fn update_feedback(
-        &mut self,
-        sp: (&[f64], &[f64]),
-        q: &[f64],
-        v: &[f64],
-        leak: (f64, f64),
-        dt: f64,
-    ) {
+    /// The impedance feedback `f₀ + c q̈` each actuator will add, from the integrator's next
+    /// set-points at `q̈ = 0` (`integrator.rs`) and the estimate `(q, v)`.
+    fn update_feedback(&mut self, it: &JointIntegrator, q: &[f64], v: &[f64], dt: f64) {
         let latency = self.config.latency_s;
         for (k, j) in self.joints.iter().enumerate() {
             let i = j.joint;
             let (kp, kd) = self.gains[k];
-            let vel0 = leak.1 * sp.1[i];
-            let pos0 = leak.0 * sp.0[i] + (1.0 - leak.0) * q[i] + vel0 * dt;
+            let (pos0, vel0) = it.unforced_step(i, q[i], v[i]);
             self.feedback[k] = (
                 kp * (pos0 - q[i]) + kd * (vel0 - v[i]),
                 kp * dt * dt + kd * dt,
@@ -283,12 +275,10 @@ impl Wbc {
         let nj = self.model.njoints();
         self.limits
             .update_accel(&self.state_q, &self.state_v, self.config.dt);
-        let it = &self.integrator;
         self.limits.update_feedback(
-            (&it.pos, &it.vel),
+            &self.integrator,
             &self.state_q,
             &self.state_v,
-            it.leaks(),
             self.config.dt,
         );
         self.out.limit = Default::default();
