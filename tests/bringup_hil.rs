@@ -79,7 +79,9 @@ fn caught(name: &str, fault: &str, step_name: &str, key: &str) -> Value {
 #[test]
 fn the_default_script_passes_on_the_software_bus() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    if in_private_netns("the_default_script_passes_on_the_software_bus") {
+    if !common::keeps_real_time("the_default_script_passes_on_the_software_bus")
+        || in_private_netns("the_default_script_passes_on_the_software_bus")
+    {
         return;
     }
     let (code, v, err) = hil("bringup_hil_healthy", &[]);
@@ -150,7 +152,9 @@ fn each_bus_fault_is_caught_by_its_step() {
 #[test]
 fn each_joint_and_sensor_fault_is_caught_through_the_bus_too() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    if in_private_netns("each_joint_and_sensor_fault_is_caught_through_the_bus_too") {
+    if !common::keeps_real_time("each_joint_and_sensor_fault_is_caught_through_the_bus_too")
+        || in_private_netns("each_joint_and_sensor_fault_is_caught_through_the_bus_too")
+    {
         return;
     }
     // the boards apply the sim target's faults to their loops and their inputs; the process

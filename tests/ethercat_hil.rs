@@ -222,7 +222,9 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
 fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
     use lcmtypes::draco::bridge_status_t;
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    if in_private_netns("hil_in_real_time_balances_and_its_watchdog_counts_wall_time") {
+    if !common::keeps_real_time("hil_in_real_time_balances_and_its_watchdog_counts_wall_time")
+        || in_private_netns("hil_in_real_time_balances_and_its_watchdog_counts_wall_time")
+    {
         return;
     }
     // 10 s of balance after the 5 s of initialize, stand-up and settling, paced at 1 kHz

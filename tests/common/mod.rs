@@ -350,3 +350,38 @@ pub fn assert_success(out: &std::process::Output) {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// The in-process real-time factor below which this machine cannot run the wall-clock tests
+/// (the 1 kHz real-time loop, the bring-up's bus timing against the 1 ms cycle): as processes
+/// with a bus between them the stack costs more than in one process. Measured on a 2 GHz
+/// two-core VM: the 3 s `balance` of [`keeps_real_time`] at 1.26× real time, and there the HIL
+/// loop paced at 1 kHz kept a 1.8 ms median period, missed 70 % of its deadlines and fell.
+pub const REAL_TIME_RTF_MIN: f64 = 1.5;
+
+/// Whether this machine keeps real time for the wall-clock tests: a 3 s in-process `balance`
+/// runs at [`REAL_TIME_RTF_MIN`] × real time or faster. Prints the measurement when it does not,
+/// so a skipped test says why.
+pub fn keeps_real_time(test_name: &str) -> bool {
+    let out = draco()
+        .args(["sim", "--scenario", "balance", "--in-process", "--json"])
+        .args(["--duration", "3"])
+        .output()
+        .expect("draco sim");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let v: serde_json::Value =
+        serde_json::from_str(text.lines().last().unwrap_or("null")).unwrap_or_default();
+    let rtf = v["rtf"].as_f64().unwrap_or_else(|| {
+        panic!(
+            "no rtf in the summary: {text}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    let keeps = rtf >= REAL_TIME_RTF_MIN;
+    if !keeps {
+        println!(
+            "{test_name}: SKIPPED, this machine runs the stack at {rtf:.2}× real time in one \
+             process (< {REAL_TIME_RTF_MIN}): it cannot keep a 1 kHz wall-clock loop"
+        );
+    }
+    keeps
+}
