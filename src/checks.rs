@@ -95,7 +95,7 @@ pub fn checks(kind: ScenarioKind) -> Vec<Check> {
         ScenarioKind::Balance => c.push(at_most("com_drift_m", 0.005)),
         ScenarioKind::Sway => c.extend([
             at_most("sway_amp_err_m", 0.005),
-            at_most("torso_rp_max_rad", 0.02),
+            at_most("torso_rp_max_rad", 0.01),
         ]),
         ScenarioKind::Squat => c.extend([
             at_least("squat_range_m", 0.30),
@@ -108,7 +108,11 @@ pub fn checks(kind: ScenarioKind) -> Vec<Check> {
             at_most("com_err_max_m", 0.01),
         ]),
         ScenarioKind::GravcompOsc => c.push(at_most("foot_err_max_m", 0.002)),
-        ScenarioKind::PushConst => c.push(at_least("push_max_held_n", 50.0)),
+        // issue 18 §6's goals; the static bounds are 68 N and 47 N without a lean (README)
+        ScenarioKind::PushConst => c.extend([
+            at_least("push_max_held_n", 60.0),
+            at_least("push_fwd_max_held_n", 45.0),
+        ]),
         ScenarioKind::PushImpulse => c.push(at_least("impulse_max_ns", 8.0)),
         // resident memory flat over the run: nothing held grows with time
         ScenarioKind::Soak => c.push(at_most("rss_growth_mb", 5.0)),

@@ -8,7 +8,7 @@ mod push;
 pub mod soak;
 
 pub use monitor::{Monitor, ONE_LEG_HEIGHT};
-pub use push::PushRamp;
+pub use push::{PushAxis, PushDrive, PushRamp};
 
 /// One request to send.
 #[derive(Clone, Debug)]
@@ -129,6 +129,8 @@ pub struct WalkSpec {
     pub steps: Option<usize>,
     /// Step length (m).
     pub step_length: Option<f64>,
+    /// Swing height (m); `None` takes the robot's.
+    pub swing_height: Option<f64>,
     /// Total turn (rad).
     pub turn: Option<f64>,
     /// Total strafe (m).
@@ -151,6 +153,8 @@ fn walk_request(kind: ScenarioKind, w: &WalkSpec) -> Option<user_cmd_t> {
     let mut c = user(behavior);
     c.n_steps = w.steps.unwrap_or(n) as i32;
     c.step_length = w.step_length.unwrap_or(len);
+    // the planner reads a walk's swing height from `height` (0: the robot's)
+    c.height = w.swing_height.unwrap_or(0.0);
     c.turn = w.turn.unwrap_or(turn);
     c.strafe = w.strafe.unwrap_or(strafe);
     Some(c)
@@ -337,8 +341,8 @@ fn standing_sequence(kind: ScenarioKind, tb: f64, ev: &mut Events) -> f64 {
         ScenarioKind::Sway => sway(tb, ev),
         ScenarioKind::Squat => squat(tb, ev),
         ScenarioKind::OneLeg => one_leg(tb, ev),
-        // lateral pushes raised in 5 N levels by the driver (see PushRamp)
-        ScenarioKind::PushConst => tb + 60.0,
+        // lateral, then forward pushes raised in 5 N levels by the driver (see PushDrive)
+        ScenarioKind::PushConst => tb + 80.0,
         ScenarioKind::PushImpulse => tb + 3.0 * 20.0,
         ScenarioKind::Demo => demo(tb, ev),
         ScenarioKind::Soak => unreachable!("the soak is built by soak_sequence"),

@@ -35,6 +35,8 @@ pub struct WalkMonitor {
     roll_max: f64,
     pitch_max: f64,
     footstep_err_max: f64,
+    /// Highest sole above the ground while airborne (m).
+    swing_height_max: f64,
     /// Plans received and refused.
     pub plans: (u64, u64),
     /// Print DCM, sole and touchdown traces to stderr (`DRACO_WALK_TRACE`).
@@ -150,6 +152,7 @@ impl WalkMonitor {
                     self.first_liftoff = Some((t, com));
                 }
                 self.airborne[k] = true;
+                self.swing_height_max = self.swing_height_max.max(pose.soles[k].z);
             } else if self.airborne[k] && f > 50.0 {
                 self.airborne[k] = false;
                 self.last_touchdown = Some((t, com));
@@ -199,6 +202,7 @@ impl WalkMonitor {
         m.insert("torso_roll_max_rad".into(), json!(self.roll_max));
         m.insert("torso_pitch_max_rad".into(), json!(self.pitch_max));
         m.insert("footstep_err_max_m".into(), json!(self.footstep_err_max));
+        m.insert("swing_height_max_m".into(), json!(self.swing_height_max));
         let (Some((t0, c0, y0)), Some((t1, c1, y1))) = (self.start, self.end) else {
             return;
         };

@@ -115,7 +115,7 @@ fn sway_in_process() {
         v["sway_amp_err_m"]
     );
     assert!(
-        f(&v, "torso_rp_max_rad") <= 0.02,
+        f(&v, "torso_rp_max_rad") <= 0.01,
         "torso roll/pitch {}",
         v["torso_rp_max_rad"]
     );
@@ -300,10 +300,16 @@ fn gravcomp_osc_in_process() {
 fn push_const_in_process() {
     let v = run(&["--scenario", "push_const", "--in-process"]);
     assert_standing(&v);
+    // issue 18 §6: 60 N laterally and 45 N forward, each held 2 s from truth
     assert!(
-        f(&v, "push_max_held_n") >= 50.0,
-        "largest constant push held {}",
+        f(&v, "push_max_held_n") >= 60.0,
+        "largest lateral push held {}",
         v["push_max_held_n"]
+    );
+    assert!(
+        f(&v, "push_fwd_max_held_n") >= 45.0,
+        "largest forward push held {}",
+        v["push_fwd_max_held_n"]
     );
 }
 

@@ -178,22 +178,20 @@ fn stepping_as_processes() {
     assert!(f(&v, "dcm_err_max_m") <= 0.02, "DCM error: {v}");
 }
 
-#[test]
-fn over_long_walk_is_refused_and_the_robot_keeps_standing() {
-    let v = run(&[
-        "--scenario",
-        "walk",
-        "--in-process",
-        "--steps",
-        "4",
-        "--step-length",
-        "0.9",
-        "--duration",
-        "8",
-    ]);
+/// A 4-step walk asked with `extra` for 8 s: the planner refuses it and the robot stands on.
+fn assert_walk_refused(extra: &[&str]) {
+    let mut args = vec!["--scenario", "walk", "--in-process", "--steps", "4"];
+    args.extend(extra);
+    args.extend(["--duration", "8"]);
+    let v = run(&args);
     assert_eq!(v["fell"], false, "{v}");
     assert!(v.get("touchdowns").is_none(), "no plan expected: {v}");
     assert!(f(&v, "plans_refused") >= 1.0, "{v}");
+}
+
+#[test]
+fn over_long_walk_is_refused_and_the_robot_keeps_standing() {
+    assert_walk_refused(&["--step-length", "0.9"]);
 }
 
 #[test]
@@ -219,4 +217,30 @@ fn stop_ends_the_walk_at_the_next_touchdown() {
         (2.0..12.0).contains(&n),
         "{n} touchdowns for a walk stopped after 4 s: {v}"
     );
+}
+
+#[test]
+fn a_walk_lifts_its_soles_to_the_swing_height_asked_for() {
+    let v = run(&[
+        "--scenario",
+        "walk",
+        "--in-process",
+        "--steps",
+        "4",
+        "--step-length",
+        "0.2",
+        "--swing-height",
+        "0.12",
+    ]);
+    assert_walked(&v, 4);
+    assert_tracked(&v, 0.02);
+    // the sole's apex from truth: the robot's own swing height is 0.05 m
+    let apex = f(&v, "swing_height_max_m");
+    assert!((apex - 0.12).abs() <= 0.015, "swing apex {apex} m: {v}");
+}
+
+#[test]
+fn a_swing_height_beyond_the_limit_is_refused_and_the_robot_keeps_standing() {
+    // step_limits.max_swing_height is 0.30 m
+    assert_walk_refused(&["--swing-height", "0.5"]);
 }

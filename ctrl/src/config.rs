@@ -158,6 +158,25 @@ pub struct BehaviorConfig {
     pub com_move_dur: f64,
     /// Foot lift / land duration (s).
     pub foot_move_dur: f64,
+    /// Balance's lean against a sustained push (`[behavior.lean]`; off when absent).
+    #[serde(default)]
+    pub lean: LeanConfig,
+}
+
+/// Balance's lean against a sustained push (docs/ihwbc.md "Leaning against a push"): the
+/// push is estimated in CMP units and the CoM reference moves `gain` times it the other way.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LeanConfig {
+    /// Fraction of the push's CMP shift taken up by moving the CoM against it (0 = off, < 1).
+    pub gain: f64,
+    /// Time constant of the push estimate's low-pass filter (s).
+    pub time_constant: f64,
+    /// Largest lean of the CoM reference from the stance's centre (m).
+    pub limit: f64,
+    /// Push estimates shorter than this lean nothing (m): below it, the estimate is the
+    /// contacts' own error in making the commanded CMP, not a push.
+    pub deadband: f64,
 }
 
 impl BehaviorConfig {
@@ -316,6 +335,16 @@ impl WbcConfig {
         }
         if !(0.0..=0.02).contains(&lim.latency_s) {
             return bad("limits.latency_s must be in [0, 0.02] s");
+        }
+        let lean = &self.behavior.lean;
+        let lean_off = lean.gain == 0.0;
+        if !((0.0..1.0).contains(&lean.gain)
+            && (lean_off
+                || (lean.time_constant > 0.0 && lean.limit >= 0.0 && lean.deadband >= 0.0)))
+        {
+            return bad(
+                "behavior.lean: need 0 <= gain < 1, time_constant > 0, limit >= 0, deadband >= 0",
+            );
         }
         let s = &self.safety;
         if !(s.joint_margin >= 0.0 && s.rate_factor > 0.0 && s.quaternion_tolerance > 0.0) {

@@ -18,6 +18,7 @@ mod behaviour;
 mod command;
 mod gantry;
 mod initialize;
+mod lean;
 mod one_leg;
 mod refusal;
 mod request;

@@ -58,6 +58,16 @@ pub struct StepLimits {
     pub max_width: f64,
     /// Largest yaw change between the stance and the landing sole (rad).
     pub max_turn: f64,
+    /// Highest swing a walk may ask for (m): the sole's rise above the line between its
+    /// footprints, inside the leg's reach at the nominal base height.
+    #[serde(default = "StepLimits::default_max_swing_height")]
+    pub max_swing_height: f64,
+}
+
+impl StepLimits {
+    fn default_max_swing_height() -> f64 {
+        0.30
+    }
 }
 
 impl Default for StepLimits {
@@ -69,6 +79,7 @@ impl Default for StepLimits {
             min_width: 0.16,
             max_width: 0.40,
             max_turn: 0.35,
+            max_swing_height: Self::default_max_swing_height(),
         }
     }
 }

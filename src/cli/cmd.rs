@@ -63,12 +63,12 @@ const ACTIONS: &[Action] = &[
     Action {
         name: "step",
         target: Target::Behavior(user_cmd_t::STEP),
-        what: "step in place (--steps)",
+        what: "step in place (--steps, --swing-height)",
     },
     Action {
         name: "walk",
         target: Target::Behavior(user_cmd_t::WALK),
-        what: "walk (--steps, --step-length, --step-width, --turn, --strafe)",
+        what: "walk (--steps, --step-length, --step-width, --turn, --strafe, --swing-height)",
     },
     Action {
         name: "stop",
@@ -183,6 +183,9 @@ pub struct CmdArgs {
     /// One-leg lift height (m).
     #[arg(long, default_value_t = 0.05)]
     height: f64,
+    /// Step / walk swing height (m); 0 takes the robot's `walking.swing_height`.
+    #[arg(long, default_value_t = 0.0)]
+    swing_height: f64,
     /// One-leg hold duration (s).
     #[arg(long, default_value_t = 5.0)]
     duration: f64,
@@ -282,7 +285,12 @@ fn user_cmd(a: &CmdArgs, behavior: i8, now: std::time::Duration) -> anyhow::Resu
         axis: [ax, ay, 0.0],
         amplitude: a.amplitude,
         frequency: a.frequency,
-        height: a.height,
+        // the sole's lift: the one-leg hold's, or a walk's swing
+        height: if matches!(behavior, user_cmd_t::STEP | user_cmd_t::WALK) {
+            a.swing_height
+        } else {
+            a.height
+        },
         duration: a.duration,
         side,
         n_steps: a.steps,

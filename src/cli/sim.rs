@@ -47,6 +47,9 @@ pub struct SimArgs {
     /// Step length (m) of the walking scenarios.
     #[arg(long, allow_hyphen_values = true)]
     pub step_length: Option<f64>,
+    /// Swing height (m) of the walking scenarios (default: the robot's `walking.swing_height`).
+    #[arg(long)]
+    pub swing_height: Option<f64>,
     /// Total turn (rad) of the walking scenarios.
     #[arg(long, allow_hyphen_values = true)]
     pub turn: Option<f64>,
@@ -113,8 +116,8 @@ fn parse_push(s: &str) -> anyhow::Result<PushSpec> {
     })
 }
 
-/// A push driver and the force it wants applied next, shared with the truth subscription.
-type SharedRamp = Rc<RefCell<(scenario::PushRamp, Option<f64>)>>;
+/// The push ramps and the force they want applied next, shared with the truth subscription.
+type SharedRamp = Rc<RefCell<scenario::PushDrive>>;
 
 /// The scenario driver and recorder, on its own subscriptions.
 struct Driver {
@@ -133,10 +136,7 @@ impl Driver {
         lcm.subscribe::<sim_truth_t, _>(channels::SIM_TRUTH, 256, move |_, s| {
             m.borrow_mut().on_truth(&s);
             if let Some(r) = &ramp {
-                let mut r = r.borrow_mut();
-                if let Some(f) = r.0.on_truth(&s) {
-                    r.1 = Some(f);
-                }
+                r.borrow_mut().on_truth(&s);
             }
         })?;
         let m = self.monitor.clone();
@@ -160,13 +160,13 @@ impl Driver {
     fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let t = self.monitor.borrow().t;
         if let Some(r) = &self.ramp {
-            let next = r.borrow_mut().1.take();
-            if let Some(f) = next {
+            let next = std::mem::take(&mut r.borrow_mut().pending);
+            for (force, duration) in next {
                 let c = lcmtypes::draco::sim_ctrl_t {
                     utime: nodes::utime(t),
                     action: lcmtypes::draco::sim_ctrl_t::PUSH,
-                    force: [0.0, f, 0.0],
-                    duration: r.borrow().0.push_duration(),
+                    force,
+                    duration,
                     ..Default::default()
                 };
                 lcm.publish(channels::SIM_CTRL, &c)?;
@@ -229,6 +229,7 @@ fn setup(a: &SimArgs) -> anyhow::Result<Setup> {
         config: a.config.clone(),
         steps: a.steps,
         step_length: a.step_length,
+        swing_height: a.swing_height,
         turn: a.turn,
         strafe: a.strafe,
         stop_after: a.stop_after,
@@ -241,16 +242,12 @@ fn setup(a: &SimArgs) -> anyhow::Result<Setup> {
         })
     });
     let monitor = Rc::new(RefCell::new(Monitor::new(sc.kind)?));
-    let impulse = sc.kind == scenario::ScenarioKind::PushImpulse;
-    let ramp = (impulse || sc.kind == scenario::ScenarioKind::PushConst).then(|| {
-        Rc::new(RefCell::new((
-            scenario::PushRamp {
-                impulse,
-                ..Default::default()
-            },
-            None,
-        )))
-    });
+    let ramp = match sc.kind {
+        scenario::ScenarioKind::PushImpulse => Some(scenario::PushDrive::impulses()),
+        scenario::ScenarioKind::PushConst => Some(scenario::PushDrive::held()),
+        _ => None,
+    }
+    .map(|d| Rc::new(RefCell::new(d)));
     Ok(Setup {
         duration: sc.duration,
         drop_height: sc.drop_height,
@@ -291,13 +288,9 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
         processes::run(&a, &mut s, log, &mut extra)?
     };
     if let Some(r) = &s.ramp {
-        let r = &r.borrow().0;
-        let key = if r.impulse {
-            "impulse_max_ns"
-        } else {
-            "push_max_held_n"
-        };
-        extra.insert(key.into(), serde_json::json!(r.max_held));
+        for (key, held) in r.borrow().summary() {
+            extra.insert(key.into(), serde_json::json!(held));
+        }
     }
     // a recording that lost messages must say so, not end as if it were whole
     let (lost, first) = report.map(|r| r.log_errors).unwrap_or_default();

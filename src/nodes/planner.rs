@@ -32,6 +32,14 @@ pub enum Refusal {
     /// The footsteps cannot be planned within the step limits.
     #[error("{0}")]
     Footsteps(::planner::FootstepError),
+    /// The requested swing height is not in (0, step_limits.max_swing_height].
+    #[error("swing height {value:.3} m outside (0, {max:.3}]")]
+    SwingHeight {
+        /// What was asked (m).
+        value: f64,
+        /// The limit (m).
+        max: f64,
+    },
 }
 
 /// The planner node.
@@ -53,6 +61,8 @@ pub struct PlannerNode {
     active: Option<Active>,
     /// A STOP waits for the next touchdown.
     stopping: bool,
+    /// The walk's swing height (m): the request's, or `walking.swing_height`.
+    swing_height: f64,
     /// Footsteps of the walk's first plan.
     walk_len: usize,
     /// Requests refused (limits, missing state), with the last reason.
@@ -92,6 +102,7 @@ impl PlannerNode {
             next_id: 0,
             active: None,
             stopping: false,
+            swing_height: cfg.walking.swing_height,
             walk_len: 0,
             refused: Default::default(),
             published: 0,
@@ -154,7 +165,11 @@ impl PlannerNode {
             transfer,
             dz_vrp: dz,
         };
-        let plan = ::planner::plan(&self.cfg, &start, &steps);
+        let cfg = DcmConfig {
+            swing_height: self.swing_height,
+            ..self.cfg
+        };
+        let plan = ::planner::plan(&cfg, &start, &steps);
         let t0 = st.utime as f64 * 1e-6;
         let msg = to_msg(&plan, t0, self.next_id, st.utime);
         self.next_id += 1;
@@ -186,6 +201,19 @@ impl PlannerNode {
         Ok(lcm.publish(channels::REPLY, &reply)?)
     }
 
+    /// A walk's swing height: `height` when the request sets it (> 0 and at most
+    /// `step_limits.max_swing_height`), else `walking.swing_height`.
+    fn swing_height_of(&self, c: &user_cmd_t) -> Result<f64, Refusal> {
+        let (h, max) = (c.height, self.limits.max_swing_height);
+        if h == 0.0 {
+            Ok(self.cfg.swing_height)
+        } else if h > 0.0 && h <= max {
+            Ok(h)
+        } else {
+            Err(Refusal::SwingHeight { value: h, max })
+        }
+    }
+
     fn on_cmd(&mut self, c: &user_cmd_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let req = match c.behavior {
             user_cmd_t::STEP => WalkRequest::in_place(c.n_steps.max(0) as usize),
@@ -208,9 +236,17 @@ impl PlannerNode {
             self.refuse(Refusal::NoState);
             return Ok(());
         };
+        let swing_height = match self.swing_height_of(c) {
+            Ok(h) => h,
+            Err(r) => {
+                self.refuse(r);
+                return Ok(());
+            }
+        };
         let k = self.kinematics(&st, &j);
         match ::planner::generate(&k.0, &req, &self.limits) {
             Ok(steps) => {
+                self.swing_height = swing_height;
                 self.walk_len = steps.len();
                 self.stopping = false;
                 let transfer = self.cfg.t_transfer + self.cfg.t_ds;
