@@ -8,7 +8,7 @@ mod push;
 pub mod soak;
 
 pub use monitor::{Monitor, ONE_LEG_HEIGHT};
-pub use push::{PushAxis, PushDrive, PushRamp};
+pub use push::{LevelPush, PushAxis, PushDrive, PushRamp};
 
 /// One request to send.
 #[derive(Clone, Debug)]

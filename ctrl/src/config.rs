@@ -174,8 +174,8 @@ pub struct LeanConfig {
     pub time_constant: f64,
     /// Largest lean of the CoM reference from the stance's centre (m).
     pub limit: f64,
-    /// Push estimates shorter than this lean nothing (m): below it, the estimate is the
-    /// contacts' own error in making the commanded CMP, not a push.
+    /// Push estimates shorter than this lean nothing (m): below it, the estimate is the soles'
+    /// own error in making the QP's contact forces, not a push.
     pub deadband: f64,
 }
 

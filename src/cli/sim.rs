@@ -161,12 +161,12 @@ impl Driver {
         let t = self.monitor.borrow().t;
         if let Some(r) = &self.ramp {
             let next = std::mem::take(&mut r.borrow_mut().pending);
-            for (force, duration) in next {
+            for p in next {
                 let c = lcmtypes::draco::sim_ctrl_t {
                     utime: nodes::utime(t),
                     action: lcmtypes::draco::sim_ctrl_t::PUSH,
-                    force,
-                    duration,
+                    force: p.force,
+                    duration: p.duration,
                     ..Default::default()
                 };
                 lcm.publish(channels::SIM_CTRL, &c)?;

@@ -38,11 +38,11 @@ pub struct PushRamp {
     pub fz_window: std::collections::VecDeque<[f64; 2]>,
 }
 
-/// A push a ramp starts: force along its axis (N) for a duration (s).
+/// A push a ramp starts: a world force (N) for a duration (s).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LevelPush {
-    /// Force along the ramp's axis (N).
-    pub force: f64,
+    /// Force, world frame (N).
+    pub force: [f64; 3],
     /// How long it acts (s).
     pub duration: f64,
 }
@@ -118,14 +118,18 @@ impl PushRamp {
     /// level cancelled for the rest of its time, and ten tenths of it lasting 0.1, 0.2 … 1 s.
     /// (A sudden release of 70 N is itself a push the other way, larger than the ones held.)
     fn release(&self, t: f64, out: &mut Vec<LevelPush>) {
-        out.push(LevelPush {
-            force: -self.level,
-            duration: (self.t_level + self.period() - t).max(0.0),
-        });
-        out.extend((1..=10).map(|k| LevelPush {
-            force: self.level / 10.0,
-            duration: Self::RELEASE_TIME * k as f64 / 10.0,
-        }));
+        out.push(self.along(-self.level, (self.t_level + self.period() - t).max(0.0)));
+        out.extend(
+            (1..=10).map(|k| self.along(self.level / 10.0, Self::RELEASE_TIME * k as f64 / 10.0)),
+        );
+    }
+
+    /// A push of `force` (N) along the ramp's axis for `duration` (s).
+    fn along(&self, force: f64, duration: f64) -> LevelPush {
+        LevelPush {
+            force: self.axis.unit().map(|u| u * force),
+            duration,
+        }
     }
 
     /// Feeds one truth sample and adds the pushes to start now to `out`: a level's when it
@@ -153,7 +157,8 @@ impl PushRamp {
                 self.ok = tilt <= 0.1 && s.base_pos[2] > 0.5;
             } else if self.ok && (unloaded || tilt > Self::HELD_TILT || self.yielding(s)) {
                 self.ok = false;
-                return self.release(t, out);
+                self.release(t, out);
+                return;
             }
         }
         if self.level == 0.0 || t - self.t_level >= self.period() {
@@ -177,14 +182,12 @@ impl PushRamp {
             self.t_level = t;
             self.ok = true;
             self.unloaded = false;
-            out.push(LevelPush {
-                force: if self.impulse {
-                    self.level / Self::IMPULSE_DURATION
-                } else {
-                    self.level
-                },
-                duration: self.push_duration(),
-            });
+            let force = if self.impulse {
+                self.level / Self::IMPULSE_DURATION
+            } else {
+                self.level
+            };
+            out.push(self.along(force, self.push_duration()));
         }
     }
 }
@@ -195,10 +198,8 @@ pub struct PushDrive {
     /// The ramps in the order they run.
     pub ramps: Vec<PushRamp>,
     current: usize,
-    /// The pushes to start now (world force, N; duration, s), taken by the scenario driver.
-    pub pending: Vec<([f64; 3], f64)>,
-    /// The running ramp's pushes of this sample.
-    started: Vec<LevelPush>,
+    /// The pushes to start now, taken by the scenario driver.
+    pub pending: Vec<LevelPush>,
 }
 
 impl PushDrive {
@@ -227,7 +228,6 @@ impl PushDrive {
             ramps,
             current: 0,
             pending: Vec::new(),
-            started: Vec::new(),
         }
     }
 
@@ -236,13 +236,7 @@ impl PushDrive {
         let Some(r) = self.ramps.get_mut(self.current) else {
             return;
         };
-        r.on_truth(s, &mut self.started);
-        let u = r.axis.unit();
-        self.pending.extend(
-            self.started
-                .drain(..)
-                .map(|p| (u.map(|u| u * p.force), p.duration)),
-        );
+        r.on_truth(s, &mut self.pending);
         if r.done {
             self.current += 1;
             if let Some(next) = self.ramps.get_mut(self.current) {

@@ -52,13 +52,14 @@ impl Balance {
 /// The CMP of the last tick's contact forces (the QP's, inside the soles' CoP and friction
 /// limits, so a CMP the ICP law asks for past a sole's edge does not count) and the CoM.
 fn cmp_sample(t: f64, wbc: &Wbc) -> CmpSample {
-    let (d, tel) = (wbc.data(), wbc.telemetry());
-    let force = tel
-        .foot_wrench
-        .iter()
-        .fold(Vector3::zeros(), |f, w| f + Vector3::new(w[3], w[4], w[5]));
-    let soles = (0..2).map(|k| d.o_m_f[wbc.contact_frame(k)].translation.z);
-    let height = (d.com.z - soles.sum::<f64>() / 2.0).max(0.05);
+    let (d, wrench) = (wbc.data(), &wbc.output().wrench);
+    let sole = |k: usize| &d.o_m_f[wbc.contact_frame(k)];
+    // each foot's force [f; τ] from its frame into the world (zero off contact)
+    let force = (0..2).fold(Vector3::zeros(), |f, k| {
+        let w = &wrench[k];
+        f + sole(k).rotation * Vector3::new(w[0], w[1], w[2])
+    });
+    let height = (d.com.z - (sole(0).translation.z + sole(1).translation.z) / 2.0).max(0.05);
     // where the line through the CoM along the contact force meets the ground
     let cmp = d.com.xy() - force.xy() * (height / force.z.max(1.0));
     CmpSample {

@@ -33,12 +33,12 @@ pub(super) struct PushLean {
     t_last: Option<f64>,
 }
 
-/// What the lean reads of the CoM task each tick.
+/// What the lean reads of the last tick: the CMP of the QP's contact forces and the CoM.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct CmpSample {
     /// Time (s).
     pub t: f64,
-    /// The CMP the ICP law commanded (x, y).
+    /// The CMP of the contact forces (x, y).
     pub cmp: Vector2<f64>,
     /// The CoM (x, y).
     pub com: Vector2<f64>,
