@@ -92,8 +92,12 @@ fn udpm_between_processes_logger_and_python() {
         dir.join("bus.lcmlog")
     };
     // The recorder and our subscriber ask for a larger socket buffer; same group, port and
-    // ttl=0 as everyone.
-    let mut logger = Command::new("lcm-logger")
+    // ttl=0 as everyone. Both run at SCHED_FIFO, as a lab runs its recorder on a busy machine:
+    // at normal priority one CI run's lcm-logger lost 479 of 10,000 messages per channel (a
+    // 2-core machine, the publisher and our subscriber busy beside it); beside two busy loops
+    // it lost 55-66 per channel at normal priority and none at SCHED_FIFO.
+    let mut logger = Command::new("chrt")
+        .args(["-f", "20", "lcm-logger"])
         .args([
             &format!("--lcm-url={SUB_URL}"),
             "--channel=TEST_.*",
@@ -103,7 +107,7 @@ fn udpm_between_processes_logger_and_python() {
         .arg(&log)
         .spawn()
         .expect("lcm-logger (liblcm-bin)");
-    let mut sub = draco()
+    let mut sub = draco_fifo(20)
         .args([
             "selftest",
             "bus-sub",
