@@ -244,3 +244,44 @@ fn a_swing_height_beyond_the_limit_is_refused_and_the_robot_keeps_standing() {
     // step_limits.max_swing_height is 0.30 m
     assert_walk_refused(&["--swing-height", "0.5"]);
 }
+
+/// `draco cii --single-step`: the CII study over the swing of a simulated 0.2 m step (issue
+/// 19 §5), both designs replaying the same joints. The swing found is the single support of
+/// the robot's DCM plan, and the proximal knee disturbs the centroidal inertia less than the
+/// collocated one, in base and in world axes (Bang et al. 2023, Fig. 6); `--from-log` on the
+/// kept log gives the same study.
+#[test]
+fn cii_over_a_simulated_step_finds_the_proximal_knee_disturbs_less() {
+    let log = scratch("cii-step").join("step.lcmlog");
+    let study = |args: &[&str]| -> Value {
+        let out = draco()
+            .args(["cii", "--json"])
+            .args(args)
+            .output()
+            .expect("draco cii");
+        common::assert_success(&out);
+        serde_json::from_slice(&out.stdout).expect("JSON")
+    };
+    let v = study(&["--single-step", "--keep-log", log.to_str().unwrap()]);
+    let t_ss = ctrl::config::WbcConfig::load(common::root().join("robots/draco3/wbc.toml"))
+        .unwrap()
+        .walking
+        .t_ss;
+    let n = v["swing"]["configurations"].as_f64().unwrap();
+    assert!(
+        n >= 0.75 * t_ss * 1000.0 && n <= t_ss * 1000.0 + 1.0,
+        "a swing of {n} samples against a {t_ss} s single support: {v}"
+    );
+    assert_eq!(v["swing"]["foot"], "r_foot_contact", "{v}");
+    for frame in ["base", "world"] {
+        let range = |design: &str| f(&v["frames"][frame][design], "range");
+        assert!(
+            range("proximal") < range("collocated"),
+            "{frame}: proximal {} against collocated {}",
+            range("proximal"),
+            range("collocated")
+        );
+    }
+    let again = study(&["--from-log", log.to_str().unwrap()]);
+    assert_eq!(again["frames"], v["frames"]);
+}

@@ -67,6 +67,80 @@ pub struct CiiRange {
     pub outside_limits: usize,
 }
 
+impl CiiRange {
+    /// No configuration yet.
+    pub fn empty() -> Self {
+        CiiRange {
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+            range: 0.0,
+            configurations: 0,
+            ik_failures: 0,
+            outside_limits: 0,
+        }
+    }
+
+    /// Counts one configuration's CII.
+    pub fn include(&mut self, cii: f64) {
+        self.min = self.min.min(cii);
+        self.max = self.max.max(cii);
+        self.range = self.max - self.min;
+        self.configurations += 1;
+    }
+}
+
+/// The axes `I_G` is expressed in when two configurations are compared.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CiiFrame {
+    /// World axes: a rotation of the whole body changes `I_G` and counts.
+    World,
+    /// The base's axes (each configuration with its base upright): only the joints count, as
+    /// in the sampled study whose base never rotates.
+    Base,
+}
+
+/// The range of `CII(q_k)` over recorded configurations `q_k` (e.g. a simulated step), against
+/// `I_G(q_ref)` (Sim & Ramos 2022, eq. of the module doc); `frame` says whether the base's
+/// rotation counts. Every configuration is kept (`ik_failures` is 0) and those with a joint
+/// outside its limits are counted.
+pub fn cii_over_configurations<'a>(
+    model: &Model,
+    q_ref: &[f64],
+    configurations: impl IntoIterator<Item = &'a [f64]>,
+    frame: CiiFrame,
+) -> CiiRange {
+    let mut data = Data::new(model);
+    let v0 = vec![0.0; model.nv];
+    let mut q = q_ref.to_vec();
+    let mut inertia_at = |data: &mut Data, qk: &[f64]| {
+        q.copy_from_slice(qk);
+        if frame == CiiFrame::Base && model.base == crate::BaseKind::Floating {
+            q[3..7].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]); // x y z w: upright
+        }
+        ccrba(model, data, &q, &v0);
+        data.ig.rotational
+    };
+    let ig0 = inertia_at(&mut data, q_ref);
+    let mut out = CiiRange::empty();
+    for qk in configurations {
+        if outside_limits(model, qk) {
+            out.outside_limits += 1;
+        }
+        let ig = inertia_at(&mut data, qk);
+        out.include(centroidal_inertia_isotropy(&ig, &ig0));
+    }
+    out
+}
+
+fn outside_limits(model: &Model, q: &[f64]) -> bool {
+    let o = model.q_offset();
+    model
+        .limits
+        .iter()
+        .enumerate()
+        .any(|(i, l)| q[o + i] < l.lower || q[o + i] > l.upper)
+}
+
 fn set(model: &Model, q: &mut [f64], joint: &str, value: f64) {
     let j = model
         .joint_id(joint)
@@ -123,14 +197,7 @@ pub fn cii_study(model: &Model, protocol: &CiiProtocol) -> CiiRange {
     ccrba(model, &mut data, &q0, &v0);
     let ig0 = data.ig.rotational;
     let (lvars, rvars) = (leg_variables(model, "l"), leg_variables(model, "r"));
-    let mut out = CiiRange {
-        min: f64::INFINITY,
-        max: f64::NEG_INFINITY,
-        range: 0.0,
-        configurations: 0,
-        ik_failures: 0,
-        outside_limits: 0,
-    };
+    let mut out = CiiRange::empty();
     let lerp = |(a, b): (f64, f64), i: usize, n: usize| {
         if n <= 1 {
             a
@@ -182,24 +249,14 @@ pub fn cii_study(model: &Model, protocol: &CiiProtocol) -> CiiRange {
                     q = q0.clone();
                     continue;
                 }
-                let o = model.q_offset();
-                if model
-                    .limits
-                    .iter()
-                    .enumerate()
-                    .any(|(i, l)| q[o + i] < l.lower || q[o + i] > l.upper)
-                {
+                if outside_limits(model, &q) {
                     out.outside_limits += 1;
                 }
                 ccrba(model, &mut data, &q, &v0);
-                let c = centroidal_inertia_isotropy(&data.ig.rotational, &ig0);
-                out.min = out.min.min(c);
-                out.max = out.max.max(c);
-                out.configurations += 1;
+                out.include(centroidal_inertia_isotropy(&data.ig.rotational, &ig0));
             }
         }
     }
-    out.range = out.max - out.min;
     out
 }
 

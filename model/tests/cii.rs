@@ -116,3 +116,36 @@ fn robot_dir() -> ::model::RobotDir {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots");
     ::model::RobotDir::new(root, ::model::RobotDirSource::SourceTree).unwrap()
 }
+
+#[test]
+fn a_recorded_configuration_is_compared_in_the_axes_asked_for() {
+    let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
+    let q0 = nominal_pose(&m);
+    // the same joints with the whole body pitched 0.2 rad: a change of I_G in world axes only
+    // (a small one: CII is a determinant, cubic in the change)
+    let mut pitched = q0.clone();
+    let (s, c) = (0.1f64.sin(), 0.1f64.cos());
+    pitched[3..7].copy_from_slice(&[0.0, s, 0.0, c]);
+    // a swinging leg changes I_G in both
+    let mut swung = q0.clone();
+    swung[m.q_index(m.joint_id("r_hip_fe").unwrap())] -= 0.4;
+    let configs = [q0.as_slice(), pitched.as_slice()];
+    let base = cii_over_configurations(&m, &q0, configs, CiiFrame::Base);
+    let world = cii_over_configurations(&m, &q0, configs, CiiFrame::World);
+    assert_eq!(base.configurations, 2);
+    assert!(base.range < 1e-14, "{base:?}");
+    assert!(world.range > 1e-9, "{world:?}");
+    let swing = cii_over_configurations(&m, &q0, [swung.as_slice()], CiiFrame::Base);
+    assert!(swing.max.abs() > 1e-9, "{swing:?}");
+    // the sampled study counts its configurations the same way
+    let grid = cii_study(
+        &m,
+        &CiiProtocol {
+            grid: 2,
+            samples: 3,
+            ..Default::default()
+        },
+    );
+    assert_eq!(grid.configurations + grid.ik_failures, 12);
+    assert!((grid.range - (grid.max - grid.min)).abs() < 1e-18);
+}
