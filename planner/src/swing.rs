@@ -1,8 +1,12 @@
-//! Swing-foot trajectory (PnC `FootSE3TrajectoryManager`, docs/draco3.md "Controller"): two quintic
-//! Hermite halves through a mid point `swing_height` above the mid-foot, with mid velocity
-//! `(p_land − p_start)/t_ss` and zero velocity and acceleration at both ends; the orientation
-//! turns about the fixed axis of `q_start⁻¹ q_land` on a minimum-jerk profile (the quaternion
-//! Hermite curve with zero end angular velocities).
+//! Swing-foot trajectory (docs/draco3.md "Swing"): the height through two quintic Hermite halves
+//! with the apex `swing_height` above the mid-foot at mid-swing, rising there at the mean rate
+//! of the swing, with zero velocity and acceleration at both ends (PnC
+//! `FootSE3TrajectoryManager`'s vertical curve); the horizontal position and the orientation on
+//! one minimum-jerk profile over the whole swing (the orientation about the fixed axis of
+//! `q_start⁻¹ q_land`: the quaternion Hermite curve with zero end angular velocities). PnC's
+//! horizontal curve, the same two Hermite halves through the mid-foot at the mean velocity,
+//! accelerates and brakes the foot in each half, its peak acceleration 3.94 d/T² against
+//! min-jerk's 5.77 (2d)/(2T)² = 2.89 d/T² (d, T: half the travel and half the swing time).
 
 use crate::curves::min_jerk;
 use crate::footstep::SolePose;
@@ -15,6 +19,7 @@ pub struct SwingTrajectory {
     first: QuinticHermite,
     second: QuinticHermite,
     start: SolePose,
+    land: Vector3<f64>,
     axis_angle: Vector3<f64>,
     duration: f64,
 }
@@ -36,14 +41,16 @@ impl SwingTrajectory {
     /// From `start` to `land` over `duration`, with the apex `height` above the mid-foot.
     pub fn new(start: &SolePose, land: &SolePose, height: f64, duration: f64) -> Self {
         let (p0, p1) = (start.position, land.position);
+        // only the vertical entries of the halves are used; the apex rises at the mean rate
         let mid = (p0 + p1) / 2.0 + Vector3::new(0.0, 0.0, height);
-        let v_mid = (p1 - p0) / duration.max(1e-9);
+        let v_mid = Vector3::new(0.0, 0.0, (p1.z - p0.z) / duration.max(1e-9));
         let z = Vector3::zeros();
         let half = duration / 2.0;
         SwingTrajectory {
             first: QuinticHermite::new((p0, z, z), (mid, v_mid, z), half),
             second: QuinticHermite::new((mid, v_mid, z), (p1, z, z), half),
             start: *start,
+            land: p1,
             axis_angle: (start.orientation.inverse() * land.orientation).scaled_axis(),
             duration,
         }
@@ -58,12 +65,21 @@ impl SwingTrajectory {
     pub fn sample(&self, t: f64) -> SwingSample {
         let t = t.clamp(0.0, self.duration);
         let half = self.duration / 2.0;
-        let linear = if t < half {
+        let vertical = if t < half {
             self.first.sample(t)
         } else {
             self.second.sample(t - half)
         };
         let s = min_jerk(0.0, 1.0, self.duration, t);
+        let travel = self.land - self.start.position;
+        let mut linear = Sample3 {
+            pos: self.start.position + travel * s.pos,
+            vel: travel * s.vel,
+            acc: travel * s.acc,
+        };
+        linear.pos.z = vertical.pos.z;
+        linear.vel.z = vertical.vel.z;
+        linear.acc.z = vertical.acc.z;
         let r0 = self.start.orientation;
         let orientation = r0 * UnitQuaternion::from_scaled_axis(self.axis_angle * s.pos);
         SwingSample {

@@ -271,3 +271,33 @@ fn totals_are_walked() {
     });
     assert!((d.x - 5.0).abs() < 1e-12);
 }
+
+/// The horizontal swing is one minimum-jerk move (docs/draco3.md "Swing"): its acceleration
+/// peaks at 5.77 d / T² over the whole travel d and swing time T, once forward and once back,
+/// where two Hermite halves through the mid-foot at the mean velocity peak at 7.88 d / T².
+#[test]
+fn the_horizontal_swing_accelerates_once_and_brakes_once() {
+    let start = SolePose::flat(Vector3::new(0.0, -0.11, 0.0), 0.0);
+    let land = SolePose::flat(Vector3::new(0.86, -0.11, 0.0), 0.0);
+    let (d, t_ss) = (0.86, 0.6);
+    let s = SwingTrajectory::new(&start, &land, 0.2, t_ss);
+    let n = 6000;
+    let acc: Vec<f64> = (0..=n)
+        .map(|k| s.sample(t_ss * k as f64 / n as f64).linear.acc.x)
+        .collect();
+    let peak = acc.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    let bound = 10.0 / 3.0f64.sqrt() * d / (t_ss * t_ss);
+    assert!((peak - bound).abs() < 1e-3 * bound, "{peak} against {bound}");
+    let signs: Vec<f64> = acc
+        .iter()
+        .filter(|a| a.abs() > 1e-9)
+        .map(|a| a.signum())
+        .collect();
+    let sign_changes = signs.windows(2).filter(|w| w[0] != w[1]).count();
+    assert_eq!(sign_changes, 1, "the foot speeds up once and slows down once");
+    // the sole stays over the line from lift-off to touchdown
+    for k in 0..=n {
+        let p = s.sample(t_ss * k as f64 / n as f64).linear.pos;
+        assert!((p.y + 0.11).abs() < 1e-12 && p.x >= -1e-12 && p.x <= d + 1e-12);
+    }
+}

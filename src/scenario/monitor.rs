@@ -58,6 +58,9 @@ pub struct Monitor {
     hold: Option<Hold>,
     /// Walking has begun (the one-leg metrics stop there).
     walked: bool,
+    /// The rolling knees' angle `q_jp + q_jd` (rad, both knees) once walking has begun: the
+    /// knee range used (Bang et al. 2023 report 11°–120° for 0.43 m steps).
+    knee_walking: Extent,
     rfoot_rest_z: Option<f64>,
     com_err_max: f64,
     last_wbc: Option<wbc_t>,
@@ -101,6 +104,7 @@ impl Monitor {
             lift_max: 0.0,
             hold: None,
             walked: false,
+            knee_walking: Extent::default(),
             rfoot_rest_z: None,
             com_err_max: 0.0,
             last_wbc: None,
@@ -157,6 +161,9 @@ impl Monitor {
             self.knee_gap_max = self
                 .knee_gap_max
                 .max((s.q[k.proximal] - s.q[k.distal]).abs());
+            if self.walked {
+                self.knee_walking.add(s.q[k.proximal] + s.q[k.distal]);
+            }
         }
         let (roll, pitch) = roll_pitch(&s.base_quat);
         if self.tracing() {
@@ -360,6 +367,10 @@ impl Monitor {
         }
         if self.kind == ScenarioKind::GravcompOsc {
             m.insert("foot_err_max_m".into(), json!(self.foot_err_max));
+        }
+        if self.knee_walking.max >= self.knee_walking.min {
+            let deg = [self.knee_walking.min, self.knee_walking.max].map(f64::to_degrees);
+            m.insert("knee_range_deg".into(), json!(deg));
         }
         self.walk.summary(&mut m);
         self.saturation.summary(&mut m);
