@@ -131,6 +131,8 @@ pub struct WalkSpec {
     pub step_length: Option<f64>,
     /// Swing height (m); `None` takes the robot's.
     pub swing_height: Option<f64>,
+    /// Step time (s); `None` takes the robot's.
+    pub step_time: Option<f64>,
     /// Total turn (rad).
     pub turn: Option<f64>,
     /// Total strafe (m).
@@ -155,6 +157,8 @@ fn walk_request(kind: ScenarioKind, w: &WalkSpec) -> Option<user_cmd_t> {
     c.step_length = w.step_length.unwrap_or(len);
     // the planner reads a walk's swing height from `height` (0: the robot's)
     c.height = w.swing_height.unwrap_or(0.0);
+    // and its step time from `duration` (0: the robot's)
+    c.duration = w.step_time.unwrap_or(0.0);
     c.turn = w.turn.unwrap_or(turn);
     c.strafe = w.strafe.unwrap_or(strafe);
     Some(c)
@@ -167,7 +171,11 @@ fn walk_duration(c: &user_cmd_t, walk: &WalkSpec) -> anyhow::Result<f64> {
         Some(p) => ctrl::config::WbcConfig::load(p)?,
         None => ctrl::config::WbcConfig::draco3(crate::robot::dir()?)?,
     };
-    let w = cfg.walking;
+    let w = if c.duration > 0.0 {
+        cfg.walking.with_step_time(c.duration)
+    } else {
+        cfg.walking
+    };
     let n = if c.n_steps > 0 {
         c.n_steps as usize
     } else {

@@ -245,6 +245,51 @@ fn a_swing_height_beyond_the_limit_is_refused_and_the_robot_keeps_standing() {
     assert_walk_refused(&["--swing-height", "0.5"]);
 }
 
+/// `--step-time 0.8` (the robot's own is 1.0 s): the plan the controller receives on
+/// DRACO_PLAN lifts a sole every 0.8 s and swings it for 0.48 s (the configured 0.4 / 0.6
+/// split of double and single support), and the robot walks it within the walking checks.
+#[test]
+fn a_walk_steps_at_the_step_time_asked_for() {
+    use lcmtypes::Message;
+    let log = scratch("step-time").join("walk.lcmlog");
+    let v = run(&[
+        "--scenario",
+        "walk",
+        "--in-process",
+        "--steps",
+        "6",
+        "--step-length",
+        "0.25",
+        "--step-time",
+        "0.8",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert_walked(&v, 6);
+    assert_tracked(&v, 0.02);
+    let first_plan = lcm::log::LogReader::open(&log)
+        .unwrap()
+        .find(|ev| ev.channel == lcmtypes::channels::PLAN)
+        .map(|ev| lcmtypes::draco::plan_t::decode(&ev.data).unwrap())
+        .expect("a DRACO_PLAN in the log");
+    let steps = &first_plan.footsteps;
+    assert_eq!(steps.len(), 6);
+    for s in steps {
+        let swing = s.t_touchdown - s.t_liftoff;
+        assert!((swing - 0.48).abs() < 1e-9, "a swing of {swing} s");
+    }
+    for w in steps.windows(2) {
+        let period = w[1].t_liftoff - w[0].t_liftoff;
+        assert!((period - 0.8).abs() < 1e-9, "a step every {period} s");
+    }
+}
+
+#[test]
+fn a_step_time_below_the_limit_is_refused_and_the_robot_keeps_standing() {
+    // step_limits.min_step_time is 0.75 s
+    assert_walk_refused(&["--step-time", "0.5"]);
+}
+
 /// `draco cii --single-step`: the CII study over the swing of a simulated 0.2 m step (issue
 /// 19 §5), both designs replaying the same joints. The swing found is the single support of
 /// the robot's DCM plan, and the proximal knee disturbs the centroidal inertia less than the

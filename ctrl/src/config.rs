@@ -91,10 +91,21 @@ pub struct PostureConfig {
     pub joints: Vec<String>,
     /// QP weight per joint.
     pub weight: f64,
+    /// QP weight per joint while a foot is leaving or off the ground (default: `weight`),
+    /// ramped with the foot's contact transition (docs/ihwbc.md "Contact transitions").
+    #[serde(default)]
+    pub weight_swing: Option<f64>,
     /// Gains per joint.
     pub kp: Vec<f64>,
     /// Derivative gains per joint.
     pub kd: Vec<f64>,
+}
+
+impl PostureConfig {
+    /// The weight in single support.
+    pub fn weight_in_swing(&self) -> f64 {
+        self.weight_swing.unwrap_or(self.weight)
+    }
 }
 
 /// Contacts and QP regularisation.
@@ -356,6 +367,9 @@ impl WbcConfig {
             return bad("qp.rf_z_min must be in (0, rf_z_max)");
         }
         let n = self.upper_body.joints.len();
+        if !(self.upper_body.weight > 0.0 && self.upper_body.weight_in_swing() > 0.0) {
+            return bad("upper_body.weight and weight_swing must be positive");
+        }
         if self.upper_body.kp.len() != n || self.upper_body.kd.len() != n {
             return bad("upper_body.kp and kd need one value per joint");
         }

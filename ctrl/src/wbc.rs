@@ -303,8 +303,8 @@ impl Wbc {
         &self.rows[task as usize].w
     }
 
-    /// Sets every row of `task`'s weight `W_t` to `w` (from the next solve on). The feet's
-    /// weights follow their contact transitions, which set them again at each
+    /// Sets every row of `task`'s weight `W_t` to `w` (from the next solve on). The feet's and
+    /// the upper body's weights follow the contact transitions, which set them again at each
     /// [`Wbc::update_at`].
     pub fn set_weight(&mut self, task: TaskId, w: f64) {
         self.rows[task as usize].w.fill(w);

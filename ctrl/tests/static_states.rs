@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{random_state, wbc, wbc_unlimited, Rng};
+use common::{random_state, wbc, wbc_unlimited, wbc_with, Rng};
 use ctrl::contact::CONE_ROWS;
 use ctrl::ihwbc::QpForm;
 use ctrl::wbc::TaskId;
@@ -215,4 +215,37 @@ fn raising_a_task_weight_never_tracks_it_worse() {
         closer >= 6,
         "only {closer} of 12 states tracked the torso closer"
     );
+}
+
+/// `upper_body.weight_swing`: the posture weight ramps to its single-support level while a
+/// foot leaves the contact set and back once both feet stand again (geometrically, as the
+/// feet's weights); without it the weight stays where it is.
+#[test]
+fn the_upper_body_weight_follows_the_contact_transitions() {
+    let weights = |swing: Option<f64>| {
+        let mut w = wbc_with(|c| c.upper_body.weight_swing = swing);
+        let (q, v) = random_state(&mut w, &mut Rng(5));
+        let at = |w: &mut ctrl::wbc::Wbc, t: f64| {
+            w.update_at(t, &q, &v).unwrap();
+            w.weight(TaskId::UpperBody)[0]
+        };
+        let standing = at(&mut w, 0.0);
+        w.release_contact(1, 0.0, 0.2);
+        let leaving = at(&mut w, 0.1);
+        let swinging = at(&mut w, 0.2);
+        w.remove_contact(1);
+        let still = at(&mut w, 0.4);
+        w.add_contact(1, 0.5, 0.2);
+        let landed = at(&mut w, 0.8);
+        [standing, leaving, swinging, still, landed]
+    };
+    let w0 = wbc().config().upper_body.weight;
+    let [standing, leaving, swinging, still, landed] = weights(Some(w0 / 10.0));
+    assert_eq!(standing, w0);
+    assert!((leaving - w0 / 10f64.sqrt()).abs() < 1e-9 * w0, "{leaving}");
+    assert!((swinging - w0 / 10.0).abs() < 1e-12 * w0 && swinging == still);
+    assert_eq!(landed, w0);
+    for w in weights(None) {
+        assert!((w - w0).abs() < 1e-12 * w0, "{w}");
+    }
 }

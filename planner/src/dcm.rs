@@ -37,6 +37,19 @@ pub struct DcmConfig {
     pub gravity: f64,
 }
 
+impl DcmConfig {
+    /// The same plan with a step time `t_ds + t_ss` of `step_time`, double and single support
+    /// in this configuration's proportion.
+    pub fn with_step_time(&self, step_time: f64) -> Self {
+        let ds = self.t_ds / (self.t_ds + self.t_ss);
+        DcmConfig {
+            t_ds: step_time * ds,
+            t_ss: step_time * (1.0 - ds),
+            ..*self
+        }
+    }
+}
+
 impl Default for DcmConfig {
     fn default() -> Self {
         DcmConfig {
@@ -94,6 +107,14 @@ pub struct PlannedStep {
     pub t_touchdown: f64,
     /// Swing apex (m).
     pub swing_height: f64,
+}
+
+impl PlannedStep {
+    /// The double support around this step in a plan of `cfg`'s proportions: its single
+    /// support times `t_ds / t_ss` (a step time keeps the proportion, [`DcmConfig::with_step_time`]).
+    pub fn double_support(&self, cfg: &DcmConfig) -> f64 {
+        (self.t_touchdown - self.t_liftoff) * cfg.t_ds / cfg.t_ss
+    }
 }
 
 /// Where a plan starts.

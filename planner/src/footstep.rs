@@ -62,11 +62,18 @@ pub struct StepLimits {
     /// footprints, inside the leg's reach at the nominal base height.
     #[serde(default = "StepLimits::default_max_swing_height")]
     pub max_swing_height: f64,
+    /// Shortest step time a walk may ask for (s): one double plus one single support.
+    #[serde(default = "StepLimits::default_min_step_time")]
+    pub min_step_time: f64,
 }
 
 impl StepLimits {
     fn default_max_swing_height() -> f64 {
         0.30
+    }
+
+    fn default_min_step_time() -> f64 {
+        0.75
     }
 }
 
@@ -80,6 +87,7 @@ impl Default for StepLimits {
             max_width: 0.40,
             max_turn: 0.35,
             max_swing_height: Self::default_max_swing_height(),
+            min_step_time: Self::default_min_step_time(),
         }
     }
 }

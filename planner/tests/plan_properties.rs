@@ -287,14 +287,20 @@ fn the_horizontal_swing_accelerates_once_and_brakes_once() {
         .collect();
     let peak = acc.iter().fold(0.0f64, |m, a| m.max(a.abs()));
     let bound = 10.0 / 3.0f64.sqrt() * d / (t_ss * t_ss);
-    assert!((peak - bound).abs() < 1e-3 * bound, "{peak} against {bound}");
+    assert!(
+        (peak - bound).abs() < 1e-3 * bound,
+        "{peak} against {bound}"
+    );
     let signs: Vec<f64> = acc
         .iter()
         .filter(|a| a.abs() > 1e-9)
         .map(|a| a.signum())
         .collect();
     let sign_changes = signs.windows(2).filter(|w| w[0] != w[1]).count();
-    assert_eq!(sign_changes, 1, "the foot speeds up once and slows down once");
+    assert_eq!(
+        sign_changes, 1,
+        "the foot speeds up once and slows down once"
+    );
     // the sole stays over the line from lift-off to touchdown
     for k in 0..=n {
         let p = s.sample(t_ss * k as f64 / n as f64).linear.pos;

@@ -186,6 +186,10 @@ pub struct CmdArgs {
     /// Step / walk swing height (m); 0 takes the robot's `walking.swing_height`.
     #[arg(long, default_value_t = 0.0)]
     swing_height: f64,
+    /// Step / walk step time, one double plus one single support (s); 0 takes the robot's
+    /// `walking.t_ds + t_ss`, in whose proportion it is split.
+    #[arg(long, default_value_t = 0.0)]
+    step_time: f64,
     /// One-leg hold duration (s).
     #[arg(long, default_value_t = 5.0)]
     duration: f64,
@@ -291,7 +295,12 @@ fn user_cmd(a: &CmdArgs, behavior: i8, now: std::time::Duration) -> anyhow::Resu
         } else {
             a.height
         },
-        duration: a.duration,
+        // the one-leg hold's duration, or a walk's step time
+        duration: if matches!(behavior, user_cmd_t::STEP | user_cmd_t::WALK) {
+            a.step_time
+        } else {
+            a.duration
+        },
         side,
         n_steps: a.steps,
         step_length: a.step_length,

@@ -50,6 +50,10 @@ pub struct SimArgs {
     /// Swing height (m) of the walking scenarios (default: the robot's `walking.swing_height`).
     #[arg(long)]
     pub swing_height: Option<f64>,
+    /// Step time (s) of the walking scenarios: one double plus one single support, split as the
+    /// robot's `walking.t_ds` and `t_ss` are (default: their sum).
+    #[arg(long)]
+    pub step_time: Option<f64>,
     /// Total turn (rad) of the walking scenarios.
     #[arg(long, allow_hyphen_values = true)]
     pub turn: Option<f64>,
@@ -230,6 +234,7 @@ fn setup(a: &SimArgs) -> anyhow::Result<Setup> {
         steps: a.steps,
         step_length: a.step_length,
         swing_height: a.swing_height,
+        step_time: a.step_time,
         turn: a.turn,
         strafe: a.strafe,
         stop_after: a.stop_after,

@@ -40,6 +40,14 @@ pub enum Refusal {
         /// The limit (m).
         max: f64,
     },
+    /// The requested step time is below step_limits.min_step_time (or not finite).
+    #[error("step time {value:.3} s below the {min:.3} s the robot can step in")]
+    StepTime {
+        /// What was asked (s).
+        value: f64,
+        /// The limit (s).
+        min: f64,
+    },
 }
 
 /// The planner node.
@@ -61,8 +69,8 @@ pub struct PlannerNode {
     active: Option<Active>,
     /// A STOP waits for the next touchdown.
     stopping: bool,
-    /// The walk's swing height (m): the request's, or `walking.swing_height`.
-    swing_height: f64,
+    /// The walk's plan configuration: `walking` with the request's swing height and step time.
+    walk_cfg: DcmConfig,
     /// Footsteps of the walk's first plan.
     walk_len: usize,
     /// Requests refused (limits, missing state), with the last reason.
@@ -102,7 +110,7 @@ impl PlannerNode {
             next_id: 0,
             active: None,
             stopping: false,
-            swing_height: cfg.walking.swing_height,
+            walk_cfg: cfg.walking,
             walk_len: 0,
             refused: Default::default(),
             published: 0,
@@ -165,11 +173,7 @@ impl PlannerNode {
             transfer,
             dz_vrp: dz,
         };
-        let cfg = DcmConfig {
-            swing_height: self.swing_height,
-            ..self.cfg
-        };
-        let plan = ::planner::plan(&cfg, &start, &steps);
+        let plan = ::planner::plan(&self.walk_cfg, &start, &steps);
         let t0 = st.utime as f64 * 1e-6;
         let msg = to_msg(&plan, t0, self.next_id, st.utime);
         self.next_id += 1;
@@ -201,19 +205,6 @@ impl PlannerNode {
         Ok(lcm.publish(channels::REPLY, &reply)?)
     }
 
-    /// A walk's swing height: `height` when the request sets it (> 0 and at most
-    /// `step_limits.max_swing_height`), else `walking.swing_height`.
-    fn swing_height_of(&self, c: &user_cmd_t) -> Result<f64, Refusal> {
-        let (h, max) = (c.height, self.limits.max_swing_height);
-        if h == 0.0 {
-            Ok(self.cfg.swing_height)
-        } else if h > 0.0 && h <= max {
-            Ok(h)
-        } else {
-            Err(Refusal::SwingHeight { value: h, max })
-        }
-    }
-
     fn on_cmd(&mut self, c: &user_cmd_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         let req = match c.behavior {
             user_cmd_t::STEP => WalkRequest::in_place(c.n_steps.max(0) as usize),
@@ -236,8 +227,8 @@ impl PlannerNode {
             self.refuse(Refusal::NoState);
             return Ok(());
         };
-        let swing_height = match self.swing_height_of(c) {
-            Ok(h) => h,
+        let walk_cfg = match walk_config(&self.cfg, &self.limits, c) {
+            Ok(w) => w,
             Err(r) => {
                 self.refuse(r);
                 return Ok(());
@@ -246,10 +237,10 @@ impl PlannerNode {
         let k = self.kinematics(&st, &j);
         match ::planner::generate(&k.0, &req, &self.limits) {
             Ok(steps) => {
-                self.swing_height = swing_height;
+                self.walk_cfg = walk_cfg;
                 self.walk_len = steps.len();
                 self.stopping = false;
-                let transfer = self.cfg.t_transfer + self.cfg.t_ds;
+                let transfer = walk_cfg.t_transfer + walk_cfg.t_ds;
                 self.make_plan(&st, k, steps, Vector3::zeros(), transfer, lcm)
             }
             Err(e) => {
@@ -267,14 +258,14 @@ impl PlannerNode {
             return Ok(());
         };
         let tp = st.utime as f64 * 1e-6 - a.t0;
-        let unload = (1.0 - self.cfg.alpha_ds) * self.cfg.t_ds;
+        let unload = (1.0 - self.walk_cfg.alpha_ds) * self.walk_cfg.t_ds;
         let before_first = a.plan.steps.first().is_some_and(|s| {
             a.remaining.len() == self.walk_len && tp < s.t_liftoff - unload - 0.05
         });
         if before_first {
             let (_, dcm_vel) = a.plan.dcm(tp);
             let k = self.kinematics(&st, &j);
-            let t_ds = self.cfg.t_ds;
+            let t_ds = self.walk_cfg.t_ds;
             return self.make_plan(&st, k, Vec::new(), dcm_vel, t_ds, lcm);
         }
         self.stopping = !a.plan.steps.is_empty();
@@ -310,8 +301,38 @@ impl PlannerNode {
             return Ok(());
         };
         let k = self.kinematics(st, &j);
-        let t_ds = self.cfg.t_ds;
+        let t_ds = self.walk_cfg.t_ds;
         self.make_plan(st, k, rest, dcm_vel, t_ds, lcm)
+    }
+}
+
+/// A walk's plan configuration: `walking` with the request's swing height (`height` when set,
+/// in (0, `step_limits.max_swing_height`]) and step time (`duration` when set, at least
+/// `step_limits.min_step_time`, split as `walking` splits double and single support).
+pub fn walk_config(
+    walking: &DcmConfig,
+    limits: &StepLimits,
+    c: &user_cmd_t,
+) -> Result<DcmConfig, Refusal> {
+    let (h, max) = (c.height, limits.max_swing_height);
+    let swing_height = if h == 0.0 {
+        walking.swing_height
+    } else if h > 0.0 && h <= max {
+        h
+    } else {
+        return Err(Refusal::SwingHeight { value: h, max });
+    };
+    let cfg = DcmConfig {
+        swing_height,
+        ..*walking
+    };
+    let (t, min) = (c.duration, limits.min_step_time);
+    if t == 0.0 {
+        Ok(cfg)
+    } else if t >= min && t.is_finite() {
+        Ok(cfg.with_step_time(t))
+    } else {
+        Err(Refusal::StepTime { value: t, min })
     }
 }
 
@@ -352,5 +373,55 @@ impl Node for PlannerNode {
             }
         }
         Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn request(height: f64, step_time: f64) -> user_cmd_t {
+        user_cmd_t {
+            behavior: user_cmd_t::WALK,
+            height,
+            duration: step_time,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_request_sets_the_swing_height_and_the_step_time() {
+        let (w, l) = (DcmConfig::default(), StepLimits::default());
+        assert_eq!(walk_config(&w, &l, &request(0.0, 0.0)).unwrap(), w);
+        let c = walk_config(&w, &l, &request(0.12, 0.8)).unwrap();
+        assert_eq!(c.swing_height, 0.12);
+        assert!((c.t_ds + c.t_ss - 0.8).abs() < 1e-12);
+        assert!((c.t_ds / c.t_ss - w.t_ds / w.t_ss).abs() < 1e-12);
+        assert_eq!((c.t_transfer, c.alpha_ds), (w.t_transfer, w.alpha_ds));
+    }
+
+    #[test]
+    fn heights_and_step_times_outside_the_limits_are_refused() {
+        let (w, l) = (DcmConfig::default(), StepLimits::default());
+        for (h, t) in [
+            (-0.1, 0.0),
+            (l.max_swing_height + 0.01, 0.0),
+            (f64::NAN, 0.0),
+        ] {
+            assert!(matches!(
+                walk_config(&w, &l, &request(h, t)),
+                Err(Refusal::SwingHeight { .. })
+            ));
+        }
+        for t in [l.min_step_time - 0.01, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(
+                matches!(
+                    walk_config(&w, &l, &request(0.0, t)),
+                    Err(Refusal::StepTime { .. })
+                ),
+                "{t}"
+            );
+        }
+        assert!(walk_config(&w, &l, &request(0.0, l.min_step_time)).is_ok());
     }
 }

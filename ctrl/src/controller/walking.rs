@@ -155,7 +155,8 @@ impl Walking {
     /// Waits for the next step's unloading time; Balance once the plan is over.
     fn double_support(&mut self, s: &Shared, plans: &mut PlanStore, wbc: &mut Wbc) -> Transition {
         let tp = s.t - plans.t0;
-        let unload = (1.0 - s.walking.alpha_ds) * s.walking.t_ds;
+        let unload =
+            |st: &planner::PlannedStep| (1.0 - s.walking.alpha_ds) * st.double_support(&s.walking);
         let next = plans
             .plan
             .steps
@@ -165,7 +166,7 @@ impl Walking {
             None if tp >= plans.plan.duration() => {
                 Transition::To(Behaviour::Balance(Balance::from_references(wbc)))
             }
-            Some(j) if tp >= plans.plan.steps[j].t_liftoff - unload => {
+            Some(j) if tp >= plans.plan.steps[j].t_liftoff - unload(&plans.plan.steps[j]) => {
                 let st = plans.plan.steps[j];
                 let k = st.footstep.side.index();
                 let left = (st.t_liftoff - tp).max(MIN_UNLOADING);
@@ -249,7 +250,7 @@ impl Walking {
         plans: &mut PlanStore,
         wbc: &mut Wbc,
     ) -> Transition {
-        let load = s.walking.alpha_ds * s.walking.t_ds;
+        let load = s.walking.alpha_ds * plans.plan.steps[self.step].double_support(&s.walking);
         wbc.add_contact(k, s.t, load);
         let p = pose_of(&wbc.data().o_m_f[wbc.contact_frame(k)]);
         let (fp, fo) = {

@@ -3,7 +3,9 @@
 //! `ReactionForceManager` and `TaskHierarchyManager`, docs/ihwbc.md "Contact transitions"):
 //! a foot leaving the contact set first ramps its normal-force bound `rf_z_max` down and its
 //! task weights from the contact to the swing level, so removing the contact never steps the QP;
-//! a foot landing joins the contact set at once and ramps both back up.
+//! a foot landing joins the contact set at once and ramps both back up. The upper body's
+//! posture weight ramps with them, to its single-support level while a foot leaves and back
+//! once both stand (the arms then yield to the swing leg's angular momentum first).
 
 use super::{TaskId, Wbc};
 use crate::config::WbcConfig;
@@ -16,6 +18,8 @@ pub(super) struct ContactTransitions {
     position_weight: [WeightManager; 2],
     orientation_weight: [WeightManager; 2],
     normal_force: [ForceManager; 2],
+    /// The upper-body posture weight (every entry the same).
+    upper_body_weight: WeightManager,
 }
 
 /// The task rows of each foot: position, orientation.
@@ -35,6 +39,10 @@ impl ContactTransitions {
             orientation_weight: [0, 1]
                 .map(|_| WeightManager::new(ori.weight_contact, ori.weight_swing)),
             normal_force: [0, 1].map(|_| ForceManager::new(c.qp.rf_z_max, c.qp.rf_z_min)),
+            upper_body_weight: WeightManager::new(
+                [c.upper_body.weight; 3],
+                [c.upper_body.weight_in_swing(); 3],
+            ),
         }
     }
 }
@@ -49,6 +57,7 @@ impl Wbc {
             s.position_weight[k].ramp = Ramp::hold(1.0);
             s.orientation_weight[k].ramp = Ramp::hold(1.0);
         }
+        s.upper_body_weight.ramp = Ramp::hold(1.0);
         self.in_contact = [true, true];
     }
 
@@ -60,6 +69,9 @@ impl Wbc {
         s.normal_force[k].reload(t, duration);
         s.position_weight[k].to_contact(t, duration, t);
         s.orientation_weight[k].to_contact(t, duration, t);
+        if self.in_contact == [true, true] {
+            s.upper_body_weight.to_contact(t, duration, t);
+        }
     }
 
     /// Foot `k` starts leaving the contact set at `t`: its normal-force bound ramps down to
@@ -70,6 +82,7 @@ impl Wbc {
         s.normal_force[k].unload(t, duration);
         s.position_weight[k].to_swing(t, duration, t);
         s.orientation_weight[k].to_swing(t, duration, t);
+        s.upper_body_weight.to_swing(t, duration, t);
     }
 
     /// Foot `k` leaves the contact set (lift-off, after [`Wbc::release_contact`]).
@@ -93,5 +106,7 @@ impl Wbc {
             self.rows[ori as usize].w.copy_from_slice(&wo);
             self.contacts[k].rf_z_max = s.normal_force[k].rf_z_max(t);
         }
+        let [wu, ..] = s.upper_body_weight.weights(t);
+        self.rows[TaskId::UpperBody as usize].w.fill(wu);
     }
 }
