@@ -107,7 +107,7 @@ pub fn checks(kind: ScenarioKind) -> Vec<Check> {
             hold("hold_height_max_m"),
             at_most("com_err_max_m", 0.01),
         ]),
-        ScenarioKind::GravcompOsc => c.push(at_most("foot_err_max_m", 0.002)),
+        ScenarioKind::GravcompOsc => c.push(at_most("foot_err_max_m", 0.001)),
         // issue 18 §6's goals; the static bounds are 68 N and 47 N without a lean (README)
         ScenarioKind::PushConst => c.extend([
             at_least("push_max_held_n", 60.0),

@@ -290,7 +290,7 @@ fn gravcomp_osc_in_process() {
         v["knee_gap_max_rad"]
     );
     assert!(
-        f(&v, "foot_err_max_m") <= 0.002,
+        f(&v, "foot_err_max_m") <= 0.001,
         "foot tracking error {}",
         v["foot_err_max_m"]
     );

@@ -73,6 +73,11 @@ pub struct Monitor {
     origin: Option<[f64; 2]>,
     est_base: Option<[f64; 3]>,
     osc_start: Option<(f64, [f64; 3])>,
+    /// The sensor time of the controller's first FootOsc tick (DRACO_WBC `utime`): where the
+    /// oscillation it tracks starts, a bus latency before the monitor sees its state.
+    osc_t0: Option<f64>,
+    /// The right sole's true position over the last samples, to find it at `osc_t0`.
+    recent_rsole: std::collections::VecDeque<(f64, nalgebra::Vector3<f64>)>,
     foot_err_max: f64,
     walk: crate::walk_monitor::WalkMonitor,
     saturation: crate::saturation::Saturation,
@@ -117,6 +122,8 @@ impl Monitor {
             origin: None,
             est_base: None,
             osc_start: None,
+            osc_t0: None,
+            recent_rsole: Default::default(),
             foot_err_max: 0.0,
             walk: crate::walk_monitor::WalkMonitor::new(
                 std::env::var_os("DRACO_WALK_TRACE").is_some(),
@@ -145,6 +152,9 @@ impl Monitor {
 
     pub fn on_wbc(&mut self, w: wbc_t) {
         self.saturation.on_limit_mode(w.limit_mode);
+        if self.osc_t0.is_none() && StateId::try_from(w.state) == Ok(StateId::FootOsc) {
+            self.osc_t0 = Some(w.utime as f64 * 1e-6);
+        }
         if let Some(s) = &mut self.soak {
             s.on_tick(w.tick_time_us);
         }
@@ -198,6 +208,12 @@ impl Monitor {
         };
         self.walk.on_truth(s, &pose, origin, state);
         self.reference_errors(s, state, frames.base_z, origin);
+        if self.kind == ScenarioKind::GravcompOsc {
+            self.recent_rsole.push_back((t, frames.soles[1]));
+            if self.recent_rsole.len() > 100 {
+                self.recent_rsole.pop_front();
+            }
+        }
         if state == Some(StateId::FootOsc) {
             self.foot_osc(t, frames.soles[1]);
         }
@@ -282,10 +298,20 @@ impl Monitor {
         }
     }
 
-    /// The right sole against the oscillation the controller tracks: `0.05 sin(2π t)` above
-    /// where it started, faded in by a minimum-jerk envelope over 1 s.
+    /// The right sole against the oscillation the controller tracks: `0.05 sin(2π (t − t0))`
+    /// above where it was at `t0`, faded in by a minimum-jerk envelope over 1 s, `t0` the
+    /// sensor time of the controller's first FootOsc tick (else the first sample seen in it).
     fn foot_osc(&mut self, t: f64, p: nalgebra::Vector3<f64>) {
-        let (t0, p0) = *self.osc_start.get_or_insert((t, [p.x, p.y, p.z]));
+        let start = || {
+            let t0 = self.osc_t0?;
+            let (ts, p0) = self
+                .recent_rsole
+                .iter()
+                .find(|(ts, _)| (ts - t0).abs() < 5e-4)?;
+            Some((*ts, [p0.x, p0.y, p0.z]))
+        };
+        let first = start().unwrap_or((t, [p.x, p.y, p.z]));
+        let (t0, p0) = *self.osc_start.get_or_insert(first);
         let env = ctrl::curves::min_jerk(0.0, 1.0, 1.0, t - t0).pos;
         let z = p0[2] + env * 0.05 * (std::f64::consts::TAU * 1.0 * (t - t0)).sin();
         let e = ((p.x - p0[0]).powi(2) + (p.y - p0[1]).powi(2) + (p.z - z).powi(2)).sqrt();
