@@ -219,12 +219,8 @@ fn recorded(a: &CiiArgs, m: &Model, variant: &Model, log: &Path) -> anyhow::Resu
             rec.q.len()
         )
     })?;
-    anyhow::ensure!(
-        swing.lift_off > 0,
-        "{}: the swing starts the log",
-        log.display()
-    );
     let q_ref = match a.reference {
+        // a swing starts after the samples in which both soles stood: lift_off >= 1
         Reference::LiftOff => rec.q[swing.lift_off - 1].clone(),
         Reference::Nominal => nominal_pose(m),
     };

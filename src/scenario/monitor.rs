@@ -208,7 +208,7 @@ impl Monitor {
         };
         self.walk.on_truth(s, &pose, origin, state);
         self.reference_errors(s, state, frames.base_z, origin);
-        if self.kind == ScenarioKind::GravcompOsc {
+        if self.kind == ScenarioKind::GravcompOsc && self.osc_start.is_none() {
             self.recent_rsole.push_back((t, frames.soles[1]));
             if self.recent_rsole.len() > 100 {
                 self.recent_rsole.pop_front();
@@ -302,16 +302,19 @@ impl Monitor {
     /// above where it was at `t0`, faded in by a minimum-jerk envelope over 1 s, `t0` the
     /// sensor time of the controller's first FootOsc tick (else the first sample seen in it).
     fn foot_osc(&mut self, t: f64, p: nalgebra::Vector3<f64>) {
-        let start = || {
-            let t0 = self.osc_t0?;
-            let (ts, p0) = self
-                .recent_rsole
-                .iter()
-                .find(|(ts, _)| (ts - t0).abs() < 5e-4)?;
-            Some((*ts, [p0.x, p0.y, p0.z]))
+        if self.osc_start.is_none() {
+            let at_t0 = self.osc_t0.and_then(|t0| {
+                self.recent_rsole
+                    .iter()
+                    .find(|(ts, _)| (ts - t0).abs() < 5e-4)
+            });
+            let (ts, p0) = at_t0.copied().unwrap_or((t, p));
+            self.osc_start = Some((ts, [p0.x, p0.y, p0.z]));
+            self.recent_rsole.clear();
+        }
+        let Some((t0, p0)) = self.osc_start else {
+            return;
         };
-        let first = start().unwrap_or((t, [p.x, p.y, p.z]));
-        let (t0, p0) = *self.osc_start.get_or_insert(first);
         let env = ctrl::curves::min_jerk(0.0, 1.0, 1.0, t - t0).pos;
         let z = p0[2] + env * 0.05 * (std::f64::consts::TAU * 1.0 * (t - t0)).sin();
         let e = ((p.x - p0[0]).powi(2) + (p.y - p0[1]).powi(2) + (p.z - z).powi(2)).sqrt();
