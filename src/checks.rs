@@ -130,10 +130,22 @@ pub fn checks(kind: ScenarioKind) -> Vec<Check> {
             c.extend(walking);
             c.push(at_most("footstep_err_max_m", 0.02));
         }
+        // the paper's reachability (Fig. 7C): each axis within 3 cm for the whole hold (of at
+        // least 1.5 s), every torque inside its limit (SATURATION, over the whole run)
+        ScenarioKind::Reach => c.extend([
+            at_least("reach_hold_s", crate::scenario::REACH_HELD_MIN_S - 0.002),
+            at_most("reach_err_x_m", REACH_TOLERANCE),
+            at_most("reach_err_y_m", REACH_TOLERANCE),
+            at_most("reach_err_z_m", REACH_TOLERANCE),
+        ]),
         _ => {}
     }
     c
 }
+
+/// A reach target is reached when the hand holds it within this on each axis (m; Bang et
+/// al. 2023 §4.1.3's criterion, docs/ihwbc.md "Reaching").
+pub const REACH_TOLERANCE: f64 = 0.03;
 
 /// Evaluates `kind`'s checks on `summary` and adds `checks` (each key, value, bound, pass;
 /// a metric the run did not reach, e.g. with a shortened `--duration`, is listed as not

@@ -7,6 +7,7 @@ pub mod bringup;
 pub mod checks;
 pub mod cli;
 pub mod nodes;
+pub mod reach_monitor;
 pub mod replay;
 pub mod robot;
 pub mod saturation;

@@ -35,7 +35,7 @@ enum Cmd {
     #[command(name = "cmd")]
     Request(cli::cmd::CmdArgs),
     /// Simulate a scenario with the whole stack and print its summary.
-    Sim(cli::sim::SimArgs),
+    Sim(Box<cli::sim::SimArgs>),
     /// EtherCAT bring-up: parameter files, bus scan with cycle timing, software bus.
     #[command(subcommand)]
     Hw(cli::hw::HwCmd),
@@ -54,6 +54,9 @@ enum Cmd {
     /// (exit 1 when a cell failed).
     #[command(subcommand)]
     Campaign(cli::campaign::CampaignCmd),
+    /// The hand-reach map (paper Fig. 7C): a closed-loop run per target of a grid (exit 1 when
+    /// a run could not be judged).
+    Reach(cli::reach::ReachArgs),
     /// Centroidal Inertia Isotropy study: DRACO 3 as built vs a collocated knee.
     Cii(cli::cii::CiiArgs),
     /// Bus self-tests used by the end-to-end tests (publisher and checking subscriber).
@@ -87,12 +90,13 @@ fn main() {
         Cmd::Spy(a) => cli::spy::run(a),
         Cmd::Model(c) => cli::model::run(c),
         Cmd::Cii(a) => cli::cii::run(a),
+        Cmd::Reach(a) => verdict(cli::reach::run(a)),
         Cmd::EstEval(a) => cli::est_eval::run(a),
         Cmd::Bench(c) => cli::bench::run(c),
         Cmd::Bringup(c) => verdict(cli::bringup::run(c)),
         Cmd::Hw(c) => cli::hw::run(c),
         Cmd::Node(c) => cli::node::run(c),
-        Cmd::Sim(a) => verdict(cli::sim::run(a)),
+        Cmd::Sim(a) => verdict(cli::sim::run(*a)),
         Cmd::Request(a) => cli::cmd::run(a),
         Cmd::Selftest(c) => cli::selftest::run(c),
         Cmd::Replay(a) => verdict(cli::replay::run(a)),

@@ -78,6 +78,9 @@ pub enum ScenarioKind {
     Strafe,
     /// Any plan: --steps N --step-length L [--turn RAD] [--strafe M].
     Walk,
+    /// The left hand to --reach-target X,Y,Z (stance frame) in 3 s, held 2.5 s, back
+    /// (the paper's hand-reach study, one target; `draco reach` runs its grid).
+    Reach,
     /// Balance, sway, squat, one leg, a 40 N push, a 1.2 m walk.
     Demo,
     /// Back and forth for the whole `--duration` (default 30 min): 10 steps of 0.25 m, a half
@@ -101,6 +104,7 @@ impl ScenarioKind {
             ScenarioKind::Turn => "turn",
             ScenarioKind::Strafe => "strafe",
             ScenarioKind::Walk => "walk",
+            ScenarioKind::Reach => "reach",
             ScenarioKind::Demo => "demo",
             ScenarioKind::Soak => "soak",
         }
@@ -118,6 +122,47 @@ pub struct Scenario {
     pub duration: f64,
     /// Initial height of the soles above the ground (m).
     pub drop_height: f64,
+    /// The reach's hand and target, in the reach scenario.
+    pub reach: Option<ReachSpec>,
+}
+
+/// A hand reach: which hand, and its target in the stance frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReachSpec {
+    /// 0 left, 1 right.
+    pub hand: usize,
+    /// x forward, y left of the soles' midpoint, z above their ground (m).
+    pub target: [f64; 3],
+}
+
+/// The reach scenario's target when none is given: ahead, left, at the hand's height.
+pub const REACH_DEFAULT_TARGET: [f64; 3] = [0.4, 0.3, 0.8];
+
+/// How long the reach's hand takes to its target, and back (s).
+pub const REACH_MOVE_S: f64 = 3.0;
+
+/// How long the reach holds its target (s): the settling of
+/// [`crate::reach_monitor::REACH_SETTLE_S`], then the hold whose errors count (at least
+/// [`REACH_HELD_MIN_S`] of it: a hand whose reference waited for it may arrive late).
+pub const REACH_HOLD_S: f64 = 2.5;
+
+/// The least hold a reached target needs (s): the hand arrived within 0.5 s of the move's end.
+pub const REACH_HELD_MIN_S: f64 = 1.5;
+
+/// Simulated time a reach takes to the end of its hold (s): the prefix, the move, the hold.
+pub const REACH_MAP_S: f64 = T_BALANCE + REACH_MOVE_S + REACH_HOLD_S;
+
+/// The reach from `t`: the hand to the target over [`REACH_MOVE_S`], held [`REACH_HOLD_S`],
+/// a stop bringing it back; returns when the robot has settled in Balance again.
+fn reach(t: f64, r: &ReachSpec, ev: &mut Events) -> f64 {
+    let mut c = user(user_cmd_t::REACH);
+    c.side = r.hand as i8;
+    c.axis = r.target;
+    c.duration = REACH_MOVE_S;
+    ev.push((t, Action::User(c)));
+    let t = t + REACH_MOVE_S + REACH_HOLD_S;
+    ev.push((t, Action::User(user(user_cmd_t::STOP))));
+    t + REACH_MOVE_S + 2.0
 }
 
 /// A walk for `--scenario walk` (and the overrides of the walking scenarios).
@@ -212,6 +257,7 @@ fn gantry_scenario(duration: Option<f64>) -> Scenario {
         events,
         duration: duration.unwrap_or(10.0),
         drop_height: 0.15,
+        reach: None,
     }
 }
 
@@ -303,6 +349,7 @@ pub fn build(
     duration: Option<f64>,
     pushes: &[PushSpec],
     walk: &WalkSpec,
+    reach_target: Option<[f64; 3]>,
 ) -> anyhow::Result<Scenario> {
     if kind == ScenarioKind::GravcompOsc {
         return Ok(gantry_scenario(duration));
@@ -313,7 +360,16 @@ pub fn build(
         (2.8, Action::Sim(sim(sim_ctrl_t::GANTRY_RELEASE))),
     ];
     let tb = T_BALANCE;
+    let reach_spec = (kind == ScenarioKind::Reach).then(|| ReachSpec {
+        hand: 0,
+        target: reach_target.unwrap_or(REACH_DEFAULT_TARGET),
+    });
     let end = match walk_request(kind, walk) {
+        _ if kind == ScenarioKind::Reach => reach(
+            tb,
+            reach_spec.as_ref().expect("the reach scenario"),
+            &mut ev,
+        ),
         _ if kind == ScenarioKind::Soak => {
             soak_sequence(tb, duration.unwrap_or(SOAK_DEFAULT_S), walk, &mut ev)?
         }
@@ -339,6 +395,7 @@ pub fn build(
         events: ev,
         duration: duration.unwrap_or(end),
         drop_height: 0.005,
+        reach: reach_spec,
     })
 }
 
@@ -354,6 +411,7 @@ fn standing_sequence(kind: ScenarioKind, tb: f64, ev: &mut Events) -> f64 {
         ScenarioKind::PushImpulse => tb + 3.0 * 20.0,
         ScenarioKind::Demo => demo(tb, ev),
         ScenarioKind::Soak => unreachable!("the soak is built by soak_sequence"),
+        ScenarioKind::Reach => unreachable!("the reach is built by reach"),
         ScenarioKind::GravcompOsc
         | ScenarioKind::StepInPlace
         | ScenarioKind::WalkForward

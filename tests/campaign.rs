@@ -3,32 +3,27 @@
 
 mod common;
 
-use common::{assert_success, draco, scratch};
+use common::{assert_success, draco, scratch, two_shards};
 use serde_json::Value;
 
 #[test]
 fn two_shards_merge_into_the_whole_matrix() {
     let dir = scratch("campaign");
-    let shard = |i: &str| {
-        let out = dir.join(format!("shard-{i}"));
-        let st = draco()
-            .args(["campaign", "robustness", "--scenarios", "balance"])
-            .args([
-                "--perturbations",
-                "nominal,mass_x1.15",
-                "--seeds",
-                "1",
-                "--duration",
-                "5",
-            ])
-            .args(["--jobs", "1", "--shard", &format!("{i}/2"), "--out"])
-            .arg(&out)
-            .status()
-            .unwrap();
-        assert!(st.success(), "shard {i}/2");
-        out
-    };
-    let (a, b) = (shard("1"), shard("2"));
+    let [a, b] = two_shards(
+        &dir,
+        &[
+            "campaign",
+            "robustness",
+            "--scenarios",
+            "balance",
+            "--perturbations",
+            "nominal,mass_x1.15",
+            "--seeds",
+            "1",
+            "--duration",
+            "5",
+        ],
+    );
     let merged = dir.join("merged");
     let out = draco()
         .args(["campaign", "merge", "--json", "--out"])

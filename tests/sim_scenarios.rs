@@ -495,3 +495,22 @@ fn killing_the_ctrl_while_the_robot_stands_gives_damping() {
 fn killing_the_ctrl_mid_swing_gives_damping() {
     kill_the_ctrl_off_the_gantry(true, "killing_the_ctrl_mid_swing_gives_damping");
 }
+
+/// The left hand reaches 0.4 m ahead, 0.3 m left and 0.8 m up (stance frame) and holds it
+/// within 3 cm on each axis for the whole hold, judged on the true hand; the stop brings it
+/// back and the robot balances again, never saturating (`sim_summary`).
+#[test]
+fn reach_in_process() {
+    let v = run(&["--scenario", "reach", "--in-process"]);
+    assert_standing(&v);
+    assert!(
+        f(&v, "reach_hold_s") >= 1.5 - 0.002,
+        "hold {}",
+        v["reach_hold_s"]
+    );
+    for k in ["reach_err_x_m", "reach_err_y_m", "reach_err_z_m"] {
+        assert!(f(&v, k) <= 0.03, "{k} {}", v[k]);
+    }
+    assert_eq!(v["reach_target_m"], serde_json::json!([0.4, 0.3, 0.8]));
+    assert_eq!(v["reach_returned"], true, "{v}");
+}

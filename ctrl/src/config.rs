@@ -172,6 +172,35 @@ pub struct BehaviorConfig {
     /// Balance's lean against a sustained push (`[behavior.lean]`; off when absent).
     #[serde(default)]
     pub lean: LeanConfig,
+    /// The hand-reach behaviour (`[behavior.reach]`; the defaults when absent).
+    #[serde(default)]
+    pub reach: ReachConfig,
+}
+
+/// The hand-reach behaviour (docs/ihwbc.md "Reaching"): the hand's minimum-jerk move takes
+/// `duration`, and the base height moves by as much as the hand's height, within
+/// `[base_height_min, base_height_max]` (the legs' range the robot balances in).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ReachConfig {
+    /// Duration of the hand's move to its target, and back (s).
+    pub duration: f64,
+    /// Lowest base height a reach takes the robot to (m).
+    pub base_height_min: f64,
+    /// Highest base height a reach takes the robot to (m).
+    pub base_height_max: f64,
+}
+
+impl Default for ReachConfig {
+    /// A 3 s move (the lab's hand-reaching duration, docs/draco3.md "Reaching"), the base
+    /// between 0.6 m (knees at about 150°) and 3.5 cm short of the straight legs (1.035 m).
+    fn default() -> Self {
+        ReachConfig {
+            duration: 3.0,
+            base_height_min: 0.6,
+            base_height_max: 1.0,
+        }
+    }
 }
 
 /// Balance's lean against a sustained push (docs/ihwbc.md "Leaning against a push"): the
@@ -356,6 +385,10 @@ impl WbcConfig {
             return bad(
                 "behavior.lean: need 0 <= gain < 1, time_constant > 0, limit >= 0, deadband >= 0",
             );
+        }
+        let reach = &self.behavior.reach;
+        if !(reach.duration > 0.0 && reach.base_height_min < reach.base_height_max) {
+            return bad("behavior.reach: need duration > 0 and base_height_min < base_height_max");
         }
         let s = &self.safety;
         if !(s.joint_margin >= 0.0 && s.rate_factor > 0.0 && s.quaternion_tolerance > 0.0) {

@@ -20,6 +20,7 @@ mod gantry;
 mod initialize;
 mod lean;
 mod one_leg;
+mod reach;
 mod refusal;
 mod request;
 mod shared;
@@ -306,6 +307,12 @@ impl Controller {
             }
             Behaviour::OneLeg(b) => b.step(s, wbc),
             Behaviour::Walking(b) => b.step(s, &mut self.plans, wbc),
+            Behaviour::Reach(b) => {
+                if fresh {
+                    b.enter(s, wbc);
+                }
+                b.step(s, wbc)
+            }
             _ => Transition::Stay,
         };
         if let Transition::To(next) = step {

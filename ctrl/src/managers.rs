@@ -75,9 +75,16 @@ impl WeightManager {
             duration,
         };
     }
-    /// Current weights (geometric blend, so the ramp is smooth over orders of magnitude).
+    /// Current weights (geometric blend, so the ramp is smooth over orders of magnitude),
+    /// each level exactly at the ends of the ramp (a level of 0 included).
     pub fn weights(&self, t: f64) -> [f64; 3] {
         let s = self.ramp.at(t);
+        if s <= 0.0 {
+            return self.swing;
+        }
+        if s >= 1.0 {
+            return self.contact;
+        }
         std::array::from_fn(|i| {
             self.swing[i].max(1e-12).powf(1.0 - s) * self.contact[i].max(1e-12).powf(s)
         })

@@ -14,6 +14,7 @@ use model::{compute_all_terms, frame_jacobian, BaseKind, Data, Model, ReferenceF
 use nalgebra::{DMatrix, DVector, Matrix6xX};
 
 mod limits;
+mod reach;
 mod tasks;
 mod telemetry;
 mod transitions;
@@ -171,6 +172,7 @@ pub struct Wbc {
     state_v: Vec<f64>,
     limits: limits::LimitRows,
     transitions: transitions::ContactTransitions,
+    reach: reach::ReachWeights,
     /// Outputs of the last tick.
     out: WbcOutput,
 }
@@ -267,6 +269,7 @@ impl Wbc {
             state_v: vec![0.0; n],
             limits: limit_rows,
             transitions: transitions::ContactTransitions::new(c),
+            reach: reach::ReachWeights::new(c),
             out: WbcOutput::zeros(nv, n),
             model,
             config,
@@ -479,6 +482,7 @@ impl Wbc {
     /// [`Wbc::update`].
     pub fn update_at(&mut self, t: f64, q: &[f64], v: &[f64]) -> Result<&WbcOutput, WbcError> {
         self.apply_contact_transitions(t);
+        self.apply_reach_weights(t);
         self.update(q, v)
     }
 

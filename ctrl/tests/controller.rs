@@ -169,3 +169,53 @@ fn a_request_the_state_does_not_admit_is_refused_with_what_to_do() {
     c.request(Request::Initialize).unwrap();
     assert_eq!(c.state(), StateId::Initialize);
 }
+
+/// A hand reach on the frozen state: a target that is not a point is refused with what to do;
+/// an admitted one of 1 s is still under way 3 s later, its reference waiting for a hand (and
+/// a base) that does not follow, never more than 5 cm ahead of the hand; a stop turns it back
+/// from where it waited (the closed-loop return to Balance is `reach_in_process`).
+#[test]
+fn a_reach_waits_for_its_hand_and_a_stop_brings_it_back_to_balance() {
+    let (mut c, q, v) = standing();
+    c.request(Request::Stand).unwrap();
+    let dt = c.wbc().config().dt;
+    let mut t = 0.0;
+    let run = |c: &mut Controller, t: &mut f64, until: f64| {
+        while *t < until {
+            *t += dt;
+            let mode = c.tick(*t, &q, &v).mode;
+            assert_eq!(mode, Mode::JointImpedance, "{:?} at {t}", c.state());
+        }
+    };
+    run(&mut c, &mut t, 1.5);
+    assert_eq!(c.state(), StateId::Balance);
+    let hand = model::description::Side::Left;
+    let reach = |target| Request::Reach {
+        hand,
+        target,
+        duration: 1.0,
+    };
+    let e = c.request(reach([0.4, f64::NAN, 0.9])).unwrap_err();
+    assert!(e.to_string().contains("finite"), "{e}");
+    assert_eq!(c.state(), StateId::Balance);
+    c.request(reach([0.4, 0.3, 0.9])).unwrap();
+    run(&mut c, &mut t, 4.0);
+    // the frozen hand never follows: the reference waits within the lead of it
+    let w = c.wbc();
+    let task = &w.tasks().hand_pos[hand.index()];
+    let at = w.data().o_m_f[task.frame].translation;
+    let lead = (task.pos_des - at).norm();
+    assert_eq!(c.state(), StateId::HandReach, "the reach waits");
+    assert!(lead <= 0.05 + 1e-3, "reference {lead} m ahead");
+    assert!(w.weight(ctrl::wbc::TaskId::LHandPos)[0] > 0.0);
+    c.request(Request::Stop).unwrap();
+    assert_eq!(c.state(), StateId::HandReturn);
+    run(&mut c, &mut t, 4.5);
+    let back = c.wbc().tasks().hand_pos[hand.index()].pos_des;
+    assert!(
+        (back - at).norm() <= lead + 1e-9,
+        "the return starts where it waited"
+    );
+    c.request(Request::Damp).unwrap();
+    assert_eq!(c.state(), StateId::Damping);
+}

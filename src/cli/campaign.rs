@@ -100,7 +100,8 @@ pub struct Shard {
 #[error("--shard {0:?}: expected I/N with 1 <= I <= N")]
 pub struct ShardError(String);
 
-fn parse_shard(s: &str) -> Result<Shard, ShardError> {
+/// Parses `I/N`.
+pub fn parse_shard(s: &str) -> Result<Shard, ShardError> {
     let bad = || ShardError(s.into());
     let (i, n) = s.split_once('/').ok_or_else(bad)?;
     let (index, count): (usize, usize) = (
@@ -318,36 +319,54 @@ fn outcome(cell: Cell, child: Child) -> anyhow::Result<Outcome> {
     })
 }
 
-/// Runs `cells`, `jobs` at a time, in order of index, with a progress line per cell.
-fn run_cells(cells: Vec<Cell>, jobs: usize, duration: Option<f64>) -> anyhow::Result<Vec<Outcome>> {
-    let total = cells.len();
-    let mut queue = cells.into_iter();
-    let mut running: Vec<(Cell, Child)> = Vec::new();
-    let mut done = Vec::with_capacity(total);
+/// The campaign runner: starts a run per item, `jobs` at a time, in order, and hands each
+/// finished run to `finish` (with the number finished so far) as it ends.
+pub fn run_all<T, O>(
+    items: Vec<T>,
+    jobs: usize,
+    spawn: impl Fn(&T) -> anyhow::Result<Child>,
+    mut finish: impl FnMut(T, Child, usize) -> anyhow::Result<O>,
+) -> anyhow::Result<Vec<O>> {
+    let mut queue = items.into_iter();
+    let mut running: Vec<(T, Child)> = Vec::new();
+    let mut done = Vec::new();
     loop {
-        while running.len() < jobs {
-            let Some(c) = queue.next() else { break };
-            let child = spawn(&c, duration)?;
-            running.push((c, child));
+        while running.len() < jobs.max(1) {
+            let Some(item) = queue.next() else { break };
+            let child = spawn(&item)?;
+            running.push((item, child));
         }
         if running.is_empty() {
             break;
         }
-        // the oldest running cell finishes first often enough: wait for it
-        let (c, child) = running.remove(0);
-        let o = outcome(c, child)?;
-        done.push(o);
-        let o = done.last().expect("pushed");
-        let passed = done.iter().filter(|o| o.pass).count();
-        eprintln!(
-            "campaign [{:>4}/{total}] {} {:<14} {:<20} seed {}  ({passed} passed)",
-            done.len(),
-            if o.pass { "pass" } else { "FAIL" },
-            o.cell.scenario,
-            o.cell.perturbation,
-            o.cell.seed
-        );
+        // the oldest running item finishes first often enough: wait for it
+        let (item, child) = running.remove(0);
+        done.push(finish(item, child, done.len() + 1)?);
     }
+    Ok(done)
+}
+
+/// Runs `cells`, `jobs` at a time, in order of index, with a progress line per cell.
+fn run_cells(cells: Vec<Cell>, jobs: usize, duration: Option<f64>) -> anyhow::Result<Vec<Outcome>> {
+    let total = cells.len();
+    let mut passed = 0;
+    let mut done = run_all(
+        cells,
+        jobs,
+        |c| spawn(c, duration),
+        |c, child, n| {
+            let o = outcome(c, child)?;
+            passed += usize::from(o.pass);
+            eprintln!(
+                "campaign [{n:>4}/{total}] {} {:<14} {:<20} seed {}  ({passed} passed)",
+                if o.pass { "pass" } else { "FAIL" },
+                o.cell.scenario,
+                o.cell.perturbation,
+                o.cell.seed
+            );
+            Ok(o)
+        },
+    )?;
     done.sort_by_key(|o| o.cell.index);
     Ok(done)
 }

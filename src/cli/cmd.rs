@@ -71,6 +71,11 @@ const ACTIONS: &[Action] = &[
         what: "walk (--steps, --step-length, --step-width, --turn, --strafe, --swing-height)",
     },
     Action {
+        name: "reach",
+        target: Target::Behavior(user_cmd_t::REACH),
+        what: "reach a hand to a point (--side, --target X,Y,Z in the stance frame, --duration); stop brings it back",
+    },
+    Action {
         name: "stop",
         target: Target::Behavior(user_cmd_t::STOP),
         what: "end the motion, balance",
@@ -190,10 +195,14 @@ pub struct CmdArgs {
     /// `walking.t_ds + t_ss`, in whose proportion it is split.
     #[arg(long, default_value_t = 0.0)]
     step_time: f64,
-    /// One-leg hold duration (s).
-    #[arg(long, default_value_t = 5.0)]
-    duration: f64,
-    /// One-leg swing foot, foot-osc foot: left or right.
+    /// One-leg hold duration (s, default 5); reach move duration (s, default the robot's
+    /// `behavior.reach.duration`).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Reach target X,Y,Z (m): forward of the soles' midpoint, left of it, above the ground.
+    #[arg(long, default_value = "0.4,0.3,0.9", allow_hyphen_values = true)]
+    target: String,
+    /// One-leg swing foot, foot-osc foot, reaching hand: left or right.
     #[arg(long, default_value = "right")]
     side: String,
     /// Push force FX,FY,FZ (N, world frame) at the torso CoM.
@@ -277,6 +286,12 @@ fn numbers<const N: usize>(flag: &str, s: &str) -> anyhow::Result<[f64; N]> {
 
 fn user_cmd(a: &CmdArgs, behavior: i8, now: std::time::Duration) -> anyhow::Result<user_cmd_t> {
     let [ax, ay] = numbers::<2>("--axis", &a.axis)?;
+    // the reach's target rides in `axis`
+    let axis = if behavior == user_cmd_t::REACH {
+        numbers::<3>("--target", &a.target)?
+    } else {
+        [ax, ay, 0.0]
+    };
     let side = match a.side.as_str() {
         "left" => 0,
         "right" => 1,
@@ -286,7 +301,7 @@ fn user_cmd(a: &CmdArgs, behavior: i8, now: std::time::Duration) -> anyhow::Resu
         utime: now.as_micros() as i64,
         cmd_id: now.as_nanos() as i64,
         behavior,
-        axis: [ax, ay, 0.0],
+        axis,
         amplitude: a.amplitude,
         frequency: a.frequency,
         // the sole's lift: the one-leg hold's, or a walk's swing
@@ -295,11 +310,11 @@ fn user_cmd(a: &CmdArgs, behavior: i8, now: std::time::Duration) -> anyhow::Resu
         } else {
             a.height
         },
-        // the one-leg hold's duration, or a walk's step time
-        duration: if matches!(behavior, user_cmd_t::STEP | user_cmd_t::WALK) {
-            a.step_time
-        } else {
-            a.duration
+        // the one-leg hold's duration, a reach's move (0: the robot's) or a walk's step time
+        duration: match behavior {
+            user_cmd_t::STEP | user_cmd_t::WALK => a.step_time,
+            user_cmd_t::REACH => a.duration.unwrap_or(0.0),
+            _ => a.duration.unwrap_or(5.0),
         },
         side,
         n_steps: a.steps,

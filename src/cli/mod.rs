@@ -13,6 +13,7 @@ pub mod log;
 pub mod model;
 pub mod node;
 pub mod plant;
+pub mod reach;
 pub mod replay;
 pub mod selftest;
 pub mod sim;

@@ -63,6 +63,10 @@ pub struct SimArgs {
     /// Send STOP this many seconds after the walking scenario's request.
     #[arg(long)]
     pub stop_after: Option<f64>,
+    /// The reach scenario's target X,Y,Z (m): forward of the soles' midpoint, left of it,
+    /// above the ground (default 0.4,0.3,0.8).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub reach_target: Option<String>,
     /// Controller and walking configuration for the ctrl and planner nodes (default
     /// robots/draco3/wbc.toml).
     #[arg(long)]
@@ -121,6 +125,23 @@ fn parse_push(s: &str) -> anyhow::Result<PushSpec> {
 }
 
 /// The push ramps and the force they want applied next, shared with the truth subscription.
+/// A `--reach-target` that is not three finite numbers.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--reach-target {0:?}: expected X,Y,Z, three finite numbers (m)")]
+pub struct ReachTargetError(String);
+
+fn parse_target(s: &str) -> Result<[f64; 3], ReachTargetError> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| ReachTargetError(s.into()))?;
+    match <[f64; 3]>::try_from(v) {
+        Ok(t) if t.iter().all(|x| x.is_finite()) => Ok(t),
+        _ => Err(ReachTargetError(s.into())),
+    }
+}
+
 type SharedRamp = Rc<RefCell<scenario::PushDrive>>;
 
 /// The scenario driver and recorder, on its own subscriptions.
@@ -239,14 +260,19 @@ fn setup(a: &SimArgs) -> anyhow::Result<Setup> {
         strafe: a.strafe,
         stop_after: a.stop_after,
     };
-    let sc = scenario::build(a.scenario, a.duration, &pushes, &walk)?;
+    let target = a.reach_target.as_deref().map(parse_target).transpose()?;
+    let sc = scenario::build(a.scenario, a.duration, &pushes, &walk, target)?;
     // the perturbed URDF goes beside the run's log (or into the temporary directory)
     let plant_urdf = a.plant.perturbation().changes_urdf().then(|| {
         a.plant.plant_urdf.clone().unwrap_or_else(|| {
             sim_bridge::perturb::Perturbation::default_urdf_path(a.log.as_deref())
         })
     });
-    let monitor = Rc::new(RefCell::new(Monitor::new(sc.kind)?));
+    let mut m = Monitor::new(sc.kind)?;
+    if let Some(r) = &sc.reach {
+        m.watch_reach(r);
+    }
+    let monitor = Rc::new(RefCell::new(m));
     let ramp = match sc.kind {
         scenario::ScenarioKind::PushImpulse => Some(scenario::PushDrive::impulses()),
         scenario::ScenarioKind::PushConst => Some(scenario::PushDrive::held()),

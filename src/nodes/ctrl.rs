@@ -52,6 +52,11 @@ pub fn request_of(c: &user_cmd_t) -> Option<Request> {
             height: c.height,
             duration: c.duration,
         },
+        user_cmd_t::REACH => Request::Reach {
+            hand: Side::from_index(c.side.clamp(0, 1) as usize),
+            target: c.axis,
+            duration: c.duration,
+        },
         user_cmd_t::STOP => Request::Stop,
         user_cmd_t::DAMP => Request::Damp,
         user_cmd_t::ESTOP => Request::EStop,

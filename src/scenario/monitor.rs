@@ -29,6 +29,8 @@ struct TrueFrames {
     base_z: f64,
     /// Sole positions, left and right.
     soles: [nalgebra::Vector3<f64>; 2],
+    /// What the reach metrics read.
+    reach: crate::reach_monitor::ReachFrames,
 }
 
 /// Metrics accumulated from DRACO_SIM_TRUTH (and the WBC's references for tracking errors).
@@ -83,6 +85,8 @@ pub struct Monitor {
     saturation: crate::saturation::Saturation,
     /// The soak's series (only in the soak).
     soak: Option<super::soak::SoakTracker>,
+    /// The reach's metrics (only in the reach).
+    reach: Option<crate::reach_monitor::ReachMonitor>,
 }
 
 impl Monitor {
@@ -129,7 +133,18 @@ impl Monitor {
                 std::env::var_os("DRACO_WALK_TRACE").is_some(),
             ),
             soak: (kind == ScenarioKind::Soak).then(Default::default),
+            reach: None,
         })
+    }
+
+    /// Measures the reach `r` (the reach scenario).
+    pub fn watch_reach(&mut self, r: &super::ReachSpec) {
+        self.reach = Some(crate::reach_monitor::ReachMonitor::new(
+            &self.model,
+            &self.parts,
+            r.hand,
+            r.target,
+        ));
     }
 
     /// Latest estimate (to relate the estimator's frame to the simulator's).
@@ -218,6 +233,9 @@ impl Monitor {
             self.foot_osc(t, frames.soles[1]);
         }
         self.one_leg_hold(t, state, frames.soles[1].z);
+        if let Some(r) = &mut self.reach {
+            r.on_truth(t, state, &frames.reach, s);
+        }
     }
 
     /// Whether this sample gets a trace line (`DRACO_SIM_TRACE`).
@@ -256,10 +274,25 @@ impl Monitor {
             &mut self.q,
         );
         model::forward_kinematics(&self.model, &mut self.data, &self.q);
-        let at = |f: model::FrameId| model::frame_placement(&self.model, &self.data, f).translation;
+        let place = |f: model::FrameId| model::frame_placement(&self.model, &self.data, f);
+        let at = |f: model::FrameId| place(f).translation;
+        let soles = self.parts.feet.map(at);
+        let heading: nalgebra::Vector3<f64> = self
+            .parts
+            .feet
+            .iter()
+            .map(|&f| place(f).rotation.column(0).into_owned())
+            .sum();
+        let base_z = at(self.parts.torso).z;
         TrueFrames {
-            base_z: at(self.parts.torso).z,
-            soles: self.parts.feet.map(at),
+            base_z,
+            soles,
+            reach: crate::reach_monitor::ReachFrames {
+                soles,
+                heading: heading.y.atan2(heading.x),
+                hands: self.parts.hands.map(at),
+                base_z,
+            },
         }
     }
 
@@ -405,6 +438,9 @@ impl Monitor {
         self.saturation.summary(&mut m);
         if let Some(s) = &self.soak {
             s.summary(&mut m);
+        }
+        if let Some(r) = &self.reach {
+            r.summary(&mut m);
         }
         for (k, v) in extra {
             m.insert(k, v);

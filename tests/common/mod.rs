@@ -32,6 +32,22 @@ pub fn scratch(name: &str) -> PathBuf {
     d
 }
 
+/// Runs `draco ARGS --jobs 1 --shard I/2 --out DIR/shard-I` for both halves, as a Slurm
+/// array's two tasks would; the two output directories.
+pub fn two_shards(dir: &Path, args: &[&str]) -> [PathBuf; 2] {
+    ["1", "2"].map(|i| {
+        let out = dir.join(format!("shard-{i}"));
+        let st = draco()
+            .args(args)
+            .args(["--jobs", "1", "--shard", &format!("{i}/2"), "--out"])
+            .arg(&out)
+            .status()
+            .unwrap();
+        assert!(st.success(), "draco {args:?} --shard {i}/2");
+        out
+    })
+}
+
 /// The Python of the test venv (`DRACO_PYTHON`, else `<workspace>/.venv/bin/python`).
 pub fn python() -> PathBuf {
     if let Ok(p) = std::env::var("DRACO_PYTHON") {

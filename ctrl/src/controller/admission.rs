@@ -6,6 +6,7 @@ use super::behaviour::{Behaviour, Drive};
 use super::gantry::{FootOsc, GravComp};
 use super::initialize::Initialize;
 use super::one_leg::OneLeg;
+use super::reach::Reach;
 use super::squat::Squat;
 use super::standup::Standup;
 use super::sway::Sway;
@@ -19,6 +20,10 @@ impl Controller {
         // the WBC is off: the robot hangs from the gantry or lies in damping
         let wbc_off = now.drive() != Drive::WholeBody;
         let standing = now.standing();
+        // a reach ends by bringing its hand back
+        if let (Request::Balance | Request::Stop, Behaviour::Reach(reach)) = (r, now) {
+            return Ok(Behaviour::Reach(reach.returning(wbc)));
+        }
         let next = match *r {
             Request::Damp | Request::EStop => Behaviour::Damping,
             Request::GravComp if wbc_off => Behaviour::GravComp(GravComp),
@@ -35,6 +40,19 @@ impl Controller {
                 ) =>
             {
                 Behaviour::Standup(Standup::new())
+            }
+            Request::Reach {
+                hand,
+                target,
+                duration,
+            } if matches!(now, Behaviour::Balance(_)) && reachable(&target) => {
+                let cfg = &self.shared.behavior.reach;
+                let d = if duration > 0.0 {
+                    duration
+                } else {
+                    cfg.duration
+                };
+                Behaviour::Reach(Reach::new(wbc, hand, target, d, cfg))
             }
             Request::Balance | Request::Stop if standing => {
                 Behaviour::Balance(Balance::from_references(wbc))
@@ -59,4 +77,15 @@ impl Controller {
         };
         Ok(next)
     }
+}
+
+/// Farthest reach target from the stance frame's origin the controller accepts (m): twice
+/// the robot's arm span from the ground, beyond any pose.
+const REACH_RANGE_MAX: f64 = 2.0;
+
+/// Whether a reach target is a point the controller will move a hand to: finite and within
+/// [`REACH_RANGE_MAX`] of the stance.
+fn reachable(target: &[f64; 3]) -> bool {
+    let n = target.iter().map(|x| x * x).sum::<f64>().sqrt();
+    n.is_finite() && n <= REACH_RANGE_MAX
 }

@@ -7,6 +7,7 @@ use super::balance::Balance;
 use super::gantry::{FootOsc, GravComp};
 use super::initialize::Initialize;
 use super::one_leg::OneLeg;
+use super::reach::Reach;
 use super::squat::Squat;
 use super::standup::Standup;
 use super::state_id::StateId;
@@ -32,6 +33,8 @@ pub(super) enum Behaviour {
     OneLeg(OneLeg),
     /// A walk along a DCM plan.
     Walking(Walking),
+    /// A hand reach.
+    Reach(Reach),
     /// Joint damping.
     Damping,
     /// Base fixed: gravity compensation.
@@ -74,6 +77,7 @@ impl Behaviour {
             Behaviour::Squat(_) => StateId::Squat,
             Behaviour::OneLeg(o) => o.id(),
             Behaviour::Walking(w) => w.id(),
+            Behaviour::Reach(r) => r.id(),
             Behaviour::Damping => StateId::Damping,
             Behaviour::GravComp(_) => StateId::GravComp,
             Behaviour::FootOsc(_) => StateId::FootOsc,

@@ -32,6 +32,10 @@ impl Refused {
                 "they start from balance, sway or squat: send balance (after stand) first"
             }
             Request::OneLeg { .. } => "one-leg starts from balance: send balance first",
+            Request::Reach { .. } => {
+                "reach starts from balance, its target finite and within 2 m of the stance: \
+                 send balance first"
+            }
             Request::Initialize | Request::Damp | Request::EStop => "it is always admitted",
         };
         Refused {

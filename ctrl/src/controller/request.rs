@@ -37,6 +37,17 @@ pub enum Request {
         /// Hold duration (s).
         duration: f64,
     },
+    /// Reach with `hand` to `target` (stance frame: x forward, y left of the soles' midpoint,
+    /// z above their ground; m) over `duration` (s; 0 takes `behavior.reach.duration`), and
+    /// hold it until a stop or balance request brings the hand back.
+    Reach {
+        /// The reaching hand.
+        hand: Side,
+        /// Target in the stance frame (m).
+        target: [f64; 3],
+        /// Move duration (s), 0 = configured.
+        duration: f64,
+    },
     /// End the current motion and balance.
     Stop,
     /// Joint damping.
@@ -67,6 +78,7 @@ impl Request {
             Request::Sway { .. } => "sway",
             Request::Squat { .. } => "squat",
             Request::OneLeg { .. } => "one-leg",
+            Request::Reach { .. } => "reach",
             Request::Stop => "stop",
             Request::Damp => "damp",
             Request::EStop => "estop",

@@ -38,6 +38,12 @@ pub enum StateId {
     GravComp,
     /// Base fixed: operational-space foot tracking.
     FootOsc,
+    /// A hand moves to its reach target.
+    HandReach,
+    /// A hand holds its reach target.
+    HandHold,
+    /// A hand returns from its reach.
+    HandReturn,
 }
 
 impl StateId {
@@ -58,7 +64,7 @@ impl StateId {
     }
 
     /// Every state, in the order of their numeric ids.
-    pub const ALL: [StateId; 17] = [
+    pub const ALL: [StateId; 20] = [
         StateId::Idle,
         StateId::Initialize,
         StateId::Standup,
@@ -76,6 +82,9 @@ impl StateId {
         StateId::Damping,
         StateId::GravComp,
         StateId::FootOsc,
+        StateId::HandReach,
+        StateId::HandHold,
+        StateId::HandReturn,
     ];
 
     /// Numeric id for telemetry (`DRACO_WBC.state`).

@@ -49,7 +49,8 @@ impl ContactTransitions {
 
 impl Wbc {
     /// Both feet join the contact set at their contact weights, their normal-force bounds
-    /// ramping up from `qp.rf_z_min` over `duration` from `t` (the start of standing).
+    /// ramping up from `qp.rf_z_min` over `duration` from `t` (the start of standing); no
+    /// hand reaches.
     pub fn reset_contacts(&mut self, t: f64, duration: f64) {
         let s = &mut self.transitions;
         for k in 0..2 {
@@ -58,6 +59,7 @@ impl Wbc {
             s.orientation_weight[k].ramp = Ramp::hold(1.0);
         }
         s.upper_body_weight.ramp = Ramp::hold(1.0);
+        self.reach.reset();
         self.in_contact = [true, true];
     }
 
