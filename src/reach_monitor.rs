@@ -5,6 +5,7 @@
 //! midpoint, z above their ground), placed in the world from the true soles when the reach
 //! starts, as the controller places it from its estimate.
 
+use crate::scenario::Extent;
 use ctrl::controller::StateId;
 use lcmtypes::draco::sim_truth_t;
 use model::description::RollingKnee;
@@ -27,29 +28,6 @@ pub struct ReachFrames {
     pub base_z: f64,
 }
 
-/// The smallest and largest of a series.
-#[derive(Clone, Copy, Debug)]
-struct Range {
-    min: f64,
-    max: f64,
-}
-
-impl Range {
-    const EMPTY: Range = Range {
-        min: f64::INFINITY,
-        max: f64::NEG_INFINITY,
-    };
-
-    fn add(&mut self, x: f64) {
-        self.min = self.min.min(x);
-        self.max = self.max.max(x);
-    }
-
-    fn value(&self) -> Option<[f64; 2]> {
-        (self.min <= self.max).then_some([self.min, self.max])
-    }
-}
-
 /// The hold's metrics.
 pub struct ReachMonitor {
     hand: usize,
@@ -64,8 +42,8 @@ pub struct ReachMonitor {
     /// The hold's first and last counted samples.
     held: Option<[f64; 2]>,
     err_max: Vector3<f64>,
-    knee: Range,
-    base_z: Range,
+    knee: Extent,
+    base_z: Extent,
     tau_ratio_max: f64,
     tau_joint: Option<usize>,
     knee_tau_max: f64,
@@ -87,8 +65,8 @@ impl ReachMonitor {
             arrived: None,
             held: None,
             err_max: Vector3::zeros(),
-            knee: Range::EMPTY,
-            base_z: Range::EMPTY,
+            knee: Extent::default(),
+            base_z: Extent::default(),
             tau_ratio_max: 0.0,
             tau_joint: None,
             knee_tau_max: 0.0,

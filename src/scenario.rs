@@ -7,6 +7,7 @@ mod monitor;
 mod push;
 pub mod soak;
 
+pub(crate) use monitor::Extent;
 pub use monitor::{Monitor, ONE_LEG_HEIGHT};
 pub use push::{LevelPush, PushAxis, PushDrive, PushRamp};
 

@@ -451,9 +451,9 @@ impl Monitor {
 
 /// The smallest and largest of a series (empty: `min > max`).
 #[derive(Clone, Copy, Debug)]
-struct Extent {
-    min: f64,
-    max: f64,
+pub(crate) struct Extent {
+    pub(crate) min: f64,
+    pub(crate) max: f64,
 }
 
 impl Default for Extent {
@@ -466,9 +466,14 @@ impl Default for Extent {
 }
 
 impl Extent {
-    fn add(&mut self, x: f64) {
+    pub(crate) fn add(&mut self, x: f64) {
         self.min = self.min.min(x);
         self.max = self.max.max(x);
+    }
+
+    /// `[min, max]`, none before the first sample.
+    pub(crate) fn value(&self) -> Option<[f64; 2]> {
+        (self.min <= self.max).then_some([self.min, self.max])
     }
 
     /// `max - min`.

@@ -46,9 +46,7 @@ impl ReachWeights {
             arm_rows: [rows(0), rows(1)],
         }
     }
-}
 
-impl ReachWeights {
     /// No reach: both hands off, at once.
     pub(super) fn reset(&mut self) {
         for h in &mut self.hand {
