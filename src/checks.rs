@@ -114,6 +114,11 @@ pub fn checks(kind: ScenarioKind) -> Vec<Check> {
             at_least("push_fwd_max_held_n", 45.0),
         ]),
         ScenarioKind::PushImpulse => c.push(at_least("impulse_max_ns", 8.0)),
+        // issue 19 §4: 20 N s survived, each impulse with one or two recovery steps at most
+        ScenarioKind::PushStep => c.extend([
+            at_least("impulse_max_ns", 20.0),
+            at_most("recovery_steps_max", 2.0),
+        ]),
         // resident memory flat over the run: nothing held grows with time
         ScenarioKind::Soak => c.push(at_most("rss_growth_mb", 5.0)),
         ScenarioKind::StepInPlace => {

@@ -9,7 +9,7 @@ pub mod soak;
 
 pub(crate) use monitor::Extent;
 pub use monitor::{Monitor, ONE_LEG_HEIGHT};
-pub use push::{LevelPush, PushAxis, PushDrive, PushRamp};
+pub use push::{ImpulseLevels, LevelPush, PushAxis, PushDrive, PushRamp};
 
 /// One request to send.
 #[derive(Clone, Debug)]
@@ -65,8 +65,12 @@ pub enum ScenarioKind {
     OneLeg,
     /// Lateral push at the torso CoM raised in 5 N levels, 2 s each, while held.
     PushConst,
-    /// Lateral 0.1 s pushes of 2, 3, ... 20 N s, every 3 s, while survived.
+    /// Lateral 0.1 s pushes of 2, 3, ... 20 N s, every 3 s, while survived (--push-axis for
+    /// another direction; --no-capture-step for the ankle alone).
     PushImpulse,
+    /// Forward 0.1 s pushes of 10, 12, ... 20 N s, every 3 s, while survived, caught by
+    /// capture steps (--push-axis for another direction).
+    PushStep,
     /// Base fixed on the gantry, gravity compensation, right foot sinusoid 0.05 m at 1 Hz.
     GravcompOsc,
     /// 20 steps in place (paper §4.2.4).
@@ -99,6 +103,7 @@ impl ScenarioKind {
             ScenarioKind::OneLeg => "one_leg",
             ScenarioKind::PushConst => "push_const",
             ScenarioKind::PushImpulse => "push_impulse",
+            ScenarioKind::PushStep => "push_step",
             ScenarioKind::GravcompOsc => "gravcomp_osc",
             ScenarioKind::StepInPlace => "step_in_place",
             ScenarioKind::WalkForward => "walk_forward",
@@ -410,6 +415,7 @@ fn standing_sequence(kind: ScenarioKind, tb: f64, ev: &mut Events) -> f64 {
         // lateral, then forward pushes raised in 5 N levels by the driver (see PushDrive)
         ScenarioKind::PushConst => tb + 80.0,
         ScenarioKind::PushImpulse => tb + 3.0 * 20.0,
+        ScenarioKind::PushStep => tb + 3.0 * (ImpulseLevels::STEPPING.count() + 1) as f64,
         ScenarioKind::Demo => demo(tb, ev),
         ScenarioKind::Soak => unreachable!("the soak is built by soak_sequence"),
         ScenarioKind::Reach => unreachable!("the reach is built by reach"),

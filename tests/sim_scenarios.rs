@@ -324,6 +324,49 @@ fn push_impulse_in_process() {
     );
 }
 
+/// Issue 19 §4: forward impulses of 10, 12, … 20 N s, 3 s apart, from wherever the last one
+/// left the feet: each survived (from truth) with at most two recovery steps, and at least one
+/// taken (the ankle alone falls at 15 N s: `push_impulse --push-axis forward
+/// --no-capture-step`).
+#[test]
+fn push_step_in_process() {
+    let v = run(&["--scenario", "push_step", "--in-process"]);
+    assert_standing(&v);
+    assert_eq!(v["push_axis"], "forward", "{v}");
+    assert!(f(&v, "impulse_max_ns") >= 20.0, "{v}");
+    assert!(f(&v, "recovery_steps") >= 1.0, "{v}");
+    assert!(f(&v, "recovery_steps_max") <= 2.0, "{v}");
+}
+
+/// Issue 19 §4: a 20 N s forward impulse (0.1 s) the ankle cannot hold — standing on its
+/// soles alone the robot falls — is caught by a capture step (docs/draco3.md "Push recovery by
+/// stepping"): the robot lands a step, ends back in Balance, and no torque or joint left its
+/// range. Both runs from simulator truth, the same push at the same time.
+#[test]
+fn a_forward_push_past_the_ankle_is_caught_by_a_capture_step() {
+    let sim = |extra: &[&str]| -> Value {
+        let out = draco()
+            .args(["sim", "--json", "--scenario", "balance", "--in-process"])
+            .args(["--duration", "10", "--push", "6,200,0,0,0.1"])
+            .args(extra)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        serde_json::from_str(text.lines().last().unwrap()).unwrap()
+    };
+    let stepping = sim(&[]);
+    assert_eq!(stepping["fell"], false, "{stepping}");
+    assert!(f(&stepping, "touchdowns") >= 1.0, "{stepping}");
+    assert_eq!(
+        stepping["walk_finished"], true,
+        "back in Balance: {stepping}"
+    );
+    assert!(f(&stepping, "tau_ratio_max") <= 1.0, "{stepping}");
+    assert_eq!(f(&stepping, "q_range_samples"), 0.0, "{stepping}");
+    let ankle = sim(&["--no-capture-step"]);
+    assert_eq!(ankle["fell"], true, "{ankle}");
+}
+
 #[test]
 fn a_fall_fails_the_run_and_names_itself() {
     // 300 N s sideways at 6 s, while balancing: far beyond the 8 N s the robot survives

@@ -277,6 +277,8 @@ pub struct WbcConfig {
     pub walking: planner::DcmConfig,
     /// Footstep kinematic limits.
     pub step_limits: planner::StepLimits,
+    /// Push recovery by stepping (the planner's capture step).
+    pub capture: planner::CaptureConfig,
     /// Stepping details of the controller.
     pub stepping: SteppingConfig,
     /// Torque and joint-acceleration limits of the QP (eq. 1e, 1f).
@@ -365,6 +367,20 @@ impl WbcConfig {
         if !(l.min_width > 0.0 && l.min_width <= l.nominal_width && l.nominal_width <= l.max_width)
         {
             return bad("step_limits: need 0 < min_width <= nominal_width <= max_width");
+        }
+        let c = &self.capture;
+        if !(c.icp_margin >= 0.0
+            && c.landing_margin >= 0.0
+            && c.transfer >= 0.0
+            && c.t_ss > 0.0
+            && c.t_ds > 0.0)
+        {
+            return bad(
+                "capture: need icp_margin, landing_margin, transfer >= 0, t_ss > 0 and t_ds > 0",
+            );
+        }
+        if !(c.swing_height > 0.0 && c.swing_height <= l.max_swing_height) {
+            return bad("capture.swing_height must be in (0, step_limits.max_swing_height]");
         }
         let lim = &self.limits;
         if !(lim.qdd_brake > 0.0 && lim.qdd_brake <= lim.qdd_max) {

@@ -148,11 +148,15 @@ impl Controller {
     }
 
     /// Hands the controller a DCM plan whose time 0 is robot time `t0`. From Balance it starts
-    /// the walk; while walking it replaces the plan (at once in double support, else at the
-    /// next touchdown). Copies into storage reserved at construction.
+    /// the walk; while walking it replaces the plan (at once in double support or when it
+    /// moves the step being unloaded, else at the next touchdown). Copies into storage
+    /// reserved at construction.
     pub fn set_plan(&mut self, plan: &Plan, t0: f64) {
-        match self.behaviour {
-            Behaviour::Walking(w) => self.plans.replan(plan, t0, w.in_double_support()),
+        match &mut self.behaviour {
+            Behaviour::Walking(w) => {
+                let now = w.take_replan(plan, &self.plans);
+                self.plans.replan(plan, t0, now);
+            }
             Behaviour::Balance(_) if !plan.segments.is_empty() => {
                 self.plans.start(plan, t0);
                 self.transition(Behaviour::Walking(Walking::new()));

@@ -219,3 +219,88 @@ fn a_reach_waits_for_its_hand_and_a_stop_brings_it_back_to_balance() {
     c.request(Request::Damp).unwrap();
     assert_eq!(c.state(), StateId::Damping);
 }
+
+/// A capture step moved before its lift-off takes over at once (docs/draco3.md "Push recovery
+/// by stepping"): the swing curve ends at the moved footstep, not the first one; a plan that
+/// lifts the other sole meanwhile waits for the touchdown.
+#[test]
+fn a_capture_step_moved_while_its_sole_unloads_lands_where_it_was_moved() {
+    use planner::{Footstep, PlanStart, Side, SolePose};
+    let (mut c, q, v) = standing();
+    c.request(Request::Stand).unwrap();
+    let dt = c.wbc().config().dt;
+    let mut t = 0.0;
+    // ticks until `done` or `within` seconds have passed
+    let run = |c: &mut Controller, t: &mut f64, within: f64, done: &dyn Fn(&Controller) -> bool| {
+        let end = *t + within;
+        while !done(c) && *t < end - 1e-9 {
+            *t += dt;
+            c.tick(*t, &q, &v);
+        }
+    };
+    run(&mut c, &mut t, 5.0, &|c| c.state() == StateId::Balance);
+    let soles = [0, 1].map(|k| c.wbc().tasks().foot_pos[k].pos_des);
+    let feet = soles.map(|p| SolePose::flat(p, 0.0));
+    let cfg = c.wbc().config().walking;
+    let plan = |side: Side, dx: f64| {
+        let k = side.index();
+        let mut pose = feet[k];
+        pose.position.x += dx;
+        let com = (soles[0] + soles[1]) / 2.0 + nalgebra::Vector3::new(0.0, 0.0, 0.7);
+        let start = PlanStart {
+            com,
+            dcm: com,
+            dcm_vel: nalgebra::Vector3::zeros(),
+            feet,
+            transfer: 0.3,
+            dz_vrp: 0.7,
+        };
+        planner::plan(&cfg, &start, &[Footstep { pose, side }])
+    };
+    c.set_plan(&plan(Side::Right, 0.10), t);
+    run(&mut c, &mut t, 5.0, &|c| {
+        c.state() == StateId::ContactTransitionEnd
+    });
+    assert_eq!(c.state(), StateId::ContactTransitionEnd);
+    // moved while its sole unloads: the lift-off 0.1 s from now, as the planner's retarget
+    // keeps it
+    let moved = plan(Side::Right, 0.25);
+    let lift_off = moved.steps[0].t_liftoff;
+    c.set_plan(&moved, t - (lift_off - 0.1));
+    run(&mut c, &mut t, 5.0, &|c| c.state() == StateId::Swing);
+    // the swing curve's end, a tick before the planned touchdown
+    run(&mut c, &mut t, cfg.t_ss - dt, &|c| {
+        c.state() != StateId::Swing
+    });
+    assert_eq!(c.state(), StateId::Swing);
+    let landed = c.wbc().tasks().foot_pos[1].pos_des;
+    assert!(
+        (landed.x - (soles[1].x + 0.25)).abs() < 1e-3,
+        "the sole landed at x = {}, not {}",
+        landed.x,
+        soles[1].x + 0.25
+    );
+    // a plan lifting the left sole while the right unloads waits: the right sole swings
+    run(&mut c, &mut t, 5.0, &|c| c.state() == StateId::Balance);
+    c.set_plan(&plan(Side::Right, 0.25), t);
+    run(&mut c, &mut t, 5.0, &|c| {
+        c.state() == StateId::ContactTransitionEnd
+    });
+    c.set_plan(&plan(Side::Left, 0.1), t);
+    run(&mut c, &mut t, 5.0, &|c| c.state() == StateId::Swing);
+    let soles_now = |c: &Controller| [0, 1].map(|k| c.wbc().tasks().foot_pos[k].pos_des);
+    let swing_start = soles_now(&c);
+    run(&mut c, &mut t, cfg.t_ss - dt, &|c| {
+        c.state() != StateId::Swing
+    });
+    assert_eq!(c.state(), StateId::Swing);
+    let now = soles_now(&c);
+    assert!(
+        (now[0] - swing_start[0]).norm() < 1e-9,
+        "the left sole stayed"
+    );
+    assert!(
+        (now[1] - swing_start[1]).norm() > 0.2,
+        "the right sole swung"
+    );
+}

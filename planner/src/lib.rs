@@ -3,12 +3,14 @@
 //! form, swing-foot curves and the interpolation curves the controller shares. No LCM here:
 //! the `planner` node adapts it.
 
+pub mod capture;
 pub mod curves;
 pub mod dcm;
 pub mod footstep;
 pub mod hermite;
 pub mod swing;
 
+pub use capture::{capture_step, retarget, CaptureConfig, CaptureStep, Footprint, SupportPolygon};
 pub use dcm::{plan, DcmConfig, Plan, PlanStart, PlannedStep, Segment, SegmentKind};
 pub use footstep::{generate, Footstep, FootstepError, Side, SolePose, StepLimits, WalkRequest};
 pub use swing::{SwingSample, SwingTrajectory};

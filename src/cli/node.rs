@@ -12,7 +12,7 @@ pub enum NodeCmd {
     /// The whole-body controller.
     Ctrl(CtrlNodeArgs),
     /// The DCM footstep planner.
-    Planner(CtrlNodeArgs),
+    Planner(PlannerNodeArgs),
     /// rerun visualisation of every channel (prints `viz: ready` once subscribed).
     Viz(VizNodeArgs),
     /// The EtherCAT hardware bridge (prints `hw: OP` once the bus is up).
@@ -163,6 +163,16 @@ pub struct CtrlNodeArgs {
     pub config: Option<std::path::PathBuf>,
 }
 
+#[derive(clap::Args)]
+pub struct PlannerNodeArgs {
+    #[command(flatten)]
+    pub node: CtrlNodeArgs,
+    /// Take no capture step when a push sends the ICP out of the support polygon, whatever
+    /// the configuration's `[capture]` says.
+    #[arg(long)]
+    pub no_capture_step: bool,
+}
+
 /// Stops the node on SIGINT/SIGTERM.
 fn stop_flag() -> &'static AtomicBool {
     static STOP: AtomicBool = AtomicBool::new(false);
@@ -220,8 +230,11 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
             nodes::run_alone("ctrl", &mut n, a.url.lcm_url.as_deref(), stop)
         }
         NodeCmd::Planner(a) => {
-            let mut n = nodes::planner::PlannerNode::new(a.config.as_deref())?;
-            nodes::run_alone("planner", &mut n, a.url.lcm_url.as_deref(), stop)
+            let mut n = nodes::planner::PlannerNode::new(a.node.config.as_deref())?;
+            if a.no_capture_step {
+                n = n.without_capture();
+            }
+            nodes::run_alone("planner", &mut n, a.node.url.lcm_url.as_deref(), stop)
         }
         NodeCmd::Viz(a) => viz_node(a, stop),
         NodeCmd::Hw(a) => hw_node(a, stop),

@@ -71,6 +71,14 @@ pub struct SimArgs {
     /// robots/draco3/wbc.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Direction of push_impulse's and push_step's impulses (default: lateral for push_impulse,
+    /// forward for push_step).
+    #[arg(long, value_enum)]
+    pub push_axis: Option<scenario::PushAxis>,
+    /// Take no capture step when a push sends the ICP out of the support polygon (the
+    /// planner's `--no-capture-step`): the ankle and the lean alone hold the robot.
+    #[arg(long)]
+    pub no_capture_step: bool,
     /// Estimator: kinematic or kf (default: robots/draco3/estimator.toml's `kind`).
     #[arg(long)]
     pub estimator: Option<String>,
@@ -161,7 +169,7 @@ impl Driver {
         lcm.subscribe::<sim_truth_t, _>(channels::SIM_TRUTH, 256, move |_, s| {
             m.borrow_mut().on_truth(&s);
             if let Some(r) = &ramp {
-                r.borrow_mut().on_truth(&s);
+                r.borrow_mut().on_truth(&s, &m.borrow().true_soles());
             }
         })?;
         let m = self.monitor.clone();
@@ -274,7 +282,14 @@ fn setup(a: &SimArgs) -> anyhow::Result<Setup> {
     }
     let monitor = Rc::new(RefCell::new(m));
     let ramp = match sc.kind {
-        scenario::ScenarioKind::PushImpulse => Some(scenario::PushDrive::impulses()),
+        scenario::ScenarioKind::PushImpulse => Some(scenario::PushDrive::impulses(
+            a.push_axis.unwrap_or(scenario::PushAxis::Lateral),
+            scenario::ImpulseLevels::ANKLE,
+        )),
+        scenario::ScenarioKind::PushStep => Some(scenario::PushDrive::impulses(
+            a.push_axis.unwrap_or(scenario::PushAxis::Forward),
+            scenario::ImpulseLevels::STEPPING,
+        )),
         scenario::ScenarioKind::PushConst => Some(scenario::PushDrive::held()),
         _ => None,
     }
@@ -321,6 +336,14 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
     if let Some(r) = &s.ramp {
         for (key, held) in r.borrow().summary() {
             extra.insert(key.into(), serde_json::json!(held));
+        }
+        if let Some(first) = r.borrow().ramps.first().filter(|r| r.impulse) {
+            extra.insert("push_axis".into(), serde_json::json!(first.axis.name()));
+            extra.insert("capture_step".into(), serde_json::json!(!a.no_capture_step));
+            if let Some((max, total)) = r.borrow().steps() {
+                extra.insert("recovery_steps_max".into(), serde_json::json!(max));
+                extra.insert("recovery_steps".into(), serde_json::json!(total));
+            }
         }
     }
     // a recording that lost messages must say so, not end as if it were whole

@@ -2,16 +2,22 @@
 //! footsteps and the DCM plan -> DRACO_PLAN. At each touchdown (the swing sole's contact flag
 //! in DRACO_STATE coming back after half the swing) it replans the remaining footsteps from the
 //! measured DCM and the measured soles; after a STOP, none (the robot comes to rest there).
+//! While the controller balances (DRACO_WBC's state) or rests at the end of a plan, an ICP
+//! that leaves the support polygon starts a capture step (`planner::capture_step`).
 
 use super::base_msg::{self, QuatInput};
 use super::plan_msg::to_msg;
 use super::{dropped, inbox, ordered_inbox, Inbox, Node, OrderedInbox};
-use ::planner::{DcmConfig, Footstep, Plan, PlanStart, SolePose, StepLimits, WalkRequest};
+use ::planner::{
+    CaptureConfig, DcmConfig, Footprint, Footstep, Plan, PlanStart, Side, SolePose, StepLimits,
+    WalkRequest,
+};
 use ctrl::config::WbcConfig;
+use ctrl::controller::StateId;
 use lcmtypes::channels;
-use lcmtypes::draco::{sensors_t, state_t, user_cmd_t};
+use lcmtypes::draco::{sensors_t, state_t, user_cmd_t, wbc_t};
 use model::description::FEET;
-use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Rotation3, UnitQuaternion, Vector2, Vector3};
 
 struct Active {
     plan: Plan,
@@ -58,7 +64,12 @@ pub struct PlannerNode {
     feet: [model::FrameId; 2],
     cfg: DcmConfig,
     limits: StepLimits,
+    capture: CaptureConfig,
+    foot: Footprint,
     cmds: Option<Inbox<user_cmd_t>>,
+    wbc: Option<Inbox<wbc_t>>,
+    /// The controller's state, from its last DRACO_WBC.
+    ctrl_state: Option<StateId>,
     states: Option<OrderedInbox<state_t>>,
     sensors: Option<OrderedInbox<sensors_t>>,
     joints: Option<([f64; 27], [f64; 27])>,
@@ -77,10 +88,33 @@ pub struct PlannerNode {
     pub refused: super::Refusals<Refusal>,
     /// Plans published.
     pub published: u64,
+    /// Capture steps started.
+    pub capture_steps: u64,
+    /// The capture step decided and not yet lifted off.
+    capturing: Option<Capturing>,
+    /// The sole of the last capture step (while its plan lasts).
+    last_capture: Option<Side>,
 }
 
+/// A capture step before its lift-off, moved as the ICP moves.
+#[derive(Clone, Copy, Debug)]
+struct Capturing {
+    /// The swing sole.
+    side: Side,
+    /// Robot time of the lift-off (s).
+    lift_off: f64,
+    /// Where it lands now.
+    landing: Vector3<f64>,
+}
+
+/// A retarget smaller than this (m) is not published.
+const RETARGET_MIN: f64 = 0.01;
+/// No retarget this close to the lift-off (s): the sole is all but unloaded.
+const RETARGET_BEFORE_LIFT_OFF: f64 = 0.01;
+
 impl PlannerNode {
-    /// With the DRACO 3 model and the walking sections of `robots/draco3/wbc.toml` (or `config`).
+    /// With the DRACO 3 model and the walking sections of `robots/draco3/wbc.toml` (or
+    /// `config`); capture steps as its `[capture]` says.
     pub fn new(config: Option<&std::path::Path>) -> anyhow::Result<Self> {
         let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
         let cfg = match config {
@@ -100,7 +134,14 @@ impl PlannerNode {
             model,
             cfg: cfg.walking,
             limits: cfg.step_limits,
+            capture: cfg.capture,
+            foot: Footprint {
+                half_length: cfg.qp.foot_half_length,
+                half_width: cfg.qp.foot_half_width,
+            },
             cmds: None,
+            wbc: None,
+            ctrl_state: None,
             states: None,
             sensors: None,
             joints: None,
@@ -114,7 +155,16 @@ impl PlannerNode {
             walk_len: 0,
             refused: Default::default(),
             published: 0,
+            capture_steps: 0,
+            capturing: None,
+            last_capture: None,
         })
+    }
+
+    /// Takes no capture step, whatever the configuration says (`--no-capture-step`).
+    pub fn without_capture(mut self) -> Self {
+        self.capture.enabled = false;
+        self
     }
 
     /// The soles, and the CoM with its velocity, from the estimated base state and the encoders
@@ -240,6 +290,7 @@ impl PlannerNode {
                 self.walk_cfg = walk_cfg;
                 self.walk_len = steps.len();
                 self.stopping = false;
+                self.last_capture = None;
                 let transfer = walk_cfg.t_transfer + walk_cfg.t_ds;
                 self.make_plan(&st, k, steps, Vector3::zeros(), transfer, lcm)
             }
@@ -280,6 +331,7 @@ impl PlannerNode {
         let Some(s) = a.plan.steps.first() else {
             if tp > a.plan.duration() {
                 self.active = None;
+                self.last_capture = None;
             }
             return Ok(());
         };
@@ -303,6 +355,134 @@ impl PlannerNode {
         let k = self.kinematics(st, &j);
         let t_ds = self.walk_cfg.t_ds;
         self.make_plan(st, k, rest, dcm_vel, t_ds, lcm)
+    }
+}
+
+impl PlannerNode {
+    /// Whether a capture step may start now: the controller balances, or rests at the end of a
+    /// plan with no footstep left (a second capture step after the first).
+    fn may_catch(&self) -> bool {
+        let resting = self.active.as_ref().is_none_or(|a| a.plan.steps.is_empty());
+        let balancing = matches!(
+            self.ctrl_state,
+            Some(StateId::Balance | StateId::ContactTransitionStart)
+        );
+        self.capture.enabled && resting && balancing
+    }
+
+    /// The measured ICP and ω: `ξ = x + ẋ/ω`, `ω = √(g/Δz)` with `Δz` the CoM's height above
+    /// the soles.
+    fn icp(
+        &self,
+        (feet, com, vcom): &([SolePose; 2], Vector3<f64>, Vector3<f64>),
+    ) -> (Vector2<f64>, f64) {
+        let dz = com.z - (feet[0].position.z + feet[1].position.z) / 2.0;
+        let omega = (self.cfg.gravity / dz).sqrt();
+        ((com + vcom / omega).xy(), omega)
+    }
+
+    /// A capture step from the state `st` when its ICP has left the support polygon, and
+    /// until its lift-off, the step moved as the ICP moves (docs/draco3.md "Push recovery by
+    /// stepping").
+    fn catch(&mut self, st: &state_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
+        let now = st.utime as f64 * 1e-6;
+        self.capturing = self
+            .capturing
+            .filter(|c| now < c.lift_off - RETARGET_BEFORE_LIFT_OFF && self.active.is_some());
+        let Some(j) = self.joints else {
+            return Ok(());
+        };
+        if let Some(c) = self.capturing {
+            return self.retarget(st, &j, c, lcm);
+        }
+        if !self.may_catch() {
+            return Ok(());
+        }
+        let k = self.kinematics(st, &j);
+        let (icp, omega) = self.icp(&k);
+        let c = self.capture;
+        // a sole that has just caught the robot stays down: the next step is the other's
+        let sides: &[Side] = match self.last_capture {
+            Some(landed) => &[landed.other()],
+            None => &Side::BOTH,
+        };
+        let Some(step) =
+            ::planner::capture_step(&k.0, sides, icp, omega, &self.foot, &c, &self.limits)
+        else {
+            return Ok(());
+        };
+        let u = step.footstep.pose.position;
+        eprintln!(
+            "planner: t {now:.3} s: capture step, {:?} sole to ({:.3}, {:.3}) for an ICP at \
+             ({:.3}, {:.3}) predicted at ({:.3}, {:.3})",
+            step.footstep.side, u.x, u.y, icp.x, icp.y, step.predicted_icp.x, step.predicted_icp.y
+        );
+        self.walk_cfg = DcmConfig {
+            t_transfer: 0.0,
+            t_ds: c.t_ds,
+            t_ss: c.t_ss,
+            swing_height: c.swing_height,
+            ..self.cfg
+        };
+        self.walk_len = 1;
+        self.stopping = false;
+        self.capture_steps += 1;
+        self.last_capture = Some(step.footstep.side);
+        self.capturing = Some(Capturing {
+            side: step.footstep.side,
+            lift_off: now + c.transfer,
+            landing: u,
+        });
+        self.make_plan(
+            st,
+            k,
+            vec![step.footstep],
+            Vector3::zeros(),
+            c.transfer,
+            lcm,
+        )
+    }
+
+    /// Moves the capture step `c` to where the ICP now says, when that is more than
+    /// [`RETARGET_MIN`] from where it was going; the lift-off time stays.
+    fn retarget(
+        &mut self,
+        st: &state_t,
+        j: &([f64; 27], [f64; 27]),
+        c: Capturing,
+        lcm: &mut lcm::Lcm,
+    ) -> anyhow::Result<()> {
+        let k = self.kinematics(st, j);
+        let (icp, omega) = self.icp(&k);
+        let to_lift_off = c.lift_off - st.utime as f64 * 1e-6;
+        let cfg = self.capture;
+        let step = ::planner::retarget(
+            &k.0,
+            c.side,
+            icp,
+            omega,
+            &self.foot,
+            &cfg,
+            &self.limits,
+            to_lift_off,
+        );
+        let Some(step) =
+            step.filter(|s| (s.footstep.pose.position - c.landing).norm() > RETARGET_MIN)
+        else {
+            return Ok(());
+        };
+        self.capturing = Some(Capturing {
+            landing: step.footstep.pose.position,
+            ..c
+        });
+        self.make_plan(
+            st,
+            k,
+            vec![step.footstep],
+            Vector3::zeros(),
+            to_lift_off,
+            lcm,
+        )
     }
 }
 
@@ -340,6 +520,7 @@ impl Node for PlannerNode {
     fn counters(&self) -> Vec<(&'static str, u64)> {
         vec![
             ("plans published", self.published),
+            ("capture steps", self.capture_steps),
             ("requests refused", self.refused.count),
             ("samples dropped (out of order)", dropped(&self.sensors)),
             ("states dropped (out of order)", dropped(&self.states)),
@@ -350,6 +531,7 @@ impl Node for PlannerNode {
         self.cmds = Some(inbox(lcm, channels::USER_CMD, 16)?);
         self.states = Some(ordered_inbox(lcm, channels::STATE, 64)?);
         self.sensors = Some(ordered_inbox(lcm, channels::SENSORS, 64)?);
+        self.wbc = Some(inbox(lcm, channels::WBC, 4)?);
         Ok(())
     }
 
@@ -358,9 +540,14 @@ impl Node for PlannerNode {
         while let Some(s) = sens.borrow_mut().pop_front() {
             self.joints = Some((s.q, s.qd));
         }
+        let wbc = self.wbc.as_ref().expect("attached").clone();
+        while let Some(w) = wbc.borrow_mut().pop_front() {
+            self.ctrl_state = StateId::try_from(w.state).ok();
+        }
         let states = self.states.as_ref().expect("attached").queue();
         while let Some(st) = states.borrow_mut().pop_front() {
             self.on_state(&st, lcm)?;
+            self.catch(&st, lcm)?;
             self.last_state = Some(st);
         }
         let cmds = self.cmds.as_ref().expect("attached").clone();

@@ -80,6 +80,8 @@ pub struct Monitor {
     osc_t0: Option<f64>,
     /// The right sole's true position over the last samples, to find it at `osc_t0`.
     recent_rsole: std::collections::VecDeque<(f64, nalgebra::Vector3<f64>)>,
+    /// The true soles (world) of the last sample.
+    soles: [nalgebra::Vector3<f64>; 2],
     foot_err_max: f64,
     walk: crate::walk_monitor::WalkMonitor,
     saturation: crate::saturation::Saturation,
@@ -128,6 +130,7 @@ impl Monitor {
             osc_start: None,
             osc_t0: None,
             recent_rsole: Default::default(),
+            soles: [nalgebra::Vector3::zeros(); 2],
             foot_err_max: 0.0,
             walk: crate::walk_monitor::WalkMonitor::new(
                 std::env::var_os("DRACO_WALK_TRACE").is_some(),
@@ -176,6 +179,11 @@ impl Monitor {
         self.last_wbc = Some(w);
     }
 
+    /// The true soles (world) of the last truth sample.
+    pub fn true_soles(&self) -> [nalgebra::Vector3<f64>; 2] {
+        self.soles
+    }
+
     /// One truth sample.
     pub fn on_truth(&mut self, s: &sim_truth_t) {
         let t = s.utime as f64 * 1e-6;
@@ -217,6 +225,7 @@ impl Monitor {
             s.base_quat[2],
             s.base_quat[3],
         ));
+        self.soles = frames.soles;
         let pose = crate::walk_monitor::TruthPose {
             soles: frames.soles,
             rpy: r.euler_angles(),

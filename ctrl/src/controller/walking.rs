@@ -112,9 +112,23 @@ impl Walking {
         }
     }
 
-    /// Whether both feet are loaded (a replan then applies at once).
-    pub fn in_double_support(&self) -> bool {
-        self.phase == Phase::DoubleSupport
+    /// Whether `plan` takes over at once (else at the next touchdown): in double support, or
+    /// while the sole it lifts first is the one unloading — a capture step moved before its
+    /// lift-off (docs/draco3.md "Push recovery by stepping"); the walk then goes on with the
+    /// new plan's first step.
+    pub fn take_replan(&mut self, plan: &Plan, plans: &PlanStore) -> bool {
+        match self.phase {
+            Phase::DoubleSupport => true,
+            Phase::Unloading => {
+                let side = plans.plan.steps[self.step].footstep.side;
+                let same = plan.steps.first().map(|s| s.footstep.side) == Some(side);
+                if same {
+                    self.step = 0;
+                }
+                same
+            }
+            Phase::Swing => false,
+        }
     }
 
     /// The state id of the current phase.

@@ -68,10 +68,14 @@ impl InProcessStack {
             plant_urdf: s.plant_urdf.clone(),
             ..Default::default()
         })?;
+        let mut planner = nodes::planner::PlannerNode::new(a.config.as_deref())?;
+        if a.no_capture_step {
+            planner = planner.without_capture();
+        }
         Ok(InProcessStack {
             estimator: nodes::estimator::EstimatorNode::new(None, s.estimator)?,
             ctrl: nodes::ctrl::CtrlNode::new(a.config.as_deref())?,
-            planner: nodes::planner::PlannerNode::new(a.config.as_deref())?,
+            planner,
             sim,
         })
     }

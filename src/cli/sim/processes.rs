@@ -183,7 +183,11 @@ fn start_stack(a: &SimArgs, s: &Setup, l: &Launcher) -> anyhow::Result<Stack> {
     }
     stack.add("estimator", l.spawn(&est_args, false)?);
     stack.add("ctrl", l.spawn(&["node", "ctrl"], true)?);
-    stack.add("planner", l.spawn(&["node", "planner"], true)?);
+    let mut planner_args = vec!["node", "planner"];
+    if a.no_capture_step {
+        planner_args.push("--no-capture-step");
+    }
+    stack.add("planner", l.spawn(&planner_args, true)?);
     std::thread::sleep(Duration::from_millis(300));
     let sim_args = sim_node_args(a, s);
     let mut sim_args: Vec<&str> = sim_args.iter().map(String::as_str).collect();
