@@ -41,6 +41,10 @@ pub struct WalkMonitor {
     pub plans: (u64, u64),
     /// Print DCM, sole and touchdown traces to stderr (`DRACO_WALK_TRACE`).
     trace: bool,
+    /// The ground, world frame: a sole is airborne 1 cm above it.
+    ground: planner::Terrain,
+    /// Highest ground a sole landed on (m).
+    highest_landing: f64,
 }
 
 fn wrap(a: f64) -> f64 {
@@ -62,6 +66,11 @@ impl WalkMonitor {
             trace,
             ..Default::default()
         }
+    }
+
+    /// Measures the soles above `ground` (world frame) instead of above z = 0.
+    pub fn on_terrain(&mut self, ground: planner::Terrain) {
+        self.ground = ground;
     }
 
     /// A DRACO_PLAN message.
@@ -146,15 +155,18 @@ impl WalkMonitor {
         }
         for (k, &f) in fz.iter().enumerate() {
             // airborne: the sole 1 cm above the ground; landed: it carries 50 N again
-            if pose.soles[k].z > 0.01 {
+            let p = pose.soles[k];
+            let ground = self.ground.height_at(p.x, p.y);
+            if p.z - ground > 0.01 {
                 if !self.airborne[k] && self.first_stance.is_none() {
                     self.first_stance = Some(pose.soles[1 - k].xy());
                     self.first_liftoff = Some((t, com));
                 }
                 self.airborne[k] = true;
-                self.swing_height_max = self.swing_height_max.max(pose.soles[k].z);
+                self.swing_height_max = self.swing_height_max.max(p.z - ground);
             } else if self.airborne[k] && f > 50.0 {
                 self.airborne[k] = false;
+                self.highest_landing = self.highest_landing.max(ground);
                 self.last_touchdown = Some((t, com));
                 self.touchdowns.push(Touchdown {
                     side: k,
@@ -203,6 +215,9 @@ impl WalkMonitor {
         m.insert("torso_pitch_max_rad".into(), json!(self.pitch_max));
         m.insert("footstep_err_max_m".into(), json!(self.footstep_err_max));
         m.insert("swing_height_max_m".into(), json!(self.swing_height_max));
+        if !self.ground.is_flat() {
+            m.insert("highest_landing_m".into(), json!(self.highest_landing));
+        }
         let (Some((t0, c0, y0)), Some((t1, c1, y1))) = (self.start, self.end) else {
             return;
         };

@@ -330,3 +330,27 @@ fn cii_over_a_simulated_step_finds_the_proximal_knee_disturbs_less() {
     let again = study(&["--from-log", log.to_str().unwrap()]);
     assert_eq!(again["frames"], v["frames"]);
 }
+
+/// Issue 19 §2: five 0.15 m risers of 0.30 m treads up, across the 1.5 m landing and down again,
+/// judged on simulator truth: no fall, every footstep landed (on its tread: within 2 cm of its
+/// foothold), a sole landed on the landing 0.75 m up, and the CoM ends past the last riser on
+/// the ground (4.2 m from the start's mid-foot).
+#[test]
+fn five_stairs_up_and_down_without_a_fall() {
+    let v = run(&[
+        "--scenario",
+        "walk",
+        "--steps",
+        "16",
+        "--step-length",
+        "0.30",
+        "--terrain",
+        "stairs:rise=0.15,run=0.30,count=5",
+        "--in-process",
+    ]);
+    assert_walked(&v, 16);
+    assert!(f(&v, "footstep_err_max_m") <= 0.02, "footstep error: {v}");
+    let top = f(&v, "highest_landing_m");
+    assert!((top - 0.75).abs() < 1e-9, "highest landing {top}: {v}");
+    assert!(f(&v, "distance_m") >= 4.2, "distance: {v}");
+}

@@ -279,6 +279,8 @@ pub struct WbcConfig {
     pub step_limits: planner::StepLimits,
     /// Push recovery by stepping (the planner's capture step).
     pub capture: planner::CaptureConfig,
+    /// Footholds on known terrain (the planner's).
+    pub footholds: planner::FootholdConfig,
     /// Stepping details of the controller.
     pub stepping: SteppingConfig,
     /// Torque and joint-acceleration limits of the QP (eq. 1e, 1f).
@@ -381,6 +383,10 @@ impl WbcConfig {
         }
         if !(c.swing_height > 0.0 && c.swing_height <= l.max_swing_height) {
             return bad("capture.swing_height must be in (0, step_limits.max_swing_height]");
+        }
+        let f = &self.footholds;
+        if !(f.sole_half_length > 0.0 && f.edge_margin >= 0.0) {
+            return bad("footholds: need sole_half_length > 0 and edge_margin >= 0");
         }
         let lim = &self.limits;
         if !(lim.qdd_brake > 0.0 && lim.qdd_brake <= lim.qdd_max) {

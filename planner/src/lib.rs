@@ -9,8 +9,10 @@ pub mod dcm;
 pub mod footstep;
 pub mod hermite;
 pub mod swing;
+pub mod terrain;
 
 pub use capture::{capture_step, retarget, CaptureConfig, CaptureStep, Footprint, SupportPolygon};
 pub use dcm::{plan, DcmConfig, Plan, PlanStart, PlannedStep, Segment, SegmentKind};
 pub use footstep::{generate, Footstep, FootstepError, Side, SolePose, StepLimits, WalkRequest};
 pub use swing::{SwingSample, SwingTrajectory};
+pub use terrain::{Block, FootholdConfig, Level, Stairs, Terrain, TerrainError};

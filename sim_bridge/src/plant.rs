@@ -5,8 +5,8 @@ use model::description::{FEET, IMU};
 use na23::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rubullet::{
     BodyId, ChangeConstraintOptions, ChangeDynamicsOptions, ConstraintId, ControlCommandArray,
-    ExternalForceFrame, JointType, LoadModelFlags, Mode, PhysicsClient,
-    SetPhysicsEngineParameterOptions, UrdfOptions,
+    ExternalForceFrame, GeometricCollisionShape, JointType, LoadModelFlags, Mode, MultiBodyOptions,
+    PhysicsClient, SetPhysicsEngineParameterOptions, UrdfOptions, VisualId,
 };
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -55,6 +55,9 @@ pub struct PlantConfig {
     /// Coulomb friction on every actuated joint (N m): the largest torque of a zero-velocity
     /// motor Bullet keeps on each (0: none).
     pub joint_friction: f64,
+    /// Static boxes on the ground (world frame; docs/draco3.md "Terrain"), with the ground's
+    /// friction.
+    pub terrain: Vec<planner::Block>,
 }
 
 impl PlantConfig {
@@ -72,6 +75,7 @@ impl PlantConfig {
             solver_residual_threshold: 1e-7,
             base_position: [0.0, 0.0, 1.0],
             joint_friction: 0.0,
+            terrain: Vec::new(),
         }
     }
 }
@@ -128,7 +132,9 @@ pub struct PlantState {
 pub struct Plant {
     client: PhysicsClient,
     robot: BodyId,
-    ground: BodyId,
+    /// The body whose contacts with the robot the soles feel: the ground, or every body when
+    /// there is terrain on it.
+    contact_body: Option<BodyId>,
     cfg: PlantConfig,
     /// Bullet joint index of each model joint.
     bullet_joint: Vec<usize>,
@@ -183,6 +189,42 @@ fn connect(cfg: &PlantConfig) -> Result<(PhysicsClient, BodyId), PlantError> {
         },
     ))?;
     Ok((client, ground))
+}
+
+/// `blocks` as static boxes with `friction`.
+fn build_terrain(
+    client: &mut PhysicsClient,
+    blocks: &[planner::Block],
+    friction: f64,
+) -> Result<(), PlantError> {
+    let v = |v: nalgebra::Vector3<f64>| Vector3::new(v.x, v.y, v.z);
+    for block in blocks {
+        let shape = b(client.create_collision_shape(
+            GeometricCollisionShape::Box {
+                half_extents: v(block.half_extents()),
+            },
+            None,
+        ))?;
+        let c = v(block.center());
+        let body = b(client.create_multi_body(
+            shape,
+            VisualId::NONE,
+            MultiBodyOptions {
+                base_mass: 0.0,
+                base_pose: Isometry3::translation(c.x, c.y, c.z),
+                ..Default::default()
+            },
+        ))?;
+        client.change_dynamics(
+            body,
+            None,
+            ChangeDynamicsOptions {
+                lateral_friction: Some(friction),
+                ..Default::default()
+            },
+        );
+    }
+    Ok(())
 }
 
 /// The robot's URDF at `cfg.base_position`, with the URDF's inertias.
@@ -337,6 +379,8 @@ impl Plant {
     /// Loads the robot (joint names from `model`) and the ground.
     pub fn new(model: &model::Model, cfg: PlantConfig) -> Result<Self, PlantError> {
         let (mut client, ground) = connect(&cfg)?;
+        build_terrain(&mut client, &cfg.terrain, cfg.friction)?;
+        let contact_body = cfg.terrain.is_empty().then_some(ground);
         let robot = load_robot(&mut client, &cfg)?;
         let n = client.get_num_joints(robot);
         let names = BulletNames::of(&mut client, robot, n);
@@ -366,7 +410,7 @@ impl Plant {
         let mut p = Plant {
             client,
             robot,
-            ground,
+            contact_body,
             cfg,
             bullet_joint,
             effort,
@@ -595,7 +639,7 @@ impl Plant {
         // sole contact forces
         let cps = b(self
             .client
-            .get_contact_points(self.robot, self.ground, None, None))?;
+            .get_contact_points(self.robot, self.contact_body, None, None))?;
         for k in 0..2 {
             let so =
                 model::frame_placement(&self.model, &self.data, self.sole_frame[k]).translation;

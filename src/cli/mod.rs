@@ -18,6 +18,7 @@ pub mod replay;
 pub mod selftest;
 pub mod sim;
 pub mod spy;
+pub mod terrain;
 pub mod types;
 
 /// Lower-case hex of bytes.

@@ -83,6 +83,8 @@ pub struct VizNodeArgs {
     pub url: UrlArg,
     #[command(flatten)]
     pub sink: VizSinkArgs,
+    #[command(flatten)]
+    pub terrain: crate::cli::terrain::TerrainArg,
 }
 
 #[derive(clap::Args)]
@@ -131,6 +133,8 @@ pub struct SimNodeArgs {
     pub solver_residual: Option<f64>,
     #[command(flatten)]
     pub plant: crate::cli::plant::PlantArgs,
+    #[command(flatten)]
+    pub terrain: crate::cli::terrain::TerrainArg,
 }
 
 #[derive(clap::Args)]
@@ -171,6 +175,8 @@ pub struct PlannerNodeArgs {
     /// the configuration's `[capture]` says.
     #[arg(long)]
     pub no_capture_step: bool,
+    #[command(flatten)]
+    pub terrain: crate::cli::terrain::TerrainArg,
 }
 
 /// Stops the node on SIGINT/SIGTERM.
@@ -204,6 +210,7 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 solver_residual: a.solver_residual,
                 perturbation: a.plant.perturbation(),
                 plant_urdf: a.plant.plant_urdf.clone(),
+                terrain: a.terrain.terrain(),
                 ..Default::default()
             };
             let ecat = opts.ethercat.clone();
@@ -230,7 +237,8 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
             nodes::run_alone("ctrl", &mut n, a.url.lcm_url.as_deref(), stop)
         }
         NodeCmd::Planner(a) => {
-            let mut n = nodes::planner::PlannerNode::new(a.node.config.as_deref())?;
+            let mut n = nodes::planner::PlannerNode::new(a.node.config.as_deref())?
+                .with_terrain(a.terrain.terrain());
             if a.no_capture_step {
                 n = n.without_capture();
             }
@@ -278,7 +286,13 @@ fn hw_node(a: HwNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
 fn viz_node(a: VizNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     use std::io::Write;
     let rec = a.sink.sink()?.open()?;
-    let mut n = nodes::viz::VizNode::new(rec, a.sink.options()?)?;
+    let opts = viz::LoggerOptions {
+        terrain: nodes::sim::terrain_in_the_world(&a.terrain.terrain())?
+            .blocks()
+            .to_vec(),
+        ..a.sink.options()?
+    };
+    let mut n = nodes::viz::VizNode::new(rec, opts)?;
     let url = with_receive_buffer(
         &a.url
             .lcm_url

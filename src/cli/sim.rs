@@ -75,10 +75,16 @@ pub struct SimArgs {
     /// forward for push_step).
     #[arg(long, value_enum)]
     pub push_axis: Option<scenario::PushAxis>,
+    /// The largest impulse (N s) push_impulse and push_step try (default 20); past 20 give a
+    /// `--duration` long enough for the levels, 3 s each after 6 s.
+    #[arg(long)]
+    pub impulse_cap: Option<f64>,
     /// Take no capture step when a push sends the ICP out of the support polygon (the
     /// planner's `--no-capture-step`): the ankle and the lean alone hold the robot.
     #[arg(long)]
     pub no_capture_step: bool,
+    #[command(flatten)]
+    pub terrain: crate::cli::terrain::TerrainArg,
     /// Estimator: kinematic or kf (default: robots/draco3/estimator.toml's `kind`).
     #[arg(long)]
     pub estimator: Option<String>,
@@ -130,6 +136,23 @@ fn parse_push(s: &str) -> anyhow::Result<PushSpec> {
         force: [v[1], v[2], v[3]],
         duration: v[4],
     })
+}
+
+/// A scenario's impulse levels with the `--impulse-cap` asked for, if any.
+fn impulse_levels(
+    levels: scenario::ImpulseLevels,
+    cap: Option<f64>,
+) -> anyhow::Result<scenario::ImpulseLevels> {
+    match cap {
+        None => Ok(levels),
+        Some(c) if c.is_finite() && c >= levels.first => {
+            Ok(scenario::ImpulseLevels { cap: c, ..levels })
+        }
+        Some(c) => bail!(
+            "--impulse-cap {c}: the scenario's impulses start at {} N s",
+            levels.first
+        ),
+    }
 }
 
 /// The push ramps and the force they want applied next, shared with the truth subscription.
@@ -277,6 +300,10 @@ fn setup(a: &SimArgs) -> anyhow::Result<Setup> {
         })
     });
     let mut m = Monitor::new(sc.kind)?;
+    let terrain = a.terrain.terrain();
+    if !terrain.is_flat() {
+        m.on_terrain(crate::nodes::sim::terrain_in_the_world(&terrain)?);
+    }
     if let Some(r) = &sc.reach {
         m.watch_reach(r);
     }
@@ -284,11 +311,11 @@ fn setup(a: &SimArgs) -> anyhow::Result<Setup> {
     let ramp = match sc.kind {
         scenario::ScenarioKind::PushImpulse => Some(scenario::PushDrive::impulses(
             a.push_axis.unwrap_or(scenario::PushAxis::Lateral),
-            scenario::ImpulseLevels::ANKLE,
+            impulse_levels(scenario::ImpulseLevels::ANKLE, a.impulse_cap)?,
         )),
         scenario::ScenarioKind::PushStep => Some(scenario::PushDrive::impulses(
             a.push_axis.unwrap_or(scenario::PushAxis::Forward),
-            scenario::ImpulseLevels::STEPPING,
+            impulse_levels(scenario::ImpulseLevels::STEPPING, a.impulse_cap)?,
         )),
         scenario::ScenarioKind::PushConst => Some(scenario::PushDrive::held()),
         _ => None,

@@ -9,8 +9,8 @@ use super::base_msg::{self, QuatInput};
 use super::plan_msg::to_msg;
 use super::{dropped, inbox, ordered_inbox, Inbox, Node, OrderedInbox};
 use ::planner::{
-    CaptureConfig, DcmConfig, Footprint, Footstep, Plan, PlanStart, Side, SolePose, StepLimits,
-    WalkRequest,
+    CaptureConfig, DcmConfig, FootholdConfig, Footprint, Footstep, Plan, PlanStart, Side, SolePose,
+    StepLimits, Terrain, WalkRequest,
 };
 use ctrl::config::WbcConfig;
 use ctrl::controller::StateId;
@@ -46,6 +46,9 @@ pub enum Refusal {
         /// The limit (m).
         max: f64,
     },
+    /// A footstep has no foothold on the terrain.
+    #[error("{0}")]
+    Terrain(::planner::TerrainError),
     /// The requested step time is below step_limits.min_step_time (or not finite).
     #[error("step time {value:.3} s below the {min:.3} s the robot can step in")]
     StepTime {
@@ -94,6 +97,12 @@ pub struct PlannerNode {
     capturing: Option<Capturing>,
     /// The sole of the last capture step (while its plan lasts).
     last_capture: Option<Side>,
+    /// The known terrain, and where its frame is: the mid-foot of the first walk's stance.
+    terrain: Terrain,
+    terrain_origin: Option<SolePose>,
+    footholds: FootholdConfig,
+    /// On terrain, the VRP height of the walk in progress (its first plan's).
+    walk_dz: Option<f64>,
 }
 
 /// A capture step before its lift-off, moved as the ICP moves.
@@ -158,7 +167,43 @@ impl PlannerNode {
             capture_steps: 0,
             capturing: None,
             last_capture: None,
+            terrain: Terrain::flat(),
+            terrain_origin: None,
+            footholds: cfg.footholds,
+            walk_dz: None,
         })
+    }
+
+    /// Walks on `terrain` (docs/draco3.md "Terrain"): its frame at the mid-foot of the stance
+    /// the first walk starts from.
+    pub fn with_terrain(mut self, terrain: Terrain) -> Self {
+        self.terrain = terrain;
+        self
+    }
+
+    /// The footholds of `steps` on the terrain from the stance `feet`, each step checked again
+    /// against the step limits.
+    fn on_terrain(
+        &mut self,
+        feet: &[SolePose; 2],
+        mut steps: Vec<Footstep>,
+    ) -> Result<Vec<Footstep>, Refusal> {
+        if self.terrain.is_flat() {
+            return Ok(steps);
+        }
+        let origin = *self
+            .terrain_origin
+            .get_or_insert_with(|| ::planner::footstep::mid_frame(&feet[0], &feet[1]));
+        ::planner::terrain::place_footsteps(&self.terrain, &origin, &mut steps, &self.footholds)
+            .map_err(Refusal::Terrain)?;
+        let mut cur = *feet;
+        for (k, step) in steps.iter().enumerate() {
+            let stance = &cur[step.side.other().index()];
+            ::planner::footstep::check_step(stance, step, &self.limits, k)
+                .map_err(Refusal::Footsteps)?;
+            cur[step.side.index()] = step.pose;
+        }
+        Ok(steps)
     }
 
     /// Takes no capture step, whatever the configuration says (`--no-capture-step`).
@@ -215,7 +260,7 @@ impl PlannerNode {
         let dz = com.z - sole_z;
         // the measured DCM ξ = x + b ẋ
         let dcm = com + (dz / self.cfg.gravity).sqrt() * vcom;
-        let start = PlanStart {
+        let mut start = PlanStart {
             com,
             dcm: Vector3::new(dcm.x, dcm.y, com.z),
             dcm_vel: Vector3::new(dcm_vel.x, dcm_vel.y, 0.0),
@@ -223,7 +268,15 @@ impl PlannerNode {
             transfer,
             dz_vrp: dz,
         };
-        let plan = ::planner::plan(&self.walk_cfg, &start, &steps);
+        let on_terrain = !self.terrain.is_flat();
+        if on_terrain {
+            // the walk keeps its VRP height: the soles may stand on two levels
+            start.dz_vrp = *self.walk_dz.get_or_insert(start.dz_vrp);
+        }
+        let mut plan = ::planner::plan(&self.walk_cfg, &start, &steps);
+        if on_terrain {
+            ::planner::terrain::raise_swings(&mut plan.steps, &feet);
+        }
         let t0 = st.utime as f64 * 1e-6;
         let msg = to_msg(&plan, t0, self.next_id, st.utime);
         self.next_id += 1;
@@ -285,17 +338,19 @@ impl PlannerNode {
             }
         };
         let k = self.kinematics(&st, &j);
-        match ::planner::generate(&k.0, &req, &self.limits) {
+        let steps = ::planner::generate(&k.0, &req, &self.limits).map_err(Refusal::Footsteps);
+        match steps.and_then(|s| self.on_terrain(&k.0, s)) {
             Ok(steps) => {
                 self.walk_cfg = walk_cfg;
+                self.walk_dz = None;
                 self.walk_len = steps.len();
                 self.stopping = false;
                 self.last_capture = None;
                 let transfer = walk_cfg.t_transfer + walk_cfg.t_ds;
                 self.make_plan(&st, k, steps, Vector3::zeros(), transfer, lcm)
             }
-            Err(e) => {
-                self.refuse(Refusal::Footsteps(e));
+            Err(r) => {
+                self.refuse(r);
                 Ok(())
             }
         }
@@ -425,6 +480,7 @@ impl PlannerNode {
             ..self.cfg
         };
         self.walk_len = 1;
+        self.walk_dz = None;
         self.stopping = false;
         self.capture_steps += 1;
         self.last_capture = Some(step.footstep.side);

@@ -21,7 +21,7 @@ mod start;
 
 use ethercat::EcatSide;
 use start::urdf_hash;
-pub use start::{base_for, standing_start};
+pub use start::{base_for, standing_start, terrain_in_the_world};
 
 /// Options of the sim node.
 #[derive(Clone, Debug)]
@@ -58,6 +58,8 @@ pub struct SimOptions {
     /// Where the perturbed URDF is written when the perturbation changes masses (default: the
     /// temporary directory).
     pub plant_urdf: Option<std::path::PathBuf>,
+    /// The ground's shape, its frame at the start's mid-foot (docs/draco3.md "Terrain").
+    pub terrain: planner::Terrain,
 }
 
 impl Default for SimOptions {
@@ -76,6 +78,7 @@ impl Default for SimOptions {
             solver_residual: None,
             perturbation: Default::default(),
             plant_urdf: None,
+            terrain: planner::Terrain::flat(),
         }
     }
 }

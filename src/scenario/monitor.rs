@@ -89,6 +89,8 @@ pub struct Monitor {
     soak: Option<super::soak::SoakTracker>,
     /// The reach's metrics (only in the reach).
     reach: Option<crate::reach_monitor::ReachMonitor>,
+    /// The ground, world frame: heights are measured above it.
+    ground: planner::Terrain,
 }
 
 impl Monitor {
@@ -137,7 +139,14 @@ impl Monitor {
             ),
             soak: (kind == ScenarioKind::Soak).then(Default::default),
             reach: None,
+            ground: planner::Terrain::flat(),
         })
+    }
+
+    /// Measures heights above `ground` (world frame) instead of above z = 0.
+    pub fn on_terrain(&mut self, ground: planner::Terrain) {
+        self.walk.on_terrain(ground.clone());
+        self.ground = ground;
     }
 
     /// Measures the reach `r` (the reach scenario).
@@ -255,9 +264,11 @@ impl Monitor {
     /// The fall, the CoM drift, the torso's tilt and the sway's range.
     fn standing_metrics(&mut self, s: &sim_truth_t, roll: f64, pitch: f64, state: Option<StateId>) {
         let t = self.t;
+        let [x, y, z] = s.base_pos;
+        let height = z - self.ground.height_at(x, y);
         if self.kind != ScenarioKind::GravcompOsc
             && t > 2.6
-            && (s.base_pos[2] < FALL_HEIGHT || roll.abs() > 0.6 || pitch.abs() > 0.6)
+            && (height < FALL_HEIGHT || roll.abs() > 0.6 || pitch.abs() > 0.6)
         {
             self.fell = true;
         }

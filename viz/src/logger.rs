@@ -33,6 +33,8 @@ pub struct LoggerOptions {
     /// Half length and half width of a sole, for footstep boxes and the support polygon [m]
     /// (display only; the WBC's contact size lives in `wbc.toml`).
     pub foot_half_size: [f64; 2],
+    /// Terrain boxes on the ground, world frame (docs/draco3.md "Terrain"; none: flat).
+    pub terrain: Vec<planner::Block>,
 }
 
 impl LoggerOptions {
@@ -43,6 +45,7 @@ impl LoggerOptions {
             frame_rate_hz: 60.0,
             trail_s: 2.0,
             foot_half_size: [0.09, 0.04],
+            terrain: Vec::new(),
         }
     }
 }
@@ -124,6 +127,24 @@ fn point(rec: &RecordingStream, path: &str, p: &[f64; 3], rgb: [u8; 3]) -> anyho
     Ok(())
 }
 
+/// The terrain's boxes, static, at `world/terrain`.
+fn log_terrain(rec: &RecordingStream, blocks: &[planner::Block]) -> anyhow::Result<()> {
+    if blocks.is_empty() {
+        return Ok(());
+    }
+    let f = |v: nalgebra::Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
+    rec.log_static(
+        format!("{WORLD}/terrain"),
+        &rerun::Boxes3D::from_centers_and_half_sizes(
+            blocks.iter().map(|b| f(b.center())),
+            blocks.iter().map(|b| f(b.half_extents())),
+        )
+        .with_fill_mode(rerun::components::FillMode::Solid)
+        .with_colors([rerun::Color::from_rgb(150, 140, 120)]),
+    )?;
+    Ok(())
+}
+
 impl Logger {
     /// A logger writing to `rec`: logs the robot's URDF, the series names and the world's
     /// axes (static) at once.
@@ -135,6 +156,7 @@ impl Logger {
             model.joint_names.len()
         );
         rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        log_terrain(&rec, &opts.terrain)?;
         let estimated = RobotFrames::estimated(&rec, &opts.urdf, &model.joint_names)?;
         let names = |n: &[&str]| rerun::SeriesLines::new().with_names(n.iter().copied());
         for j in ["q", "qd", "tau", "tau_cmd", "q_des", "tau_ff"] {

@@ -27,6 +27,11 @@ pub(super) struct PlanStore {
     pending_t0: Option<f64>,
     /// The swing curve of the step in progress.
     swing: Option<SwingTrajectory>,
+    /// The level the base height stands on (m): the soles' mean height at the walk's first
+    /// lift-off, then that of each stance and landing ([`PlanStore::change_level`]).
+    level: Option<f64>,
+    /// The base height's move to a new level in progress.
+    height_ramp: Option<HeightRamp>,
     /// Sole normal forces (N), left and right.
     pub foot_force: [f64; 2],
     /// The foot the estimator should anchor on.
@@ -51,6 +56,8 @@ impl PlanStore {
             pending: reserved_plan(),
             pending_t0: None,
             swing: None,
+            level: None,
+            height_ramp: None,
             foot_force: [0.0; 2],
             stance: None,
         }
@@ -61,6 +68,8 @@ impl PlanStore {
         self.plan.clone_from(plan);
         self.t0 = t0;
         self.pending_t0 = None;
+        self.level = None;
+        self.height_ramp = None;
     }
 
     /// A replan: at once in double support, else at the next touchdown.
@@ -71,6 +80,48 @@ impl PlanStore {
         } else {
             self.pending.clone_from(plan);
             self.pending_t0 = Some(t0);
+        }
+    }
+}
+
+/// A minimum-jerk move of the base-height reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct HeightRamp {
+    from: f64,
+    to: f64,
+    t0: f64,
+    duration: f64,
+}
+
+impl PlanStore {
+    /// At a lift-off at robot time `t` (a swing of `duration`) of the sole `k` of `wbc` toward
+    /// a landing at height `land`: the base height moves over the swing by as much as the
+    /// next double support's mid-foot height (the stance's and the landing's mean) differs from
+    /// the level it stands on (docs/draco3.md "Terrain"). A change under `LEVEL_CHANGE` leaves
+    /// the reference alone.
+    fn change_level(&mut self, wbc: &Wbc, k: usize, land: f64, t: f64, duration: f64) {
+        let tasks = wbc.tasks();
+        let z = [0, 1].map(|i| tasks.foot_pos[i].pos_des.z);
+        let level = *self.level.get_or_insert((z[0] + z[1]) / 2.0);
+        let next = (z[1 - k] + land) / 2.0;
+        if (next - level).abs() <= planner::swing::LEVEL_CHANGE {
+            return;
+        }
+        let from = tasks.com.z_des;
+        self.height_ramp = Some(HeightRamp {
+            from,
+            to: from + (next - level),
+            t0: t,
+            duration,
+        });
+        self.level = Some(next);
+    }
+
+    /// The base-height reference of a level change, at robot time `t`.
+    fn follow_level(&self, t: f64, wbc: &mut Wbc) {
+        if let Some(r) = &self.height_ramp {
+            let s = planner::curves::min_jerk(r.from, r.to, r.duration, t - r.t0);
+            wbc.tasks_mut().com.set_height_reference(s);
         }
     }
 }
@@ -156,6 +207,7 @@ impl Walking {
         wbc.tasks_mut()
             .com
             .set_com_reference(c.pos.xy(), c.vel.xy(), c.acc.xy());
+        plans.follow_level(s.t, wbc);
         // torso heading between the feet's references
         let feet = [0, 1].map(|k| SolePose {
             position: wbc.tasks().foot_pos[k].pos_des,
@@ -201,6 +253,8 @@ impl Walking {
             return Transition::Stay;
         }
         let k = st.footstep.side.index();
+        let dur = st.t_touchdown - st.t_liftoff;
+        plans.change_level(wbc, k, st.footstep.pose.position.z, s.t, dur);
         wbc.remove_contact(k);
         let start = SolePose {
             position: wbc.tasks().foot_pos[k].pos_des,
@@ -208,12 +262,7 @@ impl Walking {
         };
         let mut land = st.footstep.pose;
         land.position.z -= s.stepping.touchdown_depth;
-        plans.swing = Some(SwingTrajectory::new(
-            &start,
-            &land,
-            st.swing_height,
-            st.t_touchdown - st.t_liftoff,
-        ));
+        plans.swing = Some(SwingTrajectory::new(&start, &land, st.swing_height, dur));
         self.to(Phase::Swing)
     }
 

@@ -66,9 +66,11 @@ impl InProcessStack {
             noise: a.plant.noise(a.no_noise)?,
             perturbation: a.plant.perturbation(),
             plant_urdf: s.plant_urdf.clone(),
+            terrain: a.terrain.terrain(),
             ..Default::default()
         })?;
-        let mut planner = nodes::planner::PlannerNode::new(a.config.as_deref())?;
+        let mut planner = nodes::planner::PlannerNode::new(a.config.as_deref())?
+            .with_terrain(a.terrain.terrain());
         if a.no_capture_step {
             planner = planner.without_capture();
         }
@@ -131,7 +133,12 @@ pub(super) fn run(
     let logger = match &a.rrd {
         Some(p) => Some(viz::Logger::new(
             viz::Sink::Save(p.clone()).open()?,
-            viz::LoggerOptions::draco3(crate::robot::dir()?),
+            viz::LoggerOptions {
+                terrain: nodes::sim::terrain_in_the_world(&a.terrain.terrain())?
+                    .blocks()
+                    .to_vec(),
+                ..viz::LoggerOptions::draco3(crate::robot::dir()?)
+            },
         )?),
         None => None,
     };

@@ -97,10 +97,11 @@ impl Drop for Stack {
 struct VizChild(Child);
 
 impl VizChild {
-    fn start(exe: &Path, rrd: &Path, url: &str) -> anyhow::Result<Self> {
+    fn start(exe: &Path, rrd: &Path, url: &str, terrain: &[String]) -> anyhow::Result<Self> {
         let mut cmd = Command::new(exe);
         cmd.args(["node", "viz", "--lcm-url", url, "--save"])
-            .arg(rrd);
+            .arg(rrd)
+            .args(terrain);
         Ok(VizChild(spawn_ready(cmd, "draco node viz", "viz: ready")?))
     }
 
@@ -171,6 +172,7 @@ fn sim_node_args(a: &SimArgs, s: &Setup) -> Vec<String> {
         ..a.plant.clone()
     };
     args.extend(plant.to_args());
+    args.extend(a.terrain.to_args());
     args
 }
 
@@ -183,10 +185,12 @@ fn start_stack(a: &SimArgs, s: &Setup, l: &Launcher) -> anyhow::Result<Stack> {
     }
     stack.add("estimator", l.spawn(&est_args, false)?);
     stack.add("ctrl", l.spawn(&["node", "ctrl"], true)?);
+    let terrain = a.terrain.to_args();
     let mut planner_args = vec!["node", "planner"];
     if a.no_capture_step {
         planner_args.push("--no-capture-step");
     }
+    planner_args.extend(terrain.iter().map(String::as_str));
     stack.add("planner", l.spawn(&planner_args, true)?);
     std::thread::sleep(Duration::from_millis(300));
     let sim_args = sim_node_args(a, s);
@@ -255,7 +259,12 @@ pub(super) fn run(
     };
     // the viz first, and only once it listens, so it sees every message the log does
     let mut viewer = match &a.rrd {
-        Some(p) => Some(VizChild::start(&launcher.exe, p, &launcher.url)?),
+        Some(p) => Some(VizChild::start(
+            &launcher.exe,
+            p,
+            &launcher.url,
+            &a.terrain.to_args(),
+        )?),
         None => None,
     };
     let deadlines = if a.realtime {

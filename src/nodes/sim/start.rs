@@ -2,6 +2,7 @@
 //! URDF the plant loads.
 
 use super::SimOptions;
+use nalgebra::Vector3;
 use sim_bridge::{Plant, PlantConfig, Start};
 
 /// FNV-1a 64 of the URDF the node loaded, as hex (so tools can tell models apart).
@@ -26,19 +27,50 @@ pub fn standing_start(
     Ok((q0, base))
 }
 
+/// The sole positions (left, right) of an upright robot with joint positions `q` and its
+/// torso_link at `base`.
+fn soles_at(model: &model::Model, q: &[f64], base: [f64; 3]) -> anyhow::Result<[Vector3<f64>; 2]> {
+    let mut data = model::Data::new(model);
+    let mut qf = model.neutral();
+    qf[..3].copy_from_slice(&base);
+    qf[7..].copy_from_slice(q);
+    model::forward_kinematics(model, &mut data, &qf);
+    let sole = |foot: &str| {
+        model
+            .frame_id(foot)
+            .map(|f| model::frame_placement(model, &data, f).translation)
+            .ok_or_else(|| anyhow::anyhow!("the model has no frame {foot}"))
+    };
+    let [l, r] = model::description::FEET;
+    Ok([sole(l)?, sole(r)?])
+}
+
 /// The torso_link position that puts the soles of an upright robot with joint positions `q`
 /// `drop_height` above the ground.
 pub fn base_for(model: &model::Model, q: &[f64], drop_height: f64) -> anyhow::Result<[f64; 3]> {
-    let mut data = model::Data::new(model);
-    let mut qf = model.neutral();
-    qf[7..].copy_from_slice(q);
-    model::forward_kinematics(model, &mut data, &qf);
-    let foot = model::description::FEET[0];
-    let sole = model
-        .frame_id(foot)
-        .ok_or_else(|| anyhow::anyhow!("the model has no frame {foot}"))?;
-    let z = model::frame_placement(model, &data, sole).translation.z;
+    let z = soles_at(model, q, [0.0; 3])?[0].z;
     Ok([0.0, 0.0, -z + drop_height])
+}
+
+/// `terrain` in the world of a run of DRACO 3 from [`standing_start`] (the viz draws it, the
+/// scenario monitor measures the soles above it).
+pub fn terrain_in_the_world(terrain: &planner::Terrain) -> anyhow::Result<planner::Terrain> {
+    let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
+    let (q0, base) = standing_start(&model, 0.0)?;
+    terrain_in_world(terrain, &model, &q0, base)
+}
+
+/// `terrain` in the world: its frame at the ground under the mid-foot of the robot
+/// with joint positions `q` and its torso_link at `base` (upright, facing +x).
+fn terrain_in_world(
+    terrain: &planner::Terrain,
+    model: &model::Model,
+    q: &[f64],
+    base: [f64; 3],
+) -> anyhow::Result<planner::Terrain> {
+    let [l, r] = soles_at(model, q, base)?;
+    let o = Vector3::new((l.x + r.x) / 2.0, (l.y + r.y) / 2.0, 0.0);
+    Ok(terrain.translated(o))
 }
 
 /// The plant a run loads, and where it starts.
@@ -80,6 +112,9 @@ pub(super) fn load_plant(opts: &SimOptions) -> anyhow::Result<Loaded> {
     c.urdf = urdf.clone();
     c.friction = pert.friction.unwrap_or(c.friction);
     c.joint_friction = pert.joint_friction;
+    c.terrain = terrain_in_world(&opts.terrain, &model, &q0, base)?
+        .blocks()
+        .to_vec();
     let mut plant = Plant::new(&model, c)?;
     plant.reset(base, [1.0, 0.0, 0.0, 0.0], &q0)?;
     if opts.gantry {
