@@ -385,8 +385,8 @@ impl WbcConfig {
             return bad("capture.swing_height must be in (0, step_limits.max_swing_height]");
         }
         let f = &self.footholds;
-        if !(f.sole_half_length > 0.0 && f.edge_margin >= 0.0) {
-            return bad("footholds: need sole_half_length > 0 and edge_margin >= 0");
+        if !(f.sole_half_length > 0.0 && f.edge_margin >= 0.0 && f.face_margin >= 0.0) {
+            return bad("footholds: need sole_half_length > 0, edge_margin and face_margin >= 0");
         }
         let lim = &self.limits;
         if !(lim.qdd_brake > 0.0 && lim.qdd_brake <= lim.qdd_max) {

@@ -17,8 +17,11 @@ use std::str::FromStr;
 pub struct FootholdConfig {
     /// Half the sole's length, from its frame to its toe or heel (m): the collision box's.
     pub sole_half_length: f64,
-    /// Least distance from the sole to a level's edge (m).
+    /// Least distance from the sole to a level's edge where the next level is lower (m).
     pub edge_margin: f64,
+    /// Least distance from the sole to the riser of a higher next level (m): room for the heel
+    /// or toe to come down or leave beside the face without catching its edge.
+    pub face_margin: f64,
 }
 
 /// Half the width of a stair's blocks across the walking direction (m).
@@ -161,15 +164,24 @@ impl Terrain {
 
     /// The level under `x` (half-open: a point on a riser belongs to the level ahead).
     pub fn level_at(&self, x: f64) -> Level {
-        self.levels
-            .iter()
-            .copied()
-            .find(|l| x >= l.x0 && x < l.x1)
-            .unwrap_or(Level {
+        self.neighbourhood(x).1
+    }
+
+    /// The heights of the levels before and after the one under `x` (the one's own at the
+    /// ends), and that level.
+    fn neighbourhood(&self, x: f64) -> (f64, Level, f64) {
+        let i = self.levels.iter().position(|l| x >= l.x0 && x < l.x1);
+        let Some(i) = i else {
+            let ground = Level {
                 x0: f64::NEG_INFINITY,
                 x1: f64::INFINITY,
                 z: 0.0,
-            })
+            };
+            return (0.0, ground, 0.0);
+        };
+        let l = self.levels[i];
+        let z = |j: Option<usize>| j.and_then(|j| self.levels.get(j)).map_or(l.z, |n| n.z);
+        (z(i.checked_sub(1)), l, z(Some(i + 1)))
     }
 
     /// Height of the ground at `(x, y)`: the top of the highest block there, else 0 (m).
@@ -206,17 +218,24 @@ impl Terrain {
 
     /// Where a sole whose centre was meant for `x` lands on the level under `x` (or ahead of
     /// `x`, within [`ON_RISER`] of its riser): at the point nearest `x` that keeps the sole
-    /// `cfg.edge_margin` from both ends of the level. Returns the sole centre's x and the
-    /// level's height.
+    /// `cfg.edge_margin` from an end beyond which the ground drops and `cfg.face_margin` from
+    /// the riser of a higher level. Returns the sole centre's x and the level's height.
     pub fn foothold(
         &self,
         x: f64,
         cfg: &FootholdConfig,
         step: usize,
     ) -> Result<(f64, f64), TerrainError> {
-        let l = self.level_at(x + ON_RISER);
-        let reach = cfg.sole_half_length + cfg.edge_margin;
-        let (lo, hi) = (l.x0 + reach, l.x1 - reach);
+        let (before, l, after) = self.neighbourhood(x + ON_RISER);
+        let reach = |next: f64| {
+            let margin = if next > l.z {
+                cfg.face_margin
+            } else {
+                cfg.edge_margin
+            };
+            cfg.sole_half_length + margin
+        };
+        let (lo, hi) = (l.x0 + reach(before), l.x1 - reach(after));
         if lo > hi {
             return Err(TerrainError::NoFoothold {
                 step,
@@ -228,8 +247,10 @@ impl Terrain {
     }
 }
 
-/// Moves each of `steps` onto its foothold ([`Terrain::foothold`]) on `terrain`, whose frame
-/// is `origin` in the world (flat: x along its heading); positions and heights in the world.
+/// Moves each of `steps` in turn onto its foothold ([`Terrain::foothold`]) on `terrain`, whose
+/// frame is `origin` in the world (flat: x along its heading), the steps after it moved along x
+/// by as much (so the step lengths stay as planned where the terrain allows); positions and
+/// heights in the world.
 pub fn place_footsteps(
     terrain: &Terrain,
     origin: &SolePose,
@@ -237,9 +258,12 @@ pub fn place_footsteps(
     cfg: &FootholdConfig,
 ) -> Result<(), TerrainError> {
     let to_terrain = origin.orientation.inverse();
+    let mut shift = 0.0;
     for (k, f) in steps.iter_mut().enumerate() {
         let local = to_terrain * (f.pose.position - origin.position);
-        let (x, z) = terrain.foothold(local.x, cfg, k)?;
+        let meant = local.x + shift;
+        let (x, z) = terrain.foothold(meant, cfg, k)?;
+        shift += x - meant;
         f.pose.position = origin.position + origin.orientation * Vector3::new(x, local.y, z);
     }
     Ok(())
@@ -343,6 +367,7 @@ mod tests {
     const SOLE: FootholdConfig = FootholdConfig {
         sole_half_length: 0.11,
         edge_margin: 0.02,
+        face_margin: 0.05,
     };
 
     #[test]
@@ -383,16 +408,22 @@ mod tests {
         // where the sole fits, where it was meant
         let (x, _) = t.foothold(2.0, &SOLE, 2).unwrap();
         assert!((x - 2.0).abs() < 1e-12);
-        // the ground before the stairs keeps the sole's toe off the first riser
+        // the ground before the stairs keeps the sole's toe off the first riser's face
         let (x, z) = t.foothold(0.25, &SOLE, 3).unwrap();
-        assert!((x - 0.17).abs() < 1e-12 && z == 0.0);
+        assert!((x - 0.14).abs() < 1e-12 && z == 0.0);
+        // on the way down, the heel off the face of the landing behind
+        let (x, z) = t.foothold(3.0, &SOLE, 4).unwrap();
+        assert!((x - 3.16).abs() < 1e-12 && (z - 0.6).abs() < 1e-12);
+        // and the toe off the edge of the drop ahead
+        let (x, _) = t.foothold(3.25, &SOLE, 5).unwrap();
+        assert!((x - 3.17).abs() < 1e-12);
     }
 
     #[test]
     fn a_tread_shorter_than_the_sole_holds_no_foothold() {
         let t: Terrain = "stairs:rise=0.1,run=0.2,count=3".parse().unwrap();
-        let e = t.foothold(0.35, &SOLE, 4).unwrap_err();
-        assert!(matches!(e, TerrainError::NoFoothold { step: 4, .. }), "{e}");
+        let e = t.foothold(0.35, &SOLE, 6).unwrap_err();
+        assert!(matches!(e, TerrainError::NoFoothold { step: 6, .. }), "{e}");
     }
 
     #[test]

@@ -414,15 +414,16 @@ impl PlannerNode {
 }
 
 impl PlannerNode {
-    /// Whether a capture step may start now: the controller balances, or rests at the end of a
-    /// plan with no footstep left (a second capture step after the first).
+    /// Whether a capture step may start now: on flat ground, the controller balances, or rests
+    /// at the end of a plan with no footstep left (a second capture step after the first).
     fn may_catch(&self) -> bool {
         let resting = self.active.as_ref().is_none_or(|a| a.plan.steps.is_empty());
         let balancing = matches!(
             self.ctrl_state,
             Some(StateId::Balance | StateId::ContactTransitionStart)
         );
-        self.capture.enabled && resting && balancing
+        // a capture step's landing knows no terrain (docs/draco3.md "Terrain")
+        self.capture.enabled && self.terrain.is_flat() && resting && balancing
     }
 
     /// The measured ICP and ω: `ξ = x + ẋ/ω`, `ω = √(g/Δz)` with `Δz` the CoM's height above

@@ -1,10 +1,11 @@
 //! Balance (PnC `DoubleSupportBalance`): both feet in contact; the CoM moves to the middle of
-//! the feet and the base to `behavior.base_height` over 1 s (minimum jerk) from wherever the
+//! the feet and the base to `behavior.base_height` above the level they stand on
+//! (`stance_level`) over 1 s (minimum jerk) from wherever the
 //! previous behaviour left their references, then holds them, the CoM leaning against a
 //! sustained push ([`PushLean`]).
 
 use super::lean::{CmpSample, PushLean};
-use super::shared::{feet_mid, set_com_move, set_height, Shared};
+use super::shared::{feet_mid, set_com_move, set_height, stance_level, Shared};
 use crate::curves::min_jerk;
 use crate::wbc::Wbc;
 use nalgebra::{Vector2, Vector3};
@@ -42,10 +43,8 @@ impl Balance {
         let offset = lean.update(&cmp_sample(s.t, wbc));
         let mid = feet_mid(wbc) + offset;
         set_com_move(wbc, self.com_from, mid, SETTLE_DURATION, e);
-        set_height(
-            wbc,
-            min_jerk(self.z_from, b.base_height, SETTLE_DURATION, e),
-        );
+        let z_to = b.base_height + stance_level(wbc);
+        set_height(wbc, min_jerk(self.z_from, z_to, SETTLE_DURATION, e));
     }
 }
 

@@ -100,6 +100,19 @@ pub(super) fn set_height(wbc: &mut Wbc, z: Sample) {
 }
 
 /// The point (x, y) midway between the soles.
+/// The height of the level the soles stand on: their mean height when that is more than
+/// `LEVEL_CHANGE` off the estimator's ground (terrain, docs/draco3.md "Terrain"), else 0.
+pub(super) fn stance_level(wbc: &Wbc) -> f64 {
+    let d = wbc.data();
+    let z = |k: usize| d.o_m_f[wbc.contact_frame(k)].translation.z;
+    let level = (z(0) + z(1)) / 2.0;
+    if level.abs() > planner::swing::LEVEL_CHANGE {
+        level
+    } else {
+        0.0
+    }
+}
+
 pub(super) fn feet_mid(wbc: &Wbc) -> Vector2<f64> {
     let d = wbc.data();
     let p = |k: usize| d.o_m_f[wbc.contact_frame(k)].translation;

@@ -103,7 +103,14 @@ impl PlanStore {
         let tasks = wbc.tasks();
         let z = [0, 1].map(|i| tasks.foot_pos[i].pos_des.z);
         let level = *self.level.get_or_insert((z[0] + z[1]) / 2.0);
-        let next = (z[1 - k] + land) / 2.0;
+        // up: the next double support's mid-foot; down: the landing, or the leg reaching for it
+        // straightens
+        let stance = z[1 - k];
+        let next = if land < stance {
+            stance + 0.7 * (land - stance)
+        } else {
+            (stance + land) / 2.0
+        };
         if (next - level).abs() <= planner::swing::LEVEL_CHANGE {
             return;
         }
