@@ -55,7 +55,7 @@ mod tests {
         let e = Cli::try_parse_from(["x", "--terrain", "stairs:rise=0.15"])
             .err()
             .unwrap();
-        assert!(e.to_string().contains("count missing"), "{e}");
+        assert!(e.to_string().contains("run missing"), "{e}");
         assert!(Cli::try_parse_from(["x"]).unwrap().t.terrain().is_flat());
     }
 }

@@ -13,6 +13,11 @@ use crate::wbc::Wbc;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use planner::{Plan, Side, SolePose, SwingTrajectory};
 
+/// How far down from the stance sole toward a lower landing the base's level moves over a
+/// swing: at 0.5 (the mid-foot) the leg reaching down straightened past its knee limit, at 1.0
+/// the stance ankle reached its limit (docs/draco3.md "Terrain").
+const DESCENT_SHARE: f64 = 0.7;
+
 /// The shortest unloading before a lift-off (s), when a plan leaves less.
 const MIN_UNLOADING: f64 = 1e-3;
 
@@ -28,7 +33,7 @@ pub(super) struct PlanStore {
     /// The swing curve of the step in progress.
     swing: Option<SwingTrajectory>,
     /// The level the base height stands on (m): the soles' mean height at the walk's first
-    /// lift-off, then that of each stance and landing ([`PlanStore::change_level`]).
+    /// lift-off, then each swing's next level ([`PlanStore::change_level`]).
     level: Option<f64>,
     /// The base height's move to a new level in progress.
     height_ramp: Option<HeightRamp>,
@@ -95,19 +100,18 @@ struct HeightRamp {
 
 impl PlanStore {
     /// At a lift-off at robot time `t` (a swing of `duration`) of the sole `k` of `wbc` toward
-    /// a landing at height `land`: the base height moves over the swing by as much as the
-    /// next double support's mid-foot height (the stance's and the landing's mean) differs from
-    /// the level it stands on (docs/draco3.md "Terrain"). A change under `LEVEL_CHANGE` leaves
-    /// the reference alone.
+    /// a landing at height `land`: the base height moves over the swing by as much as its next
+    /// level differs from the level it stands on (docs/draco3.md "Terrain"): up a stair, the
+    /// next double support's mid-foot (the stance's and the landing's mean); down one,
+    /// [`DESCENT_SHARE`] of the way from the stance to the landing. A change under
+    /// `LEVEL_CHANGE` leaves the reference alone.
     fn change_level(&mut self, wbc: &Wbc, k: usize, land: f64, t: f64, duration: f64) {
         let tasks = wbc.tasks();
         let z = [0, 1].map(|i| tasks.foot_pos[i].pos_des.z);
         let level = *self.level.get_or_insert((z[0] + z[1]) / 2.0);
-        // up: the next double support's mid-foot; down: the landing, or the leg reaching for it
-        // straightens
         let stance = z[1 - k];
         let next = if land < stance {
-            stance + 0.7 * (land - stance)
+            stance + DESCENT_SHARE * (land - stance)
         } else {
             (stance + land) / 2.0
         };
