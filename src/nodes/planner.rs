@@ -1,7 +1,8 @@
 //! `draco node planner`: DRACO_USER_CMD (STEP, WALK, STOP) + DRACO_STATE + DRACO_SENSORS ->
 //! footsteps and the DCM plan -> DRACO_PLAN. At each touchdown (the swing sole's contact flag
-//! in DRACO_STATE coming back after half the swing) it replans the remaining footsteps from the
-//! measured DCM and the measured soles; after a STOP, none (the robot comes to rest there).
+//! in DRACO_STATE coming back after half the swing, once it had gone) it replans the
+//! remaining footsteps from the measured DCM and the measured soles; after a STOP, none (the
+//! robot comes to rest there).
 //! While the controller balances (DRACO_WBC's state) or rests at the end of a plan, an ICP
 //! that leaves the support polygon starts a capture step (`planner::capture_step`).
 
@@ -24,6 +25,9 @@ struct Active {
     t0: f64,
     /// Footsteps of `plan` not yet landed, in order.
     remaining: Vec<Footstep>,
+    /// Whether the sole of the plan's first step has been seen off the ground since its
+    /// lift-off: only then does its contact flag mean a touchdown.
+    lifted: bool,
 }
 
 /// Why the planner refused a walk request.
@@ -286,6 +290,7 @@ impl PlannerNode {
             plan,
             t0,
             remaining: steps,
+            lifted: false,
         });
         Ok(())
     }
@@ -379,11 +384,12 @@ impl PlannerNode {
     }
 
     fn on_state(&mut self, st: &state_t, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
-        let Some(a) = &self.active else {
+        let Some(a) = &mut self.active else {
             return Ok(());
         };
         let tp = st.utime as f64 * 1e-6 - a.t0;
-        let Some(s) = a.plan.steps.first() else {
+        // a plan is over at its end, or when its next sole never left the ground by then
+        let Some(s) = a.plan.steps.first().filter(|_| tp <= a.plan.duration()) else {
             if tp > a.plan.duration() {
                 self.active = None;
                 self.last_capture = None;
@@ -391,8 +397,9 @@ impl PlannerNode {
             return Ok(());
         };
         let k = s.footstep.side.index();
+        a.lifted |= tp >= s.t_liftoff && !st.contact[k];
         let half = s.t_liftoff + 0.5 * (s.t_touchdown - s.t_liftoff);
-        if tp < half || !st.contact[k] {
+        if tp < half || !a.lifted || !st.contact[k] {
             return Ok(());
         }
         // touchdown of the first remaining footstep: replan the rest from here
