@@ -468,22 +468,26 @@ mod tests {
         (least, over_riser)
     }
 
-    fn feet_mid(feet: &[SolePose; 2]) -> SolePose {
-        crate::footstep::mid_frame(&feet[0], &feet[1])
-    }
-
-    #[test]
-    fn every_swing_of_a_walk_up_and_down_the_flight_clears_the_risers_under_the_sole() {
+    /// The soles square at `x0` and the `n` footsteps of 0.3 m a walk from them takes on the
+    /// flight `t`, on their footholds.
+    fn walk_on(t: &Terrain, x0: f64, n: usize) -> ([SolePose; 2], Vec<Footstep>) {
         use crate::{footstep, StepLimits, WalkRequest};
-        let t = five();
-        let feet = [0.11, -0.11].map(|y| SolePose::flat(Vector3::new(0.0, y, 0.0), 0.0));
+        let feet = [0.11, -0.11].map(|y| SolePose::flat(Vector3::new(x0, y, 0.0), 0.0));
         let req = WalkRequest {
-            n_steps: 16,
+            n_steps: n,
             step_length: 0.3,
             ..WalkRequest::in_place(0)
         };
         let mut steps = footstep::generate(&feet, &req, &StepLimits::default()).unwrap();
-        place_footsteps(&t, &feet_mid(&feet), &mut steps, &SOLE).unwrap();
+        let origin = footstep::mid_frame(&feet[0], &feet[1]);
+        place_footsteps(t, &origin, &mut steps, &SOLE).unwrap();
+        (feet, steps)
+    }
+
+    #[test]
+    fn every_swing_of_a_walk_up_and_down_the_flight_clears_the_risers_under_the_sole() {
+        let t = five();
+        let (_, steps) = walk_on(&t, 0.0, 16);
         let mut x = [0.0; 2];
         let mut level_changes = 0;
         for s in &steps {
@@ -501,18 +505,9 @@ mod tests {
 
     #[test]
     fn a_walk_onto_the_stairs_lands_each_sole_on_a_tread_and_lifts_it_above_both_levels() {
-        use crate::{footstep, StepLimits, WalkRequest};
         let t = five();
         // the terrain's frame at the mid-foot, 5 cm ahead of the world's origin
-        let feet = [0.11, -0.11].map(|y| SolePose::flat(Vector3::new(0.05, y, 0.0), 0.0));
-        let req = WalkRequest {
-            n_steps: 6,
-            step_length: 0.3,
-            ..WalkRequest::in_place(0)
-        };
-        let limits = StepLimits::default();
-        let mut steps = footstep::generate(&feet, &req, &limits).unwrap();
-        place_footsteps(&t, &feet_mid(&feet), &mut steps, &SOLE).unwrap();
+        let (feet, steps) = walk_on(&t, 0.05, 6);
         let x: Vec<f64> = steps.iter().map(|s| s.pose.position.x - 0.05).collect();
         let z: Vec<f64> = steps.iter().map(|s| s.pose.position.z).collect();
         for (k, want) in [0.43, 0.73, 1.03, 1.33, 1.63, 1.63].iter().enumerate() {

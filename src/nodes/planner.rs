@@ -488,7 +488,6 @@ impl PlannerNode {
             ..self.cfg
         };
         self.walk_len = 1;
-        self.walk_dz = None;
         self.stopping = false;
         self.capture_steps += 1;
         self.last_capture = Some(step.footstep.side);
