@@ -160,8 +160,14 @@ fn one_leg_in_process() {
 
 /// The DRACO_COMMAND payloads of a log, in order.
 fn commands(path: &std::path::Path) -> Vec<Vec<u8>> {
+    commands_before(path, None)
+}
+
+/// The DRACO_COMMAND payloads of a log published before its first message on `channel`.
+fn commands_before(path: &std::path::Path, channel: Option<&str>) -> Vec<Vec<u8>> {
     lcm::log::LogReader::open(path)
         .unwrap()
+        .take_while(|e| Some(e.channel.as_str()) != channel)
         .filter(|e| e.channel == "DRACO_COMMAND")
         .map(|e| e.data)
         .collect()
@@ -187,6 +193,49 @@ fn lockstep_runs_are_deterministic() {
     assert_eq!(ca.len(), cb.len());
     let first_diff = ca.iter().zip(&cb).position(|(x, y)| x != y);
     assert_eq!(first_diff, None, "command streams differ");
+}
+
+/// `--pipeline` (Bullet steps while the stack computes, docs/architecture.md "Pipelined
+/// runs") is a lockstep run whose commands act one step late: until the first simulator
+/// control (the gantry's release, which a pipelined run also takes a step late) its commands
+/// are those of `--actuation-delay-steps 1`, bit for bit; then it balances on its own.
+#[test]
+fn a_pipelined_run_is_a_run_with_one_step_of_actuation_delay() {
+    let dir = scratch("pipeline");
+    let (piped, delayed) = (dir.join("piped.lcmlog"), dir.join("delayed.lcmlog"));
+    let mut summaries = Vec::new();
+    for (log, flag) in [
+        (&piped, "--pipeline"),
+        (&delayed, "--actuation-delay-steps=1"),
+    ] {
+        let v = run(&[
+            "--scenario",
+            "balance",
+            "--in-process",
+            "--duration",
+            "8",
+            flag,
+            "--log",
+            log.to_str().unwrap(),
+        ]);
+        assert_standing(&v);
+        assert_eq!(v["failed"], serde_json::json!([]), "{v}");
+        summaries.push(v);
+    }
+    assert_eq!(summaries[0]["pipeline"]["enabled"], true);
+    assert_eq!(summaries[0]["pipeline"]["actuation_delay_steps"], 1);
+    assert_eq!(summaries[1]["pipeline"]["actuation_delay_steps"], 0);
+    let (a, b) = (
+        commands_before(&piped, Some("DRACO_SIM_CTRL")),
+        commands(&delayed),
+    );
+    assert!(a.len() > 2000, "{} commands before the release", a.len());
+    let first_diff = a.iter().zip(&b).position(|(x, y)| x != y);
+    assert_eq!(
+        first_diff, None,
+        "the command streams differ before the release"
+    );
+    assert!(commands(&piped).len() > 7000);
 }
 
 #[test]

@@ -13,6 +13,7 @@ pub mod perturb;
 pub mod plant;
 pub mod sensors;
 pub mod sim_core;
+pub mod stepper;
 
 pub use firmware::{Firmware, JointMode};
 pub use plant::{Plant, PlantConfig, PlantState, Push};

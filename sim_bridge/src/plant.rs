@@ -18,6 +18,10 @@ pub enum PlantError {
     /// Bullet reported an error.
     #[error("bullet: {0}")]
     Bullet(String),
+    /// A call that uses Bullet came while a pipelined step was in flight, or a step was
+    /// finished that had not begun.
+    #[error("plant: {0}")]
+    Pipeline(&'static str),
     /// The URDF does not match the model.
     #[error("model: {0}")]
     Model(String),
@@ -158,8 +162,22 @@ pub struct Plant {
     q_model: Vec<f64>,
     imu_frame: model::FrameId,
     sole_frame: [model::FrameId; 2],
+    /// The thread that steps Bullet in pipelined runs, and whether a step is in flight.
+    stepper: Option<crate::stepper::Stepper>,
+    in_flight: bool,
+    /// The push applied in the step being taken (N, world).
+    step_push: [f64; 3],
     /// Latest state.
     pub state: PlantState,
+}
+
+impl Drop for Plant {
+    /// A step in flight ends before the client it uses goes.
+    fn drop(&mut self) {
+        if let (true, Some(s)) = (self.in_flight, &self.stepper) {
+            let _ = s.wait();
+        }
+    }
 }
 
 pub use model::actuation::{effort_limits, KNEE_ACTUATOR_EFFORT};
@@ -430,6 +448,9 @@ impl Plant {
             imu_frame: frame(IMU)?,
             sole_frame: [frame(FEET[0])?, frame(FEET[1])?],
             model: model.clone(),
+            stepper: None,
+            in_flight: false,
+            step_push: [0.0; 3],
             state: PlantState {
                 q: vec![0.0; nj],
                 qd: vec![0.0; nj],
@@ -454,6 +475,7 @@ impl Plant {
         base_quat_wxyz: [f64; 4],
         q: &[f64],
     ) -> Result<(), PlantError> {
+        self.idle()?;
         let [w, x, y, z] = base_quat_wxyz;
         let rot = UnitQuaternion::from_quaternion(na23::Quaternion::new(w, x, y, z));
         let link = Isometry3::from_parts(
@@ -476,6 +498,7 @@ impl Plant {
 
     /// Holds the torso fixed in the world where it is (a gantry), or releases it.
     pub fn set_gantry(&mut self, hold: bool) -> Result<(), PlantError> {
+        self.idle()?;
         match (hold, self.gantry.as_ref().map(|g| g.0)) {
             (true, None) => {
                 let base = b(self.client.get_base_transform(self.robot))?;
@@ -511,6 +534,7 @@ impl Plant {
     /// at most `max_force` N (the soles take the rest once they touch). Nothing without a
     /// gantry.
     pub fn set_gantry_winch(&mut self, lowered: f64, max_force: f64) -> Result<(), PlantError> {
+        self.idle()?;
         let Some((c, anchor)) = &self.gantry else {
             return Ok(());
         };
@@ -551,6 +575,67 @@ impl Plant {
 
     /// One physics step with the current torques and pushes, then a state read.
     pub fn step(&mut self) -> Result<&PlantState, PlantError> {
+        self.idle()?;
+        self.apply_inputs()?;
+        b(self.client.step_simulation())?;
+        self.after_step()
+    }
+
+    /// Steps Bullet on a thread of its own from now on ([`Plant::begin_step`] and
+    /// [`Plant::finish_step`], docs/architecture.md "Pipelined runs").
+    pub fn pipeline(&mut self) -> Result<(), PlantError> {
+        if self.stepper.is_none() {
+            let s = crate::stepper::Stepper::new()
+                .map_err(|_| PlantError::Pipeline("no thread to step Bullet on"))?;
+            self.stepper = Some(s);
+        }
+        Ok(())
+    }
+
+    /// The first half of a pipelined step: the current torques and pushes applied, Bullet's
+    /// step started on the stepping thread. Until [`Plant::finish_step`] every other call
+    /// that uses Bullet is refused; `state` stays the last step's.
+    pub fn begin_step(&mut self) -> Result<(), PlantError> {
+        self.idle()?;
+        self.apply_inputs()?;
+        let stepper = self
+            .stepper
+            .as_ref()
+            .ok_or(PlantError::Pipeline("begin_step before pipeline"))?;
+        stepper
+            .start(&mut self.client)
+            .map_err(PlantError::Bullet)?;
+        self.in_flight = true;
+        Ok(())
+    }
+
+    /// The second half: waits for Bullet's step, then reads the state.
+    pub fn finish_step(&mut self) -> Result<&PlantState, PlantError> {
+        let stepper = self
+            .stepper
+            .as_ref()
+            .filter(|_| self.in_flight)
+            .ok_or(PlantError::Pipeline("finish_step with no step in flight"))?;
+        let r = stepper.wait();
+        self.in_flight = false;
+        r.map_err(PlantError::Bullet)?;
+        self.after_step()
+    }
+
+    /// Whether a pipelined step is in flight.
+    pub fn in_flight(&self) -> bool {
+        self.in_flight
+    }
+
+    fn idle(&self) -> Result<(), PlantError> {
+        if self.in_flight {
+            return Err(PlantError::Pipeline("a step is in flight"));
+        }
+        Ok(())
+    }
+
+    /// The torques and the pushes of the coming step, set in Bullet.
+    fn apply_inputs(&mut self) -> Result<(), PlantError> {
         for (k, &j) in self.actuated.iter().enumerate() {
             self.actuated_torques[k] = self.torques[j];
         }
@@ -583,9 +668,14 @@ impl Plant {
             }
         }
         self.pushes.retain(|p| p.remaining > 0.0);
-        b(self.client.step_simulation())?;
+        self.step_push = push_total;
+        Ok(())
+    }
+
+    /// The time, the applied push and torques of the step just taken, and the state read.
+    fn after_step(&mut self) -> Result<&PlantState, PlantError> {
         self.state.t += self.cfg.dt;
-        self.state.push_force = push_total;
+        self.state.push_force = self.step_push;
         self.state.tau.copy_from_slice(&self.torques);
         self.read()?;
         Ok(&self.state)

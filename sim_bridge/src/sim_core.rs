@@ -138,6 +138,12 @@ impl SimCore {
     /// One step: each joint's firmware torque from the applied command (damping when
     /// `damping`, off before any command), then the plant.
     pub fn step(&mut self, damping: bool) -> Result<(), PlantError> {
+        self.firmware_torques(damping);
+        self.timed_step()
+    }
+
+    /// Each joint's firmware torque from the command applied now, set in the plant.
+    fn firmware_torques(&mut self, damping: bool) {
         let applied = self.commands.push(&self.latest);
         let s = &self.plant.state;
         for (j, t) in self.tau.iter_mut().enumerate() {
@@ -149,7 +155,38 @@ impl SimCore {
             *t = self.firmware.torque(j, mode, &sp, s.q[j], s.qd[j]);
         }
         self.plant.set_torques(&self.tau);
-        self.timed_step()
+    }
+
+    /// Steps Bullet on a thread of its own from now on: [`SimCore::begin_step`] and
+    /// [`SimCore::finish_step`] take the place of [`SimCore::step`] (docs/architecture.md
+    /// "Pipelined runs").
+    pub fn pipeline(&mut self) -> Result<(), PlantError> {
+        self.plant.pipeline()
+    }
+
+    /// The first half of [`SimCore::step`]: the firmware torques set and Bullet's step
+    /// started; the stack may compute meanwhile. `state` stays the last step's.
+    pub fn begin_step(&mut self, damping: bool) -> Result<(), PlantError> {
+        self.firmware_torques(damping);
+        let t0 = Instant::now();
+        self.plant.begin_step()?;
+        self.last_step_wall = t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// The second half: waits for the step and reads the state. The wall time counted is the
+    /// caller's, in both halves, not the stepping thread's.
+    pub fn finish_step(&mut self) -> Result<(), PlantError> {
+        let t0 = Instant::now();
+        self.plant.finish_step()?;
+        self.last_step_wall += t0.elapsed().as_secs_f64();
+        self.plant_wall += self.last_step_wall;
+        Ok(())
+    }
+
+    /// Whether a pipelined step is in flight.
+    pub fn in_flight(&self) -> bool {
+        self.plant.in_flight()
     }
 
     /// One step with joint torques computed elsewhere (the software boards' firmware).

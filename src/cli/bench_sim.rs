@@ -3,6 +3,9 @@
 //! settings while a joint PD law holds a standing posture (no estimator, no WBC, no LCM).
 //! The peer is the bound: no loop around this plant can run faster than the plant itself.
 //! Bullet alone with an early solver exit (residual 1e-4) shows what the solver could give.
+//! The `_pipelined` cases run `draco sim --pipeline`: Bullet steps on a thread of its own
+//! while the stack computes, at one step of actuation delay (docs/architecture.md "Pipelined
+//! runs"), a separate row and never the default.
 
 use anyhow::Context;
 use serde_json::{json, Value};
@@ -79,13 +82,17 @@ fn bullet_alone(duration: f64, cfg: PlantConfig) -> anyhow::Result<Value> {
     }))
 }
 
-/// One `draco sim --scenario balance` run as a child; its JSON summary.
-fn balance(duration: f64, in_process: bool) -> anyhow::Result<Value> {
+/// One `draco sim --scenario balance` run as a child, in process or as processes, pipelined
+/// or not (the case's name says); its JSON summary.
+fn balance(duration: f64, case: &str) -> anyhow::Result<Value> {
     let exe = std::env::current_exe()?;
     let d = duration.to_string();
     let mut args = vec!["sim", "--scenario", "balance", "--duration", &d, "--json"];
-    if in_process {
+    if case.starts_with("in_process") {
         args.push("--in-process");
+    }
+    if case.ends_with("_pipelined") {
+        args.push("--pipeline");
     }
     let out = Command::new(exe)
         .args(&args)
@@ -107,9 +114,14 @@ fn balance(duration: f64, in_process: bool) -> anyhow::Result<Value> {
 }
 
 pub fn run(a: SimBenchArgs) -> anyhow::Result<()> {
-    let mut cases: Vec<&str> = vec!["bullet_alone", "bullet_alone_residual_1e-4", "in_process"];
+    let mut cases: Vec<&str> = vec![
+        "bullet_alone",
+        "bullet_alone_residual_1e-4",
+        "in_process",
+        "in_process_pipelined",
+    ];
     if !a.no_processes {
-        cases.push("processes");
+        cases.extend(["processes", "processes_pipelined"]);
     }
     let mut runs: Vec<Vec<Value>> = vec![Vec::new(); cases.len()];
     for _ in 0..a.repeat.max(1) {
@@ -125,7 +137,7 @@ pub fn run(a: SimBenchArgs) -> anyhow::Result<()> {
                         ..PlantConfig::draco3(crate::robot::dir()?)
                     },
                 )?,
-                c => balance(a.duration, c == "in_process")?,
+                c => balance(a.duration, c)?,
             };
             runs[k].push(r);
         }
@@ -140,7 +152,7 @@ pub fn run(a: SimBenchArgs) -> anyhow::Result<()> {
             "ratio_to_bullet_alone": rtf(k) / peer,
             "ok": runs[k].iter().all(|r| r["fell"].as_bool() == Some(false)),
         });
-        if *c == "in_process" {
+        if c.starts_with("in_process") {
             // where a step's wall time goes, from the summary's `wall_s`
             let steps = a.duration / PlantConfig::draco3(crate::robot::dir()?).dt;
             let parts = runs[k][0]["wall_s"]
@@ -185,13 +197,15 @@ fn print_table(a: &SimBenchArgs, cases: &[&str], out: &Value) {
             "bullet_alone" => "Bullet alone (the peer)",
             "bullet_alone_residual_1e-4" => "Bullet alone, residual 1e-4",
             "in_process" => "balance, in process",
-            _ => "balance, as processes",
+            "in_process_pipelined" => "balance, in process, pipelined",
+            "processes" => "balance, as processes",
+            _ => "balance, as processes, pipelined",
         };
         let step = o["step_us"]
             .as_f64()
             .map_or(String::new(), |s| format!(", {s:.0} us per step"));
         println!(
-            "  {label:<31} RTF {:>5.2}  ratio {:.2}{step}{}",
+            "  {label:<34} RTF {:>5.2}  ratio {:.2}{step}{}",
             o["rtf"].as_f64().unwrap_or(f64::NAN),
             o["ratio_to_bullet_alone"].as_f64().unwrap_or(f64::NAN),
             if o["ok"].as_bool() == Some(true) {

@@ -133,6 +133,11 @@ pub struct SimNodeArgs {
     pub solver_residual: Option<f64>,
     #[command(flatten)]
     pub plant: crate::cli::plant::PlantArgs,
+    /// Bullet steps on a thread of its own while the stack computes: the command answering
+    /// each sample acts one step later (docs/architecture.md "Pipelined runs"). Lockstep on
+    /// LCM only.
+    #[arg(long, conflicts_with_all = ["realtime", "ethercat"])]
+    pub pipeline: bool,
     #[command(flatten)]
     pub terrain: crate::cli::terrain::TerrainArg,
 }
@@ -211,6 +216,7 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 perturbation: a.plant.perturbation(),
                 plant_urdf: a.plant.plant_urdf.clone(),
                 terrain: a.terrain.terrain(),
+                pipelined: a.pipeline,
                 ..Default::default()
             };
             let ecat = opts.ethercat.clone();

@@ -120,6 +120,11 @@ pub struct SimArgs {
     /// How the plant differs from the model the estimator and controller use.
     #[command(flatten)]
     pub plant: crate::cli::plant::PlantArgs,
+    /// Bullet steps on a thread of its own while the stack computes, so the command answering
+    /// each sample acts one step later (1 ms of actuation delay, stated in the summary as
+    /// `pipeline`; docs/architecture.md "Pipelined runs"). Not with --via-ethercat.
+    #[arg(long, conflicts_with = "via_ethercat")]
+    pub pipeline: bool,
 }
 
 fn parse_push(s: &str) -> anyhow::Result<PushSpec> {
@@ -354,6 +359,11 @@ pub fn run(a: SimArgs) -> anyhow::Result<bool> {
     extra.insert(
         "plant".into(),
         plant_summary(&a.plant.perturbation(), s.plant_urdf.as_deref()),
+    );
+    // a pipelined run's commands act one step later than they would in lockstep
+    extra.insert(
+        "pipeline".into(),
+        serde_json::json!({"enabled": a.pipeline, "actuation_delay_steps": u8::from(a.pipeline)}),
     );
     let report = if a.in_process {
         in_process::run(&a, &mut s, log, &mut extra)?

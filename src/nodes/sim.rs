@@ -60,6 +60,10 @@ pub struct SimOptions {
     pub plant_urdf: Option<std::path::PathBuf>,
     /// The ground's shape, its frame at the start's mid-foot (docs/draco3.md "Terrain").
     pub terrain: planner::Terrain,
+    /// Bullet steps on a thread of its own while the stack computes: the command answering
+    /// sample k acts from step k + 1 on, one step of actuation delay (docs/architecture.md
+    /// "Pipelined runs"). Lockstep on LCM only.
+    pub pipelined: bool,
 }
 
 impl Default for SimOptions {
@@ -79,6 +83,7 @@ impl Default for SimOptions {
             perturbation: Default::default(),
             plant_urdf: None,
             terrain: planner::Terrain::flat(),
+            pipelined: false,
         }
     }
 }
@@ -123,7 +128,15 @@ impl SimNode {
             urdf: plant_urdf,
             start,
         } = start::load_plant(&opts)?;
-        let core = SimCore::new(plant, &model, start, &opts.perturbation, opts.noise)?;
+        let mut core = SimCore::new(plant, &model, start, &opts.perturbation, opts.noise)?;
+        if opts.pipelined {
+            if opts.realtime || opts.ethercat.is_some() {
+                anyhow::bail!(
+                    "a pipelined sim steps in lockstep on LCM: not with --realtime or EtherCAT"
+                );
+            }
+            core.pipeline()?;
+        }
         let status = bridge_status_t {
             bridge: "sim".into(),
             ..Default::default()
@@ -349,7 +362,10 @@ impl Node for SimNode {
     }
 
     fn poll(&mut self, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
-        self.handle_sim_ctrl()?;
+        if !(self.opts.pipelined && self.core.in_flight()) {
+            // a pipelined step in flight: the controls wait for its end (`poll_pipelined`)
+            self.handle_sim_ctrl()?;
+        }
         if let Some(d) = self.opts.duration {
             if self.core.state().t - self.t0_sim >= d - 1e-9 {
                 return Ok(false);
@@ -378,6 +394,10 @@ impl Node for SimNode {
             self.cmd_mode = Some(c.mode);
             super::command_msg::read_command(&c, self.core.command_mut());
         }
+        if self.opts.pipelined && self.seq > 0 {
+            return self.poll_pipelined(answered, lcm);
+        }
+        // lockstep; pipelined, the first step (it waits for the first command)
         if self.core.paused() {
             return Ok(true);
         }
@@ -394,22 +414,66 @@ impl Node for SimNode {
             self.step(stale, lcm)?;
             return Ok(true);
         }
-        if answered {
-            self.step(false, lcm)?;
+        let timed_out = !answered
+            && self
+                .waiting_since
+                .is_some_and(|w| w.elapsed() > self.opts.lockstep_timeout);
+        if answered || timed_out {
+            if timed_out {
+                self.status.lockstep_timeouts += 1;
+            }
+            self.step(timed_out, lcm)?;
             self.waiting_since = Some(Instant::now());
-        } else if self
-            .waiting_since
-            .is_some_and(|w| w.elapsed() > self.opts.lockstep_timeout)
-        {
-            self.status.lockstep_timeouts += 1;
-            self.step(true, lcm)?;
-            self.waiting_since = Some(Instant::now());
+            if self.opts.pipelined {
+                // from here on each step runs while the stack answers the sample before it
+                self.handle_sim_ctrl()?;
+                self.core.begin_step(timed_out)?;
+            }
         }
         Ok(true)
     }
 }
 
 impl SimNode {
+    /// Lockstep, pipelined, after the first step (docs/architecture.md "Pipelined runs"):
+    /// sample i is out and Bullet steps i → i+1 with the command answering i − 1. The command
+    /// answering i (`answered`), or the lockstep timeout, ends that step, publishes sample
+    /// i+1, takes the simulator's controls and starts the next step with that command (in
+    /// damping after a timeout). The first step waits for the first command, as in lockstep,
+    /// and the second applies it again: `--actuation-delay-steps 1` exactly.
+    fn poll_pipelined(&mut self, answered: bool, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
+        if !self.core.in_flight() {
+            // paused between steps
+            self.handle_sim_ctrl()?;
+            if !self.core.paused() {
+                self.core.begin_step(false)?;
+            }
+            return Ok(true);
+        }
+        let timed_out = !answered
+            && self
+                .waiting_since
+                .is_some_and(|w| w.elapsed() > self.opts.lockstep_timeout);
+        if !(answered || timed_out) {
+            return Ok(true);
+        }
+        if timed_out {
+            self.status.lockstep_timeouts += 1;
+        }
+        self.core.finish_step()?;
+        self.loop_times.push(self.core.last_step_wall_s() * 1e6);
+        self.seq += 1;
+        self.publish_sample(lcm)?;
+        self.periodic(lcm, timed_out)?;
+        self.last_step = Instant::now();
+        self.waiting_since = Some(Instant::now());
+        self.handle_sim_ctrl()?;
+        if !self.core.paused() {
+            self.core.begin_step(timed_out)?;
+        }
+        Ok(true)
+    }
+
     /// Lockstep timeouts so far.
     pub fn lockstep_timeouts(&self) -> i64 {
         self.status.lockstep_timeouts

@@ -67,6 +67,7 @@ impl InProcessStack {
             perturbation: a.plant.perturbation(),
             plant_urdf: s.plant_urdf.clone(),
             terrain: a.terrain.terrain(),
+            pipelined: a.pipeline,
             ..Default::default()
         })?;
         let mut planner = nodes::planner::PlannerNode::new(a.config.as_deref())?

@@ -173,6 +173,9 @@ fn sim_node_args(a: &SimArgs, s: &Setup) -> Vec<String> {
     };
     args.extend(plant.to_args());
     args.extend(a.terrain.to_args());
+    if a.pipeline {
+        args.push("--pipeline".into());
+    }
     args
 }
 
