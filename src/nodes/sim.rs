@@ -323,11 +323,18 @@ impl SimNode {
 
     fn step(&mut self, damping: bool, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         self.core.step(damping)?;
+        self.stepped(damping, lcm)
+    }
+
+    /// After a step (plain or pipelined): its timing, the next sample and the periodic status;
+    /// the wait for the command answering that sample starts.
+    fn stepped(&mut self, damping: bool, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
         self.loop_times.push(self.core.last_step_wall_s() * 1e6);
         self.seq += 1;
         self.publish_sample(lcm)?;
         self.periodic(lcm, damping)?;
         self.last_step = Instant::now();
+        self.waiting_since = Some(self.last_step);
         Ok(())
     }
 }
@@ -414,21 +421,13 @@ impl Node for SimNode {
             self.step(stale, lcm)?;
             return Ok(true);
         }
-        let timed_out = !answered
-            && self
-                .waiting_since
-                .is_some_and(|w| w.elapsed() > self.opts.lockstep_timeout);
-        if answered || timed_out {
-            if timed_out {
-                self.status.lockstep_timeouts += 1;
-            }
-            self.step(timed_out, lcm)?;
-            self.waiting_since = Some(Instant::now());
-            if self.opts.pipelined {
-                // from here on each step runs while the stack answers the sample before it
-                self.handle_sim_ctrl()?;
-                self.core.begin_step(timed_out)?;
-            }
+        let Some(damping) = self.lockstep_due(answered) else {
+            return Ok(true);
+        };
+        self.step(damping, lcm)?;
+        if self.opts.pipelined {
+            // from here on each step runs while the stack answers the sample before it
+            self.begin_next(damping)?;
         }
         Ok(true)
     }
@@ -444,34 +443,43 @@ impl SimNode {
     fn poll_pipelined(&mut self, answered: bool, lcm: &mut lcm::Lcm) -> anyhow::Result<bool> {
         if !self.core.in_flight() {
             // paused between steps
-            self.handle_sim_ctrl()?;
-            if !self.core.paused() {
-                self.core.begin_step(false)?;
-            }
+            self.begin_next(false)?;
             return Ok(true);
         }
+        let Some(damping) = self.lockstep_due(answered) else {
+            return Ok(true);
+        };
+        self.core.finish_step()?;
+        self.stepped(damping, lcm)?;
+        self.begin_next(damping)?;
+        Ok(true)
+    }
+
+    /// Whether the lockstep steps now, and in damping: `Some(false)` once the command answering
+    /// the current sample is in (`answered`), `Some(true)` once the wait for it has timed out
+    /// (counted), else `None`.
+    fn lockstep_due(&mut self, answered: bool) -> Option<bool> {
         let timed_out = !answered
             && self
                 .waiting_since
                 .is_some_and(|w| w.elapsed() > self.opts.lockstep_timeout);
         if !(answered || timed_out) {
-            return Ok(true);
+            return None;
         }
         if timed_out {
             self.status.lockstep_timeouts += 1;
         }
-        self.core.finish_step()?;
-        self.loop_times.push(self.core.last_step_wall_s() * 1e6);
-        self.seq += 1;
-        self.publish_sample(lcm)?;
-        self.periodic(lcm, timed_out)?;
-        self.last_step = Instant::now();
-        self.waiting_since = Some(Instant::now());
+        Some(timed_out)
+    }
+
+    /// Pipelined, between two steps: the simulator's controls, then the next step started
+    /// (in damping when `damping`), unless they paused the simulator.
+    fn begin_next(&mut self, damping: bool) -> anyhow::Result<()> {
         self.handle_sim_ctrl()?;
         if !self.core.paused() {
-            self.core.begin_step(timed_out)?;
+            self.core.begin_step(damping)?;
         }
-        Ok(true)
+        Ok(())
     }
 
     /// Lockstep timeouts so far.
