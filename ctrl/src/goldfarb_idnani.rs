@@ -146,8 +146,7 @@ impl GoldfarbIdnani {
         }
     }
 
-    /// The rows of `A` then of `G` into the columns of `normals` (one transposed copy), and
-    /// each normal's span of nonzero entries.
+    /// The rows of `A` then of `G` into the columns of `normals` (one transposed copy).
     #[inline(always)]
     fn load_normals(&mut self, a: &DMatrix<f64>, g: &DMatrix<f64>) {
         let n = self.n;
@@ -160,10 +159,30 @@ impl GoldfarbIdnani {
                 }
             }
         }
-        for (normal, span) in out
+        self.find_spans(me + g.nrows());
+    }
+
+    /// The columns of `Aᵀ` then of `Gᵀ` (the normals themselves) into `normals`.
+    #[inline(always)]
+    fn load_normals_t(&mut self, at: &DMatrix<f64>, gt: &DMatrix<f64>) {
+        let n = self.n;
+        let (me, mi) = (at.ncols(), gt.ncols());
+        let out = self.normals.as_mut_slice();
+        out[..me * n].copy_from_slice(at.as_slice());
+        out[me * n..(me + mi) * n].copy_from_slice(gt.as_slice());
+        self.find_spans(me + mi);
+    }
+
+    /// Each of the first `m` normals' span of nonzero entries.
+    #[inline(always)]
+    fn find_spans(&mut self, m: usize) {
+        let n = self.n;
+        for (normal, span) in self
+            .normals
+            .as_slice()
             .chunks_exact(n)
             .zip(self.span.iter_mut())
-            .take(me + g.nrows())
+            .take(m)
         {
             let lo = normal.iter().position(|v| *v != 0.0).unwrap_or(0);
             let hi = normal.iter().rposition(|v| *v != 0.0).map_or(lo, |h| h + 1);
@@ -257,7 +276,7 @@ impl GoldfarbIdnani {
         }
     }
 
-    /// Solves the QP; the solution is in `self.x`. On x86-64 CPUs with AVX2 the same code runs
+    /// Solves the QP; the solution is in `self.x`. On x86-64 CPUs with AVX2 the iterations run
     /// compiled for 256-bit vectors (no fused multiply-add, so the result is bit for bit the
     /// portable one).
     pub fn solve(
@@ -269,46 +288,72 @@ impl GoldfarbIdnani {
         g: &DMatrix<f64>,
         h: &[f64],
     ) -> Result<(), GiError> {
+        assert!(a.ncols() == self.n && g.ncols() == self.n);
+        assert!(a.nrows() + g.nrows() <= self.is_active.len());
+        self.load_normals(a, g);
+        self.solve_loaded(p, q, b, h)
+    }
+
+    /// [`GoldfarbIdnani::solve`] with the constraints given by their normals: the columns of
+    /// `at` (`n x me`) and `gt` (`n x mi`) are the rows of `A` and `G`.
+    pub fn solve_t(
+        &mut self,
+        p: &DMatrix<f64>,
+        q: &[f64],
+        at: &DMatrix<f64>,
+        b: &[f64],
+        gt: &DMatrix<f64>,
+        h: &[f64],
+    ) -> Result<(), GiError> {
+        assert!(at.nrows() == self.n && gt.nrows() == self.n);
+        assert!(at.ncols() + gt.ncols() <= self.is_active.len());
+        self.load_normals_t(at, gt);
+        self.solve_loaded(p, q, b, h)
+    }
+
+    /// The iterations on the normals loaded, with the vectorised build where the CPU has it.
+    fn solve_loaded(
+        &mut self,
+        p: &DMatrix<f64>,
+        q: &[f64],
+        b: &[f64],
+        h: &[f64],
+    ) -> Result<(), GiError> {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX and AVX2 (checked just above).
-            return unsafe { self.solve_avx2(p, q, a, b, g, h) };
+            return unsafe { self.solve_avx2(p, q, b, h) };
         }
-        self.solve_portable(p, q, a, b, g, h)
+        self.solve_portable(p, q, b, h)
     }
 
-    /// [`GoldfarbIdnani::solve`] compiled with AVX2.
+    /// [`GoldfarbIdnani::solve_loaded`] compiled with AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx,avx2")]
     unsafe fn solve_avx2(
         &mut self,
         p: &DMatrix<f64>,
         q: &[f64],
-        a: &DMatrix<f64>,
         b: &[f64],
-        g: &DMatrix<f64>,
         h: &[f64],
     ) -> Result<(), GiError> {
-        self.solve_portable(p, q, a, b, g, h)
+        self.solve_portable(p, q, b, h)
     }
 
-    /// The dual active-set iterations: the unconstrained minimum, the equalities, then the most
+    /// The dual active-set iterations on the loaded normals (`b.len()` equalities, then
+    /// `h.len()` inequalities): the unconstrained minimum, the equalities, then the most
     /// violated inequality until none is.
     #[inline(always)]
     fn solve_portable(
         &mut self,
         p: &DMatrix<f64>,
         q: &[f64],
-        a: &DMatrix<f64>,
         b: &[f64],
-        g: &DMatrix<f64>,
         h: &[f64],
     ) -> Result<(), GiError> {
         let n = self.n;
-        let (me, mi) = (a.nrows(), g.nrows());
+        let (me, mi) = (b.len(), h.len());
         assert!(me + mi <= self.is_active.len() && p.nrows() == n && q.len() == n);
-        assert!(a.ncols() == n && g.ncols() == n && b.len() == me && h.len() == mi);
-        self.load_normals(a, g);
         self.unconstrained(p, q, me + mi)?;
         self.equalities(b)?;
         let max_iter = 10 * (n + me + mi) + 50;
@@ -498,10 +543,26 @@ mod tests {
             let mut fast = GoldfarbIdnani::new(n, 3 + 3 * n);
             let mut portable = GoldfarbIdnani::new(n, 3 + 3 * n);
             fast.solve(&p, &q, &a, &b, &g, &h).unwrap();
-            portable.solve_portable(&p, &q, &a, &b, &g, &h).unwrap();
+            portable.load_normals(&a, &g);
+            portable.solve_portable(&p, &q, &b, &h).unwrap();
             assert!(fast.iterations > 3, "n {n}: nothing was active");
             let bits = |x: &DVector<f64>| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&fast.x), bits(&portable.x), "n {n}");
         }
+    }
+
+    #[test]
+    fn normals_given_as_columns_give_the_same_solution_bit_for_bit() {
+        let Qp { p, q, a, b, g, h } = random_qp(17, 3, 11);
+        let mut rows = GoldfarbIdnani::new(17, 3 + 3 * 17);
+        let mut columns = GoldfarbIdnani::new(17, 3 + 3 * 17);
+        rows.solve(&p, &q, &a, &b, &g, &h).unwrap();
+        columns
+            .solve_t(&p, &q, &a.transpose(), &b, &g.transpose(), &h)
+            .unwrap();
+        assert!(rows.iterations > 3, "nothing was active");
+        assert_eq!(rows.iterations, columns.iterations);
+        let bits = |x: &DVector<f64>| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&rows.x), bits(&columns.x));
     }
 }

@@ -157,6 +157,8 @@ pub struct Ihwbc {
     mur: DVector<f64>,
     xi: DVector<f64>,
     nz: Vec<usize>,
+    /// `w j_a` over the nonzeros `nz` of one task row.
+    wj: Vec<f64>,
     chol: Cholesky,
     ws: Vec<Workspace>,
     bounded: Vec<bounded::BoundedWorkspace>,
@@ -213,6 +215,7 @@ impl Ihwbc {
             mur: DVector::zeros(6),
             xi: DVector::zeros(nv - n_int),
             nz: Vec::with_capacity(nv),
+            wj: Vec::with_capacity(nv),
             chol: Cholesky::new(nv),
             ws,
             bounded: Vec::new(),
@@ -258,18 +261,27 @@ impl Ihwbc {
                 if w == 0.0 {
                     continue;
                 }
+                // the row's nonzeros `j_a` and `w j_a`, then H[a, b] += (w j_a) j_b column by
+                // column (each entry sums the same products in the same order as a dense loop)
                 self.nz.clear();
+                self.wj.clear();
                 for c in 0..nv {
-                    if t.j[(r, c)] != 0.0 {
+                    let x = t.j[(r, c)];
+                    if x != 0.0 {
                         self.nz.push(c);
+                        self.wj.push(w * x);
                     }
                 }
                 let c0 = t.jdqd[r] - t.acc[r];
-                for &a in &self.nz {
-                    let wa = w * t.j[(r, a)];
+                for (&a, &wa) in self.nz.iter().zip(&self.wj) {
                     self.h_vec[a] += wa * c0;
-                    for &b in &self.nz {
-                        self.h_mat[(a, b)] += wa * t.j[(r, b)];
+                }
+                let h = self.h_mat.as_mut_slice();
+                for &b in &self.nz {
+                    let jb = t.j[(r, b)];
+                    let col = &mut h[b * nv..(b + 1) * nv];
+                    for (&a, &wa) in self.nz.iter().zip(&self.wj) {
+                        col[a] += wa * jb;
                     }
                 }
             }
@@ -284,6 +296,32 @@ impl Ihwbc {
         contacts: &[ActiveContact],
         form: QpForm,
     ) -> Result<&WbcSolution, WbcError> {
+        self.set_problem(dynamics, tasks, contacts)?;
+        match form {
+            QpForm::Full => self.solve_full(contacts, dynamics.j_int),
+            QpForm::Condensed => self.solve_condensed(contacts),
+        }?;
+        Ok(&self.sol)
+    }
+
+    /// The tick's QP for the given tasks and contacts, set up but not solved: the next call is
+    /// [`Ihwbc::solve_bounded`] (which then needs no [`Ihwbc::solve`] before it).
+    pub fn prepare(
+        &mut self,
+        dynamics: &Dynamics,
+        tasks: &[&TaskRows],
+        contacts: &[ActiveContact],
+    ) -> Result<(), WbcError> {
+        self.set_problem(dynamics, tasks, contacts)
+    }
+
+    /// Cost, floating-base rows, wrench cones and the knee null space of the tick.
+    fn set_problem(
+        &mut self,
+        dynamics: &Dynamics,
+        tasks: &[&TaskRows],
+        contacts: &[ActiveContact],
+    ) -> Result<(), WbcError> {
         let nc = contacts.len();
         if nc > MAX_CONTACTS {
             return Err(WbcError::TooManyContacts);
@@ -324,11 +362,7 @@ impl Ihwbc {
         }
         self.update_null_space(dynamics.j_int);
         self.reduced = false;
-        match form {
-            QpForm::Full => self.solve_full(contacts, dynamics.j_int),
-            QpForm::Condensed => self.solve_condensed(contacts),
-        }?;
-        Ok(&self.sol)
+        Ok(())
     }
 
     fn solve_full(

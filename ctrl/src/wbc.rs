@@ -171,6 +171,9 @@ pub struct Wbc {
     state_q: Vec<f64>,
     state_v: Vec<f64>,
     limits: limits::LimitRows,
+    /// A limit was active in the last tick's solution, so this tick solves the bounded form
+    /// without the condensed one first.
+    limits_bound: bool,
     transitions: transitions::ContactTransitions,
     reach: reach::ReachWeights,
     /// Outputs of the last tick.
@@ -268,6 +271,7 @@ impl Wbc {
             state_q: vec![0.0; n],
             state_v: vec![0.0; n],
             limits: limit_rows,
+            limits_bound: false,
             transitions: transitions::ContactTransitions::new(c),
             reach: reach::ReachWeights::new(c),
             out: WbcOutput::zeros(nv, n),
@@ -489,6 +493,33 @@ impl Wbc {
     /// QP and torques for the tasks evaluated by [`Wbc::update_tasks`], within the torque and
     /// acceleration limits when `[limits]` enables them.
     pub fn solve_qp(&mut self) -> Result<(), WbcError> {
+        let (set, n) = contact_set(self.in_contact);
+        if self.limits_bound && self.form == QpForm::Condensed && self.config.limits.any() {
+            // a limit was active at the last tick: the bounded form first (docs/ihwbc.md,
+            // "Limits")
+            self.set_up_qp(false)?;
+            self.torque.prepare(&self.data.m, &self.j_int)?;
+            self.update_limit_rows();
+            if self.solve_within_limits()? {
+                return Ok(());
+            }
+            self.set_up_qp(true)?;
+            self.store_solution(set, n);
+            self.keep_unlimited();
+            return Ok(());
+        }
+        self.set_up_qp(true)?;
+        self.torque.prepare(&self.data.m, &self.j_int)?;
+        self.store_solution(set, n);
+        if self.config.limits.any() {
+            self.enforce_limits()?;
+        }
+        Ok(())
+    }
+
+    /// The tick's QP (tasks, dynamics, the contact set) into the solver, and solved in the
+    /// WBC's form when `solve`.
+    fn set_up_qp(&mut self, solve: bool) -> Result<(), WbcError> {
         let dynamics = Dynamics {
             mass: &self.data.m,
             nle: &self.data.nle,
@@ -497,11 +528,10 @@ impl Wbc {
         let rows: [&TaskRows; N_TASKS] = std::array::from_fn(|i| &self.rows[i]);
         let (set, n) = contact_set(self.in_contact);
         let active = active_contacts(&self.contacts, &self.jc, self.config.qp.lambda_rf, set);
-        self.qp.solve(&dynamics, &rows, &active[..n], self.form)?;
-        self.torque.prepare(&self.data.m, &self.j_int)?;
-        self.store_solution(set, n);
-        if self.config.limits.any() {
-            self.enforce_limits()?;
+        if solve {
+            self.qp.solve(&dynamics, &rows, &active[..n], self.form)?;
+        } else {
+            self.qp.prepare(&dynamics, &rows, &active[..n])?;
         }
         Ok(())
     }

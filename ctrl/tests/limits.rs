@@ -253,9 +253,12 @@ fn a_joint_pulled_past_its_limit_is_held_by_its_acceleration_bound() {
 
 #[test]
 fn where_no_limit_binds_the_solution_is_the_unconstrained_one_bit_for_bit() {
-    let (mut free, mut limited) = (wbc_unlimited(), wbc_with(|_| {}));
+    let mut free = wbc_unlimited();
     let mut unbounded = 0;
     for s in 0..STATES {
+        // a WBC whose last tick had no limit active (a fresh one) certifies the condensed
+        // solution first
+        let mut limited = wbc_with(|_| {});
         for w in [&mut free, &mut limited] {
             random_state(w, &mut Rng(300 + s));
             w.set_contact_set(contact_set(s));
@@ -273,6 +276,67 @@ fn where_no_limit_binds_the_solution_is_the_unconstrained_one_bit_for_bit() {
         unbounded >= 5,
         "only {unbounded} of {STATES} states were unbounded"
     );
+}
+
+#[test]
+fn after_a_tick_at_a_limit_the_bounded_form_comes_first_and_gives_the_same_optimum() {
+    // a state at which a limit binds and one at which none does (fresh WBCs decide which)
+    let binds = |s: u64| {
+        let mut w = wbc_with(|_| {});
+        random_state(&mut w, &mut Rng(300 + s));
+        w.set_contact_set(contact_set(s));
+        w.solve_qp().unwrap();
+        w.output().limit.bounded
+    };
+    let bound = (0..STATES).find(|&s| binds(s)).expect("a state at a limit");
+    let free_state = (0..STATES)
+        .find(|&s| !binds(s) && contact_set(s) == contact_set(bound))
+        .expect("a state at no limit with the same contacts");
+    let (mut free, mut limited) = (wbc_unlimited(), wbc_with(|_| {}));
+    let tick = |w: &mut Wbc, s: u64| {
+        random_state(w, &mut Rng(300 + s));
+        w.set_contact_set(contact_set(s));
+        w.solve_qp().unwrap();
+    };
+    tick(&mut limited, bound);
+    let at_limit = limited.output().limit;
+    assert!(
+        at_limit.torque_active + at_limit.accel_active > 0,
+        "{at_limit:?}"
+    );
+    // the next tick, at no limit: the bounded form ran, nothing active, the unlimited optimum
+    tick(&mut limited, free_state);
+    tick(&mut free, free_state);
+    let next = limited.output().limit;
+    assert!(next.bounded && !next.infeasible, "{next:?}");
+    assert_eq!(next.torque_active + next.accel_active, 0, "{next:?}");
+    let close = |a: &[f64], b: &[f64], what: &str| {
+        let scale = b.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        let diff = a
+            .iter()
+            .zip(b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(
+            diff <= 1e-9 * scale,
+            "{what}: differs by {diff:.2e} (scale {scale:.1})"
+        );
+    };
+    close(
+        limited.output().qdd.as_slice(),
+        free.output().qdd.as_slice(),
+        "q̈",
+    );
+    close(&limited.output().tau, &free.output().tau, "τ");
+    // and the tick after is the condensed one again, bit for bit
+    tick(&mut limited, free_state);
+    tick(&mut free, free_state);
+    assert!(
+        !limited.output().limit.bounded,
+        "{:?}",
+        limited.output().limit
+    );
+    assert_eq!(limited.output().qdd, free.output().qdd);
+    assert_eq!(limited.output().tau, free.output().tau);
 }
 
 #[test]

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{random_state, wbc, Rng};
+use common::{random_state, wbc, wbc_unlimited, Rng};
 use ctrl::ihwbc::QpForm;
 
 #[path = "../../tests/support/counting_alloc.rs"]
@@ -96,7 +96,8 @@ fn controller_tick_does_not_allocate() {
 /// tick again.
 #[test]
 fn clarabel_condensed_solve_allocates() {
-    let mut w = wbc();
+    // without limits, so that every tick runs the condensed form
+    let mut w = wbc_unlimited();
     w.qp_mut().condensed_solver = ctrl::ihwbc::CondensedSolver::Clarabel;
     let mut rng = Rng(4);
     let (q, v) = random_state(&mut w, &mut rng);

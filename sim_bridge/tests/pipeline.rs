@@ -45,7 +45,7 @@ fn a_pipelined_step_is_the_same_step_and_nothing_else_reaches_bullet_meanwhile()
                 point: [0.0; 3],
                 remaining: 0.05,
             };
-            plain.push(push.clone());
+            plain.push(push);
             piped.push(push);
         }
         plain.set_torques(&tau);

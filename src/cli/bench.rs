@@ -22,6 +22,10 @@ pub struct WbcArgs {
     /// Skip the TSID peer.
     #[arg(long)]
     no_tsid: bool,
+    /// Runs of every case, ours and TSID's interleaved; the figures are each case's median
+    /// p50 and p99 over the runs (this machine's p99 moves by tens of percent between runs).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    repeat: u32,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -72,6 +76,38 @@ fn tsid_peer(ticks: usize) -> anyhow::Result<Value> {
     Ok(serde_json::from_slice(&out.stdout)?)
 }
 
+/// The median of `x` (the mean of the middle two for an even count).
+fn median(x: &[f64]) -> f64 {
+    let mut v = x.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// The TSID peer's runs as one result: each case's median p50 and p99 (the first error, if a
+/// run failed).
+fn merge_peer_runs(runs: &[Value]) -> Value {
+    if let Some(e) = runs.iter().find(|r| r.get("error").is_some()) {
+        return e.clone();
+    }
+    let mut merged = runs[0].clone();
+    for (case, _) in ctrl::bench::CASES {
+        for key in ["p50_us", "p99_us"] {
+            let xs: Vec<f64> = runs.iter().filter_map(|r| r[case][key].as_f64()).collect();
+            if xs.len() == runs.len() {
+                merged[case][key] = json!(median(&xs));
+            }
+        }
+        let p99: Vec<Value> = runs.iter().map(|r| r[case]["p99_us"].clone()).collect();
+        merged[case]["p99_runs_us"] = Value::Array(p99);
+    }
+    merged
+}
+
 fn dirs_cache() -> PathBuf {
     std::env::var_os("XDG_CACHE_HOME")
         .map(PathBuf::from)
@@ -83,18 +119,31 @@ fn dirs_cache() -> PathBuf {
 fn wbc(a: WbcArgs) -> anyhow::Result<()> {
     let model = model::draco3(crate::robot::dir()?, model::BaseKind::Floating)?;
     let config = ctrl::config::WbcConfig::draco3(crate::robot::dir()?)?;
+    let mut ours: Vec<Vec<ctrl::bench::Latency>> = vec![Vec::new(); ctrl::bench::CASES.len()];
+    let mut peer_runs: Vec<Value> = Vec::new();
+    for _ in 0..a.repeat {
+        for (runs, (_, case)) in ours.iter_mut().zip(ctrl::bench::CASES) {
+            runs.push(ctrl::bench::tick_latency(&model, &config, case, a.ticks)?);
+        }
+        if !a.no_tsid {
+            peer_runs
+                .push(tsid_peer(a.ticks).unwrap_or_else(|e| json!({"error": format!("{e:#}")})));
+        }
+    }
     let mut out = serde_json::Map::new();
-    for (name, case) in ctrl::bench::CASES {
-        let l = ctrl::bench::tick_latency(&model, &config, case, a.ticks)?;
+    for (runs, (name, _)) in ours.iter().zip(ctrl::bench::CASES) {
+        let last = runs[runs.len() - 1];
+        let p50: Vec<f64> = runs.iter().map(|l| l.p50_us).collect();
+        let p99: Vec<f64> = runs.iter().map(|l| l.p99_us).collect();
         out.insert(
             name.into(),
-            json!({"p50_us": l.p50_us, "p99_us": l.p99_us, "max_us": l.max_us, "ticks": l.ticks,
-                "bounded_ticks": l.bounded_ticks, "torque_fraction": l.torque_fraction}),
+            json!({"p50_us": median(&p50), "p99_us": median(&p99), "p99_runs_us": p99,
+                "max_us": runs.iter().map(|l| l.max_us).fold(0.0, f64::max), "ticks": last.ticks,
+                "bounded_ticks": last.bounded_ticks, "torque_fraction": last.torque_fraction}),
         );
     }
     if !a.no_tsid {
-        let t = tsid_peer(a.ticks).unwrap_or_else(|e| json!({"error": format!("{e:#}")}));
-        out.insert("tsid".into(), t);
+        out.insert("tsid".into(), merge_peer_runs(&peer_runs));
     }
     let out = Value::Object(out);
     if a.json {
@@ -102,8 +151,8 @@ fn wbc(a: WbcArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "WBC tick (model terms, tasks, condensed QP, limits, eq. 9 torques, integrator), {} ticks:",
-        a.ticks
+        "WBC tick (model terms, tasks, condensed QP, limits, eq. 9 torques, integrator), {} ticks, median of {} run(s):",
+        a.ticks, a.repeat
     );
     for (case, _) in ctrl::bench::CASES {
         let o = &out[case];

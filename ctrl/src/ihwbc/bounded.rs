@@ -30,18 +30,22 @@ pub struct QpBounds<'a> {
     pub h: &'a [f64],
 }
 
-/// Buffers of the bounded form for one contact count.
+/// Buffers of the bounded form for one contact count. The constraints are kept by their
+/// normals, as the columns of `at` and `gt` (the layout the solver iterates on), so nothing is
+/// transposed per tick; the zero blocks of `p` and `gt` are written once, at construction.
 pub(super) struct BoundedWorkspace {
     gi: GoldfarbIdnani,
     p: DMatrix<f64>,
     q: DVector<f64>,
-    a: DMatrix<f64>,
+    /// `[E_r, -D₆]ᵀ` (n x 6).
+    at: DMatrix<f64>,
     b: DVector<f64>,
-    g: DMatrix<f64>,
+    /// `[0, U; G_q̈ T, G_F]ᵀ` (n x mi).
+    gt: DMatrix<f64>,
     h: DVector<f64>,
     scale: DVector<f64>,
-    inv_norm: Vec<f64>,
-    g_xi: DMatrix<f64>,
+    /// `(G_q̈ T)ᵀ = Tᵀ G_q̈ᵀ` (n_ξ x rows).
+    g_xi_t: DMatrix<f64>,
 }
 
 impl BoundedWorkspace {
@@ -52,17 +56,16 @@ impl BoundedWorkspace {
             gi: GoldfarbIdnani::new(n, 6 + mi),
             p: DMatrix::zeros(n, n),
             q: DVector::zeros(n),
-            a: DMatrix::zeros(6, n),
+            at: DMatrix::zeros(n, 6),
             b: DVector::zeros(6),
-            g: DMatrix::zeros(mi, n),
+            gt: DMatrix::zeros(n, mi),
             h: DVector::zeros(mi),
             scale: DVector::zeros(n),
-            inv_norm: vec![0.0; mi.max(6)],
-            g_xi: DMatrix::zeros(rows, n_xi),
+            g_xi_t: DMatrix::zeros(n_xi, rows),
         }
     }
 
-    /// `x = D y` with `D = diag(P)^-1/2`, then each constraint row to unit norm: the same
+    /// `x = D y` with `D = diag(P)^-1/2`, then each constraint normal to unit norm: the same
     /// minimiser, with the units of forces, torques and accelerations out of the active-set
     /// choices.
     fn equilibrate(&mut self) {
@@ -77,19 +80,20 @@ impl BoundedWorkspace {
             let pc = self.p[(c, c)];
             self.scale[c] = if pc > 0.0 { 1.0 / pc.sqrt() } else { 1.0 };
         }
-        for c in 0..n {
-            for r in 0..n {
-                self.p[(r, c)] *= self.scale[r] * self.scale[c];
+        let scale = self.scale.as_slice();
+        for (c, col) in self.p.as_mut_slice().chunks_exact_mut(n).enumerate() {
+            for (x, s) in col.iter_mut().zip(scale) {
+                *x *= s * scale[c];
             }
-            self.q[c] *= self.scale[c];
-            self.a.column_mut(c).scale_mut(self.scale[c]);
-            self.g.column_mut(c).scale_mut(self.scale[c]);
         }
-        normalise_rows(&mut self.a, self.b.as_mut_slice(), &mut self.inv_norm);
-        normalise_rows(&mut self.g, self.h.as_mut_slice(), &mut self.inv_norm);
+        for (x, s) in self.q.iter_mut().zip(scale) {
+            *x *= s;
+        }
+        normalise_normals(&mut self.at, self.b.as_mut_slice(), scale);
+        normalise_normals(&mut self.gt, self.h.as_mut_slice(), scale);
     }
 
-    /// `G = [0, U; G_q̈ T, G_F]`, `h = [u; h_b]`: the wrench cones `U F >= u` of the `nf / 6`
+    /// `Gᵀ = [0, U; G_q̈ T, G_F]ᵀ`, `h = [u; h_b]`: the wrench cones `U F >= u` of the `nf / 6`
     /// contacts, then the limit rows of `bounds` with `q̈ = T ξ` substituted.
     fn set_inequalities(
         &mut self,
@@ -102,16 +106,23 @@ impl BoundedWorkspace {
         let mi_cone = CONE_ROWS * nf / 6;
         let n_xi = t_mat.ncols();
         let rows = bounds.h.len();
-        self.g.fill(0.0);
-        self.g.view_mut((0, n_xi), (mi_cone, nf)).copy_from(cone);
+        self.gt
+            .view_mut((n_xi, 0), (nf, mi_cone))
+            .tr_copy_from(cone);
         self.h.rows_mut(0, mi_cone).copy_from(cone_b);
-        matmul(&mut self.g_xi, false, mat(bounds.g_qdd), mat(t_mat), 1.0);
-        self.g
-            .view_mut((mi_cone, 0), (rows, n_xi))
-            .copy_from(&self.g_xi);
-        self.g
-            .view_mut((mi_cone, n_xi), (rows, nf))
-            .copy_from(&bounds.g_f.columns(0, nf));
+        matmul(
+            &mut self.g_xi_t,
+            false,
+            mat(t_mat).transpose(),
+            mat(bounds.g_qdd).transpose(),
+            1.0,
+        );
+        self.gt
+            .view_mut((0, mi_cone), (n_xi, rows))
+            .copy_from(&self.g_xi_t);
+        self.gt
+            .view_mut((n_xi, mi_cone), (nf, rows))
+            .tr_copy_from(&bounds.g_f.columns(0, nf));
         self.h.rows_mut(mi_cone, rows).copy_from_slice(bounds.h);
     }
 
@@ -129,24 +140,24 @@ impl BoundedWorkspace {
     }
 }
 
-/// Every row of `m` (and its `rhs`) to unit norm, by column sweeps (`m` is column-major);
-/// `inv_norm` is scratch of at least `m.nrows()`.
+/// Each normal (column of `nt`) in the scaled variables, `D n` with `D = diag(scale)`, then to
+/// unit norm with its `rhs`.
 #[inline(always)]
-fn normalise_rows(m: &mut DMatrix<f64>, rhs: &mut [f64], inv_norm: &mut [f64]) {
-    let inv = &mut inv_norm[..m.nrows()];
-    inv.fill(0.0);
-    for col in m.column_iter() {
-        for (s, x) in inv.iter_mut().zip(col.iter()) {
-            *s += x * x;
-        }
+fn normalise_normals(nt: &mut DMatrix<f64>, rhs: &mut [f64], scale: &[f64]) {
+    let n = nt.nrows();
+    if n == 0 {
+        return;
     }
-    for (s, b) in inv.iter_mut().zip(rhs.iter_mut()) {
-        *s = if *s > 0.0 { 1.0 / s.sqrt() } else { 1.0 };
-        *b *= *s;
-    }
-    for mut col in m.column_iter_mut() {
-        for (x, s) in col.iter_mut().zip(inv.iter()) {
+    for (col, b) in nt.as_mut_slice().chunks_exact_mut(n).zip(rhs.iter_mut()) {
+        let mut ss = 0.0;
+        for (x, s) in col.iter_mut().zip(scale) {
             *x *= s;
+            ss += *x * *x;
+        }
+        let inv = if ss > 0.0 { 1.0 / ss.sqrt() } else { 1.0 };
+        *b *= inv;
+        for x in col.iter_mut() {
+            *x *= inv;
         }
     }
 }
@@ -163,11 +174,11 @@ impl Ihwbc {
 
     /// Number of limit rows the bounded form was allocated for.
     pub fn bound_rows(&self) -> usize {
-        self.bounded.first().map_or(0, |w| w.g_xi.nrows())
+        self.bounded.first().map_or(0, |w| w.g_xi_t.ncols())
     }
 
-    /// Solves the QP of the last [`Ihwbc::solve`] (same tasks, dynamics and `contacts`) with the
-    /// extra rows `bounds` (docs/ihwbc.md, "Limits").
+    /// Solves the QP of the last [`Ihwbc::solve`] or [`Ihwbc::prepare`] (same tasks, dynamics
+    /// and `contacts`) with the extra rows `bounds` (docs/ihwbc.md, "Limits").
     pub fn solve_bounded(
         &mut self,
         contacts: &[ActiveContact],
@@ -189,33 +200,32 @@ impl Ihwbc {
         }
         let ws = &mut self.ws[nc];
         let bw = &mut self.bounded[nc];
-        // P = blkdiag(H_r, W_F), q = [h_r; 0]
-        bw.p.fill(0.0);
+        // P = blkdiag(H_r, W_F), q = [h_r; 0] (the off-diagonal blocks stay 0)
         bw.p.view_mut((0, 0), (n_xi, n_xi)).copy_from(&self.hr);
-        bw.q.fill(0.0);
         bw.q.rows_mut(0, n_xi).copy_from(&self.hr_vec);
+        bw.q.rows_mut(n_xi, nf).fill(0.0);
         for (k, ac) in contacts.iter().enumerate() {
             for i in 0..6 {
                 bw.p[(n_xi + 6 * k + i, n_xi + 6 * k + i)] = ac.w_rf[i];
             }
         }
-        // A = [E_r, -D₆], b = d₆
-        bw.a.view_mut((0, 0), (6, n_xi)).copy_from(&self.er);
-        for c in 0..nf {
-            for r in 0..6 {
-                bw.a[(r, n_xi + c)] = -ws.d_mat[(r, c)];
+        // Aᵀ = [E_r, -D₆]ᵀ, b = d₆
+        bw.at.view_mut((0, 0), (n_xi, 6)).tr_copy_from(&self.er);
+        for r in 0..6 {
+            for c in 0..nf {
+                bw.at[(n_xi + c, r)] = -ws.d_mat[(r, c)];
             }
         }
         bw.b.copy_from(&self.d_vec.rows(0, 6));
-        // G = [0, U; G_q̈ T, G_F], h = [u; h_b]
+        // Gᵀ = [0, U; G_q̈ T, G_F]ᵀ, h = [u; h_b]
         bw.set_inequalities(&ws.cone, &ws.cone_b, &self.t_mat, bounds, nf);
         bw.equilibrate();
-        let solved = bw.gi.solve(
+        let solved = bw.gi.solve_t(
             &bw.p,
             bw.q.as_slice(),
-            &bw.a,
+            &bw.at,
             bw.b.as_slice(),
-            &bw.g,
+            &bw.gt,
             bw.h.as_slice(),
         );
         self.sol.iterations = bw.gi.iterations as u32;

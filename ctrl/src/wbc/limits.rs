@@ -273,6 +273,22 @@ impl Wbc {
     pub(super) fn enforce_limits(&mut self) -> Result<(), WbcError> {
         let ov = self.model.v_offset();
         let nj = self.model.njoints();
+        self.update_limit_rows();
+        let qdd = &self.out.qdd.as_slice()[ov..ov + nj];
+        self.out.limit.tau_ratio_max = self.limits.tau_ratio_max(&self.out.tau, qdd);
+        if !self.limits.violated(&self.out.tau, qdd) {
+            self.limits_bound = false;
+            return Ok(());
+        }
+        if !self.solve_within_limits()? {
+            self.keep_unlimited();
+        }
+        Ok(())
+    }
+
+    /// The tick's bounds (viable accelerations, the impedance feedback), with the activity
+    /// report cleared.
+    pub(super) fn update_limit_rows(&mut self) {
         self.limits
             .update_accel(&self.state_q, &self.state_v, self.config.dt);
         self.limits.update_feedback(
@@ -282,14 +298,19 @@ impl Wbc {
             self.config.dt,
         );
         self.out.limit = Default::default();
-        let qdd = &self.out.qdd.as_slice()[ov..ov + nj];
-        self.out.limit.tau_ratio_max = self.limits.tau_ratio_max(&self.out.tau, qdd);
-        if !self.limits.violated(&self.out.tau, qdd) {
-            return Ok(());
-        }
+    }
+
+    /// The QP in the bounded form with the tick's limit rows (built here), its solution and
+    /// torques into the output; without the acceleration rows when both families together have
+    /// no solution. Returns whether a solution was found; the QP must have been solved or
+    /// prepared at this tick, the torque solver prepared and the bounds updated
+    /// ([`Wbc::update_limit_rows`]).
+    pub(super) fn solve_within_limits(&mut self) -> Result<bool, WbcError> {
         self.out.limit.bounded = true;
         let (set, n) = super::contact_set(self.in_contact);
         let jcs = [&self.jc[set[0]], &self.jc[set[1]]];
+        let ov = self.model.v_offset();
+        let nj = self.model.njoints();
         let lim = &mut self.limits;
         self.torque.affine(
             &self.data.m,
@@ -318,8 +339,7 @@ impl Wbc {
             solved = self.qp.solve_bounded(&active[..n], &bounds).is_ok();
         }
         if !solved {
-            self.out.limit.infeasible = true;
-            return Ok(());
+            return Ok(false);
         }
         self.store_solution(set, n);
         let qdd = &self.out.qdd.as_slice()[ov..ov + nj];
@@ -327,6 +347,18 @@ impl Wbc {
         let (torque, accel) = self.limits.activity(&self.out.tau, qdd);
         self.out.limit.torque_active = torque;
         self.out.limit.accel_active = accel;
-        Ok(())
+        self.limits_bound = torque + accel > 0;
+        Ok(true)
+    }
+
+    /// The bounded form had no solution: the unlimited solution in the output stands (the
+    /// actuators clamp), reported as `infeasible`.
+    pub(super) fn keep_unlimited(&mut self) {
+        let ov = self.model.v_offset();
+        let nj = self.model.njoints();
+        let qdd = &self.out.qdd.as_slice()[ov..ov + nj];
+        self.out.limit.tau_ratio_max = self.limits.tau_ratio_max(&self.out.tau, qdd);
+        self.out.limit.infeasible = true;
+        self.limits_bound = false;
     }
 }
