@@ -42,7 +42,7 @@ pub struct PlantConfig {
     pub dt: f64,
     /// Gravity magnitude (m/s²).
     pub gravity: f64,
-    /// Ground and sole friction coefficient.
+    /// Coulomb friction coefficient of a sole on the ground or a terrain block.
     pub friction: f64,
     /// Maximum impulse force of each knee gear constraint (N m).
     pub gear_max_force: f64,
@@ -72,7 +72,7 @@ impl PlantConfig {
             ground_urdf: dir.ground_urdf(),
             dt: 0.001,
             gravity: 9.81,
-            friction: 1.0,
+            friction: NOMINAL_FRICTION,
             gear_max_force: 500.0,
             gear_erp: 0.8,
             solver_iterations: 50,
@@ -317,8 +317,19 @@ fn set_joint_friction(
     ))
 }
 
-/// No velocity damping on any link; `friction` the lateral friction of every link and of the
-/// ground.
+/// The nominal plant's sole-ground friction coefficient: what Bullet's default link friction
+/// (0.5) on a ground of 1 gave before the coefficient was set on the ground alone.
+pub const NOMINAL_FRICTION: f64 = 0.5;
+
+/// Lateral friction of every robot link: Bullet's contact uses the product of the two bodies'
+/// coefficients (`btManifoldResult::calculateCombinedFriction`), so with 1 on the robot a
+/// contact's coefficient is the ground's (or a terrain block's) own.
+const ROBOT_LATERAL_FRICTION: f64 = 1.0;
+
+/// No velocity damping (a multibody's damping is the base's: Bullet refuses a link-level call
+/// that carries it, and drops the whole call, friction included); every robot link's lateral
+/// friction at [`ROBOT_LATERAL_FRICTION`] and the ground's at `friction`, so that a sole on the
+/// ground has the Coulomb coefficient `friction`.
 fn set_contact_friction(
     client: &mut PhysicsClient,
     robot: BodyId,
@@ -326,14 +337,22 @@ fn set_contact_friction(
     n: usize,
     friction: f64,
 ) {
-    for link in std::iter::once(None).chain((0..n).map(Some)) {
+    client.change_dynamics(
+        robot,
+        None,
+        ChangeDynamicsOptions {
+            linear_damping: Some(0.0),
+            angular_damping: Some(0.0),
+            lateral_friction: Some(ROBOT_LATERAL_FRICTION),
+            ..Default::default()
+        },
+    );
+    for link in 0..n {
         client.change_dynamics(
             robot,
-            link,
+            Some(link),
             ChangeDynamicsOptions {
-                linear_damping: Some(0.0),
-                angular_damping: Some(0.0),
-                lateral_friction: Some(friction),
+                lateral_friction: Some(ROBOT_LATERAL_FRICTION),
                 ..Default::default()
             },
         );
@@ -749,5 +768,55 @@ impl Plant {
             self.state.foot_wrench[k] = [m.x, m.y, m.z, f.x, f.y, f.z];
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use model::{BaseKind, RobotDir, RobotDirSource};
+
+    /// Bullet's coefficient for a contact between `a` and `b` (the product of their lateral
+    /// frictions, `btManifoldResult::calculateCombinedFriction`).
+    fn combined(plant: &mut Plant, a: (BodyId, Option<usize>), b_: (BodyId, Option<usize>)) -> f64 {
+        let fa = b(plant.client.get_dynamics_info(a.0, a.1))
+            .unwrap()
+            .lateral_friction;
+        let fb = b(plant.client.get_dynamics_info(b_.0, b_.1))
+            .unwrap()
+            .lateral_friction;
+        fa * fb
+    }
+
+    #[test]
+    fn a_sole_on_the_ground_has_the_configured_friction_coefficient() {
+        let dir = RobotDir::new(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../robots"),
+            RobotDirSource::SourceTree,
+        )
+        .unwrap();
+        let model = model::draco3(&dir, BaseKind::Floating).unwrap();
+        for mu in [1.0, 0.4, 0.25] {
+            let cfg = PlantConfig {
+                friction: mu,
+                ..PlantConfig::draco3(&dir)
+            };
+            let mut plant = Plant::new(&model, cfg).unwrap();
+            let ground = plant.contact_body.expect("the ground, on flat terrain");
+            let robot = plant.robot;
+            for foot in plant.foot_link {
+                let c = combined(&mut plant, (robot, Some(foot)), (ground, None));
+                let fg = b(plant.client.get_dynamics_info(ground, None))
+                    .unwrap()
+                    .lateral_friction;
+                let ff = b(plant.client.get_dynamics_info(robot, Some(foot)))
+                    .unwrap()
+                    .lateral_friction;
+                assert!(
+                    (c - mu).abs() < 1e-9,
+                    "mu {mu}: a sole meets the ground at {c} (ground {fg}, foot {ff})"
+                );
+            }
+        }
     }
 }
