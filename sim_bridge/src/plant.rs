@@ -326,10 +326,11 @@ pub const NOMINAL_FRICTION: f64 = 0.5;
 /// contact's coefficient is the ground's (or a terrain block's) own.
 const ROBOT_LATERAL_FRICTION: f64 = 1.0;
 
-/// No velocity damping (a multibody's damping is the base's: Bullet refuses a link-level call
-/// that carries it, and drops the whole call, friction included); every robot link's lateral
-/// friction at [`ROBOT_LATERAL_FRICTION`] and the ground's at `friction`, so that a sole on the
-/// ground has the Coulomb coefficient `friction`.
+/// No velocity damping (a multibody's damping is set on its base; a link-level call that also
+/// carried damping left the link's friction as loaded, measured: the soles kept Bullet's default
+/// 0.5, so the friction goes in calls of its own); every robot link's lateral friction at
+/// [`ROBOT_LATERAL_FRICTION`] and the ground's at `friction`, so that a sole on the ground has
+/// the Coulomb coefficient `friction`.
 fn set_contact_friction(
     client: &mut PhysicsClient,
     robot: BodyId,
