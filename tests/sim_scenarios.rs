@@ -121,6 +121,45 @@ fn sway_in_process() {
     );
 }
 
+/// An IMU mounted 1° off in roll: the estimator measures the tilt on the soles while the robot
+/// stands (docs/draco3.md "IMU alignment"), and the sway, judged on truth, keeps the torso level
+/// within its 0.01 rad (without the alignment it was 0.0138 rad off).
+#[test]
+fn a_tilted_imu_is_aligned_on_the_soles_and_the_sway_keeps_the_torso_level() {
+    let tilt = 0.01745;
+    let out = draco()
+        .args(["sim", "--json", "--scenario", "sway", "--in-process"])
+        .arg(format!("--imu-tilt={tilt}"))
+        .output()
+        .expect("draco sim");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "draco sim failed:\n{stderr}");
+    let v: Value = serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    common::assert_unsaturated(&v);
+    assert_standing(&v);
+    assert!(
+        f(&v, "torso_rp_max_rad") <= 0.01,
+        "torso roll/pitch {}",
+        v["torso_rp_max_rad"]
+    );
+    // "... mounting turned by roll R mrad, pitch P mrad": R is the tilt, in the estimator's sense
+    let line = stderr
+        .lines()
+        .find(|l| l.contains("IMU aligned"))
+        .unwrap_or_else(|| panic!("no alignment reported:\n{stderr}"));
+    let roll: f64 = line
+        .split("roll ")
+        .nth(1)
+        .and_then(|r| r.split(" mrad").next())
+        .and_then(|r| r.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no roll in {line:?}"));
+    assert!(
+        (roll.abs() - tilt * 1e3).abs() < 1.0,
+        "measured {roll} mrad against {} mrad",
+        tilt * 1e3
+    );
+}
+
 #[test]
 fn squat_in_process() {
     let v = run(&["--scenario", "squat", "--in-process"]);

@@ -1,5 +1,6 @@
 //! Estimator configuration (`robots/draco3/estimator.toml`).
 
+use crate::alignment::AlignmentConfig;
 use crate::contact::ContactConfig;
 use crate::EstimatorError;
 use serde::Deserialize;
@@ -103,6 +104,9 @@ pub struct EstimatorConfig {
     pub kf: KfConfig,
     /// Complementary filter.
     pub complementary: ComplementaryConfig,
+    /// IMU alignment on the legs while standing ([`crate::alignment`]).
+    #[serde(default)]
+    pub imu_alignment: AlignmentConfig,
 }
 
 impl Default for EstimatorConfig {
@@ -118,6 +122,7 @@ impl Default for EstimatorConfig {
             contact: ContactConfig::default(),
             kf: KfConfig::default(),
             complementary: ComplementaryConfig::default(),
+            imu_alignment: AlignmentConfig::default(),
         }
     }
 }

@@ -2,6 +2,7 @@
 //! ([`crate::orientation`]), leg kinematics relative to the base ([`crate::legs`]), contact
 //! detection ([`crate::contact`]) before it, and the CoM/DCM stage ([`crate::com`]) after it.
 
+use crate::alignment::{Alignment, ImuAlignment};
 use crate::com::ComDcm;
 use crate::config::EstimatorConfig;
 use crate::contact::ContactDetector;
@@ -19,6 +20,7 @@ pub struct Front {
     pub detector: ContactDetector,
     com: ComDcm,
     attitude: Complementary,
+    alignment: ImuAlignment,
 }
 
 impl Front {
@@ -35,6 +37,7 @@ impl Front {
             legs: LegKinematics::new(model)?,
             detector: ContactDetector::new(cfg.contact, cfg.dt),
             attitude: Complementary::new(cfg.complementary, cfg.gravity),
+            alignment: ImuAlignment::new(cfg.imu_alignment, cfg.dt),
         })
     }
 
@@ -53,7 +56,24 @@ impl Front {
         est.touching = self.detector.update(s.foot_force_z, heights);
         est.contact = self.detector.loaded;
         est.kinematic_touch = self.detector.kinematic_touch;
+        self.align(s);
         soles
+    }
+
+    /// The IMU alignment's outcome so far.
+    pub fn alignment(&self) -> Alignment {
+        self.alignment.result
+    }
+
+    /// Feeds the IMU alignment; once it has measured, the next sample's orientation comes
+    /// from the corrected mounting.
+    fn align(&mut self, s: &SensorSample) {
+        let (soles, u_imu) = self.legs.up_in_base();
+        let both = self.detector.loaded[0] && self.detector.loaded[1];
+        let gyro = Vector3::from(s.imu_gyro);
+        if let Some(d) = self.alignment.update(&soles, &u_imu, both, &gyro) {
+            self.legs.turn_imu_mounting(&d);
+        }
     }
 
     /// Completes `est` from the base position `p_b` and world velocity `v_b`: the full state,

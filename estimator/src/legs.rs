@@ -76,6 +76,20 @@ impl LegKinematics {
         self.r_b_imu
     }
 
+    /// Turns the IMU's mounting by `d` in the base frame (an alignment's correction,
+    /// [`crate::alignment`]).
+    pub fn turn_imu_mounting(&mut self, d: &UnitQuaternion<f64>) {
+        self.r_b_imu = d * self.r_b_imu;
+    }
+
+    /// "Up" in the base frame ([`crate::alignment`]): the soles' normals (left, right) from
+    /// the joints alone, and the world's z from the base orientation of the last update.
+    pub fn up_in_base(&self) -> ([Vector3<f64>; 2], Vector3<f64>) {
+        let r_bw = self.r_wb.inverse();
+        let normal = |k: usize| r_bw * (self.sole_placement(k).rotation * Vector3::z());
+        ([normal(0), normal(1)], r_bw * Vector3::z())
+    }
+
     /// Updates the kinematics with base orientation `r_wb` and the sample's joints and gyro.
     pub fn update(&mut self, s: &SensorSample, r_wb: UnitQuaternion<f64>) {
         let nj = self.model.njoints();

@@ -10,6 +10,7 @@
 //! * [`orientation::Complementary`] — a gyro/accelerometer complementary filter, the option to
 //!   the IMU's own attitude.
 
+pub mod alignment;
 pub mod com;
 pub mod config;
 pub mod contact;
@@ -152,6 +153,14 @@ impl Estimator {
         match self {
             Estimator::Kinematic(e) => e.set_stance(stance),
             Estimator::Kf(e) => e.est.stance = stance,
+        }
+    }
+
+    /// The IMU alignment's outcome so far ([`alignment`]).
+    pub fn alignment(&self) -> alignment::Alignment {
+        match self {
+            Estimator::Kinematic(e) => e.front.alignment(),
+            Estimator::Kf(e) => e.front.alignment(),
         }
     }
 

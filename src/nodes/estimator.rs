@@ -4,6 +4,7 @@
 //! configuration's `controller_stance` says so.
 
 use super::{dropped, inbox, ordered_inbox, Inbox, Node, OrderedInbox};
+use estimator::alignment::Alignment;
 use estimator::{Estimator, EstimatorConfig, Kind, SensorSample};
 use lcmtypes::channels;
 use lcmtypes::draco::{sensors_t, state_t, wbc_t};
@@ -57,6 +58,8 @@ pub struct EstimatorNode {
     out: state_t,
     /// States published.
     published: u64,
+    /// The IMU alignment's outcome last reported.
+    alignment: Alignment,
 }
 
 impl EstimatorNode {
@@ -80,7 +83,43 @@ impl EstimatorNode {
             stance,
             out: state_t::default(),
             published: 0,
+            alignment: Alignment::Pending,
         })
+    }
+}
+
+impl EstimatorNode {
+    /// Says on stderr, once, what the IMU alignment concluded (docs/draco3.md "IMU alignment").
+    fn report_alignment(&mut self, utime: i64) {
+        let now = self.est.alignment();
+        if now == self.alignment {
+            return;
+        }
+        self.alignment = now;
+        let t = utime as f64 * 1e-6;
+        match now {
+            Alignment::Applied(d) => {
+                let (roll, pitch, _) = d.euler_angles();
+                eprintln!(
+                    "estimator: t {t:.3} s: IMU aligned on the soles: mounting turned by \
+                     roll {:.2} mrad, pitch {:.2} mrad",
+                    roll * 1e3,
+                    pitch * 1e3
+                );
+            }
+            Alignment::TooTilted(tilt) => eprintln!(
+                "estimator: t {t:.3} s: IMU alignment refused: the soles and the IMU differ by \
+                 {:.1} mrad (not level ground, or a loose IMU); the mounting is left as built",
+                tilt * 1e3
+            ),
+            Alignment::SolesDisagree(apart) => eprintln!(
+                "estimator: t {t:.3} s: IMU alignment refused: the soles' normals differ by \
+                 {:.1} mrad (uneven ground, or a mis-zeroed leg joint); the mounting is left \
+                 as built",
+                apart * 1e3
+            ),
+            Alignment::Pending => {}
+        }
     }
 }
 
@@ -108,7 +147,9 @@ impl Node for EstimatorNode {
         }
         let inbox = self.sensors.as_ref().expect("attached").queue();
         while let Some(s) = inbox.borrow_mut().pop_front() {
-            let e = self.est.update(&sample_of(&s));
+            self.est.update(&sample_of(&s));
+            self.report_alignment(s.utime);
+            let e = self.est.estimate();
             let o = &mut self.out;
             o.utime = s.utime;
             o.seq = s.seq;
