@@ -21,11 +21,14 @@ pub struct Front {
     com: ComDcm,
     attitude: Complementary,
     alignment: ImuAlignment,
+    /// The robot's weight (N), against which the soles' load says it stands.
+    weight: f64,
 }
 
 impl Front {
     /// For the floating-base `model` with `cfg`.
     pub fn new(model: Model, cfg: &EstimatorConfig) -> Result<Self, crate::EstimatorError> {
+        let weight = cfg.gravity * model.bodies.iter().map(|b| b.inertia.mass).sum::<f64>();
         Ok(Front {
             com: ComDcm::new(
                 &model,
@@ -38,6 +41,7 @@ impl Front {
             detector: ContactDetector::new(cfg.contact, cfg.dt),
             attitude: Complementary::new(cfg.complementary, cfg.gravity),
             alignment: ImuAlignment::new(cfg.imu_alignment, cfg.dt),
+            weight,
         })
     }
 
@@ -69,10 +73,12 @@ impl Front {
     /// from the corrected mounting.
     fn align(&mut self, s: &SensorSample) {
         let (soles, u_imu) = self.legs.up_in_base();
+        let [f_l, f_r] = s.foot_force_z;
         let both = self.detector.loaded[0] && self.detector.loaded[1];
+        let share = (f_l + f_r) / self.weight;
         let gyro = Vector3::from(s.imu_gyro);
-        if let Some(d) = self.alignment.update(&soles, &u_imu, both, &gyro) {
-            self.legs.turn_imu_mounting(&d);
+        if let Some(c) = self.alignment.update(&soles, &u_imu, both, share, &gyro) {
+            self.legs.correct_imu_mounting(&c);
         }
     }
 

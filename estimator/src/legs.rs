@@ -16,8 +16,10 @@ pub struct LegKinematics {
     pub model: Model,
     /// Its data (placements of the last update).
     pub data: Data,
-    /// Orientation of the IMU frame in the base frame.
+    /// Orientation of the IMU frame in the base frame (as built, corrected by an alignment).
     r_b_imu: UnitQuaternion<f64>,
+    /// The same, as the URDF builds it.
+    r_b_imu_built: UnitQuaternion<f64>,
     /// Sole frames (left, right).
     pub feet: [model::FrameId; 2],
     jac: Matrix6xX<f64>,
@@ -45,11 +47,13 @@ impl LegKinematics {
             return Err(EstimatorError::NotOnBase(IMU));
         }
         let nv = model.nv;
+        let r_b_imu = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            fr.placement.rotation,
+        ));
         Ok(LegKinematics {
             data: Data::new(&model),
-            r_b_imu: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
-                fr.placement.rotation,
-            )),
+            r_b_imu,
+            r_b_imu_built: r_b_imu,
             feet,
             jac: Matrix6xX::zeros(nv),
             q: model.neutral(),
@@ -76,10 +80,10 @@ impl LegKinematics {
         self.r_b_imu
     }
 
-    /// Turns the IMU's mounting by `d` in the base frame (an alignment's correction,
-    /// [`crate::alignment`]).
-    pub fn turn_imu_mounting(&mut self, d: &UnitQuaternion<f64>) {
-        self.r_b_imu = d * self.r_b_imu;
+    /// The IMU's mounting as built turned by `c` in the base frame (an alignment's
+    /// correction, [`crate::alignment`]).
+    pub fn correct_imu_mounting(&mut self, c: &UnitQuaternion<f64>) {
+        self.r_b_imu = c * self.r_b_imu_built;
     }
 
     /// "Up" in the base frame ([`crate::alignment`]): the soles' normals (left, right) from
