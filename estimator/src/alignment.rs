@@ -107,6 +107,15 @@ impl ImuAlignment {
         }
     }
 
+    /// Whether it still reads samples: enabled and measuring, or bringing its correction in.
+    pub fn active(&self) -> bool {
+        match self.result {
+            Alignment::Pending => self.cfg.enabled,
+            Alignment::Applied(_) => self.blended < 1.0,
+            Alignment::TooTilted(_) | Alignment::SolesDisagree(_) => false,
+        }
+    }
+
     /// One sample: the soles' normals (left, right) and `u_imu`, "up" in the base frame from
     /// the legs and from the IMU; whether both soles are loaded and the share of the robot's
     /// weight they carry together (standing: both loaded, the share low-passed over
@@ -223,6 +232,7 @@ mod tests {
         }
         assert_eq!(parts.len(), samples(cfg.blend));
         assert!(parts.last().unwrap().angle_to(&got) < 1e-12);
+        assert!(!a.active(), "done: the estimator stops feeding it");
         assert!(
             a.update(&soles, &u_imu, true, 1.0, &still).is_none(),
             "once"
@@ -277,5 +287,6 @@ mod tests {
                 .is_none());
         }
         assert_eq!(b.result, Alignment::Pending);
+        assert!(!a.active() && !c.active() && !b.active());
     }
 }

@@ -60,7 +60,7 @@ impl Front {
         est.touching = self.detector.update(s.foot_force_z, heights);
         est.contact = self.detector.loaded;
         est.kinematic_touch = self.detector.kinematic_touch;
-        self.align(s);
+        self.align(s, &soles);
         soles
     }
 
@@ -69,10 +69,14 @@ impl Front {
         self.alignment.result
     }
 
-    /// Feeds the IMU alignment; once it has measured, the next sample's orientation comes
-    /// from the corrected mounting.
-    fn align(&mut self, s: &SensorSample) {
-        let (soles, u_imu) = self.legs.up_in_base();
+    /// Feeds the IMU alignment the sample and its soles (relative to the base, world-aligned),
+    /// while it is active; once it has measured, the next samples' orientation comes from the
+    /// corrected mounting.
+    fn align(&mut self, s: &SensorSample, soles: &[Se3; 2]) {
+        if !self.alignment.active() {
+            return;
+        }
+        let (soles, u_imu) = self.legs.up_in_base(soles);
         let [f_l, f_r] = s.foot_force_z;
         let both = self.detector.loaded[0] && self.detector.loaded[1];
         let share = (f_l + f_r) / self.weight;

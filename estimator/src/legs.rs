@@ -86,11 +86,12 @@ impl LegKinematics {
         self.r_b_imu = c * self.r_b_imu_built;
     }
 
-    /// "Up" in the base frame ([`crate::alignment`]): the soles' normals (left, right) from
-    /// the joints alone, and the world's z from the base orientation of the last update.
-    pub fn up_in_base(&self) -> ([Vector3<f64>; 2], Vector3<f64>) {
+    /// "Up" in the base frame ([`crate::alignment`]): the normals of `soles` (their
+    /// [`LegKinematics::sole_placement`]s, left and right) from the joints alone, and the
+    /// world's z from the base orientation of the last update.
+    pub fn up_in_base(&self, soles: &[Se3; 2]) -> ([Vector3<f64>; 2], Vector3<f64>) {
         let r_bw = self.r_wb.inverse();
-        let normal = |k: usize| r_bw * (self.sole_placement(k).rotation * Vector3::z());
+        let normal = |k: usize| r_bw * (soles[k].rotation * Vector3::z());
         ([normal(0), normal(1)], r_bw * Vector3::z())
     }
 

@@ -647,6 +647,24 @@ impl Plant {
         self.in_flight
     }
 
+    /// The Coulomb coefficient Bullet gives each sole's contact with the ground (left, right):
+    /// the product of the two bodies' lateral frictions
+    /// (`btManifoldResult::calculateCombinedFriction`); `None` on terrain, where a sole meets
+    /// several bodies.
+    pub fn sole_friction(&mut self) -> Result<Option<[f64; 2]>, PlantError> {
+        self.idle()?;
+        let Some(ground) = self.contact_body else {
+            return Ok(None);
+        };
+        let g = b(self.client.get_dynamics_info(ground, None))?.lateral_friction;
+        let mut mu = [0.0; 2];
+        for (m, &foot) in mu.iter_mut().zip(&self.foot_link) {
+            let f = b(self.client.get_dynamics_info(self.robot, Some(foot)))?;
+            *m = f.lateral_friction * g;
+        }
+        Ok(Some(mu))
+    }
+
     fn idle(&self) -> Result<(), PlantError> {
         if self.in_flight {
             return Err(PlantError::Pipeline("a step is in flight"));
@@ -769,55 +787,5 @@ impl Plant {
             self.state.foot_wrench[k] = [m.x, m.y, m.z, f.x, f.y, f.z];
         }
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use model::{BaseKind, RobotDir, RobotDirSource};
-
-    /// Bullet's coefficient for a contact between `a` and `b` (the product of their lateral
-    /// frictions, `btManifoldResult::calculateCombinedFriction`).
-    fn combined(plant: &mut Plant, a: (BodyId, Option<usize>), b_: (BodyId, Option<usize>)) -> f64 {
-        let fa = b(plant.client.get_dynamics_info(a.0, a.1))
-            .unwrap()
-            .lateral_friction;
-        let fb = b(plant.client.get_dynamics_info(b_.0, b_.1))
-            .unwrap()
-            .lateral_friction;
-        fa * fb
-    }
-
-    #[test]
-    fn a_sole_on_the_ground_has_the_configured_friction_coefficient() {
-        let dir = RobotDir::new(
-            concat!(env!("CARGO_MANIFEST_DIR"), "/../robots"),
-            RobotDirSource::SourceTree,
-        )
-        .unwrap();
-        let model = model::draco3(&dir, BaseKind::Floating).unwrap();
-        for mu in [1.0, 0.4, 0.25] {
-            let cfg = PlantConfig {
-                friction: mu,
-                ..PlantConfig::draco3(&dir)
-            };
-            let mut plant = Plant::new(&model, cfg).unwrap();
-            let ground = plant.contact_body.expect("the ground, on flat terrain");
-            let robot = plant.robot;
-            for foot in plant.foot_link {
-                let c = combined(&mut plant, (robot, Some(foot)), (ground, None));
-                let fg = b(plant.client.get_dynamics_info(ground, None))
-                    .unwrap()
-                    .lateral_friction;
-                let ff = b(plant.client.get_dynamics_info(robot, Some(foot)))
-                    .unwrap()
-                    .lateral_friction;
-                assert!(
-                    (c - mu).abs() < 1e-9,
-                    "mu {mu}: a sole meets the ground at {c} (ground {fg}, foot {ff})"
-                );
-            }
-        }
     }
 }
