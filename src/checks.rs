@@ -75,6 +75,10 @@ const SATURATION: [Check; 3] = [
     at_most("q_range_samples", 0.0),
 ];
 
+/// Checks of every scenario judged only where the run measures them: a real-time run's
+/// bridge must never have gone to damping on its watchdog (src/cli/sim/deadlines.rs).
+const WHERE_MEASURED: [Check; 1] = [at_most("bridge_watchdog_trips", 0.0)];
+
 /// The checks of scenario `kind` (beyond not falling).
 pub fn checks(kind: ScenarioKind) -> Vec<Check> {
     let hold = |key| Check {
@@ -161,7 +165,10 @@ pub fn judge(kind: ScenarioKind, summary: &mut Value) -> bool {
         failed.push("fell".to_string());
     }
     let mut rows = Vec::new();
-    for c in checks(kind) {
+    let measured = WHERE_MEASURED
+        .into_iter()
+        .filter(|c| summary.get(c.key).is_some());
+    for c in checks(kind).into_iter().chain(measured) {
         let mut row = Map::new();
         row.insert("key".into(), json!(c.key));
         row.insert("bound".into(), json!(c.bound.describe()));
@@ -208,5 +215,24 @@ mod tests {
         let mut s = json!({"fell": false, "knee_gap_max_rad": 0.001, "hold_height_min_m": 0.094});
         assert!(!judge(ScenarioKind::OneLeg, &mut s), "6 mm short of 0.10 m");
         assert_eq!(s["checks"][1]["pass"], "not measured", "{s}");
+    }
+
+    #[test]
+    fn a_watchdog_trip_fails_a_run_that_measured_it_and_is_no_row_where_not() {
+        let stood = json!({"fell": false, "knee_gap_max_rad": 0.001, "com_drift_m": 0.002});
+        let mut s = stood.clone();
+        judge(ScenarioKind::Balance, &mut s);
+        let rows = s["checks"].as_array().unwrap();
+        assert!(
+            rows.iter().all(|r| r["key"] != "bridge_watchdog_trips"),
+            "{s}"
+        );
+        let mut s = stood;
+        s["bridge_watchdog_trips"] = json!(1);
+        assert!(!judge(ScenarioKind::Balance, &mut s));
+        assert_eq!(
+            s["failed"],
+            json!(["bridge_watchdog_trips 1 (must be <= 0)"])
+        );
     }
 }

@@ -228,18 +228,12 @@ fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
         return;
     }
     // 10 s of balance after the 5 s of initialize, stand-up and settling, paced at 1 kHz
-    let v = run(&[
-        "--scenario",
-        "balance",
-        "--via-ethercat",
-        "--realtime",
-        "--duration",
-        "15",
-    ]);
+    let v = balance_in_real_time();
     println!("{}", v["deadlines"]);
     assert_eq!(v["mode"], "processes via EtherCAT, real time");
     assert_eq!(v["fell"], false, "{v}");
     assert!(f(&v, "knee_gap_max_rad") <= 0.01, "{v}");
+    assert_eq!(v["bridge_watchdog_trips"], 0, "{v}");
     let samples = v["deadlines"]["samples"].as_f64().unwrap();
     assert!(samples >= 14_000.0, "{}", v["deadlines"]);
     // the ctrl killed: damping within the 5 ms watchdog, counted on the wall clock, decided
@@ -260,4 +254,46 @@ fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
         "damping {dt_ms} ms after the last answered sample"
     );
     assert_ne!(damp.faults & bridge_status_t::FAULT_WATCHDOG, 0);
+}
+
+/// Runs in which the machine itself stalled past the watchdog and the run failed, before one
+/// ran without: on the two-core VM of CI, 1 run in 8 with a log being written (a 14 ms
+/// stall), none in 8 without.
+const MACHINE_STALL_RETRIES: usize = 3;
+
+/// `balance` for 15 s in real time via EtherCAT, which must pass every check, unless the
+/// machine probe (src/cli/sim/machine_probe.rs) saw the machine itself stall past the bridge's
+/// watchdog: then the run may fail, but only by its watchdog tripping (damping, named in the
+/// summary), and it is run again, at most [`MACHINE_STALL_RETRIES`] times.
+fn balance_in_real_time() -> serde_json::Value {
+    let args = [
+        "--scenario",
+        "balance",
+        "--via-ethercat",
+        "--realtime",
+        "--duration",
+        "15",
+    ];
+    for attempt in 1..=MACHINE_STALL_RETRIES + 1 {
+        let (passed, v, stderr) = common::sim_outcome(&args);
+        if passed {
+            common::assert_unsaturated(&v);
+            return v;
+        }
+        let stalls = v["machine"]["stalls"].as_u64().expect("machine probe");
+        assert!(stalls > 0, "draco sim {args:?} failed:\n{stderr}");
+        assert!(
+            v["bridge_watchdog_trips"].as_i64() >= Some(1),
+            "failed in a machine stall but not by the watchdog: {v}\n{stderr}"
+        );
+        println!(
+            "attempt {attempt}: the machine stalled past the watchdog {stalls} times ({}), the \
+             watchdog tripped and the run failed: again",
+            v["machine"]["first_stalls"]
+        );
+    }
+    panic!(
+        "the machine stalled past the watchdog in each of {} runs",
+        MACHINE_STALL_RETRIES + 1
+    );
 }

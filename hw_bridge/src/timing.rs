@@ -153,6 +153,18 @@ pub fn set_fifo(priority: i32) -> std::io::Result<()> {
     }
 }
 
+/// Puts the calling thread back in the default time-sharing policy, SCHED_OTHER (sched(7)).
+pub fn set_time_sharing() -> std::io::Result<()> {
+    let p = libc::sched_param { sched_priority: 0 };
+    // SAFETY: sched_setscheduler(2) on the calling thread with a valid sched_param.
+    let r = unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &p) };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
 /// Pins the calling thread to CPU `cpu`.
 pub fn pin_cpu(cpu: usize) -> std::io::Result<()> {
     // SAFETY: a zeroed cpu_set_t with one bit set, passed to sched_setaffinity(2).

@@ -94,6 +94,21 @@ pub struct UrlArg {
     pub lcm_url: Option<String>,
 }
 
+impl UrlArg {
+    /// The URL a node opens: `--lcm-url`, else LCM_DEFAULT_URL, else
+    /// [`lcmtypes::channels::DEFAULT_URL`], with [`NODE_RECV_BUF`] of receive buffer on udpm
+    /// (docs/architecture.md, "Receive buffers").
+    pub fn bus_url(&self) -> String {
+        with_receive_buffer(
+            &self
+                .lcm_url
+                .clone()
+                .or_else(|| std::env::var("LCM_DEFAULT_URL").ok())
+                .unwrap_or_else(|| lcmtypes::channels::DEFAULT_URL.to_string()),
+        )
+    }
+}
+
 #[derive(clap::Args)]
 pub struct SimNodeArgs {
     #[command(flatten)]
@@ -226,21 +241,16 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
                 println!("sim: SubDevices on {i}");
                 std::io::stdout().flush()?;
             }
-            nodes::run_alone(
-                "sim",
-                &mut n as &mut dyn Node,
-                a.url.lcm_url.as_deref(),
-                stop,
-            )
+            nodes::run_alone("sim", &mut n as &mut dyn Node, Some(&a.url.bus_url()), stop)
         }
         NodeCmd::Estimator(a) => {
             let kind = a.estimator.as_deref().map(parse_kind).transpose()?;
             let mut n = nodes::estimator::EstimatorNode::new(a.config.as_deref(), kind)?;
-            nodes::run_alone("estimator", &mut n, a.url.lcm_url.as_deref(), stop)
+            nodes::run_alone("estimator", &mut n, Some(&a.url.bus_url()), stop)
         }
         NodeCmd::Ctrl(a) => {
             let mut n = nodes::ctrl::CtrlNode::new(a.config.as_deref())?;
-            nodes::run_alone("ctrl", &mut n, a.url.lcm_url.as_deref(), stop)
+            nodes::run_alone("ctrl", &mut n, Some(&a.url.bus_url()), stop)
         }
         NodeCmd::Planner(a) => {
             let mut n = nodes::planner::PlannerNode::new(a.node.config.as_deref())?
@@ -248,7 +258,7 @@ pub fn run(c: NodeCmd) -> anyhow::Result<()> {
             if a.no_capture_step {
                 n = n.without_capture();
             }
-            nodes::run_alone("planner", &mut n, a.node.url.lcm_url.as_deref(), stop)
+            nodes::run_alone("planner", &mut n, Some(&a.node.url.bus_url()), stop)
         }
         NodeCmd::Viz(a) => viz_node(a, stop),
         NodeCmd::Hw(a) => hw_node(a, stop),
@@ -266,7 +276,7 @@ fn hw_node(a: HwNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     };
     let n = master.names().len();
     let mut node = nodes::hw::HwNode::new(master, &bus, pacing, a.arm)?;
-    let mut lcm = lcm::Lcm::new(a.url.lcm_url.as_deref())?;
+    let mut lcm = lcm::Lcm::new(Some(&a.url.bus_url()))?;
     a.bus.realtime()?;
     node.attach(&mut lcm)?;
     println!(
@@ -299,14 +309,7 @@ fn viz_node(a: VizNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         ..a.sink.options()?
     };
     let mut n = nodes::viz::VizNode::new(rec, opts)?;
-    let url = with_receive_buffer(
-        &a.url
-            .lcm_url
-            .clone()
-            .or_else(|| std::env::var("LCM_DEFAULT_URL").ok())
-            .unwrap_or_else(|| lcmtypes::channels::DEFAULT_URL.to_string()),
-    );
-    let mut lcm = lcm::Lcm::new(Some(&url))?;
+    let mut lcm = lcm::Lcm::new(Some(&a.url.bus_url()))?;
     n.attach(&mut lcm)?;
     println!("viz: ready");
     std::io::stdout().flush()?;
@@ -339,17 +342,19 @@ fn viz_node(a: VizNodeArgs, stop: &AtomicBool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Socket receive buffer the viz (and `draco sim`'s recorder) asks for on udpm (4 MiB, capped by `net.core.rmem_max`):
-/// five 1 kHz streams are ~7 MB/s, and the default 208 KiB overflows in a 30 ms stall.
-pub const VIZ_RECV_BUF: usize = 4 << 20;
+/// Socket receive buffer every node (and `draco sim`'s recorder) asks for on udpm (4 MiB,
+/// capped by `net.core.rmem_max`): an LCM socket receives every channel of the group, five
+/// 1 kHz streams of ~7 MB/s, and the default 208 KiB overflows in a 30 ms stall
+/// (docs/architecture.md, "Receive buffers").
+pub const NODE_RECV_BUF: usize = 4 << 20;
 
-/// `url` with `recv_buf_size=VIZ_RECV_BUF` added when it is udpm and does not set one.
+/// `url` with `recv_buf_size=NODE_RECV_BUF` added when it is udpm and does not set one.
 pub fn with_receive_buffer(url: &str) -> String {
     if !url.starts_with("udpm://") || url.contains("recv_buf_size") {
         return url.to_string();
     }
     let sep = if url.contains('?') { '&' } else { '?' };
-    format!("{url}{sep}recv_buf_size={VIZ_RECV_BUF}")
+    format!("{url}{sep}recv_buf_size={NODE_RECV_BUF}")
 }
 
 #[cfg(test)]
@@ -357,7 +362,7 @@ mod tests {
     use super::with_receive_buffer;
 
     #[test]
-    fn viz_url_gets_a_receive_buffer_once() {
+    fn a_node_url_gets_a_receive_buffer_once() {
         assert_eq!(
             with_receive_buffer("udpm://239.255.76.67:7667?ttl=0"),
             "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"

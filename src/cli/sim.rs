@@ -11,6 +11,7 @@ use lcmtypes::draco::{sim_truth_t, wbc_t};
 use serde_json::Value;
 mod deadlines;
 mod in_process;
+mod machine_probe;
 mod processes;
 
 use std::cell::RefCell;
@@ -106,9 +107,11 @@ pub struct SimArgs {
     #[arg(long, requires = "via_ethercat")]
     pub realtime: bool,
     /// With --realtime: the SCHED_FIFO priority every process of the stack runs at (needs
-    /// CAP_SYS_NICE). Under the default scheduler, on two cores, 28-57 % of the deadlines were
-    /// missed and the robot fell; at FIFO 10, 2 of 15,000.
-    #[arg(long, default_value_t = 10, requires = "realtime")]
+    /// CAP_SYS_NICE; the recorder and viz run at 1, below it, the machine probe one above).
+    /// Under the default scheduler, on two cores, 28-57 % of the deadlines were missed and the
+    /// robot fell; at FIFO 10, 2 of 15,000.
+    #[arg(long, default_value_t = 10, requires = "realtime",
+          value_parser = clap::value_parser!(i32).range(2..=98))]
     pub rt_priority: i32,
     /// Bullet constraint-solver iterations per step (default 50; fewer is faster and softer).
     #[arg(long)]

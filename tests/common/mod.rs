@@ -151,20 +151,27 @@ impl Drop for KillOnDrop {
 
 /// Runs `draco sim --json ARGS` and returns its summary (the last stdout line).
 pub fn sim_summary(args: &[&str]) -> serde_json::Value {
+    let (passed, v, stderr) = sim_outcome(args);
+    assert!(passed, "draco sim {args:?} failed:\n{stderr}");
+    assert_unsaturated(&v);
+    v
+}
+
+/// Runs `draco sim --json ARGS`: whether it passed, its summary (the last stdout line; a run
+/// that fails a check still prints one) and its stderr.
+pub fn sim_outcome(args: &[&str]) -> (bool, serde_json::Value, String) {
     let out = draco()
         .args(["sim", "--json"])
         .args(args)
         .output()
         .expect("draco sim");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "draco sim {args:?} failed:\n{stderr}");
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     let text = String::from_utf8_lossy(&out.stdout);
     let line = text.lines().last().unwrap_or_default();
-    let v: serde_json::Value =
-        serde_json::from_str(line).unwrap_or_else(|e| panic!("summary {line:?}: {e}\n{stderr}"));
+    let v: serde_json::Value = serde_json::from_str(line)
+        .unwrap_or_else(|e| panic!("draco sim {args:?}: summary {line:?}: {e}\n{stderr}"));
     println!("{v}");
-    assert_unsaturated(&v);
-    v
+    (out.status.success(), v, stderr)
 }
 
 /// No actuator asked for more than its torque limit and no joint left its range, measured

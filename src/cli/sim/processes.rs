@@ -3,6 +3,7 @@
 //! SubDevices over a veth pair), each a child known by its name; this process drives the
 //! scenario, records the log and watches the sim until it finishes.
 
+use super::machine_probe::MachineProbe;
 use super::{Setup, SimArgs};
 use crate::nodes;
 use crate::nodes::recorder::Stamps;
@@ -234,6 +235,16 @@ fn start_stack(a: &SimArgs, s: &Setup, l: &Launcher) -> anyhow::Result<Stack> {
     Ok(stack)
 }
 
+/// Seconds of probe wakes beyond the scenario's duration the probe's buffers hold (stand-up
+/// and shutdown).
+const PROBE_MARGIN_S: f64 = 30.0;
+
+/// Puts the calling thread at SCHED_FIFO `priority`, saying what needs the capability.
+fn fifo(priority: i32) -> anyhow::Result<()> {
+    hw_bridge::timing::set_fifo(priority)
+        .with_context(|| format!("--realtime runs at SCHED_FIFO {priority}: needs CAP_SYS_NICE"))
+}
+
 /// Runs the scenario as processes; the recorder's report when it recorded, and the mode into
 /// `extra`.
 pub(super) fn run(
@@ -270,19 +281,31 @@ pub(super) fn run(
         )?),
         None => None,
     };
-    let deadlines = if a.realtime {
+    let bus = hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
+    let period = Duration::from_secs_f64(1.0 / bus.cycle_hz);
+    let (deadlines, probe) = if a.realtime {
+        let wakes = ((s.duration + PROBE_MARGIN_S) * bus.cycle_hz) as usize;
+        let watchdog = Duration::from_secs_f64(bus.watchdog_ms * 1e-3);
+        let probe = MachineProbe::start(a.rt_priority + 1, period, wakes, watchdog)?;
         // the stack's processes inherit the policy from this thread
-        hw_bridge::timing::set_fifo(a.rt_priority).with_context(|| {
-            format!(
-                "--realtime runs the stack at SCHED_FIFO {}: needs CAP_SYS_NICE",
-                a.rt_priority
-            )
-        })?;
-        Some(super::deadlines::Deadlines::attach(&mut lcm)?)
+        fifo(a.rt_priority)?;
+        (
+            Some(super::deadlines::Deadlines::attach(&mut lcm)?),
+            Some(probe),
+        )
     } else {
-        None
+        (None, None)
     };
     let mut stack = start_stack(a, s, &launcher)?;
+    if a.realtime {
+        // The stack has its policy; this observer (recorder, deadlines, scenario driver), like
+        // the viz, runs under time sharing, below the whole stack. Measured on the two-core VM
+        // (this scenario, balance, 8 runs each): with the observer at SCHED_FIFO 1 the kernel
+        // took 50 ms from the stack once a second in 3 runs (the machine probe woke 50 ms
+        // late) and the watchdog tripped; under time sharing in none (docs/architecture.md,
+        // "Lockstep and real time").
+        hw_bridge::timing::set_time_sharing().context("back to SCHED_OTHER")?;
+    }
     loop {
         lcm.handle_timeout(5)?;
         lcm.handle_pending()?;
@@ -305,9 +328,19 @@ pub(super) fn run(
         _ => "processes",
     };
     if let Some(d) = &deadlines {
-        let period_us =
-            1e6 / hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?.cycle_hz;
-        extra.insert("deadlines".into(), d.summary(period_us));
+        extra.insert("deadlines".into(), d.summary(period.as_secs_f64() * 1e6));
+        d.bridge_summary(extra);
+    }
+    if let Some(p) = probe {
+        let mut report = p.finish()?;
+        if let Some(first) = report.stalls.first() {
+            eprintln!(
+                "draco sim: the machine stalled past the bridge's watchdog {} times (first at \
+                 {:.3} s, {:.1} ms late): a watchdog trip in this run is the machine's",
+                report.stall_count, first.at_s, first.late_ms
+            );
+        }
+        extra.insert("machine".into(), report.summary());
     }
     extra.insert("mode".into(), serde_json::json!(mode));
     Ok(report)
