@@ -300,10 +300,10 @@ pub(super) fn run(
     if a.realtime {
         // The stack has its policy; this observer (recorder, deadlines, scenario driver), like
         // the viz, runs under time sharing, below the whole stack. Measured on the two-core VM
-        // (this scenario, balance, 8 runs each): with the observer at SCHED_FIFO 1 the kernel
-        // took 50 ms from the stack once a second in 3 runs (the machine probe woke 50 ms
-        // late) and the watchdog tripped; under time sharing in none (docs/architecture.md,
-        // "Lockstep and real time").
+        // (balance, 15 s, 8 runs each), runs in which the machine probe saw a stall past the
+        // watchdog and the watchdog tripped: this thread left at the stack's FIFO priority, 3
+        // (13-100 ms); at FIFO 1, 3 (50 ms once a second); under time sharing, none
+        // (docs/architecture.md, "Lockstep and real time").
         hw_bridge::timing::set_time_sharing().context("back to SCHED_OTHER")?;
     }
     loop {
