@@ -203,6 +203,7 @@ fn hil_killing_ctrl_trips_the_watchdog_and_estop_damps() {
         .expect("a status while the new ctrl answered");
     assert_eq!(held.mode, bridge_status_t::MODE_DAMPING, "{held:?}");
     assert_ne!(held.faults & bridge_status_t::FAULT_WATCHDOG, 0);
+    assert!(held.fault_text.starts_with("watchdog"), "{held:?}");
     assert!(draco().args(["cmd", "arm"]).status().unwrap().success());
     wait_for(&mut lcm, &status, 30.0, resumed).expect("the re-armed bridge never ran the commands");
     // e-stop from DRACO_USER_CMD: damping (flagged), then off after estop_off_after_s

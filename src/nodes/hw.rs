@@ -248,6 +248,10 @@ impl HwNode {
                     Some(l) => l,
                 }
             ),
+            (None, Mode::Damping) if g.watchdog_trips > 0 => format!(
+                "watchdog: a command came too late ({} trips); damping until re-armed",
+                g.watchdog_trips
+            ),
             _ => String::new(),
         };
         let p = self.exchange.percentiles();
