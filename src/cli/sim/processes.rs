@@ -239,6 +239,50 @@ fn start_stack(a: &SimArgs, s: &Setup, l: &Launcher) -> anyhow::Result<Stack> {
 /// and shutdown).
 const PROBE_MARGIN_S: f64 = 30.0;
 
+/// What a real-time run watches (docs/architecture.md, "Lockstep and real time"): the
+/// deadlines and the bridges on the bus, and the machine through its probe.
+struct RealTimeWatch {
+    deadlines: super::deadlines::Deadlines,
+    probe: MachineProbe,
+    period_us: f64,
+}
+
+impl RealTimeWatch {
+    /// Starts the probe one priority above the stack, then puts this thread at the stack's
+    /// SCHED_FIFO priority for the stack to inherit, and subscribes the watcher.
+    fn start(a: &SimArgs, s: &Setup, lcm: &mut lcm::Lcm) -> anyhow::Result<Self> {
+        let bus = hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
+        let period = Duration::from_secs_f64(1.0 / bus.cycle_hz);
+        let wakes = ((s.duration + PROBE_MARGIN_S) * bus.cycle_hz) as usize;
+        let watchdog = Duration::from_secs_f64(bus.watchdog_ms * 1e-3);
+        let probe = MachineProbe::start(a.rt_priority + 1, period, wakes, watchdog)?;
+        fifo(a.rt_priority)?;
+        Ok(RealTimeWatch {
+            deadlines: super::deadlines::Deadlines::attach(lcm)?,
+            probe,
+            period_us: period.as_secs_f64() * 1e6,
+        })
+    }
+
+    /// The summary's `deadlines`, `bridge_*` and `machine`, into `extra`; says on stderr when
+    /// the machine stalled past the watchdog.
+    fn finish(self, extra: &mut serde_json::Map<String, serde_json::Value>) -> anyhow::Result<()> {
+        extra.insert("deadlines".into(), self.deadlines.summary(self.period_us));
+        self.deadlines.bridge_summary(extra);
+        let mut report = self.probe.finish()?;
+        if let Some(first) = report.stalls.first() {
+            eprintln!(
+                "draco sim: the machine stalled past the bridge's watchdog {} times (first at \
+                 {:.3} s of the probe's clock, {:.1} ms late): a watchdog trip then is the \
+                 machine's",
+                report.stall_count, first.at_s, first.late_ms
+            );
+        }
+        extra.insert("machine".into(), report.summary());
+        Ok(())
+    }
+}
+
 /// Puts the calling thread at SCHED_FIFO `priority`, saying what needs the capability.
 fn fifo(priority: i32) -> anyhow::Result<()> {
     hw_bridge::timing::set_fifo(priority)
@@ -281,23 +325,13 @@ pub(super) fn run(
         )?),
         None => None,
     };
-    let bus = hw_bridge::BusConfig::load(crate::robot::dir()?.ethercat_toml())?;
-    let period = Duration::from_secs_f64(1.0 / bus.cycle_hz);
-    let (deadlines, probe) = if a.realtime {
-        let wakes = ((s.duration + PROBE_MARGIN_S) * bus.cycle_hz) as usize;
-        let watchdog = Duration::from_secs_f64(bus.watchdog_ms * 1e-3);
-        let probe = MachineProbe::start(a.rt_priority + 1, period, wakes, watchdog)?;
-        // the stack's processes inherit the policy from this thread
-        fifo(a.rt_priority)?;
-        (
-            Some(super::deadlines::Deadlines::attach(&mut lcm)?),
-            Some(probe),
-        )
-    } else {
-        (None, None)
-    };
+    // the stack's processes inherit the policy this thread takes here
+    let watch = a
+        .realtime
+        .then(|| RealTimeWatch::start(a, s, &mut lcm))
+        .transpose()?;
     let mut stack = start_stack(a, s, &launcher)?;
-    if a.realtime {
+    if watch.is_some() {
         // The stack has its policy; this observer (recorder, deadlines, scenario driver), like
         // the viz, runs under time sharing, below the whole stack. Measured on the two-core VM
         // (balance, 15 s, 8 runs each), runs in which the machine probe saw a stall past the
@@ -327,20 +361,8 @@ pub(super) fn run(
         (true, false) => "processes via EtherCAT",
         _ => "processes",
     };
-    if let Some(d) = &deadlines {
-        extra.insert("deadlines".into(), d.summary(period.as_secs_f64() * 1e6));
-        d.bridge_summary(extra);
-    }
-    if let Some(p) = probe {
-        let mut report = p.finish()?;
-        if let Some(first) = report.stalls.first() {
-            eprintln!(
-                "draco sim: the machine stalled past the bridge's watchdog {} times (first at \
-                 {:.3} s, {:.1} ms late): a watchdog trip in this run is the machine's",
-                report.stall_count, first.at_s, first.late_ms
-            );
-        }
-        extra.insert("machine".into(), report.summary());
+    if let Some(w) = watch {
+        w.finish(extra)?;
     }
     extra.insert("mode".into(), serde_json::json!(mode));
     Ok(report)
