@@ -298,6 +298,9 @@ pub struct SafetyConfig {
     pub joint_margin: f64,
     /// How many times its URDF velocity limit a joint may move.
     pub rate_factor: f64,
+    /// How many consecutive samples a joint must move past that bound before the controller
+    /// goes to damping (1: the first; docs/safety.md "The controller's input check").
+    pub rate_samples: u32,
     /// How far from 1 the base quaternion's norm may be.
     pub quaternion_tolerance: f64,
 }

@@ -18,6 +18,7 @@ mod behaviour;
 mod command;
 mod gantry;
 mod initialize;
+mod input_check;
 mod lean;
 mod one_leg;
 mod reach;
@@ -33,6 +34,7 @@ mod walking;
 use behaviour::{Behaviour, Drive, Transition};
 pub use command::{JointCommand, Mode};
 use gantry::Gantry;
+pub use input_check::{Breach, NamedBreach};
 pub use refusal::Refused;
 pub use request::Request;
 use shared::Shared;
@@ -65,6 +67,9 @@ pub struct Controller {
     kd: Vec<f64>,
     safety: SafetyConfig,
     fault: Option<Fault>,
+    /// What was out of range, when the last fault was `OutOfRange`.
+    breach: Option<Breach>,
+    rate_runs: input_check::RateRuns,
     fault_count: u64,
 }
 
@@ -98,6 +103,7 @@ impl Controller {
             wbc_start: 0.0,
         };
         let safety = config.safety;
+        let rate_runs = input_check::RateRuns::new(&model);
         let wbc = Wbc::new(model, config)?;
         Ok(Controller {
             gantry: Gantry::new(&wbc),
@@ -110,6 +116,8 @@ impl Controller {
             kd,
             safety,
             fault: None,
+            breach: None,
+            rate_runs,
             fault_count: 0,
         })
     }
@@ -122,6 +130,12 @@ impl Controller {
     /// The last fault, if any.
     pub fn fault(&self) -> Option<Fault> {
         self.fault
+    }
+
+    /// What was out of range when the last fault was [`Fault::OutOfRange`] (the first joint
+    /// found past its bound), else `None`.
+    pub fn breach(&self) -> Option<Breach> {
+        self.breach
     }
 
     /// Faults counted since start.
@@ -189,44 +203,21 @@ impl Controller {
         self.fresh = true;
     }
 
-    fn go_damping(&mut self, f: Fault) {
+    fn go_damping(&mut self, f: Fault, breach: Option<Breach>) {
         self.fault = Some(f);
+        self.breach = breach;
         self.fault_count += 1;
         self.transition(Behaviour::Damping);
-    }
-
-    /// Whether `(q, v)` is a state the controller acts on (`[safety]`).
-    fn check(&self, q: &[f64], v: &[f64]) -> Option<Fault> {
-        let m = self.wbc.model();
-        if q.len() != m.nq || v.len() != m.nv || !is_finite(q) || !is_finite(v) {
-            return Some(Fault::NonFinite);
-        }
-        let s = &self.safety;
-        let (qj, vj) = (&q[m.q_offset()..], &v[m.v_offset()..]);
-        let joints_ok = m
-            .limits
-            .iter()
-            .zip(qj)
-            .all(|(l, &x)| x > l.lower - s.joint_margin && x < l.upper + s.joint_margin);
-        let rates_ok = m
-            .limits
-            .iter()
-            .zip(vj)
-            .all(|(l, &x)| x.abs() < s.rate_factor * l.velocity);
-        // the free-flyer quaternion, x y z w after the position
-        let qn = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
-        if (qn - 1.0).abs() > s.quaternion_tolerance || !joints_ok || !rates_ok {
-            return Some(Fault::OutOfRange);
-        }
-        None
     }
 
     /// One control tick at time `t` (s) with the estimated state `(q, v)` (the model's nq, nv).
     pub fn tick(&mut self, t: f64, q: &[f64], v: &[f64]) -> &JointCommand {
         self.shared.t = t;
-        if let Some(f) = self.check(q, v) {
-            if self.behaviour != Behaviour::Damping || self.fault != Some(f) {
-                self.go_damping(f);
+        if let Some(r) =
+            input_check::check(self.wbc.model(), &self.safety, &mut self.rate_runs, q, v)
+        {
+            if self.behaviour != Behaviour::Damping || self.fault != Some(r.fault()) {
+                self.go_damping(r.fault(), r.breach());
             }
         }
         let m = self.wbc.model();
@@ -284,7 +275,7 @@ impl Controller {
         };
         match solved {
             Ok(()) => s.torque_output(wbc.output()),
-            Err(_) => self.go_damping(Fault::Wbc),
+            Err(_) => self.go_damping(Fault::Wbc, None),
         }
     }
 
@@ -323,7 +314,7 @@ impl Controller {
             self.transition(next);
         }
         if self.wbc.update_at(self.shared.t, q, v).is_err() {
-            self.go_damping(Fault::Wbc);
+            self.go_damping(Fault::Wbc, None);
             self.shared.cmd.passive(Mode::Damping, &self.shared.qj);
             return;
         }

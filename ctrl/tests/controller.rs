@@ -3,12 +3,18 @@
 mod common;
 
 use ctrl::config::WbcConfig;
-use ctrl::controller::{Controller, Fault, Mode, Request, StateId};
+use ctrl::controller::{Breach, Controller, Fault, Mode, Request, StateId};
 use model::{draco3, BaseKind};
 
 fn standing() -> (Controller, Vec<f64>, Vec<f64>) {
+    standing_with(|_| {})
+}
+
+/// The standing state, with the controller's configuration changed by `edit`.
+fn standing_with(edit: impl FnOnce(&mut WbcConfig)) -> (Controller, Vec<f64>, Vec<f64>) {
     let m = draco3(&robot_dir(), BaseKind::Floating).unwrap();
-    let c = WbcConfig::draco3(&robot_dir()).unwrap();
+    let mut c = WbcConfig::draco3(&robot_dir()).unwrap();
+    edit(&mut c);
     let mut q = m.neutral();
     let oq = m.q_offset();
     q[oq..].copy_from_slice(&c.behavior.nominal_posture(&m).unwrap());
@@ -56,11 +62,75 @@ fn bad_state_sends_the_robot_to_damping() {
         (c.state(), c.fault()),
         (StateId::Damping, Some(Fault::NonFinite))
     );
-    let mut far = q.clone();
-    far[7] = 10.0;
+    assert_eq!(c.breach(), None);
     let (mut c2, _, _) = standing();
+    let m = c2.wbc().model().clone();
+    let knee = m.joint_id("l_knee_fe_jd").unwrap();
+    let mut far = q.clone();
+    far[m.q_offset() + knee.index()] = 10.0;
     c2.tick(0.0, &far, &v);
     assert_eq!(c2.fault(), Some(Fault::OutOfRange));
+    let limit = m.limits[knee];
+    let margin = c2.wbc().config().safety.joint_margin;
+    assert_eq!(
+        c2.breach(),
+        Some(Breach::Position {
+            joint: knee,
+            value: 10.0,
+            lower: limit.lower,
+            upper: limit.upper,
+            margin
+        })
+    );
+    let text = c2.breach().unwrap().named(&m.joint_names).to_string();
+    assert!(text.starts_with("l_knee_fe_jd at 10.0000 rad"), "{text}");
+}
+
+#[test]
+fn a_joint_past_its_rate_bound_is_named() {
+    let (mut c, q, mut v) = standing();
+    c.request(Request::Stand).unwrap();
+    c.tick(0.0, &q, &v);
+    let m = c.wbc().model().clone();
+    let ankle = m.joint_id("r_ankle_fe").unwrap();
+    let bound = c.wbc().config().safety.rate_factor * m.limits[ankle].velocity;
+    // just inside the bound: acted on
+    v[m.v_offset() + ankle.index()] = -0.999 * bound;
+    assert_ne!(c.tick(0.001, &q, &v).mode, Mode::Damping);
+    v[m.v_offset() + ankle.index()] = -1.001 * bound;
+    assert_eq!(c.tick(0.002, &q, &v).mode, Mode::Damping);
+    assert_eq!(
+        c.breach(),
+        Some(Breach::Rate {
+            joint: ankle,
+            value: -1.001 * bound,
+            bound,
+            samples: 1
+        })
+    );
+}
+
+#[test]
+fn a_rate_trips_only_after_rate_samples_consecutive_samples() {
+    let (mut c, q, mut v) = standing_with(|c| c.safety.rate_samples = 3);
+    c.request(Request::Stand).unwrap();
+    c.tick(0.0, &q, &v);
+    let m = c.wbc().model().clone();
+    let ankle = m.joint_id("l_ankle_fe").unwrap().index() + m.v_offset();
+    let past = 1.5 * c.wbc().config().safety.rate_factor * m.limits[ankle - m.v_offset()].velocity;
+    let mut t = 0.0;
+    let mut tick = |c: &mut Controller, rate: f64| {
+        t += 0.001;
+        v[ankle] = rate;
+        c.tick(t, &q, &v).mode
+    };
+    // two samples past the bound, one below (the run restarts), two past: acted on throughout
+    for rate in [past, -past, 0.0, past, past] {
+        assert_ne!(tick(&mut c, rate), Mode::Damping, "at {rate}");
+    }
+    // the third consecutive one trips
+    assert_eq!(tick(&mut c, past), Mode::Damping);
+    assert!(matches!(c.breach(), Some(Breach::Rate { samples: 3, .. })));
 }
 
 #[test]

@@ -110,12 +110,27 @@ impl CtrlNode {
         let faults = self.ctrl.fault_count();
         self.ctrl.tick(t, &self.q, &self.v);
         if self.ctrl.fault_count() != faults {
-            eprintln!("ctrl: t {t:.3} s: fault {:?}, damping", self.ctrl.fault());
+            self.report_fault(t);
         }
         write_command(self.ctrl.command(), s.utime, s.seq, &mut self.out)?;
         self.answered += 1;
         lcm.publish(channels::COMMAND, &self.out)?;
         self.telemetry(s, t0.elapsed().as_secs_f64() * 1e6, lcm)
+    }
+
+    /// Says on stderr why the controller went to damping, naming what was out of range.
+    fn report_fault(&self, t: f64) {
+        let names = &self.ctrl.wbc().model().joint_names;
+        let Some(fault) = self.ctrl.fault() else {
+            return;
+        };
+        match self.ctrl.breach() {
+            Some(b) => eprintln!(
+                "ctrl: t {t:.3} s: fault {fault:?} ({}), damping",
+                b.named(names)
+            ),
+            None => eprintln!("ctrl: t {t:.3} s: fault {fault:?}, damping"),
+        }
     }
 
     fn telemetry(&mut self, s: &sensors_t, tick_us: f64, lcm: &mut lcm::Lcm) -> anyhow::Result<()> {
