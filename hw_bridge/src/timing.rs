@@ -178,3 +178,17 @@ pub fn pin_cpu(cpu: usize) -> std::io::Result<()> {
         }
     }
 }
+
+/// The CPUs the calling thread may run on (sched_getaffinity(2)), in order.
+pub fn allowed_cpus() -> std::io::Result<Vec<usize>> {
+    // SAFETY: a zeroed cpu_set_t filled by sched_getaffinity(2), then read bit by bit.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        Ok((0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect())
+    }
+}

@@ -270,12 +270,15 @@ impl RealTimeWatch {
         extra.insert("deadlines".into(), self.deadlines.summary(self.period_us));
         self.deadlines.bridge_summary(extra);
         let mut report = self.probe.finish()?;
-        if let Some(first) = report.stalls.first() {
+        if let Some(first) = report.first_stalls().first() {
             eprintln!(
-                "draco sim: the machine stalled past the bridge's watchdog {} times (first at \
-                 {:.3} s of the probe's clock, {:.1} ms late): a watchdog trip then is the \
+                "draco sim: the machine stalled past the bridge's watchdog {} times (first on CPU \
+                 {} at {:.3} s of the probe's clock, {:.1} ms late): a watchdog trip then is the \
                  machine's",
-                report.stall_count, first.at_s, first.late_ms
+                report.stall_count(),
+                first.cpu,
+                first.at_s,
+                first.late_ms
             );
         }
         extra.insert("machine".into(), report.summary());
