@@ -141,6 +141,20 @@ pub struct IntegratorConfig {
     pub pos_cutoff_hz: f64,
     /// Max set-point distance from the measured position (rad).
     pub max_pos_err: f64,
+    /// (joint name suffix, rad): a tighter distance for these joints, first match wins
+    /// (docs/ihwbc.md, "Joint set-points": the stance ankles).
+    #[serde(default)]
+    pub max_pos_err_joints: Vec<(String, f64)>,
+}
+
+impl IntegratorConfig {
+    /// The largest set-point distance from the measured position for `joint` (rad).
+    pub fn max_pos_err_of(&self, joint: &str) -> f64 {
+        self.max_pos_err_joints
+            .iter()
+            .find(|(suffix, _)| joint.ends_with(suffix.as_str()))
+            .map_or(self.max_pos_err, |(_, e)| *e)
+    }
 }
 
 fn measured_leak() -> crate::integrator::VelocityLeak {
@@ -441,5 +455,24 @@ impl WbcConfig {
             .iter()
             .find(|(p, _, _)| joint.ends_with(p.as_str()))
             .map_or((0.0, 0.0), |g| (g.1, g.2))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_joint_takes_the_first_matching_set_point_distance() {
+        let c = IntegratorConfig {
+            vel_cutoff_hz: 2.0,
+            velocity_leak: crate::integrator::VelocityLeak::Measured,
+            pos_cutoff_hz: 0.5,
+            max_pos_err: 0.2,
+            max_pos_err_joints: vec![("ankle_fe".into(), 0.03), ("fe".into(), 0.1)],
+        };
+        assert_eq!(c.max_pos_err_of("l_ankle_fe"), 0.03);
+        assert_eq!(c.max_pos_err_of("r_hip_fe"), 0.1);
+        assert_eq!(c.max_pos_err_of("r_ankle_ie"), 0.2);
     }
 }

@@ -31,8 +31,9 @@ pub struct JointIntegrator {
     alpha_v: f64,
     alpha_p: f64,
     leak: VelocityLeak,
-    /// Largest allowed distance of a set-point from the measured position (rad).
-    pub max_pos_err: f64,
+    /// Per joint, the largest allowed distance of its set-point from the measured position
+    /// (rad).
+    pub max_pos_err: Vec<f64>,
     /// Position limits.
     pub pos_limits: Vec<(f64, f64)>,
     /// Velocity limits.
@@ -46,18 +47,20 @@ fn alpha(cutoff_hz: f64, dt: f64) -> f64 {
 }
 
 impl JointIntegrator {
-    /// Integrator with the cutoff frequencies (Hz) of the velocity and position leaks and what
-    /// the velocity leaks toward.
+    /// Integrator with the cutoff frequencies (Hz) of the velocity and position leaks, what
+    /// the velocity leaks toward, and per joint the set-point's largest distance from the
+    /// measured position and the position and velocity limits.
     pub fn new(
         dt: f64,
         vel_cutoff_hz: f64,
         pos_cutoff_hz: f64,
         leak: VelocityLeak,
-        max_pos_err: f64,
+        max_pos_err: Vec<f64>,
         pos_limits: Vec<(f64, f64)>,
         vel_limits: Vec<f64>,
     ) -> Self {
         let n = pos_limits.len();
+        assert_eq!(max_pos_err.len(), n, "one max_pos_err per joint");
         JointIntegrator {
             vel: vec![0.0; n],
             pos: vec![0.0; n],
@@ -107,7 +110,7 @@ impl JointIntegrator {
             let (lo, hi) = self.pos_limits[i];
             self.vel[i] = v;
             self.pos[i] = p
-                .clamp(q[i] - self.max_pos_err, q[i] + self.max_pos_err)
+                .clamp(q[i] - self.max_pos_err[i], q[i] + self.max_pos_err[i])
                 .clamp(lo, hi);
         }
     }
@@ -120,7 +123,7 @@ mod tests {
     const DT: f64 = 1e-3;
 
     fn one_joint(leak: VelocityLeak) -> JointIntegrator {
-        JointIntegrator::new(DT, 2.0, 0.5, leak, 0.2, vec![(-3.0, 3.0)], vec![20.0])
+        JointIntegrator::new(DT, 2.0, 0.5, leak, vec![0.2], vec![(-3.0, 3.0)], vec![20.0])
     }
 
     /// A joint moving at a constant 1 rad/s with no commanded acceleration, for 2 s (four time
@@ -135,6 +138,26 @@ mod tests {
             it.step(&[0.0], &[q], &[qd]);
         }
         (it.vel[0], q - it.pos[0])
+    }
+
+    #[test]
+    fn each_joint_keeps_its_own_set_point_distance() {
+        let mut it = JointIntegrator::new(
+            DT,
+            2.0,
+            0.5,
+            VelocityLeak::Measured,
+            vec![0.2, 0.03],
+            vec![(-3.0, 3.0); 2],
+            vec![20.0; 2],
+        );
+        it.reset(&[0.0, 0.0], &[0.0, 0.0]);
+        // both joints asked to accelerate while they stay where they are
+        for _ in 0..1000 {
+            it.step(&[50.0, 50.0], &[0.0, 0.0], &[0.0, 0.0]);
+        }
+        assert!((it.pos[0] - 0.2).abs() < 1e-12, "{}", it.pos[0]);
+        assert!((it.pos[1] - 0.03).abs() < 1e-12, "{}", it.pos[1]);
     }
 
     #[test]

@@ -203,7 +203,11 @@ fn joint_integrator(model: &Model, c: &WbcConfig) -> JointIntegrator {
         c.integrator.vel_cutoff_hz,
         c.integrator.pos_cutoff_hz,
         c.integrator.velocity_leak,
-        c.integrator.max_pos_err,
+        model
+            .joint_names
+            .iter()
+            .map(|j| c.integrator.max_pos_err_of(j))
+            .collect(),
         model.limits.iter().map(|l| (l.lower, l.upper)).collect(),
         model.limits.iter().map(|l| l.velocity).collect(),
     )
