@@ -58,11 +58,15 @@ impl Refusal {
 
 /// Per joint, how many consecutive samples it has been past its rate bound (preallocated,
 /// so the check allocates nothing).
-pub(super) struct RateRuns(Vec<u32>);
+pub(super) struct RateRuns {
+    counts: Vec<u32>,
+}
 
 impl RateRuns {
     pub(super) fn new(m: &Model) -> Self {
-        RateRuns(vec![0; m.njoints()])
+        RateRuns {
+            counts: vec![0; m.njoints()],
+        }
     }
 }
 
@@ -97,7 +101,13 @@ pub(super) fn check(
         });
     // every joint's run is counted, whatever breached first
     let mut rate = None;
-    for (j, ((l, &x), run)) in m.limits.iter().zip(vj).zip(runs.0.iter_mut()).enumerate() {
+    for (j, ((l, &x), run)) in m
+        .limits
+        .iter()
+        .zip(vj)
+        .zip(runs.counts.iter_mut())
+        .enumerate()
+    {
         let bound = s.rate_factor * l.velocity;
         *run = if x.abs() >= bound { *run + 1 } else { 0 };
         if rate.is_none() && *run >= s.rate_samples {
