@@ -262,10 +262,17 @@ fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
 /// stall), none in 8 without.
 const MACHINE_STALL_RETRIES: usize = 3;
 
+/// How long before the observer received the watchdog's fault a stall of the machine may
+/// have ended and still be its cause: the bridge trips at the first cycle past the stall and
+/// publishes its status at once, so milliseconds; a second is generous, and a stall during
+/// stand-up or shutdown is not taken for the cause.
+const STALL_BEFORE_FAULT_S: f64 = 1.0;
+
 /// `balance` for 15 s in real time via EtherCAT, which must pass every check, unless the
 /// machine probe (src/cli/sim/machine_probe.rs) saw the machine itself stall past the bridge's
-/// watchdog: then the run may fail, but only by its watchdog tripping (damping, named in the
-/// summary), and it is run again, at most [`MACHINE_STALL_RETRIES`] times.
+/// watchdog just before the watchdog tripped: then the run may fail, but only by that trip
+/// (damping, named in the summary), and it is run again, at most [`MACHINE_STALL_RETRIES`]
+/// times.
 fn balance_in_real_time() -> serde_json::Value {
     let args = [
         "--scenario",
@@ -276,21 +283,28 @@ fn balance_in_real_time() -> serde_json::Value {
         "15",
     ];
     for attempt in 1..=MACHINE_STALL_RETRIES + 1 {
-        let (passed, v, stderr) = common::sim_outcome(&args);
-        if passed {
+        let run = common::sim_outcome(&args);
+        let v = run.summary;
+        if run.passed {
             common::assert_unsaturated(&v);
             return v;
         }
-        let stalls = v["machine"]["stalls"].as_u64().expect("machine probe");
-        assert!(stalls > 0, "draco sim {args:?} failed:\n{stderr}");
-        assert!(
-            v["bridge_watchdog_trips"].as_i64() >= Some(1),
-            "failed in a machine stall but not by the watchdog: {v}\n{stderr}"
-        );
+        let failed = format!("draco sim {args:?} failed:\n{v}\n{}", run.stderr);
+        assert!(v["bridge_watchdog_trips"].as_i64() >= Some(1), "{failed}");
+        let seen = v["bridge_first_fault"]["seen_at_s"]
+            .as_f64()
+            .expect(&failed);
+        let cause = v["machine"]["first_stalls"]
+            .as_array()
+            .expect("machine probe")
+            .iter()
+            .filter_map(|s| s["at_s"].as_f64())
+            .find(|&at| at <= seen && at >= seen - STALL_BEFORE_FAULT_S);
+        let at =
+            cause.unwrap_or_else(|| panic!("no stall of the machine before the trip: {failed}"));
         println!(
-            "attempt {attempt}: the machine stalled past the watchdog {stalls} times ({}), the \
-             watchdog tripped and the run failed: again",
-            v["machine"]["first_stalls"]
+            "attempt {attempt}: the machine stalled past the watchdog at {at:.3} s, the watchdog's \
+             fault was seen at {seen:.3} s and the run failed: again"
         );
     }
     panic!(

@@ -151,15 +151,23 @@ impl Drop for KillOnDrop {
 
 /// Runs `draco sim --json ARGS` and returns its summary (the last stdout line).
 pub fn sim_summary(args: &[&str]) -> serde_json::Value {
-    let (passed, v, stderr) = sim_outcome(args);
-    assert!(passed, "draco sim {args:?} failed:\n{stderr}");
-    assert_unsaturated(&v);
-    v
+    let run = sim_outcome(args);
+    assert!(run.passed, "draco sim {args:?} failed:\n{}", run.stderr);
+    assert_unsaturated(&run.summary);
+    run.summary
 }
 
-/// Runs `draco sim --json ARGS`: whether it passed, its summary (the last stdout line; a run
-/// that fails a check still prints one) and its stderr.
-pub fn sim_outcome(args: &[&str]) -> (bool, serde_json::Value, String) {
+/// How a `draco sim --json` run ended.
+pub struct SimOutcome {
+    /// Whether it exited 0.
+    pub passed: bool,
+    /// Its summary (the last stdout line; a run that fails a check still prints one).
+    pub summary: serde_json::Value,
+    pub stderr: String,
+}
+
+/// Runs `draco sim --json ARGS`.
+pub fn sim_outcome(args: &[&str]) -> SimOutcome {
     let out = draco()
         .args(["sim", "--json"])
         .args(args)
@@ -171,7 +179,11 @@ pub fn sim_outcome(args: &[&str]) -> (bool, serde_json::Value, String) {
     let v: serde_json::Value = serde_json::from_str(line)
         .unwrap_or_else(|e| panic!("draco sim {args:?}: summary {line:?}: {e}\n{stderr}"));
     println!("{v}");
-    (out.status.success(), v, stderr)
+    SimOutcome {
+        passed: out.status.success(),
+        summary: v,
+        stderr,
+    }
 }
 
 /// No actuator asked for more than its torque limit and no joint left its range, measured

@@ -11,6 +11,7 @@ use lcmtypes::draco::{bridge_status_t, command_t, sensors_t};
 use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::rc::Rc;
+use std::time::Instant;
 
 /// Which message, in the order they arrived.
 #[derive(Debug, Clone, Copy)]
@@ -67,12 +68,16 @@ impl Tally {
 struct Bridges {
     last: BTreeMap<String, bridge_status_t>,
     first_fault: Option<bridge_status_t>,
+    /// When this observer received the first fault (a bridge publishes its status at once on
+    /// a mode change, so within milliseconds of the fault).
+    first_fault_seen: Option<Instant>,
 }
 
 impl Bridges {
     fn see(&mut self, m: bridge_status_t) {
         if m.faults != 0 && self.first_fault.is_none() {
             self.first_fault = Some(m.clone());
+            self.first_fault_seen = Some(Instant::now());
         }
         self.last.insert(m.bridge.clone(), m);
     }
@@ -116,15 +121,23 @@ impl Deadlines {
     }
 
     /// The summary's `bridge_watchdog_trips` (checked: src/checks.rs) and `bridge_first_fault`
-    /// (which bridge, its fault text, how many cycles it had run), into `extra`.
-    pub fn bridge_summary(&self, extra: &mut serde_json::Map<String, serde_json::Value>) {
+    /// (which bridge, its fault text, how many cycles it had run, and `seen_at_s`: when this
+    /// observer received it, in seconds from `origin`), into `extra`.
+    pub fn bridge_summary(
+        &self,
+        origin: Instant,
+        extra: &mut serde_json::Map<String, serde_json::Value>,
+    ) {
         let b = self.bridges.borrow();
+        let seen_at_s = b
+            .first_fault_seen
+            .map(|t| t.saturating_duration_since(origin).as_secs_f64());
         extra.insert(
             "bridge_watchdog_trips".into(),
             serde_json::json!(b.watchdog_trips()),
         );
         let first = b.first_fault.as_ref().map(|m| {
-            serde_json::json!({"bridge": m.bridge, "faults": m.faults, "text": m.fault_text, "cycles": m.cycles})
+            serde_json::json!({"bridge": m.bridge, "faults": m.faults, "text": m.fault_text, "cycles": m.cycles, "seen_at_s": seen_at_s})
         });
         extra.insert("bridge_first_fault".into(), serde_json::json!(first));
     }
@@ -157,13 +170,17 @@ impl Deadlines {
 mod tests {
     use super::*;
 
+    /// Sample `seq`, stamped `seq` ms.
+    fn sample(seq: i64) -> Seen {
+        Seen::Sample {
+            seq,
+            utime: seq * 1000,
+        }
+    }
+
     #[test]
     fn an_answer_after_the_next_sample_is_a_miss() {
         let mut t = Tally::default();
-        let sample = |seq| Seen::Sample {
-            seq,
-            utime: seq * 1000,
-        };
         for s in [
             sample(1),
             Seen::Answer { seq: 1 },
@@ -182,10 +199,6 @@ mod tests {
     #[test]
     fn samples_the_observer_lost_are_neither_a_long_period_nor_a_miss() {
         let mut t = Tally::default();
-        let sample = |seq| Seen::Sample {
-            seq,
-            utime: seq * 1000,
-        };
         // 2's answer and 3..=121 never reached the observer
         for s in [sample(1), Seen::Answer { seq: 1 }, sample(2), sample(122)] {
             t.see(s);

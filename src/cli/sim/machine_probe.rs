@@ -41,6 +41,8 @@ pub const MAX_STALLS: usize = 16;
 
 /// The running probe: one thread per CPU.
 pub struct MachineProbe {
+    /// The origin of every stall's `at_s`, shared by the CPUs' threads.
+    pub started: Instant,
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<std::io::Result<ProbeReport>>>,
 }
@@ -56,6 +58,7 @@ impl MachineProbe {
         threshold: Duration,
     ) -> std::io::Result<Self> {
         let stop = Arc::new(AtomicBool::new(false));
+        let started = Instant::now();
         let threads = allowed_cpus()?
             .into_iter()
             .map(|cpu| {
@@ -72,11 +75,15 @@ impl MachineProbe {
                             stall_count: 0,
                             threshold,
                         };
-                        Ok(report.watch(period, &flag))
+                        Ok(report.watch(started, period, &flag))
                     })
             })
             .collect::<std::io::Result<_>>()?;
-        Ok(MachineProbe { stop, threads })
+        Ok(MachineProbe {
+            started,
+            stop,
+            threads,
+        })
     }
 
     /// Stops the probe and returns what it saw on each CPU.
@@ -140,9 +147,9 @@ impl MachineReport {
 }
 
 impl ProbeReport {
-    /// Wakes every `period` until `stop`, recording each wake's lateness.
-    fn watch(mut self, period: Duration, stop: &AtomicBool) -> Self {
-        let t0 = Instant::now();
+    /// Wakes every `period` from `t0` until `stop`, recording each wake's lateness and its
+    /// time from `t0`.
+    fn watch(mut self, t0: Instant, period: Duration, stop: &AtomicBool) -> Self {
         let mut next = t0;
         while !stop.load(Ordering::Relaxed) {
             // sleeping only (no spin): the probe must not take CPU from the stack

@@ -264,11 +264,11 @@ impl RealTimeWatch {
         })
     }
 
-    /// The summary's `deadlines`, `bridge_*` and `machine`, into `extra`; says on stderr when
-    /// the machine stalled past the watchdog.
+    /// The summary's `deadlines`, `bridge_*` and `machine` (times on the probe's clock), into
+    /// `extra`; says on stderr when the machine stalled past the watchdog.
     fn finish(self, extra: &mut serde_json::Map<String, serde_json::Value>) -> anyhow::Result<()> {
         extra.insert("deadlines".into(), self.deadlines.summary(self.period_us));
-        self.deadlines.bridge_summary(extra);
+        self.deadlines.bridge_summary(self.probe.started, extra);
         let mut report = self.probe.finish()?;
         if let Some(first) = report.first_stalls().first() {
             eprintln!(
