@@ -372,6 +372,17 @@ impl WbcConfig {
         if self.qp.mu <= 0.0 || self.qp.rf_z_max <= 0.0 {
             return bad("qp.mu and qp.rf_z_max must be positive");
         }
+        if self.safety.rate_samples == 0 {
+            return bad("safety.rate_samples must be at least 1 (0 would trip on every sample)");
+        }
+        if self
+            .integrator
+            .max_pos_err_joints
+            .iter()
+            .any(|(_, e)| e.is_nan() || *e < 0.0)
+        {
+            return bad("integrator.max_pos_err_joints: each distance must be non-negative");
+        }
         if self.qp.lambda_qddot <= 0.0 {
             return bad("qp.lambda_qddot must be positive (it makes the cost Hessian definite)");
         }

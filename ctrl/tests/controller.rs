@@ -374,3 +374,13 @@ fn a_capture_step_moved_while_its_sole_unloads_lands_where_it_was_moved() {
         "the right sole swung"
     );
 }
+
+#[test]
+fn a_rate_gate_of_zero_samples_is_refused_at_load() {
+    let text = std::fs::read_to_string(robot_dir().wbc_toml()).unwrap();
+    assert!(WbcConfig::parse(&text, "wbc.toml").is_ok());
+    let zero = text.replace("rate_samples = 1", "rate_samples = 0");
+    assert_ne!(zero, text);
+    let e = WbcConfig::parse(&zero, "wbc.toml").unwrap_err().to_string();
+    assert!(e.contains("rate_samples"), "{e}");
+}
