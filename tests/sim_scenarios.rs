@@ -121,25 +121,15 @@ fn sway_in_process() {
     );
 }
 
-/// An IMU mounted 1° off in roll, with the IMU alignment on (a robot directory whose
-/// `estimator.toml` enables it; it is off by default): while the robot stands, the estimator
-/// measures on the soles the tilt the simulator gave the IMU, within 1 mrad, and the sway goes
-/// on without a fall (docs/draco3.md "IMU alignment" has its torso tilt both ways).
+/// An IMU mounted 1° off in roll, with the robot's own configuration (the IMU alignment on,
+/// the contact feet's references following their soles): while the robot stands, the
+/// estimator measures on the soles the tilt the simulator gave the IMU, within 1 mrad, and the
+/// sway then holds the true torso within its 0.01 rad (without the alignment the torso leans
+/// by the mounting's 0.0175 rad; docs/draco3.md "IMU alignment").
 #[test]
 fn a_tilted_imu_is_measured_on_the_soles_by_the_alignment() {
-    let robots = scratch("imu-alignment").join("robots");
-    common::copy_dir(&common::root().join("robots"), &robots);
-    let toml = robots.join("draco3/estimator.toml");
-    let text = std::fs::read_to_string(&toml).unwrap();
-    let on = text.replace(
-        "[imu_alignment]\nenabled = false",
-        "[imu_alignment]\nenabled = true",
-    );
-    assert_ne!(on, text, "no [imu_alignment] enabled = false to turn on");
-    std::fs::write(&toml, on).unwrap();
     let tilt = 0.01745;
     let out = draco()
-        .env("DRACO_ROBOT_DIR", &robots)
         .args(["sim", "--json", "--scenario", "sway", "--in-process"])
         .arg(format!("--imu-tilt={tilt}"))
         .output()
@@ -149,6 +139,11 @@ fn a_tilted_imu_is_measured_on_the_soles_by_the_alignment() {
         .unwrap_or_else(|e| panic!("no summary ({e}):\n{stderr}"));
     common::assert_unsaturated(&v);
     assert_standing(&v);
+    assert!(
+        f(&v, "torso_rp_max_rad") <= 0.01,
+        "torso roll/pitch {}",
+        v["torso_rp_max_rad"]
+    );
     // "... mounting turned by roll R mrad, pitch P mrad": R is the tilt, in the estimator's sense
     let line = stderr
         .lines()

@@ -126,6 +126,10 @@ pub struct QpConfig {
     pub foot_half_length: f64,
     /// Half width (m).
     pub foot_half_width: f64,
+    /// Time constant (s) with which a contact foot's task references follow its measured
+    /// sole pose (docs/ihwbc.md, "Contact references"); absent: held where they were set.
+    #[serde(default)]
+    pub contact_follow_time: Option<f64>,
 }
 
 /// Joint integrator.

@@ -11,7 +11,13 @@ use crate::task::{TaskContext, TaskRows};
 use crate::torque::TorqueSolver;
 use model::description::KNEES;
 use model::{compute_all_terms, frame_jacobian, BaseKind, Data, Model, ReferenceFrame};
-use nalgebra::{DMatrix, DVector, Matrix6xX};
+use nalgebra::{DMatrix, DVector, Matrix6xX, Rotation3, UnitQuaternion};
+
+/// The part of the support rectangle (per axis) a contact's centre of pressure stays in while
+/// its references follow the sole ([`Wbc::follow_contact_soles`]; docs/ihwbc.md, "Contact
+/// references": with 0.5 a balance after an IMU alignment missed its drift check, without the
+/// gate a held forward push fell).
+pub const FLAT_COP_FRACTION: f64 = 0.7;
 
 mod limits;
 mod reach;
@@ -475,6 +481,50 @@ impl Wbc {
                 &mut self.jc[k],
             );
         }
+    }
+
+    /// Moves each contact foot's position and orientation references toward its sole pose
+    /// of the last update, `r ← r + α (m − r)` (slerp for the orientation), `α = dt / (T +
+    /// dt)` with `T` = `qp.contact_follow_time`; nothing when that is absent. A loaded sole is
+    /// where the ground holds it, so a reference it cannot reach is a task error the contact
+    /// absorbs, which the joint integrator turns into impedance torque outside the QP
+    /// (docs/ihwbc.md, "Contact references"). The standing behaviours call it every tick.
+    pub fn follow_contact_soles(&mut self) {
+        let Some(follow) = self.config.qp.contact_follow_time else {
+            return;
+        };
+        let alpha = self.config.dt / (follow.max(0.0) + self.config.dt);
+        for k in 0..2 {
+            if !self.in_contact[k] || !self.pressed_flat(k) {
+                continue;
+            }
+            let sole = &self.data.o_m_f[self.contacts[k].frame];
+            let measured = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+                sole.rotation,
+            ));
+            let (fp, fo) = (&mut self.tasks.foot_pos[k], &mut self.tasks.foot_ori[k]);
+            fp.pos_des += (sole.translation - fp.pos_des) * alpha;
+            fo.rot_des = fo
+                .rot_des
+                .try_slerp(&measured, alpha, 1e-9)
+                .unwrap_or(measured);
+        }
+    }
+
+    /// Whether foot `k`'s last contact wrench has its centre of pressure within
+    /// [`FLAT_COP_FRACTION`] of the support rectangle (`p = (−τ_y, τ_x) / f_z` in the foot frame): a sole
+    /// pressed so is flat on the ground, one with its CoP toward an edge may be about to rock.
+    pub fn pressed_flat(&self, k: usize) -> bool {
+        let w = &self.out.wrench[k];
+        let fz = w[2];
+        if fz <= 1.0 {
+            return false;
+        }
+        let (hl, hw) = (
+            self.config.qp.foot_half_length,
+            self.config.qp.foot_half_width,
+        );
+        (w[4] / fz).abs() < FLAT_COP_FRACTION * hl && (w[3] / fz).abs() < FLAT_COP_FRACTION * hw
     }
 
     /// One tick: tasks, QP, torques, integrator. `q`, `v` are the estimated full state.

@@ -38,6 +38,7 @@ impl Balance {
 
     /// The settling moves.
     pub fn step(&mut self, s: &Shared, wbc: &mut Wbc) {
+        wbc.follow_contact_soles();
         let (b, e) = (&s.behavior, s.elapsed());
         let lean = self.lean.get_or_insert_with(|| PushLean::new(b.lean));
         let offset = lean.update(&cmp_sample(s.t, wbc));

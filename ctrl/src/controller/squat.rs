@@ -23,6 +23,7 @@ impl Squat {
 
     /// `z = h - A + A cos(2πft)`: a sinusoid a quarter period ahead.
     pub fn step(&mut self, s: &Shared, wbc: &mut Wbc) {
+        wbc.follow_contact_soles();
         let (amp, f) = (self.amplitude, self.frequency);
         let c = sinusoid(amp, f, s.elapsed() + 0.25 / f.max(1e-9));
         set_height(

@@ -30,6 +30,7 @@ impl Sway {
 
     /// The CoM reference `centre + axis A sin(2πft)` with its derivatives.
     pub fn step(&mut self, s: &Shared, wbc: &mut Wbc) {
+        wbc.follow_contact_soles();
         let w = sinusoid(self.amplitude, self.frequency, s.elapsed());
         wbc.tasks_mut().com.set_com_reference(
             self.centre + self.axis * w.pos,

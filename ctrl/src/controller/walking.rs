@@ -208,6 +208,8 @@ impl Walking {
 
     /// The phase's references and the ICP task's, from the plan; the next phase once it ends.
     pub fn step(&mut self, s: &Shared, plans: &mut PlanStore, wbc: &mut Wbc) -> Transition {
+        // the soles on the ground: where they landed and settled
+        wbc.follow_contact_soles();
         let next = match self.phase {
             Phase::DoubleSupport => self.double_support(s, plans, wbc),
             Phase::Unloading => self.unloading(s, plans, wbc),
