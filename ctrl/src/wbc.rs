@@ -163,6 +163,8 @@ pub struct Wbc {
     contacts: [SurfaceContact; 2],
     /// Whether each foot is in the QP's contact set.
     in_contact: [bool; 2],
+    /// Feet released ([`Wbc::release_contact`]) and not yet off or back: their references stay.
+    leaving: [bool; 2],
     /// QP form used by `update`.
     form: QpForm,
     jc: [Matrix6xX<f64>; 2],
@@ -269,6 +271,7 @@ impl Wbc {
             rows,
             contacts: [foot(lf), foot(rf)],
             in_contact: [true, true],
+            leaving: [false, false],
             form: QpForm::Condensed,
             jc: [Matrix6xX::zeros(nv), Matrix6xX::zeros(nv)],
             qp,
@@ -485,7 +488,8 @@ impl Wbc {
 
     /// Moves each contact foot's position and orientation references toward its sole pose
     /// of the last update, `r ← r + α (m − r)` (slerp for the orientation), `α = dt / (T +
-    /// dt)` with `T` = `qp.contact_follow_time`; nothing when that is absent. A loaded sole is
+    /// dt)` with `T` = `qp.contact_follow_time`; nothing when that is absent, and not for a
+    /// foot being released (its swing starts from its references). A loaded sole is
     /// where the ground holds it, so a reference it cannot reach is a task error the contact
     /// absorbs, which the joint integrator turns into impedance torque outside the QP
     /// (docs/ihwbc.md, "Contact references"). The standing behaviours call it every tick.
@@ -495,7 +499,7 @@ impl Wbc {
         };
         let alpha = self.config.dt / (follow.max(0.0) + self.config.dt);
         for k in 0..2 {
-            if !self.in_contact[k] || !self.pressed_flat(k) {
+            if !self.in_contact[k] || self.leaving[k] || !self.pressed_flat(k) {
                 continue;
             }
             let sole = &self.data.o_m_f[self.contacts[k].frame];

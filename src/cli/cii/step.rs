@@ -20,14 +20,15 @@ pub struct Swing {
 
 /// The first swing in samples of (time s, [left, right] true sole normal force N): armed once
 /// both soles carried [`LOADED_N`] for [`STOOD_S`]; the first sole then below [`UNLOADED_N`]
-/// lifts off, and touches down at its next sample at or above it. `None` if no swing ends.
+/// lifts off, and touches down at its next sample carrying [`LOADED_N`] again (a sole that
+/// skims the ground at a newton or two as it lifts is still swinging). `None` if no swing ends.
 pub fn first_swing(samples: impl IntoIterator<Item = (f64, [f64; 2])>) -> Option<Swing> {
     let mut stood_since: Option<f64> = None;
     let mut armed = false;
     let mut lifted: Option<(usize, usize)> = None;
     for (i, (t, fz)) in samples.into_iter().enumerate() {
         if let Some((foot, lift_off)) = lifted {
-            if fz[foot] >= UNLOADED_N {
+            if fz[foot] >= LOADED_N {
                 return Some(Swing {
                     foot,
                     lift_off,
@@ -82,6 +83,20 @@ mod tests {
                 touchdown: 1900
             }
         );
+    }
+
+    #[test]
+    fn a_sole_skimming_the_ground_as_it_lifts_is_swinging() {
+        // the right sole unloads to 0.4 N, touches again at 1.7 N for 5 ms, then swings
+        let s = samples(&[
+            (1.0, 190.0, 190.0),
+            (0.005, 381.0, 0.4),
+            (0.005, 379.0, 1.7),
+            (0.4, 381.0, 0.0),
+            (0.5, 190.0, 190.0),
+        ]);
+        let w = first_swing(s).unwrap();
+        assert_eq!((w.foot, w.lift_off, w.touchdown), (1, 1000, 1410));
     }
 
     #[test]
