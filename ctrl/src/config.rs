@@ -127,7 +127,9 @@ pub struct QpConfig {
     /// Half width (m).
     pub foot_half_width: f64,
     /// Time constant (s) with which a contact foot's task references follow its measured
-    /// sole pose (docs/ihwbc.md, "Contact references"); absent: held where they were set.
+    /// sole pose while its centre of pressure stays off the sole's edges, in Balance, Sway,
+    /// Squat and walking (docs/ihwbc.md, "Contact references"); absent: held where they were
+    /// set.
     #[serde(default)]
     pub contact_follow_time: Option<f64>,
 }
@@ -375,6 +377,9 @@ impl WbcConfig {
         }
         if self.qp.mu <= 0.0 || self.qp.rf_z_max <= 0.0 {
             return bad("qp.mu and qp.rf_z_max must be positive");
+        }
+        if matches!(self.qp.contact_follow_time, Some(t) if !(t.is_finite() && t >= 0.0)) {
+            return bad("qp.contact_follow_time must be a non-negative number of seconds");
         }
         if self.safety.rate_samples == 0 {
             return bad("safety.rate_samples must be at least 1 (0 would trip on every sample)");

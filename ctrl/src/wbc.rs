@@ -492,12 +492,13 @@ impl Wbc {
     /// foot being released (its swing starts from its references). A loaded sole is
     /// where the ground holds it, so a reference it cannot reach is a task error the contact
     /// absorbs, which the joint integrator turns into impedance torque outside the QP
-    /// (docs/ihwbc.md, "Contact references"). The standing behaviours call it every tick.
+    /// (docs/ihwbc.md, "Contact references"). Balance, Sway, Squat and walking call it every
+    /// tick.
     pub fn follow_contact_soles(&mut self) {
         let Some(follow) = self.config.qp.contact_follow_time else {
             return;
         };
-        let alpha = self.config.dt / (follow.max(0.0) + self.config.dt);
+        let alpha = self.config.dt / (follow + self.config.dt);
         for k in 0..2 {
             if !self.in_contact[k] || self.leaving[k] || !self.pressed_flat(k) {
                 continue;
@@ -516,8 +517,9 @@ impl Wbc {
     }
 
     /// Whether foot `k`'s last contact wrench has its centre of pressure within
-    /// [`FLAT_COP_FRACTION`] of the support rectangle (`p = (−τ_y, τ_x) / f_z` in the foot frame): a sole
-    /// pressed so is flat on the ground, one with its CoP toward an edge may be about to rock.
+    /// [`FLAT_COP_FRACTION`] of the support rectangle on each axis (`p = (−τ_y, τ_x) / f_z` in
+    /// the foot frame): a sole pressed so is flat on the ground; one with its centre of
+    /// pressure toward an edge may be about to rock.
     pub fn pressed_flat(&self, k: usize) -> bool {
         let w = &self.out.wrench[k];
         let fz = w[2];

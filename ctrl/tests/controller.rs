@@ -384,3 +384,14 @@ fn a_rate_gate_of_zero_samples_is_refused_at_load() {
     let e = WbcConfig::parse(&zero, "wbc.toml").unwrap_err().to_string();
     assert!(e.contains("rate_samples"), "{e}");
 }
+
+#[test]
+fn a_negative_contact_follow_time_is_refused_at_load() {
+    let text = std::fs::read_to_string(robot_dir().wbc_toml()).unwrap();
+    let negative = text.replace("contact_follow_time = 0.2", "contact_follow_time = -0.2");
+    assert_ne!(negative, text);
+    let e = WbcConfig::parse(&negative, "wbc.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("contact_follow_time"), "{e}");
+}
