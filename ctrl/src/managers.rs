@@ -135,6 +135,10 @@ impl ForceManager {
             duration,
         };
     }
+    /// Whether the bound ramps (or has ramped) down toward `min`: the contact is being released.
+    pub fn releasing(&self) -> bool {
+        self.ramp.to < self.max
+    }
     /// Current bound.
     pub fn rf_z_max(&self, t: f64) -> f64 {
         self.ramp.at(t)

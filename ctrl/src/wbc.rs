@@ -163,8 +163,6 @@ pub struct Wbc {
     contacts: [SurfaceContact; 2],
     /// Whether each foot is in the QP's contact set.
     in_contact: [bool; 2],
-    /// Feet released ([`Wbc::release_contact`]) and not yet off or back: their references stay.
-    leaving: [bool; 2],
     /// QP form used by `update`.
     form: QpForm,
     jc: [Matrix6xX<f64>; 2],
@@ -271,7 +269,6 @@ impl Wbc {
             rows,
             contacts: [foot(lf), foot(rf)],
             in_contact: [true, true],
-            leaving: [false, false],
             form: QpForm::Condensed,
             jc: [Matrix6xX::zeros(nv), Matrix6xX::zeros(nv)],
             qp,
@@ -500,7 +497,7 @@ impl Wbc {
         };
         let alpha = self.config.dt / (follow + self.config.dt);
         for k in 0..2 {
-            if !self.in_contact[k] || self.leaving[k] || !self.pressed_flat(k) {
+            if !self.in_contact[k] || self.releasing(k) || !self.pressed_flat(k) {
                 continue;
             }
             let sole = &self.data.o_m_f[self.contacts[k].frame];

@@ -76,21 +76,24 @@ fn a_pressed_sole_s_references_close_on_it_with_the_time_constant() {
 }
 
 #[test]
-fn references_stay_when_the_cop_is_off_the_middle_or_following_is_off() {
-    for (follow, flat) in [(Some(FOLLOW), false), (None, true)] {
+fn references_stay_off_the_gate_while_released_or_with_following_off() {
+    // (following, CoP inside the gate, foot being released)
+    for (follow, flat, released) in [
+        (Some(FOLLOW), false, false),
+        (Some(FOLLOW), true, true),
+        (None, true, false),
+    ] {
         let (mut w, k) = state_with(follow, flat);
+        if released {
+            w.release_contact(k, 0.0, 0.3);
+        }
         let (dp, dr) = offset_references(&mut w, k);
         for _ in 0..200 {
             w.follow_contact_soles();
         }
         let (ep, er) = distance(&w, k);
-        assert!(
-            (ep - dp.norm()).abs() < 1e-12,
-            "{follow:?}, flat {flat}: {ep}"
-        );
-        assert!(
-            (er - dr.angle()).abs() < 1e-12,
-            "{follow:?}, flat {flat}: {er}"
-        );
+        let case = format!("{follow:?}, flat {flat}, released {released}");
+        assert!((ep - dp.norm()).abs() < 1e-12, "{case}: {ep}");
+        assert!((er - dr.angle()).abs() < 1e-12, "{case}: {er}");
     }
 }

@@ -61,14 +61,12 @@ impl Wbc {
         s.upper_body_weight.ramp = Ramp::hold(1.0);
         self.reach.reset();
         self.in_contact = [true, true];
-        self.leaving = [false, false];
     }
 
     /// Foot `k` joins the contact set at `t`: its normal-force bound ramps up from
     /// `qp.rf_z_min` and its task weights to the contact level, over `duration`.
     pub fn add_contact(&mut self, k: usize, t: f64, duration: f64) {
         self.in_contact[k] = true;
-        self.leaving[k] = false;
         let s = &mut self.transitions;
         s.normal_force[k].reload(t, duration);
         s.position_weight[k].to_contact(t, duration, t);
@@ -82,7 +80,6 @@ impl Wbc {
     /// `qp.rf_z_min` and its task weights to the swing level over `duration`; it stays in the
     /// set until [`Wbc::remove_contact`].
     pub fn release_contact(&mut self, k: usize, t: f64, duration: f64) {
-        self.leaving[k] = true;
         let s = &mut self.transitions;
         s.normal_force[k].unload(t, duration);
         s.position_weight[k].to_swing(t, duration, t);
@@ -93,14 +90,18 @@ impl Wbc {
     /// Foot `k` leaves the contact set (lift-off, after [`Wbc::release_contact`]).
     pub fn remove_contact(&mut self, k: usize) {
         self.in_contact[k] = false;
-        self.leaving[k] = false;
     }
 
     /// Sets which feet (left, right) are in the QP's contact set at once, with no transition
     /// (offline solves and tests; a behaviour uses the transitions above).
     pub fn set_contact_set(&mut self, in_contact: [bool; 2]) {
         self.in_contact = in_contact;
-        self.leaving = [false, false];
+    }
+
+    /// Whether foot `k` is being released ([`Wbc::release_contact`]): its normal-force bound
+    /// ramps down, and it has not rejoined the contact set since.
+    pub fn releasing(&self, k: usize) -> bool {
+        self.transitions.normal_force[k].releasing()
     }
 
     /// Samples every transition at `t` into the feet's task weights and contact bounds.
