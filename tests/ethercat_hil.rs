@@ -247,11 +247,11 @@ fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
     );
     // (the two stamps are whole µs of the bridge's clock: past 5 ms can read 5.000)
     assert!(
-        dt_ms >= 5.0 - 0.002,
+        dt_ms >= WATCHDOG_MS - 0.002,
         "damping {dt_ms} ms: before the watchdog ran out"
     );
     assert!(
-        dt_ms <= 5.0 + 1.0 + 0.5,
+        dt_ms <= WATCHDOG_MS + 1.0 + 0.5,
         "damping {dt_ms} ms after the last answered sample"
     );
     assert_ne!(damp.faults & bridge_status_t::FAULT_WATCHDOG, 0);
@@ -262,17 +262,25 @@ fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
 /// stall), none in 8 without.
 const MACHINE_STALL_RETRIES: usize = 3;
 
-/// How long before the observer received the watchdog's fault a stall of the machine may
-/// have ended and still be its cause: the bridge trips at the first cycle past the stall and
-/// publishes its status at once, so milliseconds; a second is generous, and a stall during
-/// stand-up or shutdown is not taken for the cause.
+/// The bridge's watchdog (robots/draco3/ethercat.toml `watchdog_ms`).
+const WATCHDOG_MS: f64 = 5.0;
+
+/// A stall of the machine is taken for a trip's cause when it began before the observer
+/// received the watchdog's fault and ended at most this long before it. The bridge trips at
+/// the first cycle past the stall and publishes its status at once, so milliseconds; a second
+/// is generous, and a stall during stand-up or shutdown is not taken for the cause. A stall of
+/// the CPU running the controller can end after the fault is seen: the bridge on the other CPU
+/// trips while it lasts (measured: a 5.2 ms stall that ended 2 ms after).
 const STALL_BEFORE_FAULT_S: f64 = 1.0;
 
 /// `balance` for 15 s in real time via EtherCAT, which must pass every check, unless the
-/// machine probe (src/cli/sim/machine_probe.rs) saw the machine itself stall past the bridge's
-/// watchdog just before the watchdog tripped: then the run may fail, but only by that trip
-/// (damping, named in the summary), and it is run again, at most [`MACHINE_STALL_RETRIES`]
-/// times.
+/// watchdog tripped on a stall that is not the stack's: the machine probe
+/// (src/cli/sim/machine_probe.rs) saw the machine itself stall past the bridge's watchdog just
+/// before, or the bridge's own cycle that tripped came longer than the watchdog after the one
+/// before, so that no answer, however quick, could have kept it (the bus exchange with the
+/// simulated SubDevices, a user-space process here and hardware on the robot, had stalled). Then the run
+/// may fail, but only by that trip (damping, named in the summary), and it is run again, at
+/// most [`MACHINE_STALL_RETRIES`] times.
 fn balance_in_real_time() -> serde_json::Value {
     let args = [
         "--scenario",
@@ -294,17 +302,28 @@ fn balance_in_real_time() -> serde_json::Value {
         let seen = v["bridge_first_fault"]["seen_at_s"]
             .as_f64()
             .expect(&failed);
-        let cause = v["machine"]["first_stalls"]
+        // a stall's `at_s` is the late wake that ended it: it began `late_ms` before
+        let stalled = v["machine"]["first_stalls"]
             .as_array()
             .expect("machine probe")
             .iter()
-            .filter_map(|s| s["at_s"].as_f64())
-            .find(|&at| at <= seen && at >= seen - STALL_BEFORE_FAULT_S);
-        let at =
-            cause.unwrap_or_else(|| panic!("no stall of the machine before the trip: {failed}"));
+            .filter_map(|s| Some((s["at_s"].as_f64()?, s["late_ms"].as_f64()? * 1e-3)))
+            .find(|&(end, late)| end - late <= seen && end >= seen - STALL_BEFORE_FAULT_S)
+            .map(|(end, _)| end);
+        let cycle = v["bridge_first_fault"]["cycles"].as_i64().expect(&failed);
+        let bridge_late = v["deadlines"]["periods_over_watchdog"]
+            .as_array()
+            .expect("deadlines")
+            .iter()
+            .any(|p| p["seq"] == cycle && p["period_us"].as_f64() > Some(WATCHDOG_MS * 1e3));
+        assert!(
+            stalled.is_some() || bridge_late,
+            "neither the machine nor the bridge's own cycle stalled before the trip: {failed}"
+        );
         println!(
-            "attempt {attempt}: the machine stalled past the watchdog at {at:.3} s, the watchdog's \
-             fault was seen at {seen:.3} s and the run failed: again"
+            "attempt {attempt}: the watchdog's fault (cycle {cycle}) was seen at {seen:.3} s \
+             after a stall of the machine at {stalled:?} s or of the bridge's own cycle \
+             ({bridge_late}); the run failed: again"
         );
     }
     panic!(

@@ -90,6 +90,8 @@ pub struct SafetyStats {
     pub clamped: u64,
     /// Times the watchdog tripped.
     pub watchdog_trips: u64,
+    /// At the last trip: how old the newest answered sample was [µs] (above the watchdog).
+    pub watchdog_age_us: u64,
     /// E-stops.
     pub estops: u64,
     /// Bus faults.
@@ -253,8 +255,13 @@ impl SafetyGate {
             self.damping(state, out);
             return Mode::Damping;
         }
-        if self.last_t.is_some_and(|t| now - t > self.cfg.watchdog_s) {
+        if let Some(age) = self
+            .last_t
+            .map(|t| now - t)
+            .filter(|a| *a > self.cfg.watchdog_s)
+        {
             self.stats.watchdog_trips += 1;
+            self.stats.watchdog_age_us = (age * 1e6).round() as u64;
             self.arming = Arming::Tripped;
             self.damping(state, out);
             return Mode::Damping;

@@ -254,6 +254,8 @@ fn watchdog_trips_within_5_ms() {
         "tripped {dt} s after the last command (t {t})"
     );
     assert_eq!(g.stats().watchdog_trips, 1);
+    // the age it tripped on: the last answered sample's, at the first cycle past 5 ms
+    assert_eq!(g.stats().watchdog_age_us, (dt * 1e6).round() as u64);
     assert!(out
         .iter()
         .all(|o| o.kp == 0.0 && o.tau == 0.0 && o.kd > 0.0));

@@ -59,6 +59,26 @@ pub struct HwNode {
     /// Which DRACO_COMMAND messages are taken (src/nodes/admission.rs).
     cmd_order: CommandOrder,
     lost: Option<String>,
+    /// Bus time of the last cycle [s].
+    last_cycle_t: Option<f64>,
+    /// How the last cycle's wake missed its deadline.
+    last_wake_late: Duration,
+    /// The bridge's own timing at the first watchdog trip.
+    first_trip: Option<TripTiming>,
+}
+
+/// The bridge's own timing at a watchdog trip: whether the bridge itself was late (a long gap
+/// since its previous cycle) or the stack's answer was.
+#[derive(Debug, Clone, Copy)]
+struct TripTiming {
+    /// The cycle that tripped.
+    cycle: i64,
+    /// Age of the newest answered sample [s].
+    age_s: f64,
+    /// Bus time since the cycle before [s].
+    gap_s: f64,
+    /// How late this cycle's wake was [s].
+    wake_late_s: f64,
 }
 
 impl HwNode {
@@ -94,6 +114,9 @@ impl HwNode {
             watchdog_us: (bus.watchdog_ms * 1e3).round() as i64,
             cmd_order: CommandOrder::new(),
             lost: None,
+            last_cycle_t: None,
+            last_wake_late: Duration::ZERO,
+            first_trip: None,
         })
     }
 
@@ -174,7 +197,18 @@ impl HwNode {
         }
         master.with_io(|i, inp, _| bridge.read(i, inp));
         bridge.after_read(now);
+        let trips = bridge.gate.stats().watchdog_trips;
         let mode = bridge.decide(now, healthy);
+        let stats = bridge.gate.stats();
+        if stats.watchdog_trips > trips && self.first_trip.is_none() {
+            self.first_trip = Some(TripTiming {
+                cycle: self.seq + 1,
+                age_s: stats.watchdog_age_us as f64 * 1e-6,
+                gap_s: self.last_cycle_t.map_or(0.0, |t| now - t),
+                wake_late_s: self.last_wake_late.as_secs_f64(),
+            });
+        }
+        self.last_cycle_t = Some(now);
         self.seq += 1;
         let rd = &bridge.readings;
         let s = &rd.sensillum;
@@ -249,8 +283,16 @@ impl HwNode {
                 }
             ),
             (None, Mode::Damping) if g.watchdog_trips > 0 => format!(
-                "watchdog: a command came too late ({} trips); damping until re-armed",
-                g.watchdog_trips
+                "watchdog: a command came too late ({} trips){}; damping until re-armed",
+                g.watchdog_trips,
+                self.first_trip.map_or(String::new(), |f| format!(
+                    ", the first at cycle {}: the newest answered sample {:.1} ms old, \
+                     {:.1} ms of bus time since the cycle before, the wake {:.2} ms late",
+                    f.cycle,
+                    f.age_s * 1e3,
+                    f.gap_s * 1e3,
+                    f.wake_late_s * 1e3
+                ))
             ),
             _ => String::new(),
         };
@@ -321,6 +363,7 @@ impl Node for HwNode {
                 }
                 let late = self.pacer.wait();
                 self.wake.push(late);
+                self.last_wake_late = late;
                 self.cycle(lcm)?;
             }
             Pacing::Lockstep(timeout) => {

@@ -32,7 +32,14 @@ struct Tally {
     waiting: Option<i64>,
     /// The last sample seen: sequence number and stamp.
     last: Option<(i64, i64)>,
-    periods_us: Vec<f64>,
+    periods: Vec<Period>,
+}
+
+/// One sample period: the sample that ended it and its length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Period {
+    seq: i64,
+    us: f64,
 }
 
 impl Tally {
@@ -43,7 +50,10 @@ impl Tally {
                 match self.last {
                     Some((last_seq, last_utime)) if seq == last_seq + 1 => {
                         self.missed += self.waiting.is_some() as u64;
-                        self.periods_us.push((utime - last_utime) as f64);
+                        self.periods.push(Period {
+                            seq,
+                            us: (utime - last_utime) as f64,
+                        });
                     }
                     Some((last_seq, _)) if seq > last_seq => {
                         self.lost += (seq - last_seq - 1) as u64
@@ -87,6 +97,9 @@ impl Bridges {
         self.last.values().map(|m| m.watchdog_trips).sum()
     }
 }
+
+/// How many of the sample periods longer than the watchdog the summary lists.
+pub const LONG_PERIODS_LISTED: usize = 8;
 
 /// The watcher, subscribed to DRACO_SENSORS, DRACO_COMMAND and DRACO_BRIDGE_STATUS.
 pub struct Deadlines {
@@ -143,11 +156,20 @@ impl Deadlines {
     }
 
     /// The summary's `deadlines`: samples seen, deadlines missed (and their share), samples
-    /// the observer lost, the sample period's p50/p99/max and the periods longer than 1.5
-    /// cycles of `period_us`.
-    pub fn summary(&self, period_us: f64) -> serde_json::Value {
+    /// the observer lost, the sample period's p50/p99/max, the periods longer than 1.5
+    /// cycles of `period_us`, and the first [`LONG_PERIODS_LISTED`] longer than the bridge's
+    /// watchdog `watchdog_us` with the sample that ended each: a trip on the cycle of that
+    /// sample was the bridge's own late cycle, which no answer could have prevented.
+    pub fn summary(&self, period_us: f64, watchdog_us: f64) -> serde_json::Value {
         let t = self.tally.borrow();
-        let mut p = t.periods_us.clone();
+        let over_watchdog: Vec<_> = t
+            .periods
+            .iter()
+            .filter(|p| p.us > watchdog_us)
+            .take(LONG_PERIODS_LISTED)
+            .map(|p| serde_json::json!({"seq": p.seq, "period_us": p.us}))
+            .collect();
+        let mut p: Vec<f64> = t.periods.iter().map(|p| p.us).collect();
         p.sort_by(f64::total_cmp);
         let at = |q: f64| {
             p.get(((p.len().max(1) - 1) as f64 * q).round() as usize)
@@ -162,6 +184,7 @@ impl Deadlines {
             "observer_lost": t.lost,
             "period_us": {"p50": at(0.5), "p99": at(0.99), "max": p.last().copied().unwrap_or(f64::NAN)},
             "periods_over_1_5_cycles": long,
+            "periods_over_watchdog": over_watchdog,
         })
     }
 }
@@ -193,7 +216,30 @@ mod tests {
             t.see(s);
         }
         assert_eq!((t.samples, t.missed), (4, 1));
-        assert_eq!(t.periods_us, [1000.0, 1000.0, 1000.0]);
+        let us: Vec<f64> = t.periods.iter().map(|p| p.us).collect();
+        assert_eq!(us, [1000.0, 1000.0, 1000.0]);
+    }
+
+    #[test]
+    fn the_summary_names_the_sample_ending_each_period_over_the_watchdog() {
+        let mut t = Tally::default();
+        for s in [sample(1), sample(2), sample(3)] {
+            t.see(s);
+        }
+        // a period of 3 ms (long, under the watchdog), then one of 17 ms
+        for (seq, utime) in [(4, 6_000), (5, 23_000), (6, 24_000)] {
+            t.see(Seen::Sample { seq, utime });
+        }
+        let d = Deadlines {
+            tally: Rc::new(RefCell::new(t)),
+            bridges: Rc::default(),
+        };
+        let v = d.summary(1000.0, 5000.0);
+        assert_eq!(v["periods_over_1_5_cycles"], 2);
+        assert_eq!(
+            v["periods_over_watchdog"],
+            serde_json::json!([{"seq": 5, "period_us": 17000.0}])
+        );
     }
 
     #[test]
@@ -204,7 +250,7 @@ mod tests {
             t.see(s);
         }
         assert_eq!((t.samples, t.missed, t.lost), (3, 0, 119));
-        assert_eq!(t.periods_us, [1000.0]);
+        assert_eq!(t.periods, [Period { seq: 2, us: 1000.0 }]);
         // and a late answer after a gap still counts once contiguous again
         for s in [sample(123), Seen::Answer { seq: 123 }, sample(124)] {
             t.see(s);

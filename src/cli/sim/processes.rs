@@ -245,6 +245,7 @@ struct RealTimeWatch {
     deadlines: super::deadlines::Deadlines,
     probe: MachineProbe,
     period_us: f64,
+    watchdog_us: f64,
 }
 
 impl RealTimeWatch {
@@ -261,13 +262,17 @@ impl RealTimeWatch {
             deadlines: super::deadlines::Deadlines::attach(lcm)?,
             probe,
             period_us: period.as_secs_f64() * 1e6,
+            watchdog_us: watchdog.as_secs_f64() * 1e6,
         })
     }
 
     /// The summary's `deadlines`, `bridge_*` and `machine` (times on the probe's clock), into
     /// `extra`; says on stderr when the machine stalled past the watchdog.
     fn finish(self, extra: &mut serde_json::Map<String, serde_json::Value>) -> anyhow::Result<()> {
-        extra.insert("deadlines".into(), self.deadlines.summary(self.period_us));
+        extra.insert(
+            "deadlines".into(),
+            self.deadlines.summary(self.period_us, self.watchdog_us),
+        );
         self.deadlines.bridge_summary(self.probe.started, extra);
         let mut report = self.probe.finish()?;
         if let Some(first) = report.first_stalls().first() {
