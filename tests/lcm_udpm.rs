@@ -205,3 +205,77 @@ unsafe extern "C" {
     #[link_name = "kill"]
     fn libc_kill(pid: i32, sig: i32) -> i32;
 }
+
+/// Datagrams the kernel dropped on the sockets bound to `port` (`/proc/net/udp`'s `drops`
+/// column, proc(5)); in a private network namespace only this test's sockets are there.
+fn udp_drops(port: u16) -> u64 {
+    let table = std::fs::read_to_string("/proc/net/udp").unwrap();
+    let local = format!(":{port:04X}");
+    table
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            (f.get(1)?.ends_with(&local)).then(|| f.last()?.parse::<u64>().ok())?
+        })
+        .sum()
+}
+
+/// The receive socket's kernel filter (lcm/src/filter.rs) keeps only the channels subscribed
+/// to: the kernel itself counts every other channel's datagram as dropped by the socket
+/// (`/proc/net/udp`), names that share a prefix with the subscribed one included, while every
+/// message on the subscribed channel arrives; a regular-expression subscription lifts it.
+#[test]
+fn the_kernel_drops_the_channels_nobody_subscribed_to() {
+    if in_private_netns("the_kernel_drops_the_channels_nobody_subscribed_to") {
+        return;
+    }
+    use std::cell::Cell;
+    use std::rc::Rc;
+    let mut sub = lcm::Lcm::new(Some(SUB_URL)).unwrap();
+    let kept = Rc::new(Cell::new(0u32));
+    let k = kept.clone();
+    sub.subscribe_raw("KEEP_ME", 1000, move |_, _| {
+        k.set(k.get() + 1);
+        true
+    })
+    .unwrap();
+    assert_eq!(sub.filtered_channels(), Some(1));
+    let before = udp_drops(7667);
+    let mut publisher = lcm::Lcm::new(Some(URL)).unwrap();
+    for i in 0..100u32 {
+        for channel in ["DROP_ME", "KEEP_ME", "KEEP_ME_NOT", "KEEP_M", "KEEP_MF"] {
+            publisher.publish_raw(channel, &i.to_le_bytes()).unwrap();
+        }
+    }
+    let t0 = std::time::Instant::now();
+    while kept.get() < 100 && t0.elapsed() < std::time::Duration::from_secs(3) {
+        sub.handle_timeout(50).unwrap();
+    }
+    assert_eq!(kept.get(), 100, "every KEEP_ME message arrives");
+    assert_eq!(
+        udp_drops(7667) - before,
+        400,
+        "the four other channels, in the kernel"
+    );
+
+    // a regular expression: everything reaches the socket again
+    let all = Rc::new(Cell::new(0u32));
+    let a = all.clone();
+    sub.subscribe_raw("DROP_.*", 1000, move |_, _| {
+        a.set(a.get() + 1);
+        true
+    })
+    .unwrap();
+    assert_eq!(sub.filtered_channels(), None);
+    let before = udp_drops(7667);
+    for i in 0..50u32 {
+        publisher.publish_raw("DROP_ME", &i.to_le_bytes()).unwrap();
+    }
+    let t0 = std::time::Instant::now();
+    while all.get() < 50 && t0.elapsed() < std::time::Duration::from_secs(3) {
+        sub.handle_timeout(50).unwrap();
+    }
+    assert_eq!(all.get(), 50);
+    assert_eq!(udp_drops(7667), before);
+}

@@ -1,6 +1,7 @@
 //! The LCM instance: publish, typed subscriptions, event handling.
 
 use crate::ffi;
+use crate::filter::ChannelFilter;
 use lcmtypes::Message;
 use std::cell::Cell;
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
@@ -58,6 +59,8 @@ pub struct SubscriptionId(usize);
 type RawHandler = dyn FnMut(RecvInfo<'_>, &[u8]) -> bool;
 
 struct Slot {
+    /// The channel (or regular expression) subscribed to.
+    channel: String,
     handler: Box<RawHandler>,
     received: u64,
     failed: u64,
@@ -74,6 +77,8 @@ pub struct Lcm {
     channels: Vec<(String, CString)>,
     slots: Vec<Option<Box<Slot>>>,
     failures: Rc<Cell<u64>>,
+    /// The kernel-side channel filter of a udpm instance's receive socket.
+    filter: Option<ChannelFilter>,
 }
 
 unsafe extern "C" fn on_message(
@@ -125,6 +130,7 @@ impl Lcm {
         let raw = NonNull::new(raw).ok_or_else(|| LcmError::Create(url.clone()))?;
         Ok(Lcm {
             raw,
+            filter: ChannelFilter::for_url(&url),
             url,
             buf: Vec::new(),
             channels: Vec::new(),
@@ -200,6 +206,7 @@ impl Lcm {
         let c = CString::new(channel_regex)
             .map_err(|_| LcmError::BadChannel(channel_regex.to_string()))?;
         let mut slot = Box::new(Slot {
+            channel: channel_regex.to_string(),
             handler: Box::new(handler),
             received: 0,
             failed: 0,
@@ -220,7 +227,23 @@ impl Lcm {
         }
         slot.sub = sub;
         self.slots.push(Some(slot));
+        self.refilter();
         Ok(SubscriptionId(self.slots.len() - 1))
+    }
+
+    /// Re-attaches the receive socket's channel filter for the live subscriptions.
+    fn refilter(&mut self) {
+        if let Some(f) = self.filter.as_mut() {
+            let live = self.slots.iter().flatten().map(|s| s.channel.as_str());
+            f.update(live);
+        }
+    }
+
+    /// How many channels the kernel keeps for this instance on a udpm bus: its subscriptions,
+    /// when all are plain channel names (`filter.rs`); `None` when every datagram of the group
+    /// reaches it (a regular expression among them, another provider, no socket yet).
+    pub fn filtered_channels(&self) -> Option<usize> {
+        self.filter.as_ref().and_then(ChannelFilter::kept)
     }
 
     /// Subscribe typed messages: each message is decoded as `T`; a message that fails to
@@ -254,6 +277,7 @@ impl Lcm {
         if let Some(slot) = self.slots.get_mut(id.0).and_then(Option::take) {
             // SAFETY: the subscription belongs to this instance and is removed once.
             unsafe { ffi::lcm_unsubscribe(self.raw.as_ptr(), slot.sub) };
+            self.refilter();
         }
     }
 
