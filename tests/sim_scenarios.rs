@@ -121,32 +121,15 @@ fn sway_in_process() {
     );
 }
 
-/// An IMU mounted 1° off in roll, with the IMU alignment on and the contact feet's references
-/// following their soles (a robot directory whose `estimator.toml` and `wbc.toml` enable them;
-/// both are off by default): while the robot stands, the estimator measures on the soles the
-/// tilt the simulator gave the IMU, within 1 mrad, and the sway then holds the true torso within
-/// its 0.01 rad (without the alignment the torso leans by the mounting's 0.0175 rad;
-/// docs/draco3.md "IMU alignment").
+/// An IMU mounted 1° off in roll, with the robot's own configuration (the IMU alignment on,
+/// the contact feet's references following their soles): while the robot stands, the
+/// estimator measures on the soles the tilt the simulator gave the IMU, within 1 mrad, and the
+/// sway then holds the true torso within its 0.01 rad (without the alignment the torso leans
+/// by the mounting's 0.0175 rad; docs/draco3.md "IMU alignment").
 #[test]
 fn a_tilted_imu_is_measured_on_the_soles_by_the_alignment() {
-    let robots = scratch("imu-alignment").join("robots");
-    common::copy_dir(&common::root().join("robots"), &robots);
-    let enable = |file: &str, from: &str, to: &str| {
-        let path = robots.join("draco3").join(file);
-        let text = std::fs::read_to_string(&path).unwrap();
-        let on = text.replace(from, to);
-        assert_ne!(on, text, "no {from:?} in {file} to turn on");
-        std::fs::write(&path, on).unwrap();
-    };
-    enable(
-        "estimator.toml",
-        "[imu_alignment]\nenabled = false",
-        "[imu_alignment]\nenabled = true",
-    );
-    enable("wbc.toml", "[qp]\n", "[qp]\ncontact_follow_time = 0.2\n");
     let tilt = 0.01745;
     let out = draco()
-        .env("DRACO_ROBOT_DIR", &robots)
         .args(["sim", "--json", "--scenario", "sway", "--in-process"])
         .arg(format!("--imu-tilt={tilt}"))
         .output()

@@ -388,7 +388,7 @@ fn a_rate_gate_of_zero_samples_is_refused_at_load() {
 #[test]
 fn a_negative_contact_follow_time_is_refused_at_load() {
     let text = std::fs::read_to_string(robot_dir().wbc_toml()).unwrap();
-    let negative = text.replace("[qp]\n", "[qp]\ncontact_follow_time = -0.2\n");
+    let negative = text.replace("contact_follow_time = 0.2", "contact_follow_time = -0.2");
     assert_ne!(negative, text);
     let e = WbcConfig::parse(&negative, "wbc.toml")
         .unwrap_err()
