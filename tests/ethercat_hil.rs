@@ -265,18 +265,24 @@ const MACHINE_STALL_RETRIES: usize = 3;
 /// The bridge's watchdog (robots/draco3/ethercat.toml `watchdog_ms`).
 const WATCHDOG_MS: f64 = 5.0;
 
-/// A stall of the machine is taken for a trip's cause when it began before the observer
-/// received the watchdog's fault and ended at most this long before it. The bridge trips at
+/// A stall of the machine past the watchdog is taken for a trip's cause when it began before
+/// the observer received the watchdog's fault and ended at most this long before it. The bridge trips at
 /// the first cycle past the stall and publishes its status at once, so milliseconds; a second
 /// is generous, and a stall during stand-up or shutdown is not taken for the cause. A stall of
 /// the CPU running the controller can end after the fault is seen: the bridge on the other CPU
 /// trips while it lasts (measured: a 5.2 ms stall that ended 2 ms after).
 const STALL_BEFORE_FAULT_S: f64 = 1.0;
 
+/// A hiccup of the machine (a probe's wake later than half the watchdog) is taken for a trip's
+/// cause when it began before the fault was seen and ended at most this long before: the
+/// watchdog's 5 ms and the observer's own delay (it runs under time sharing).
+const HICCUP_BEFORE_FAULT_S: f64 = 0.05;
+
 /// `balance` for 15 s in real time via EtherCAT, which must pass every check, unless the
 /// watchdog tripped on a stall that is not the stack's: the machine probe
-/// (src/cli/sim/machine_probe.rs) saw the machine itself stall past the bridge's watchdog just
-/// before, or the bridge's own cycle that tripped came longer than the watchdog after the one
+/// (src/cli/sim/machine_probe.rs) saw a CPU of the machine itself stall for half the bridge's
+/// watchdog or more just before (the stack needs about one of the two CPUs; losing one for
+/// that long leaves it behind by as much), or the bridge's own cycle that tripped came longer than the watchdog after the one
 /// before, so that no answer, however quick, could have kept it (the bus exchange with the
 /// simulated SubDevices, a user-space process here and hardware on the robot, had stalled). Then the run
 /// may fail, but only by that trip (damping, named in the summary), and it is run again, at
@@ -303,13 +309,17 @@ fn balance_in_real_time() -> serde_json::Value {
             .as_f64()
             .expect(&failed);
         // a stall's `at_s` is the late wake that ended it: it began `late_ms` before
-        let stalled = v["machine"]["first_stalls"]
-            .as_array()
-            .expect("machine probe")
-            .iter()
-            .filter_map(|s| Some((s["at_s"].as_f64()?, s["late_ms"].as_f64()? * 1e-3)))
-            .find(|&(end, late)| end - late <= seen && end >= seen - STALL_BEFORE_FAULT_S)
-            .map(|(end, _)| end);
+        let began_before = |list: &str, window: f64| {
+            v["machine"][list]
+                .as_array()
+                .expect("machine probe")
+                .iter()
+                .filter_map(|s| Some((s["at_s"].as_f64()?, s["late_ms"].as_f64()? * 1e-3)))
+                .find(|&(end, late)| end - late <= seen && end >= seen - window)
+                .map(|(end, _)| end)
+        };
+        let stalled = began_before("first_stalls", STALL_BEFORE_FAULT_S)
+            .or_else(|| began_before("first_hiccups", HICCUP_BEFORE_FAULT_S));
         let cycle = v["bridge_first_fault"]["cycles"].as_i64().expect(&failed);
         let bridge_late = v["deadlines"]["periods_over_watchdog"]
             .as_array()

@@ -33,11 +33,17 @@ pub struct ProbeReport {
     pub stalls: Vec<Stall>,
     /// Wakes later than the threshold, all of them.
     pub stall_count: u64,
+    /// Wakes later than half the threshold, in order (at most [`MAX_HICCUPS`] kept): a CPU lost
+    /// for that long leaves the stack one CPU for work that needs about one.
+    pub hiccups: Vec<Stall>,
     threshold: Duration,
 }
 
 /// Stalls kept for the summary.
 pub const MAX_STALLS: usize = 16;
+
+/// Hiccups kept per CPU for the summary.
+pub const MAX_HICCUPS: usize = 64;
 
 /// The running probe: one thread per CPU.
 pub struct MachineProbe {
@@ -73,6 +79,7 @@ impl MachineProbe {
                             late: Samples::with_capacity(wakes),
                             stalls: Vec::with_capacity(MAX_STALLS),
                             stall_count: 0,
+                            hiccups: Vec::with_capacity(MAX_HICCUPS),
                             threshold,
                         };
                         Ok(report.watch(started, period, &flag))
@@ -122,15 +129,29 @@ impl MachineReport {
         all
     }
 
+    /// The first hiccups (wakes later than half the threshold) over all CPUs, in time order.
+    pub fn first_hiccups(&self) -> Vec<Stall> {
+        let mut all: Vec<Stall> = self.cpus.iter().flat_map(|c| c.hiccups.clone()).collect();
+        all.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        all
+    }
+
     /// The summary's `machine`: stalls past the threshold over all CPUs (count, and the first
-    /// [`MAX_STALLS`] with their CPU, time and lateness), the latest wake, and each CPU's wake
-    /// lateness p50/p99/max [µs].
+    /// [`MAX_STALLS`] with their CPU, time and lateness), the hiccups past half of it (the
+    /// first [`MAX_HICCUPS`] of each CPU), the latest wake, and each CPU's wake lateness
+    /// p50/p99/max [µs].
     pub fn summary(&mut self) -> serde_json::Value {
         let threshold_ms = self
             .cpus
             .first()
             .map_or(0.0, |c| c.threshold.as_secs_f64() * 1e3);
         let first = self.first_stalls();
+        let hiccups = self.first_hiccups();
+        let listed = |v: &[Stall]| -> Vec<serde_json::Value> {
+            v.iter()
+                .map(|s| serde_json::json!({"cpu": s.cpu, "at_s": s.at_s, "late_ms": s.late_ms}))
+                .collect()
+        };
         let cpus: Vec<serde_json::Value> = self.cpus.iter_mut().map(ProbeReport::summary).collect();
         let max = cpus
             .iter()
@@ -139,7 +160,8 @@ impl MachineReport {
         serde_json::json!({
             "stall_threshold_ms": threshold_ms,
             "stalls": self.stall_count(),
-            "first_stalls": first.iter().map(|s| serde_json::json!({"cpu": s.cpu, "at_s": s.at_s, "late_ms": s.late_ms})).collect::<Vec<_>>(),
+            "first_stalls": listed(&first),
+            "first_hiccups": listed(&hiccups),
             "wake_late_max_us": max,
             "cpus": cpus,
         })
@@ -165,6 +187,13 @@ impl ProbeReport {
 
     fn see(&mut self, at_s: f64, late: Duration) {
         self.late.push(late);
+        if late > self.threshold / 2 && self.hiccups.len() < MAX_HICCUPS {
+            self.hiccups.push(Stall {
+                cpu: self.cpu,
+                at_s,
+                late_ms: late.as_secs_f64() * 1e3,
+            });
+        }
         if late > self.threshold {
             self.stall_count += 1;
             if self.stalls.len() < MAX_STALLS {
@@ -199,6 +228,7 @@ mod tests {
             late: Samples::with_capacity(8),
             stalls: Vec::new(),
             stall_count: 0,
+            hiccups: Vec::new(),
             threshold: Duration::from_millis(5),
         }
     }
@@ -221,6 +251,9 @@ mod tests {
         assert_eq!(s["wake_late_max_us"], 52_000.0);
         assert_eq!(s["cpus"][1]["wakes"], 2);
         assert_eq!(s["cpus"][1]["stalls"], 1);
+        // past half the threshold: CPU 1's 5 ms wake, which is no stall, is a hiccup
+        assert_eq!(s["first_hiccups"].as_array().unwrap().len(), 3, "{s}");
+        assert_eq!(s["first_hiccups"][0]["late_ms"], 5.0);
     }
 
     #[test]
