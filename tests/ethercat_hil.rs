@@ -247,11 +247,11 @@ fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
     );
     // (the two stamps are whole µs of the bridge's clock: past 5 ms can read 5.000)
     assert!(
-        dt_ms >= WATCHDOG_MS - 0.002,
+        dt_ms >= watchdog_ms() - 0.002,
         "damping {dt_ms} ms: before the watchdog ran out"
     );
     assert!(
-        dt_ms <= WATCHDOG_MS + 1.0 + 0.5,
+        dt_ms <= watchdog_ms() + 1.0 + 0.5,
         "damping {dt_ms} ms after the last answered sample"
     );
     assert_ne!(damp.faults & bridge_status_t::FAULT_WATCHDOG, 0);
@@ -262,8 +262,11 @@ fn hil_in_real_time_balances_and_its_watchdog_counts_wall_time() {
 /// stall), none in 8 without.
 const MACHINE_STALL_RETRIES: usize = 3;
 
-/// The bridge's watchdog (robots/draco3/ethercat.toml `watchdog_ms`).
-const WATCHDOG_MS: f64 = 5.0;
+/// The bridge's watchdog [ms], from the robot's bus description (`watchdog_ms`).
+fn watchdog_ms() -> f64 {
+    let toml = common::root().join("robots/draco3/ethercat.toml");
+    hw_bridge::BusConfig::load(toml).unwrap().watchdog_ms
+}
 
 /// A stall of the machine past the watchdog is taken for a trip's cause when it began before
 /// the observer received the watchdog's fault and ended at most this long before it. The bridge trips at
@@ -325,7 +328,7 @@ fn balance_in_real_time() -> serde_json::Value {
             .as_array()
             .expect("deadlines")
             .iter()
-            .any(|p| p["seq"] == cycle && p["period_us"].as_f64() > Some(WATCHDOG_MS * 1e3));
+            .any(|p| p["seq"] == cycle && p["period_us"].as_f64() > Some(watchdog_ms() * 1e3));
         assert!(
             stalled.is_some() || bridge_late,
             "neither the machine nor the bridge's own cycle stalled before the trip: {failed}"

@@ -221,6 +221,26 @@ fn udp_drops(port: u16) -> u64 {
         .sum()
 }
 
+/// A subscription to `channel` that counts what it receives.
+fn counted(lcm: &mut lcm::Lcm, channel: &str) -> std::rc::Rc<std::cell::Cell<u32>> {
+    let n = std::rc::Rc::new(std::cell::Cell::new(0));
+    let seen = n.clone();
+    lcm.subscribe_raw(channel, 1000, move |_, _| {
+        seen.set(seen.get() + 1);
+        true
+    })
+    .unwrap();
+    n
+}
+
+/// Handles messages until `count` reaches `n` or 3 s have passed.
+fn handle_until(lcm: &mut lcm::Lcm, count: &std::cell::Cell<u32>, n: u32) {
+    let t0 = std::time::Instant::now();
+    while count.get() < n && t0.elapsed() < std::time::Duration::from_secs(3) {
+        lcm.handle_timeout(50).unwrap();
+    }
+}
+
 /// The receive socket's kernel filter (lcm/src/filter.rs) keeps only the channels subscribed
 /// to: the kernel itself counts every other channel's datagram as dropped by the socket
 /// (`/proc/net/udp`), names that share a prefix with the subscribed one included, while every
@@ -230,16 +250,8 @@ fn the_kernel_drops_the_channels_nobody_subscribed_to() {
     if in_private_netns("the_kernel_drops_the_channels_nobody_subscribed_to") {
         return;
     }
-    use std::cell::Cell;
-    use std::rc::Rc;
     let mut sub = lcm::Lcm::new(Some(SUB_URL)).unwrap();
-    let kept = Rc::new(Cell::new(0u32));
-    let k = kept.clone();
-    sub.subscribe_raw("KEEP_ME", 1000, move |_, _| {
-        k.set(k.get() + 1);
-        true
-    })
-    .unwrap();
+    let kept = counted(&mut sub, "KEEP_ME");
     assert_eq!(sub.filtered_channels(), Some(1));
     let before = udp_drops(7667);
     let mut publisher = lcm::Lcm::new(Some(URL)).unwrap();
@@ -248,10 +260,7 @@ fn the_kernel_drops_the_channels_nobody_subscribed_to() {
             publisher.publish_raw(channel, &i.to_le_bytes()).unwrap();
         }
     }
-    let t0 = std::time::Instant::now();
-    while kept.get() < 100 && t0.elapsed() < std::time::Duration::from_secs(3) {
-        sub.handle_timeout(50).unwrap();
-    }
+    handle_until(&mut sub, &kept, 100);
     assert_eq!(kept.get(), 100, "every KEEP_ME message arrives");
     assert_eq!(
         udp_drops(7667) - before,
@@ -260,22 +269,13 @@ fn the_kernel_drops_the_channels_nobody_subscribed_to() {
     );
 
     // a regular expression: everything reaches the socket again
-    let all = Rc::new(Cell::new(0u32));
-    let a = all.clone();
-    sub.subscribe_raw("DROP_.*", 1000, move |_, _| {
-        a.set(a.get() + 1);
-        true
-    })
-    .unwrap();
+    let all = counted(&mut sub, "DROP_.*");
     assert_eq!(sub.filtered_channels(), None);
     let before = udp_drops(7667);
     for i in 0..50u32 {
         publisher.publish_raw("DROP_ME", &i.to_le_bytes()).unwrap();
     }
-    let t0 = std::time::Instant::now();
-    while all.get() < 50 && t0.elapsed() < std::time::Duration::from_secs(3) {
-        sub.handle_timeout(50).unwrap();
-    }
+    handle_until(&mut sub, &all, 50);
     assert_eq!(all.get(), 50);
     assert_eq!(udp_drops(7667), before);
 }

@@ -234,8 +234,13 @@ impl Lcm {
     /// Re-attaches the receive socket's channel filter for the live subscriptions.
     fn refilter(&mut self) {
         if let Some(f) = self.filter.as_mut() {
-            let live = self.slots.iter().flatten().map(|s| s.channel.as_str());
-            f.update(live);
+            let live: Vec<&str> = self
+                .slots
+                .iter()
+                .flatten()
+                .map(|s| s.channel.as_str())
+                .collect();
+            f.update(&live);
         }
     }
 

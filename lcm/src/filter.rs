@@ -34,6 +34,9 @@ const RET_K: u16 = 0x06;
 /// The channel liblcm's own route check publishes on; always kept.
 const SELF_TEST: &str = "LCM_SELF_TEST";
 
+/// The environment variable that turns the filter off (for comparisons).
+const NO_FILTER: &str = "DRACO_LCM_NO_FILTER";
+
 /// Receive sockets already filtered by an instance of this process, so that two instances on
 /// the same port never take each other's.
 static CLAIMED: Mutex<Vec<i32>> = Mutex::new(Vec::new());
@@ -164,7 +167,11 @@ pub(crate) struct ChannelFilter {
 impl ChannelFilter {
     /// A filter for the instance on `url`, when it is udpm; made before the instance's first
     /// subscription (liblcm opens the receive socket then).
+    /// `DRACO_LCM_NO_FILTER` set (to anything) leaves every socket unfiltered, to compare.
     pub(crate) fn for_url(url: &str) -> Option<Self> {
+        if std::env::var_os(NO_FILTER).is_some() {
+            return None;
+        }
         let port = udpm_port(url)?;
         Some(ChannelFilter {
             port,
@@ -183,7 +190,7 @@ impl ChannelFilter {
     /// The receive socket is found the first time: the one UDP socket of this process on the
     /// instance's port that was not there when the instance was made and that no other
     /// instance claimed; with none or several, nothing is filtered.
-    pub(crate) fn update<'a>(&mut self, subscriptions: impl IntoIterator<Item = &'a str> + Clone) {
+    pub(crate) fn update(&mut self, subscriptions: &[&str]) {
         if self.fd.is_none() {
             let mut claimed = CLAIMED.lock().unwrap_or_else(|e| e.into_inner());
             let new: Vec<i32> = unclaimed_sockets(self.port, &claimed)
@@ -198,10 +205,13 @@ impl ChannelFilter {
         let Some(fd) = self.fd else {
             return;
         };
-        let plain = subscriptions.clone().into_iter().all(is_plain_name);
-        let program = plain.then(|| program(subscriptions.clone())).flatten();
+        let program = subscriptions
+            .iter()
+            .all(|s| is_plain_name(s))
+            .then(|| program(subscriptions.iter().copied()))
+            .flatten();
         self.kept = match program {
-            Some(p) if attach(fd, &p) => Some(subscriptions.into_iter().count()),
+            Some(p) if attach(fd, &p) => Some(subscriptions.len()),
             _ => {
                 detach(fd);
                 None
@@ -230,33 +240,27 @@ fn attach(fd: i32, program: &[libc::sock_filter]) -> bool {
         len,
         filter: program.as_ptr() as *mut libc::sock_filter,
     };
-    // SAFETY: setsockopt(2) with a sock_fprog over `program`, which outlives the call (the
-    // kernel copies it).
-    unsafe {
-        libc::setsockopt(
-            fd,
-            libc::SOL_SOCKET,
-            libc::SO_ATTACH_FILTER,
-            &prog as *const libc::sock_fprog as *const libc::c_void,
-            std::mem::size_of::<libc::sock_fprog>() as libc::socklen_t,
-        ) == 0
-    }
+    // `prog` points into `program`, which outlives the call (the kernel copies it)
+    set_socket_option(fd, libc::SO_ATTACH_FILTER, &prog)
 }
 
-/// `SO_DETACH_FILTER`; no program attached is fine.
+/// `SO_DETACH_FILTER`; no program attached is fine (the call fails harmlessly, ENOENT).
 fn detach(fd: i32) {
     // the kernel ignores the value but refuses an option shorter than an int
-    let unused: libc::c_int = 0;
-    // SAFETY: setsockopt(2) with an int value; fails harmlessly (ENOENT) when nothing is
-    // attached.
+    set_socket_option(fd, libc::SO_DETACH_FILTER, &0 as &libc::c_int);
+}
+
+/// setsockopt(2) at `SOL_SOCKET` with `value`; whether it succeeded.
+fn set_socket_option<T>(fd: i32, option: libc::c_int, value: &T) -> bool {
+    // SAFETY: `value` is a valid `T` of the length passed, alive for the call.
     unsafe {
         libc::setsockopt(
             fd,
             libc::SOL_SOCKET,
-            libc::SO_DETACH_FILTER,
-            &unused as *const libc::c_int as *const libc::c_void,
-            std::mem::size_of::<libc::c_int>() as libc::socklen_t,
-        );
+            option,
+            value as *const T as *const libc::c_void,
+            std::mem::size_of::<T>() as libc::socklen_t,
+        ) == 0
     }
 }
 

@@ -123,15 +123,19 @@ impl MachineReport {
 
     /// The first stalls over all CPUs, in time order (at most [`MAX_STALLS`]).
     pub fn first_stalls(&self) -> Vec<Stall> {
-        let mut all: Vec<Stall> = self.cpus.iter().flat_map(|c| c.stalls.clone()).collect();
-        all.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        let mut all = self.in_time_order(|c| &c.stalls);
         all.truncate(MAX_STALLS);
         all
     }
 
     /// The first hiccups (wakes later than half the threshold) over all CPUs, in time order.
     pub fn first_hiccups(&self) -> Vec<Stall> {
-        let mut all: Vec<Stall> = self.cpus.iter().flat_map(|c| c.hiccups.clone()).collect();
+        self.in_time_order(|c| &c.hiccups)
+    }
+
+    /// One list of every CPU's report, merged in time order.
+    fn in_time_order(&self, list: impl Fn(&ProbeReport) -> &Vec<Stall>) -> Vec<Stall> {
+        let mut all: Vec<Stall> = self.cpus.iter().flat_map(|c| list(c).clone()).collect();
         all.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
         all
     }
@@ -187,21 +191,18 @@ impl ProbeReport {
 
     fn see(&mut self, at_s: f64, late: Duration) {
         self.late.push(late);
+        let wake = Stall {
+            cpu: self.cpu,
+            at_s,
+            late_ms: late.as_secs_f64() * 1e3,
+        };
         if late > self.threshold / 2 && self.hiccups.len() < MAX_HICCUPS {
-            self.hiccups.push(Stall {
-                cpu: self.cpu,
-                at_s,
-                late_ms: late.as_secs_f64() * 1e3,
-            });
+            self.hiccups.push(wake);
         }
         if late > self.threshold {
             self.stall_count += 1;
             if self.stalls.len() < MAX_STALLS {
-                self.stalls.push(Stall {
-                    cpu: self.cpu,
-                    at_s,
-                    late_ms: late.as_secs_f64() * 1e3,
-                });
+                self.stalls.push(wake);
             }
         }
     }
